@@ -1,0 +1,80 @@
+"""The ``letac`` command line: one Typer app with sub-groups, each command in its own module.
+
+Each module in :data:`COMMAND_MODULES` exposes ``register(groups: CliGroups) -> None`` and adds
+its commands to the groups. Modules are imported when the CLI starts, so they must import heavy
+dependencies (torch, OpenCV-heavy work, matplotlib) inside the command functions.
+Errors derived from :class:`letac.errors.LetacError` are printed as one line on stderr and exit
+with status 2 (rule 6 of DESIGN.md).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from dataclasses import dataclass
+
+import typer
+
+from letac.errors import LetacError
+
+__all__ = ["COMMAND_MODULES", "CliGroups", "build_app", "main"]
+
+COMMAND_MODULES: tuple[str, ...] = (
+    "letac.cli.sim_render",
+    "letac.cli.sim_episode",
+    "letac.cli.tactile_cmds",
+    "letac.cli.dataset_cmds",
+    "letac.cli.learning_cmds",
+    "letac.cli.mpc_cmds",
+    "letac.cli.run_cmds",
+    "letac.cli.hardware_cmds",
+    "letac.cli.evaluate_cmds",
+)
+
+
+@dataclass(frozen=True)
+class CliGroups:
+    """The command groups modules add to: ``letac <cmd>``, ``letac sim <cmd>``, ..."""
+
+    root: typer.Typer
+    sim: typer.Typer
+    bench: typer.Typer
+    tactile: typer.Typer
+    dataset: typer.Typer
+
+
+def build_app() -> typer.Typer:
+    """Create the Typer application with every registered command."""
+    settings = {"no_args_is_help": True, "pretty_exceptions_enable": False, "add_completion": False}
+    root = typer.Typer(help="Tactile-reactive grasping with a learned MPC (LeTac-MPC).", **settings)
+    groups = CliGroups(
+        root=root,
+        sim=typer.Typer(help="The built-in GelSight and grasp simulator.", **settings),
+        bench=typer.Typer(help="Benchmarks; each prints one JSON object.", **settings),
+        tactile=typer.Typer(help="Tactile perception on simulated or real frames.", **settings),
+        dataset=typer.Typer(help="Grasp data sets: inspect, plot, import.", **settings),
+    )
+    root.add_typer(groups.sim, name="sim")
+    root.add_typer(groups.bench, name="bench")
+    root.add_typer(groups.tactile, name="tactile")
+    root.add_typer(groups.dataset, name="dataset")
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(groups)
+    return root
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``letac`` console script."""
+    app = build_app()
+    try:
+        app(args=argv, prog_name="letac")
+    except LetacError as exc:
+        print(f"letac: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        print("letac: interrupted; rerun with --resume where the command supports it", file=sys.stderr)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,178 @@
+"""Shared vocabulary: frozen dataclasses passed between layers, with units in field names.
+
+Conventions (DESIGN.md section 2): gripper width in mm (distance between the finger pads),
+velocity in mm/s (closing is negative), force in N, time in s. Images are ``uint8`` arrays of
+shape (H, W, 3), RGB. Sensor-plane coordinates are pixels (x to the right, y down) or mm from
+the pad centre with the same axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "ContactPatch",
+    "GripperState",
+    "Observation",
+    "SurfaceKind",
+    "SurfaceSpec",
+    "TactileFeatures",
+    "TactileFrame",
+    "TactileTruth",
+    "WidthCommand",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class GripperState:
+    """What a parallel gripper reports at one instant.
+
+    ``force_n`` is the gripper's own grip-force reading (noisy, as the WSG 50's motor-current
+    estimate is); ``width_mm`` is the finger-pad distance.
+    """
+
+    time_s: float
+    width_mm: float
+    speed_mm_s: float
+    force_n: float
+
+
+@dataclass(frozen=True, slots=True)
+class WidthCommand:
+    """A position goal for the gripper: reach ``width_mm``, moving at most at ``speed_mm_s``.
+
+    ``speed_mm_s`` of ``None`` lets the gripper use its configured default speed.
+    """
+
+    width_mm: float
+    speed_mm_s: float | None = None
+
+
+class SurfaceKind(str, Enum):
+    """Local geometry of an object's surface where it touches the gel."""
+
+    SPHERE = "sphere"
+    CYLINDER = "cylinder"
+    BOX = "box"
+    ELLIPSOID = "ellipsoid"
+    FLAT = "flat"
+
+
+@dataclass(frozen=True, slots=True)
+class SurfaceSpec:
+    """Geometry of the object surface that presses into the gel (sensor frame, mm).
+
+    ``radius_mm`` is the curvature radius for spheres and cylinders (and the larger semi-axis
+    curvature radius for ellipsoids, with ``radius2_mm`` the other); ``size_mm`` the footprint
+    (x, y extent) for boxes and flats and the length of a cylinder; ``fillet_mm`` the edge
+    rounding of a box; ``axis_deg`` the in-plane orientation of a cylinder axis or box edge;
+    ``texture_amplitude_mm`` and ``texture_wavelength_mm`` a random surface texture drawn from
+    ``texture_seed`` (0 amplitude: smooth).
+    """
+
+    kind: SurfaceKind
+    radius_mm: float = 10.0
+    radius2_mm: float = 10.0
+    size_mm: tuple[float, float] = (20.0, 20.0)
+    fillet_mm: float = 1.0
+    axis_deg: float = 0.0
+    texture_amplitude_mm: float = 0.0
+    texture_wavelength_mm: float = 1.0
+    texture_seed: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class ContactPatch:
+    """Everything the optics (renderer) need from the mechanics (physics) for one frame.
+
+    The gel surface is indented by ``gel_depth_mm`` at its deepest point. ``squeeze_mm`` is the
+    total approach of object and gel (gel share + object share, springs in series); it sets how
+    far the contact spreads. ``conformity`` in [0, 1] says how much the object flattens against
+    the gel: 0 for a rigid object (the gel takes the object's shape), towards 1 for an object
+    softer than the gel (a wide, shallow dent with soft edges). ``center_mm`` is the contact
+    centre on the pad. ``shear_mm`` is the tangential displacement of the stuck part of the gel
+    surface; ``stick_ratio`` in [0, 1] the radius of the stick zone over the contact radius
+    (Cattaneo-Mindlin: 1 = full stick, 0 = gross slip); ``slip_mm`` the accumulated gross slip of
+    the object over the gel (moves its texture). Forces are those the gel carries.
+    """
+
+    surface: SurfaceSpec
+    gel_depth_mm: float
+    squeeze_mm: float
+    conformity: float
+    center_mm: tuple[float, float] = (0.0, 0.0)
+    shear_mm: tuple[float, float] = (0.0, 0.0)
+    stick_ratio: float = 1.0
+    slip_mm: tuple[float, float] = (0.0, 0.0)
+    normal_force_n: float = 0.0
+    shear_force_n: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TactileTruth:
+    """Simulator ground truth that comes with a rendered frame.
+
+    ``contact_mask`` (H, W) bool; ``depth_mm`` (H, W) float32 gel indentation (positive into
+    the gel); marker arrays are (K, 2) float32 pixel positions (x, y) of marker centres in the
+    no-contact reference frame and in this frame; ``marker_visible`` (K,) bool says whether a
+    marker is inside the image.
+    """
+
+    contact_mask: NDArray[np.bool_]
+    depth_mm: NDArray[np.float32]
+    marker_ref_px: NDArray[np.float32]
+    marker_px: NDArray[np.float32]
+    marker_visible: NDArray[np.bool_]
+    normal_force_n: float = 0.0
+    shear_force_n: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def marker_disp_px(self) -> NDArray[np.float32]:
+        """Marker displacement vectors (K, 2) in pixels."""
+        return self.marker_px - self.marker_ref_px
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TactileFrame:
+    """One tactile camera image (uint8 RGB, H x W x 3) with its capture time and sequence number."""
+
+    image: NDArray[np.uint8]
+    time_s: float
+    seq: int
+    truth: TactileTruth | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class TactileFeatures:
+    """Low-dimensional tactile signals the model-based controllers use (paper Sec. IV).
+
+    ``contact_area_px`` is c, pixels of the contact mask; ``marker_signal_px`` is d, the length
+    of the sum of marker displacement vectors. ``valid`` is False when the frame could not be
+    used (tracking lost, bad image); ``reason`` says why. Consumers must not use c or d of an
+    invalid sample.
+    """
+
+    contact_area_px: float
+    marker_signal_px: float
+    valid: bool = True
+    reason: str = ""
+    latency_ms: float = 0.0
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Observation:
+    """What a controller sees at one tick: time, gripper state, the latest frame and its features.
+
+    ``frame`` or ``features`` may be ``None`` when no (fresh) data is available; controllers must
+    then hold or fall back safely.
+    """
+
+    time_s: float
+    gripper: GripperState
+    frame: TactileFrame | None = None
+    features: TactileFeatures | None = None
+    extras: dict[str, float] = field(default_factory=dict)
