@@ -28,6 +28,7 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e ".[bench]"
+	$(BIN)/python -m pip install -q --no-deps "qpth==0.0.18"
 	$(BIN)/letac bench all --json
 
 lint: $(STAMP)
