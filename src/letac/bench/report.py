@@ -1,0 +1,280 @@
+"""Tables and figures of a suite run: results.json, summary.md, a self-contained report.html.
+
+The daily-objects table is laid out as the paper's (objects across, controllers down; mean +-
+std grip force after stabilisation, or the failure), with the paper's number under ours in every
+cell. Success tables for shaking and collision likewise. Figures (gripper width and force vs time
+per object and controller, tactile image strips at key moments) are embedded as base64 PNGs so
+the HTML file stands alone.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from letac.bench.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
+from letac.config import atomic_write_bytes, atomic_write_text
+
+__all__ = ["CellSummary", "SuiteSummary", "summarise", "write_report"]
+
+
+@dataclass(frozen=True, slots=True)
+class CellSummary:
+    """Aggregate of the trials of one (experiment, object, controller)."""
+
+    n_trials: int
+    n_success: int
+    force_mean_n: float
+    force_std_n: float
+    failures: dict[str, int]
+
+    def text(self) -> str:
+        """Cell text: force over successful trials, then failures if any."""
+        parts = []
+        if self.n_success:
+            parts.append(f"{self.force_mean_n:.2f} ± {self.force_std_n:.2f} N")
+        for kind, count in sorted(self.failures.items(), key=lambda kv: -kv[1]):
+            parts.append(f"{kind} {count}/{self.n_trials}")
+        return "; ".join(parts) if parts else "-"
+
+
+@dataclass(frozen=True)
+class SuiteSummary:
+    """Per-cell aggregates keyed by (experiment, object, controller)."""
+
+    cells: dict[tuple[str, str, str], CellSummary]
+    controllers: tuple[str, ...]
+
+    def objects(self, experiment: str) -> list[str]:
+        """Objects of one experiment in first-seen order."""
+        seen: dict[str, None] = {}
+        for exp, obj, _ in self.cells:
+            if exp == experiment:
+                seen.setdefault(obj, None)
+        return list(seen)
+
+    def experiments(self) -> list[str]:
+        """Experiments in first-seen order."""
+        seen: dict[str, None] = {}
+        for exp, _, _ in self.cells:
+            seen.setdefault(exp, None)
+        return list(seen)
+
+    def lowest_force_controller(self, experiment: str, obj: str) -> str | None:
+        """Controller with the lowest mean force among those that succeeded on every trial."""
+        best, best_f = None, math.inf
+        for ctrl in self.controllers:
+            cell = self.cells.get((experiment, obj, ctrl))
+            if cell and cell.n_success == cell.n_trials and cell.force_mean_n < best_f:
+                best, best_f = ctrl, cell.force_mean_n
+        return best
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready nested dict experiment -> object -> controller -> aggregate."""
+        out: dict[str, Any] = defaultdict(lambda: defaultdict(dict))
+        for (exp, obj, ctrl), c in self.cells.items():
+            out[exp][obj][ctrl] = {
+                "n_trials": c.n_trials,
+                "n_success": c.n_success,
+                "force_mean_n": None if math.isnan(c.force_mean_n) else round(c.force_mean_n, 4),
+                "force_std_n": None if math.isnan(c.force_std_n) else round(c.force_std_n, 4),
+                "failures": c.failures,
+            }
+        return json.loads(json.dumps(out))
+
+
+def summarise(trials: list[dict[str, Any]], controllers: tuple[str, ...]) -> SuiteSummary:
+    """Aggregate per-trial results (dicts with 'spec' and 'metrics') into cells.
+
+    The force of a cell is the mean of its successful trials' mean forces; its std is the pooled
+    within-trial std combined with the spread of the trial means (total std of all samples).
+    """
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    for t in trials:
+        s = t["spec"]
+        groups[(s["experiment"], s["object_name"], s["controller"])].append(t["metrics"])
+    cells = {}
+    for key, ms in groups.items():
+        ok = [m for m in ms if m["success"] and m["force_mean_n"] is not None]
+        failures: dict[str, int] = defaultdict(int)
+        for m in ms:
+            if not m["success"]:
+                failures[m["failure"]] += 1
+        if ok:
+            means = np.array([m["force_mean_n"] for m in ok])
+            stds = np.array([m["force_std_n"] for m in ok])
+            mean = float(means.mean())
+            std = float(np.sqrt(np.mean(stds**2) + means.var()))
+        else:
+            mean = std = float("nan")
+        cells[key] = CellSummary(len(ms), len(ok), mean, std, dict(failures))
+    return SuiteSummary(cells=cells, controllers=controllers)
+
+
+def _paper_daily_text(ctrl: str, obj: str) -> str:
+    cell = PAPER_DAILY_FORCE.get(ctrl, {}).get(obj)
+    return cell.text() if cell else "-"
+
+
+def markdown_tables(summary: SuiteSummary) -> str:
+    """The paper's tables in Markdown, ours with the paper's value in brackets."""
+    lines: list[str] = []
+    for exp in summary.experiments():
+        objs = summary.objects(exp)
+        if exp in PAPER_SUCCESS or len(objs) == 1:
+            lines.append(f"### {exp}: successes")
+            lines.append("| controller | ours | paper |")
+            lines.append("|---|---|---|")
+            for ctrl in summary.controllers:
+                c = summary.cells.get((exp, objs[0], ctrl))
+                if c is None:
+                    continue
+                paper = PAPER_SUCCESS.get(exp, {}).get(ctrl)
+                ptxt = f"{paper}/10" if paper is not None else "-"
+                lines.append(f"| {ctrl} | {c.n_success}/{c.n_trials} ({c.text()}) | {ptxt} |")
+            lines.append("")
+            continue
+        lines.append(f"### {exp}: grip force after stabilisation (ours [paper])")
+        lines.append("| controller | " + " | ".join(objs) + " |")
+        lines.append("|---" * (len(objs) + 1) + "|")
+        for ctrl in summary.controllers:
+            row = [ctrl]
+            for obj in objs:
+                c = summary.cells.get((exp, obj, ctrl))
+                txt = c.text() if c else "-"
+                if summary.lowest_force_controller(exp, obj) == ctrl:
+                    txt = f"**{txt}**"
+                row.append(f"{txt} [{_paper_daily_text(ctrl, obj)}]")
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _png_data_uri(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def _figure_png(fig: Any) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
+    """Width and force vs time for trial 0 of every (experiment, object), one line per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs: dict[str, bytes] = {}
+    for exp in summary.experiments():
+        for obj in summary.objects(exp):
+            fig, (ax_w, ax_f) = plt.subplots(2, 1, figsize=(6.0, 4.2), sharex=True)
+            drew = False
+            for ctrl in summary.controllers:
+                path = run_dir / "trials" / f"{exp}__{obj}__{ctrl}__00.npz"
+                if not path.is_file():
+                    continue
+                with np.load(path) as tr:
+                    ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
+                    ax_f.plot(tr["time_s"], tr["force_n"], label=ctrl, lw=1.2)
+                drew = True
+            if not drew:
+                plt.close(fig)
+                continue
+            ax_w.set_ylabel("width (mm)")
+            ax_f.set_ylabel("grip force (N)")
+            ax_f.set_xlabel("time (s)")
+            ax_w.set_title(f"{exp}: {obj}")
+            ax_w.legend(fontsize=7, ncol=4)
+            ax_w.grid(alpha=0.3)
+            ax_f.grid(alpha=0.3)
+            figs[f"{exp}__{obj}"] = _figure_png(fig)
+            plt.close(fig)
+    return figs
+
+
+def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, Any]) -> SuiteSummary:
+    """Write results.json, summary.md and report.html into ``run_dir``; return the summary."""
+    controllers = tuple(meta["controllers"])
+    summary = summarise(trials, controllers)
+    results = {"meta": meta, "summary": summary.to_json(), "trials": trials}
+    atomic_write_text(run_dir / "results.json", json.dumps(results, indent=1, sort_keys=True))
+    md = [f"# letac evaluation: suite `{meta['suite']}`", "", meta.get("notes_md", ""), "",
+          markdown_tables(summary)]
+    atomic_write_text(run_dir / "summary.md", "\n".join(md))
+
+    figs = trace_figures(run_dir, summary)
+    strips = sorted((run_dir / "strips").glob("*.png")) if (run_dir / "strips").is_dir() else []
+    body = [f"<h1>letac evaluation: suite <code>{html.escape(meta['suite'])}</code></h1>"]
+    body.append(f"<p>{html.escape(json.dumps({k: v for k, v in meta.items() if k != 'notes_md'}))}</p>")
+    if meta.get("notes_md"):
+        body.append("<div class='notes'>" + "".join(
+            f"<p>{html.escape(p)}</p>" for p in meta["notes_md"].split("\n\n")) + "</div>")
+    body.append(_html_tables(summary))
+    body.append("<h2>Gripper width and grip force (trial 0)</h2><div class='grid'>")
+    for key, png in figs.items():
+        body.append(f"<figure><img alt='{html.escape(key)}' src='{_png_data_uri(png)}'>"
+                    f"<figcaption>{html.escape(key)}</figcaption></figure>")
+    body.append("</div><h2>Tactile image strips (contact, settled, peak load, end)</h2><div class='grid'>")
+    for p in strips:
+        body.append(f"<figure><img alt='{html.escape(p.stem)}' src='{_png_data_uri(p.read_bytes())}'>"
+                    f"<figcaption>{html.escape(p.stem)}</figcaption></figure>")
+    body.append("</div>")
+    page = (
+        "<!doctype html><html lang='en'><head><meta charset='utf-8'><title>letac report</title>"
+        "<style>body{font-family:sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;"
+        "margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;font-size:13px;text-align:center}"
+        ".paper{color:#777;font-size:11px}.best{font-weight:bold}.fail{color:#c00}"
+        ".grid{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{max-width:560px}"
+        ".notes{background:#f6f6f6;padding:0.5em 1em}</style></head><body>"
+        + "\n".join(body) + "</body></html>"
+    )
+    atomic_write_bytes(run_dir / "report.html", page.encode("utf-8"))
+    return summary
+
+
+def _html_tables(summary: SuiteSummary) -> str:
+    out: list[str] = []
+    for exp in summary.experiments():
+        objs = summary.objects(exp)
+        if exp in PAPER_SUCCESS or len(objs) == 1:
+            out.append(f"<h2>{html.escape(exp)}: successes ({html.escape(objs[0])})</h2><table>"
+                       "<tr><th>controller</th><th>ours</th><th>paper</th><th>details</th></tr>")
+            for ctrl in summary.controllers:
+                c = summary.cells.get((exp, objs[0], ctrl))
+                if c is None:
+                    continue
+                paper = PAPER_SUCCESS.get(exp, {}).get(ctrl)
+                out.append(f"<tr><td>{ctrl}</td><td>{c.n_success}/{c.n_trials}</td>"
+                           f"<td>{'-' if paper is None else f'{paper}/10'}</td>"
+                           f"<td>{html.escape(c.text())}</td></tr>")
+            out.append("</table>")
+            continue
+        out.append(f"<h2>{html.escape(exp)}: grip force after stabilisation</h2><table><tr><th></th>"
+                   + "".join(f"<th>{html.escape(o)}</th>" for o in objs) + "</tr>")
+        for ctrl in summary.controllers:
+            out.append(f"<tr><th>{html.escape(ctrl)}</th>")
+            for obj in objs:
+                c = summary.cells.get((exp, obj, ctrl))
+                cls = []
+                if c and c.n_success < c.n_trials:
+                    cls.append("fail")
+                if summary.lowest_force_controller(exp, obj) == ctrl:
+                    cls.append("best")
+                txt = html.escape(c.text()) if c else "-"
+                out.append(f"<td class='{' '.join(cls)}'>{txt}<div class='paper'>paper: "
+                           f"{html.escape(_paper_daily_text(ctrl, obj))}</div></td>")
+            out.append("</tr>")
+        out.append("</table>")
+    return "\n".join(out)

@@ -1,0 +1,78 @@
+"""Metrics against hand-computed closed forms; suites give controller-independent seeds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from letac.bench.metrics import FailureKind, compute_metrics
+from letac.bench.report import summarise
+from letac.bench.suites import build_suite, trial_seed
+from letac.errors import ConfigError, InputError
+
+
+def ramp_then_hold(n: int = 600, dt: float = 1 / 60):
+    t = np.arange(n) * dt
+    width = np.where(t < 2.0, 30.0 - 5.0 * t, 20.0)  # closes at 5 mm/s for 2 s, then holds
+    force = np.where(t < 1.0, 0.0, np.where(t < 2.0, 6.0 * (t - 1.0), 6.0))
+    return t, width, force
+
+
+def test_settled_force_is_the_hold_force():
+    t, w, f = ramp_then_hold()
+    m = compute_metrics(t, w, f, force_limit_n=80.0, dropped=False, broken=False, slip_mm=0.0)
+    assert m.success and m.failure is FailureKind.NONE
+    assert m.force_mean_n == pytest.approx(6.0, abs=0.05)
+    assert m.force_std_n < 0.2
+    assert m.settle_time_s == pytest.approx(2.0, abs=2 / 60)
+    assert m.contact_time_s == pytest.approx(1.0 + 0.3 / 6.0, abs=2 / 60)
+    assert m.peak_force_n == pytest.approx(6.0)
+
+
+def test_failures_have_precedence():
+    t, w, f = ramp_then_hold()
+    kw = {"force_limit_n": 80.0, "slip_mm": 3.0}
+    assert compute_metrics(t, w, f, dropped=True, broken=True, **kw).failure is FailureKind.BROKEN
+    assert compute_metrics(t, w, f, dropped=True, broken=False, **kw).failure is FailureKind.DROP
+    limit = compute_metrics(t, w, f * 20, dropped=False, broken=False, **kw)
+    assert limit.failure is FailureKind.FORCE_LIMIT and not limit.success
+    none = compute_metrics(t, w, f * 0, dropped=False, broken=False, **kw)
+    assert none.failure is FailureKind.NO_GRASP
+
+
+def test_bad_series_are_refused():
+    with pytest.raises(InputError, match="same length"):
+        compute_metrics(np.arange(3.0), np.zeros(2), np.zeros(3), force_limit_n=80, dropped=False,
+                        broken=False, slip_mm=0)
+    with pytest.raises(InputError, match="increasing"):
+        compute_metrics(np.zeros(3), np.zeros(3), np.zeros(3), force_limit_n=80, dropped=False,
+                        broken=False, slip_mm=0)
+
+
+def test_seeds_do_not_depend_on_controller_and_differ_by_trial():
+    suite = build_suite("paper", trials=3, seed=7)
+    by_key: dict[tuple[str, str, int], set[int]] = {}
+    for spec in suite.trials():
+        by_key.setdefault((spec.experiment, spec.object_name, spec.trial_index), set()).add(spec.seed)
+    assert all(len(seeds) == 1 for seeds in by_key.values())
+    assert len({next(iter(s)) for s in by_key.values()}) == len(by_key)
+    assert trial_seed(7, "daily", "tomato", 0) != trial_seed(8, "daily", "tomato", 0)
+    with pytest.raises(ConfigError, match="unknown suite"):
+        build_suite("nope")
+
+
+def test_summary_pools_successful_trials_and_counts_failures():
+    def trial(ctrl, mean, std, ok=True, failure="none"):
+        return {
+            "spec": {"experiment": "daily", "object_name": "tomato", "controller": ctrl},
+            "metrics": {"success": ok, "failure": failure, "force_mean_n": mean, "force_std_n": std},
+        }
+
+    trials = [trial("pd", 4.0, 1.0), trial("pd", 6.0, 1.0), trial("pd", None, None, False, "drop"),
+              trial("mpc", 3.0, 0.5)]
+    s = summarise(trials, ("mpc", "pd"))
+    cell = s.cells[("daily", "tomato", "pd")]
+    assert (cell.n_trials, cell.n_success, cell.failures) == (3, 2, {"drop": 1})
+    assert cell.force_mean_n == pytest.approx(5.0)
+    assert cell.force_std_n == pytest.approx(np.sqrt(1.0 + 1.0))  # within 1 N, between-trial 1 N
+    assert s.lowest_force_controller("daily", "tomato") == "mpc"
