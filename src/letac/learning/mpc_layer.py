@@ -1,0 +1,166 @@
+"""The differentiable MPC layer of LeTac-MPC (paper Sec. III-B, eq. 3-4), solved exactly in closed form.
+
+The problem is defined once in :mod:`letac.control.mpc_problem` (numpy); this module re-expresses the
+same H and g in torch (from the same prediction maps, registered as buffers) so autograd can
+differentiate through them, and tests tie the two together.
+
+Symbol table (paper -> code -> unit): f_n -> ``f`` (B, M) embedding; p_n -> ``p`` (B,) mm;
+v_n -> ``v`` (B,) mm/s; A_f -> ``a_f`` (M,); L_f -> ``l_f`` (M, M), only its lower triangle is used
+and kept (masked); Q_f = L_f L_f^T + eps I; alpha = A_f^T Q_f A_f; beta = A_f^T Q_f f_n;
+Q_v, Q_a, P -> ``q_v``, ``q_a``, ``p_terminal``; a* -> accelerations (B, N) mm/s^2; p* -> widths
+(B, N) mm.
+
+Why closed form: v is scalar, so the cost depends on the learned parameters only through alpha
+(shared by the batch) and beta (one number per sample). The (N, N) Hessian
+H = 2 (Q_a I + alpha S_s^T W S_s + Q_v S_v^T W S_v) is SPD for any A_f, L_f (Theorem 1: H >= 2 Q_a I),
+so one Cholesky factorisation (of the Jacobi-equilibrated H, robust to extreme scales) and one
+triangular solve with all B right-hand sides give the exact optimum; autograd differentiates
+through ``torch.linalg.cholesky`` and ``torch.cholesky_solve``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+from letac.control.mpc_problem import LayerMPCConfig, horizon_maps
+from letac.errors import InputError
+
+__all__ = ["MPCLayer"]
+
+
+class MPCLayer(nn.Module):
+    """Unconstrained LeTac MPC layer: (f, p, v) -> predicted widths p*_{n+1..n+N} (mm).
+
+    Learnable: ``a_f`` (M,) and ``l_f`` (M, M), lower-triangular: every use multiplies by a lower
+    mask, so the strict upper triangle gets a zero gradient and, starting at zero, stays zero under
+    SGD/Adam/AdamW; :meth:`project_parameters` re-zeroes it if anything else writes there.
+    Device/dtype follow the module (``.to(device, dtype)``); inputs are cast to the parameters'
+    dtype. Works in float32 and float64 on CPU and CUDA.
+    """
+
+    a_f: nn.Parameter
+    l_f: nn.Parameter
+    lower_mask: torch.Tensor
+    eye_n: torch.Tensor
+    travel_gram: torch.Tensor
+    speed_gram: torch.Tensor
+    travel_weighted: torch.Tensor
+    travel_step_weighted: torch.Tensor
+    speed_weighted: torch.Tensor
+    width_map: torch.Tensor
+    speed_map: torch.Tensor
+    step_times_s: torch.Tensor
+
+    def __init__(self, config: LayerMPCConfig | None = None) -> None:
+        super().__init__()
+        self.config = config if config is not None else LayerMPCConfig()
+        m, n = self.config.embedding_dim, self.config.horizon
+        maps = horizon_maps(n, self.config.dt_s, self.config.p_terminal)
+        self.a_f = nn.Parameter(torch.empty(m))
+        self.l_f = nn.Parameter(torch.empty(m, m))
+        lower_mask = np.tril(np.ones((m, m)))
+        self._buffer_sources: dict[str, NDArray[np.float64]] = {
+            "lower_mask": lower_mask,
+            "eye_n": np.eye(n),
+            "travel_gram": maps.travel_gram,
+            "speed_gram": maps.speed_gram,
+            "travel_weighted": maps.travel_weighted,
+            "travel_step_weighted": maps.travel_step_weighted,
+            "speed_weighted": maps.speed_weighted,
+            "width_map": maps.width_map,
+            "speed_map": maps.speed_map,
+            "step_times_s": maps.dt_s * maps.steps,
+        }
+        for name, value in self._buffer_sources.items():
+            # Not persistent: derived from the config, so checkpoints hold only a_f and l_f.
+            self.register_buffer(name, torch.tensor(value, dtype=self.a_f.dtype), persistent=False)
+        self.reset_parameters()
+
+    def _apply(self, fn: Callable[[torch.Tensor], torch.Tensor], recurse: bool = True) -> MPCLayer:
+        """After ``.to()``/``.double()``/``.cuda()``, rebuild the constant buffers from their float64
+        sources in the parameters' dtype and device (a float32 round trip would lose ~1e-8)."""
+        super()._apply(fn, recurse)
+        for name, value in self._buffer_sources.items():
+            setattr(self, name, torch.tensor(value, dtype=self.a_f.dtype, device=self.a_f.device))
+        return self
+
+    def reset_parameters(self) -> None:
+        """a_f ~ N(0, 0.1^2) (torch's global generator: seed it for reproducibility), L_f = I."""
+        with torch.no_grad():
+            self.a_f.normal_(0.0, 0.1)
+            self.l_f.copy_(torch.eye(self.config.embedding_dim, dtype=self.l_f.dtype))
+
+    @torch.no_grad()
+    def project_parameters(self) -> None:
+        """Zero the strict upper triangle of ``l_f`` in place (call after an optimiser step if the
+        optimiser adds terms the masked gradient does not cover, e.g. decoupled weight decay)."""
+        self.l_f.mul_(self.lower_mask)
+
+    def embedding_weight_matrix(self) -> torch.Tensor:
+        """Q_f = L_f L_f^T + eps I (M, M) from the masked ``l_f``."""
+        lower = self.l_f * self.lower_mask
+        eye = torch.eye(self.config.embedding_dim, dtype=lower.dtype, device=lower.device)
+        return lower @ lower.T + self.config.eps * eye
+
+    def qp_terms(self, f: torch.Tensor, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The QP 1/2 a^T H a + g^T a: H (N, N) shared by the batch and g (B, N) per sample.
+
+        Same formulas as :func:`letac.control.mpc_problem.layer_hessian` and
+        :func:`~letac.control.mpc_problem.layer_linear_term` (parity-tested).
+        """
+        cfg = self.config
+        lower = self.l_f * self.lower_mask
+        u = lower.T @ self.a_f  # L_f^T A_f
+        alpha = u @ u + cfg.eps * (self.a_f @ self.a_f)
+        beta = (f @ lower) @ u + cfg.eps * (f @ self.a_f)  # (B,)
+        hessian = 2.0 * (cfg.q_a * self.eye_n + alpha * self.travel_gram + cfg.q_v * self.speed_gram)
+        linear = 2.0 * (
+            beta[:, None] * self.travel_weighted
+            + v[:, None] * (alpha * self.travel_step_weighted + cfg.q_v * self.speed_weighted)
+        )
+        return hessian, linear
+
+    def plan(
+        self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Optimal trajectory: widths (B, N) mm, speeds (B, N) mm/s, accelerations (B, N) mm/s^2."""
+        f, p, v = self._check_inputs(f, p, v)
+        hessian, linear = self.qp_terms(f, v)
+        accels = -_equilibrated_cholesky_solve(hessian, linear.T).T  # (B, N)
+        widths = p[:, None] + v[:, None] * self.step_times_s + accels @ self.width_map.T
+        speeds = v[:, None] + accels @ self.speed_map.T
+        return widths, speeds, accels
+
+    def forward(self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        """Predicted widths p*_{n+1..n+N} (B, N) in mm from f (B, M), p (B,) mm, v (B,) mm/s."""
+        f, p, v = self._check_inputs(f, p, v)
+        hessian, linear = self.qp_terms(f, v)
+        accels_t = -_equilibrated_cholesky_solve(hessian, linear.T)  # (N, B)
+        return p[:, None] + v[:, None] * self.step_times_s + (self.width_map @ accels_t).T
+
+    def _check_inputs(
+        self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        m = self.config.embedding_dim
+        if f.ndim != 2 or f.shape[1] != m:
+            raise InputError(f"MPCLayer expects f of shape (B, {m}), got {tuple(f.shape)}")
+        batch = f.shape[0]
+        if p.shape != (batch,) or v.shape != (batch,):
+            raise InputError(
+                f"MPCLayer expects p and v of shape ({batch},), got {tuple(p.shape)} and {tuple(v.shape)}"
+            )
+        dtype = self.a_f.dtype
+        return f.to(dtype), p.to(dtype), v.to(dtype)
+
+
+def _equilibrated_cholesky_solve(hessian: torch.Tensor, rhs: torch.Tensor) -> torch.Tensor:
+    """H^-1 rhs for rhs (N, B) by one Cholesky of D H D, D = diag(H)^-1/2 (torch twin of
+    :func:`letac.control.mpc_problem.equilibrated_cholesky_solve`; keeps huge-alpha cases exact)."""
+    scale = torch.rsqrt(torch.diagonal(hessian))
+    factor = torch.linalg.cholesky(hessian * scale[:, None] * scale[None, :])
+    return scale[:, None] * torch.cholesky_solve(scale[:, None] * rhs, factor)
