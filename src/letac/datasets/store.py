@@ -1,0 +1,543 @@
+"""letac's own grasp data set format: a zarr (v3) store, one group per trial, written atomically.
+
+Layout::
+
+    DIR/zarr.json                  root group; attrs: format, format_version, metadata (the resolved
+                                   collection config, code version, source), created by the writer
+    DIR/trials/zarr.json           group holding the trials
+    DIR/trials/<trial_id>/         one group per trial; attrs: trial_id, material, object_name,
+                                   label_kind, p_slip_mm, load_n, load_r_mm, n_frames, digest, extra
+        frames        (T, H, W, 3) uint8, chunk = 1 frame, zstd
+        width_mm      (T,) float64  gripper width when the frame was taken
+        velocity_mm_s (T,) float64  training velocity input v (the paper's rule)
+        label_mm      (T,) float64  p_slip per frame (nan where a pseudo-label is fitted on read)
+        load_n        (T,) float64  external load on the block (nan if unknown)
+        in_contact    (T,) bool
+        time_s        (T,) float64  capture time from the start of the trial
+        truth/<name>  (T,) float64  simulator ground truth per frame (when present)
+    DIR/.staging/                  trials being written (a run killed mid-trial leaves debris here)
+
+A trial is written into ``.staging`` and then renamed into ``trials/`` (``os.rename`` is atomic on
+one file system), so a reader sees a trial completely or not at all and a killed run loses at most
+the trial in flight. Trials are never overwritten; a store is only replaced with ``force``. (No
+fsync: this guards against killed processes, not against power loss.)
+
+Labels: ``label_kind`` is "measured" (slip seen), "pseudo" (already fitted, e.g. imported),
+"empty" (no-contact frames) or "no_slip" (pseudo-label fitted per material on read, from the
+measured trials' p_slip against ``load_n``, or against ``load_r_mm`` where loads are unknown).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import uuid
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.config import require, to_mapping
+from letac.datasets.labels import fit_load_line
+from letac.datasets.records import FrameRecord, LabelKind
+from letac.errors import DataError, InputError
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "DatasetWriter",
+    "StoreLabelOptions",
+    "StoredLabelKind",
+    "TrialData",
+    "ZarrGraspDataset",
+    "code_version",
+    "is_letac_store",
+    "read_store_metadata",
+    "write_trial",
+]
+
+FORMAT_NAME = "letac.grasp-dataset"
+FORMAT_VERSION = 1
+StoredLabelKind = Literal["measured", "pseudo", "empty", "no_slip"]
+_SAFE_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
+_VECTOR_FIELDS = ("width_mm", "velocity_mm_s", "label_mm", "load_n", "time_s")
+
+
+def code_version() -> str:
+    """Installed letac version (``importlib.metadata``), for dataset metadata."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("letac")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _trial_key(trial_id: str) -> str:
+    key = trial_id.replace("/", "__")
+    if not _SAFE_ID.match(key) or key.startswith("."):
+        raise InputError(f"trial id {trial_id!r}: use letters, digits, '_', '-', '.', '/' only")
+    return key
+
+
+@dataclass(frozen=True, eq=False)
+class TrialData:
+    """One trial in memory, ready to write (T frames).
+
+    ``label_mm`` is nan for every frame of a ``no_slip`` trial. ``truth`` holds per-frame
+    simulator ground truth (each (T,) float); ``extra`` JSON-ready trial metadata (leader
+    offsets, seeds, slip onset ...).
+    """
+
+    trial_id: str
+    material: str
+    object_name: str
+    label_kind: StoredLabelKind
+    frames: NDArray[np.uint8]
+    width_mm: NDArray[np.float64]
+    velocity_mm_s: NDArray[np.float64]
+    label_mm: NDArray[np.float64]
+    load_n: NDArray[np.float64]
+    in_contact: NDArray[np.bool_]
+    time_s: NDArray[np.float64]
+    load_r_mm: float = float("nan")
+    p_slip_mm: float = float("nan")
+    truth: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _trial_key(self.trial_id)
+        f = self.frames
+        if f.dtype != np.uint8 or f.ndim != 4 or f.shape[-1] != 3 or f.shape[0] == 0:
+            raise InputError(
+                f"trial {self.trial_id}: frames must be (T>0, H, W, 3) uint8, got {f.dtype} {f.shape}"
+            )
+        n = f.shape[0]
+        for name in (*_VECTOR_FIELDS, "in_contact"):
+            if np.shape(getattr(self, name)) != (n,):
+                raise InputError(f"trial {self.trial_id}: {name} must have shape ({n},)")
+        for name, arr in self.truth.items():
+            if np.shape(arr) != (n,) or not _SAFE_ID.match(name):
+                raise InputError(
+                    f"trial {self.trial_id}: truth {name!r} must be named [A-Za-z0-9_.-] and shape ({n},)"
+                )
+
+    @property
+    def n_frames(self) -> int:
+        """T, the number of frames."""
+        return int(self.frames.shape[0])
+
+    def digest(self) -> str:
+        """sha256 of every array and label field: equal digests, equal trials."""
+        h = hashlib.sha256()
+        head = {
+            "trial_id": self.trial_id,
+            "material": self.material,
+            "object_name": self.object_name,
+            "label_kind": self.label_kind,
+            "load_r_mm": repr(float(self.load_r_mm)),
+            "p_slip_mm": repr(float(self.p_slip_mm)),
+            "extra": to_mapping(dict(self.extra)),
+        }
+        h.update(json.dumps(head, sort_keys=True).encode())
+        h.update(np.ascontiguousarray(self.frames).tobytes())
+        for name in (*_VECTOR_FIELDS, "in_contact"):
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(getattr(self, name)).tobytes())
+        for name in sorted(self.truth):
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(self.truth[name], dtype=np.float64).tobytes())
+        return h.hexdigest()
+
+
+def is_letac_store(root: str | os.PathLike[str]) -> bool:
+    """True when ``root`` is a letac zarr store (root ``zarr.json`` with our format tag)."""
+    meta = Path(root) / "zarr.json"
+    if not meta.is_file():
+        return False
+    try:
+        attrs = json.loads(meta.read_text()).get("attributes", {})
+    except (OSError, ValueError):
+        return False
+    return bool(attrs.get("format") == FORMAT_NAME)
+
+
+def read_store_metadata(root: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``metadata`` attribute (resolved config, code version, source) of a store."""
+    meta = Path(root) / "zarr.json"
+    attrs = json.loads(meta.read_text()).get("attributes", {})
+    version = attrs.get("format_version")
+    if version != FORMAT_VERSION:
+        raise DataError(
+            f"{root}: dataset format version {version}, this letac reads {FORMAT_VERSION}; convert it"
+        )
+    out: dict[str, Any] = attrs.get("metadata", {})
+    return out
+
+
+def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
+    """Write ``trial`` into the store at ``root`` atomically; returns its digest.
+
+    Safe to call from many processes at once (each trial id from one writer only). Refuses to
+    replace an existing trial.
+    """
+    import zarr
+    from zarr.codecs import ZstdCodec
+
+    base = Path(root)
+    key = _trial_key(trial.trial_id)
+    final = base / "trials" / key
+    if final.exists():
+        raise DataError(f"{final}: trial already written; a dataset is never overwritten in place")
+    staging = base / ".staging" / f"{key}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
+    staging.parent.mkdir(parents=True, exist_ok=True)
+    digest = trial.digest()
+    try:
+        g = zarr.open_group(str(staging), mode="w")
+        n, h, w, _ = trial.frames.shape
+        a = g.create_array(
+            "frames",
+            shape=trial.frames.shape,
+            dtype="uint8",
+            chunks=(1, h, w, 3),
+            compressors=[ZstdCodec(level=1)],
+        )
+        a[...] = trial.frames
+        for name in _VECTOR_FIELDS:
+            v = g.create_array(name, shape=(n,), dtype="float64", chunks=(n,))
+            v[...] = np.asarray(getattr(trial, name), dtype=np.float64)
+        c = g.create_array("in_contact", shape=(n,), dtype="bool", chunks=(n,))
+        c[...] = np.asarray(trial.in_contact, dtype=bool)
+        if trial.truth:
+            tg = g.create_group("truth")
+            for name, arr in trial.truth.items():
+                t = tg.create_array(name, shape=(n,), dtype="float64", chunks=(n,))
+                t[...] = np.asarray(arr, dtype=np.float64)
+        g.attrs.update(
+            {
+                "trial_id": trial.trial_id,
+                "material": trial.material,
+                "object_name": trial.object_name,
+                "label_kind": trial.label_kind,
+                "p_slip_mm": _json_float(trial.p_slip_mm),
+                "load_r_mm": _json_float(trial.load_r_mm),
+                "n_frames": n,
+                "image_shape": [h, w],
+                "digest": digest,
+                "extra": to_mapping(dict(trial.extra)),
+            }
+        )
+        os.rename(staging, final)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return digest
+
+
+def _array(group: Any, name: str) -> Any:
+    import zarr
+
+    arr = group[name]
+    if not isinstance(arr, zarr.Array):
+        raise DataError(f"{group.store_path}: {name!r} is not an array; the trial is damaged")
+    return arr
+
+
+def _stored_kind(value: Any, path: Path) -> StoredLabelKind:
+    if value == "measured" or value == "pseudo" or value == "empty" or value == "no_slip":
+        return value
+    raise DataError(f"{path}: unknown label_kind {value!r}; the trial is damaged")
+
+
+def _json_float(x: float) -> float | None:
+    return None if not np.isfinite(x) else float(x)
+
+
+def _float(x: Any) -> float:
+    return float("nan") if x is None else float(x)
+
+
+class DatasetWriter:
+    """Creates (or reopens, for ``--resume``) a store and appends trials to it.
+
+    ``metadata`` must be JSON-ready; it holds the resolved config and is compared on resume:
+    resuming a store made with another config is refused. ``force`` replaces an existing store
+    (only if it is a letac store or an empty folder: a foreign folder is never deleted).
+    """
+
+    def __init__(
+        self,
+        root: str | os.PathLike[str],
+        metadata: Mapping[str, Any],
+        *,
+        force: bool = False,
+        resume: bool = False,
+    ) -> None:
+        import zarr
+
+        self.root = Path(root)
+        if force and resume:
+            raise InputError("--force and --resume exclude each other; pick one")
+        meta = dict(metadata)
+        exists = self.root.exists() and (not self.root.is_dir() or any(self.root.iterdir()))
+        if exists and not is_letac_store(self.root):
+            raise DataError(f"{self.root}: exists and is not a letac dataset; choose a new output folder")
+        if exists and resume:
+            stored = read_store_metadata(self.root)
+            if stored.get("config") != meta.get("config"):
+                raise DataError(
+                    f"{self.root}: was written with another config; resume with the same options or --force"
+                )
+            shutil.rmtree(self.root / ".staging", ignore_errors=True)
+        elif exists and not force:
+            raise DataError(
+                f"{self.root}: dataset exists; pass --resume to continue it or --force to replace it"
+            )
+        else:
+            if exists:
+                shutil.rmtree(self.root)
+            self.root.mkdir(parents=True, exist_ok=True)
+            root_group = zarr.open_group(str(self.root), mode="w")
+            root_group.create_group("trials")
+            root_group.attrs.update(
+                {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "metadata": meta}
+            )
+        self.metadata = meta
+
+    def completed_trial_ids(self) -> set[str]:
+        """Ids of the trials already in the store (complete by construction)."""
+        return {t for t, _ in _list_trials(self.root)}
+
+    def write(self, trial: TrialData) -> str:
+        """Append one trial atomically (see :func:`write_trial`); returns its digest."""
+        return write_trial(self.root, trial)
+
+
+def _list_trials(root: Path) -> list[tuple[str, Path]]:
+    tdir = root / "trials"
+    if not tdir.is_dir():
+        return []
+    out = []
+    with os.scandir(tdir) as it:
+        for e in it:
+            if (
+                e.is_dir()
+                and not e.name.startswith(".")
+                and os.path.isfile(os.path.join(e.path, "zarr.json"))
+            ):
+                out.append((e.name.replace("__", "/"), Path(e.path)))
+    out.sort()
+    return out
+
+
+@dataclass(frozen=True)
+class StoreLabelOptions:
+    """How the reader labels a letac store.
+
+    ``pseudo_labels``: fit no-slip trials per material (False drops them); ``include_empty``:
+    keep the no-contact trials; ``pseudo_load``: the load the fit uses ("auto": ``load_n`` where
+    every measured trial of the material has one, else ``load_r_mm``).
+    """
+
+    pseudo_labels: bool = True
+    include_empty: bool = True
+    pseudo_load: Literal["auto", "load_n", "load_r_mm"] = "auto"
+
+    def __post_init__(self) -> None:
+        require(
+            self.pseudo_load in ("auto", "load_n", "load_r_mm"),
+            "pseudo_load must be auto, load_n or load_r_mm",
+        )
+
+
+@dataclass
+class _TrialIndex:
+    trial_id: str
+    path: Path
+    material: str
+    object_name: str
+    kind: StoredLabelKind
+    p_slip_mm: float
+    load_r_mm: float
+    digest: str
+    vectors: dict[str, NDArray[Any]]
+
+
+class ZarrGraspDataset:
+    """A letac zarr store as a :class:`~letac.datasets.records.GraspDataset`.
+
+    ``metadata`` is the store's metadata; ``label_lines`` the per-material pseudo-label fits;
+    ``trial_paths`` maps trial ids to their group folders.
+    """
+
+    def __init__(self, root: str | os.PathLike[str], options: StoreLabelOptions | None = None) -> None:
+        import zarr
+
+        self.root = Path(root)
+        if not is_letac_store(self.root):
+            raise DataError(f"{self.root}: not a letac dataset (no zarr.json with format {FORMAT_NAME!r})")
+        self.metadata = read_store_metadata(self.root)
+        self.options = options or StoreLabelOptions()
+        index: list[_TrialIndex] = []
+        for trial_id, path in _list_trials(self.root):
+            try:
+                g = zarr.open_group(str(path), mode="r")
+                attrs = dict(g.attrs)
+                vectors = {name: np.asarray(_array(g, name)[...]) for name in (*_VECTOR_FIELDS, "in_contact")}
+            except Exception as exc:  # zarr raises several types for damaged groups
+                raise DataError(
+                    f"{path}: damaged trial group ({exc}); delete this folder and collect with --resume"
+                ) from None
+            index.append(
+                _TrialIndex(
+                    trial_id=str(attrs["trial_id"]),
+                    path=path,
+                    material=str(attrs["material"]),
+                    object_name=str(attrs["object_name"]),
+                    kind=_stored_kind(attrs.get("label_kind"), path),
+                    p_slip_mm=_float(attrs.get("p_slip_mm")),
+                    load_r_mm=_float(attrs.get("load_r_mm")),
+                    digest=str(attrs["digest"]),
+                    vectors=vectors,
+                )
+            )
+            del trial_id
+        if not index:
+            raise DataError(f"{self.root}: the dataset holds no trials yet; collect some first")
+        self._index = index
+        self.label_lines = {}
+        records: list[FrameRecord] = []
+        locs: list[tuple[int, int]] = []
+        opts = self.options
+        pseudo: dict[str, tuple[str, Any]] = {}
+        for material in sorted({t.material for t in index if t.kind == "no_slip"}):
+            if not opts.pseudo_labels:
+                break
+            measured = [t for t in index if t.material == material and t.kind == "measured"]
+            loads_n = (
+                np.array([float(np.nanmean(t.vectors["load_n"])) for t in measured])
+                if measured
+                else np.array([])
+            )
+            use: str = opts.pseudo_load
+            if use == "auto":
+                use = "load_n" if measured and bool(np.all(np.isfinite(loads_n))) else "load_r_mm"
+            x = loads_n if use == "load_n" else np.array([t.load_r_mm for t in measured])
+            line = fit_load_line(
+                x, np.array([t.p_slip_mm for t in measured]), what=f"{self.root}: material {material}"
+            )
+            self.label_lines[material] = line
+            pseudo[material] = (use, line)
+        for ti, t in enumerate(index):
+            if t.kind == "empty" and not opts.include_empty:
+                continue
+            if t.kind == "no_slip" and not opts.pseudo_labels:
+                continue
+            v = t.vectors
+            n = len(v["width_mm"])
+            labels = np.asarray(v["label_mm"], dtype=np.float64)
+            kind: LabelKind
+            if t.kind == "no_slip":
+                use, line = pseudo[t.material]
+                load = float(np.nanmean(v["load_n"])) if use == "load_n" else t.load_r_mm
+                labels = np.full(n, line.predict_mm(load))
+                kind = "pseudo"
+            else:
+                kind = t.kind
+            for k in range(n):
+                records.append(
+                    FrameRecord(
+                        t.trial_id,
+                        t.material,
+                        k,
+                        float(v["width_mm"][k]),
+                        float(v["velocity_mm_s"][k]),
+                        float(labels[k]),
+                        float(v["load_n"][k]),
+                        t.load_r_mm,
+                        bool(v["in_contact"][k]),
+                        kind,
+                        t.object_name,
+                    )
+                )
+                locs.append((ti, k))
+        if not records:
+            raise DataError(f"{self.root}: every trial was excluded by the label options; relax them")
+        self.records: Sequence[FrameRecord] = records
+        self._locs = locs
+        self.trial_paths = {t.trial_id: t.path for t in index}
+        self._arrays: OrderedDict[int, Any] = OrderedDict()
+        first = self.image(0)
+        self.image_shape: tuple[int, int] = (int(first.shape[0]), int(first.shape[1]))
+
+    def _frames_array(self, ti: int) -> Any:
+        import zarr
+
+        arr = self._arrays.get(ti)
+        if arr is None:
+            arr = zarr.open_array(str(self._index[ti].path / "frames"), mode="r")
+            self._arrays[ti] = arr
+            if len(self._arrays) > 256:
+                self._arrays.popitem(last=False)
+        else:
+            self._arrays.move_to_end(ti)
+        return arr
+
+    def image(self, index: int) -> NDArray[np.uint8]:
+        """RGB frame (H, W, 3) uint8 of record ``index``."""
+        ti, k = self._locs[index]
+        out: NDArray[np.uint8] = np.asarray(self._frames_array(ti)[k])
+        return out
+
+    def trial_frames(self, trial_id: str) -> NDArray[np.uint8]:
+        """All frames (T, H, W, 3) of one trial, in recording order."""
+        for ti, t in enumerate(self._index):
+            if t.trial_id == trial_id:
+                out: NDArray[np.uint8] = np.asarray(self._frames_array(ti)[...])
+                return out
+        raise InputError(f"no trial {trial_id!r} in {self.root}; list them with `letac dataset info`")
+
+    def truth(self, trial_id: str) -> dict[str, NDArray[np.float64]]:
+        """Per-frame ground truth arrays of a trial (empty dict when the store has none)."""
+        import zarr
+
+        g = zarr.open_group(str(self.trial_paths[trial_id]), mode="r")
+        if "truth" not in g:
+            return {}
+        tg = g["truth"]
+        if not isinstance(tg, zarr.Group):
+            raise DataError(f"{self.trial_paths[trial_id]}: 'truth' is not a group; the trial is damaged")
+        return {name: np.asarray(arr[...], dtype=np.float64) for name, arr in tg.arrays()}
+
+    def trial_attrs(self, trial_id: str) -> dict[str, Any]:
+        """The stored attributes (label kind, digest, extra metadata) of a trial."""
+        import zarr
+
+        return dict(zarr.open_group(str(self.trial_paths[trial_id]), mode="r").attrs)
+
+    def trial_ids(self) -> list[str]:
+        """Trial ids present in the records, sorted."""
+        return sorted({r.trial_id for r in self.records})
+
+    def trial_digests(self) -> dict[str, str]:
+        """Stored content digest of every trial in the store."""
+        return {t.trial_id: t.digest for t in self._index}
+
+    def fingerprint(self) -> str:
+        """sha256 over the label options and every trial's content digest (sorted by id)."""
+        h = hashlib.sha256()
+        h.update(f"{FORMAT_NAME}.v{FORMAT_VERSION}\n".encode())
+        h.update(json.dumps(to_mapping(self.options), sort_keys=True).encode())
+        for t in sorted(self._index, key=lambda t: t.trial_id):
+            h.update(f"{t.trial_id}|{t.digest}\n".encode())
+        return h.hexdigest()
+
+    def __len__(self) -> int:
+        return len(self.records)
