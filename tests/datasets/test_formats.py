@@ -147,7 +147,7 @@ def test_store_refusals_and_resume(tmp_path: Path, rng: np.random.Generator) -> 
     meta = {"config": {"a": 1}}
     w = DatasetWriter(out, meta)
     w.write(make_trial(0, "gel", "measured", 2.0, 10.0, rng))
-    with pytest.raises(DataError, match="--resume"):
+    with pytest.raises(DataError, match="--force"):
         DatasetWriter(out, meta)
     with pytest.raises(DataError, match="never overwritten"):
         w.write(make_trial(0, "gel", "measured", 2.0, 10.0, rng))
@@ -176,3 +176,21 @@ def test_empty_store_is_an_error(tmp_path: Path) -> None:
     DatasetWriter(tmp_path / "ds", {"config": {}})
     with pytest.raises(DataError, match="no trials"):
         open_dataset(tmp_path / "ds")
+
+
+def test_import_roundtrip_equals_authors_reader(tmp_path: Path, rng: np.random.Generator) -> None:
+    from letac.datasets.convert import import_authors_dataset
+
+    make_authors_folder(tmp_path / "src", rng)
+    src = AuthorsDataset(tmp_path / "src", seed=5)
+    n = import_authors_dataset(tmp_path / "src", tmp_path / "dst", seed=5)
+    assert n == len(src.trial_ids())
+    dst = open_dataset(tmp_path / "dst")
+    key = {r.trial_id: i for i, r in enumerate(dst.records) if r.frame_index == 0}
+    assert sorted(key) == src.trial_ids()
+    order = [i for tid in src.trial_ids() for i, r in enumerate(src.records) if r.trial_id == tid]
+    assert [repr(src.records[i]) for i in order] == [repr(r) for r in dst.records]
+    for j, i in enumerate(order):
+        assert np.array_equal(src.image(i), dst.image(j))
+    with pytest.raises(DataError, match="--force"):
+        import_authors_dataset(tmp_path / "src", tmp_path / "dst", seed=5)

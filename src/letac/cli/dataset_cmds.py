@@ -1,10 +1,161 @@
-"""CLI commands (placeholder module until its owner fills it in)."""
+"""``letac dataset info/plot/import-letac``, ``letac collect`` and ``letac bench collect``.
+
+Each command parses its options, calls one library function, and prints; heavy imports (zarr,
+OpenCV, matplotlib, the simulator) happen inside the functions.
+"""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
 from letac.cli.main import CliGroups
+
+__all__ = ["register"]
+
+
+def _print_info(summary: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=132)
+    console.print(
+        f"format {summary['format']}  trials {summary['trials']}  frames {summary['frames']} "
+        f"(in contact {summary['frames_in_contact']})  image {tuple(summary['image_shape'])}"
+    )
+    console.print(f"frames by label kind: {summary['frames_by_label_kind']}")
+    table = Table("material", "trials", "frames", "label kinds (trials)", "p_slip mm", "width mm", "load")
+    for name, m in summary["materials"].items():
+        load = m["load_n"] and f"{m['load_n'][0]:.2f}..{m['load_n'][1]:.2f} N"
+        load = load or (m["load_r_mm"] and f"r {m['load_r_mm'][0]:.2f}..{m['load_r_mm'][1]:.2f} mm") or "-"
+        rng = m["p_slip_mm"]
+        wid = m["width_mm"]
+        table.add_row(
+            name,
+            str(m["trials"]),
+            str(m["frames"]),
+            ", ".join(f"{k} {v}" for k, v in m["trials_by_label_kind"].items()),
+            f"{rng[0]:.2f}..{rng[1]:.2f}" if rng else "-",
+            f"{wid[0]:.2f}..{wid[1]:.2f}" if wid else "-",
+            load,
+        )
+    console.print(table)
+    if "dropped_trials" in summary:
+        console.print(f"dropped trials (label cut-offs): {summary['dropped_trials']}")
+    console.print(f"fingerprint {summary['fingerprint']}")
 
 
 def register(groups: CliGroups) -> None:
-    """Add this module's commands to the CLI groups."""
-    del groups
+    """Add the dataset, collect and bench-collect commands."""
+
+    @groups.dataset.command("info")
+    def dataset_info(
+        path: Annotated[Path, typer.Argument(help="A letac zarr store or the authors' dataset folder.")],
+        json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        seed: Annotated[int, typer.Option(help="Seed of the authors' reader's random draws.")] = 0,
+    ) -> None:
+        """Counts per material, label ranges, frames, trials, image shape and fingerprint."""
+        from letac.datasets import open_dataset
+        from letac.datasets.summary import dataset_summary
+
+        summary = dataset_summary(open_dataset(path, seed=seed))
+        if json_out:
+            print(json.dumps(summary, sort_keys=False))
+        else:
+            _print_info(summary)
+
+    @groups.dataset.command("plot")
+    def dataset_plot(
+        path: Annotated[Path, typer.Argument(help="A letac zarr store or the authors' dataset folder.")],
+        out: Annotated[Path, typer.Option("--out", help="PNG to write.")],
+        force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PNG.")] = False,
+        seed: Annotated[int, typer.Option(help="Seed of the authors' reader's random draws.")] = 0,
+        title: Annotated[str, typer.Option(help="Figure title.")] = "",
+    ) -> None:
+        """p_slip against external load per material (the paper's Fig. 6) and sample frames."""
+        from letac.datasets import open_dataset
+        from letac.datasets.plotting import plot_dataset
+        from letac.errors import DataError
+
+        if out.exists() and not force:
+            raise DataError(f"{out}: exists; pass --force to overwrite it")
+        written = plot_dataset(open_dataset(path, seed=seed), out, title=title)
+        print(f"wrote {written}")
+
+    @groups.dataset.command("import-letac")
+    def dataset_import(
+        src: Annotated[Path, typer.Argument(help="The authors' dataset folder (LeTac-MPC/dataset layout).")],
+        dst: Annotated[Path, typer.Argument(help="New letac zarr store to write.")],
+        force: Annotated[
+            bool, typer.Option("--force", help="Replace an existing letac store at DST.")
+        ] = False,
+        seed: Annotated[int, typer.Option(help="Seed of the random training velocities / empty labels.")] = 0,
+    ) -> None:
+        """Convert the authors' released folders into a letac zarr store (labels resolved)."""
+        from rich.progress import Progress
+
+        from letac.datasets.convert import import_authors_dataset
+
+        with Progress(transient=True) as progress:
+            task = progress.add_task("importing trials", total=None)
+
+            def tick(done: int, total: int) -> None:
+                progress.update(task, completed=done, total=total)
+
+            n = import_authors_dataset(src, dst, seed=seed, force=force, on_trial=tick)
+        print(f"wrote {n} trials to {dst}")
+
+    @groups.root.command("collect")
+    def collect(
+        out: Annotated[Path, typer.Option("--out", help="Output letac zarr store.")],
+        objects: Annotated[
+            str,
+            typer.Option(
+                "--objects", help="Comma-separated catalogue names (default: the four training blocks)."
+            ),
+        ] = "",
+        trials: Annotated[int, typer.Option("--trials", help="Contact trials per object.")] = 20,
+        config: Annotated[Path | None, typer.Option("--config", help="Collection config TOML.")] = None,
+        seed: Annotated[
+            int, typer.Option("--seed", help="Master seed (per-trial seeds derive from it).")
+        ] = 0,
+        workers: Annotated[int, typer.Option("--workers", help="Processes (0: one per CPU; 1: serial).")] = 0,
+        resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted collection.")] = False,
+        force: Annotated[bool, typer.Option("--force", help="Replace an existing store.")] = False,
+        ray_address: Annotated[
+            str | None,
+            typer.Option("--ray-address", help="Run trials on a Ray cluster ('auto' or host:port)."),
+        ] = None,
+        quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    ) -> None:
+        """Simulated release-until-slip data collection (paper Sec. III-D) into a letac store."""
+        from letac.collect.cli_support import run_collect_command
+
+        run_collect_command(
+            out=out,
+            objects=objects,
+            trials=trials,
+            config_path=config,
+            seed=seed,
+            workers=workers,
+            resume=resume,
+            force=force,
+            ray_address=ray_address,
+            quiet=quiet,
+        )
+
+    @groups.bench.command("collect")
+    def bench_collect(
+        json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always JSON).")] = True,
+        trials: Annotated[int, typer.Option("--trials", help="Trials per object in the timed run.")] = 6,
+        workers: Annotated[int, typer.Option("--workers", help="Pool processes (0: one per CPU).")] = 0,
+        repeats: Annotated[int, typer.Option("--repeats", help="Timed repeats (median reported).")] = 3,
+    ) -> None:
+        """frames_per_s of simulated collection with the process pool vs serial, same process."""
+        from letac.collect.bench import bench_collect as run_bench
+
+        del json_out
+        print(json.dumps(run_bench(trials_per_object=trials, workers=workers, repeats=repeats)))
