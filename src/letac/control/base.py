@@ -1,0 +1,169 @@
+"""Pieces every controller shares: input sanitising, the hold fallback, the closing approach phase.
+
+Controllers never trust an :class:`~letac.types.Observation`: any field may be NaN, infinite,
+missing or stale. The helpers here turn an observation into plain finite numbers or ``None`` so a
+controller can fall back to holding (the last width it commanded) instead of raising.
+
+The model-based baselines (PD, model MPC) close at a constant speed until contact is detected
+(paper Sec. IV: 2.5 mm/s); :class:`ContactLatch` implements the detection once for both.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from letac.config import require
+from letac.errors import LetacError
+from letac.types import GripperState, Observation, TactileFeatures, WidthCommand
+
+__all__ = [
+    "ApproachConfig",
+    "ContactLatch",
+    "HoldingController",
+    "finite_or_none",
+    "usable_features",
+    "width_command",
+]
+
+
+def finite_or_none(value: object) -> float | None:
+    """``float(value)`` when it is a finite real number, else ``None`` (NaN, inf, junk)."""
+    if isinstance(value, bool):
+        return None
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def usable_features(features: TactileFeatures | None) -> tuple[float, float] | None:
+    """(contact area c in px, marker signal d in px) of a valid sample with finite, non-negative
+    values; ``None`` when the sample is missing, flagged invalid, or carries junk."""
+    if features is None or not features.valid:
+        return None
+    c = finite_or_none(features.contact_area_px)
+    d = finite_or_none(features.marker_signal_px)
+    if c is None or d is None or c < 0.0 or d < 0.0:
+        return None
+    return c, d
+
+
+def width_command(width_mm: float, speed_mm_s: float, min_speed_mm_s: float = 0.5) -> WidthCommand:
+    """A position goal with a travel speed of at least ``min_speed_mm_s`` (the WSG 50 refuses
+    zero-speed moves; a tiny floor also lets a hold goal correct small drifts)."""
+    return WidthCommand(width_mm=float(width_mm), speed_mm_s=float(max(abs(speed_mm_s), min_speed_mm_s)))
+
+
+@dataclass(frozen=True)
+class ApproachConfig:
+    """Closing phase of the PD and model MPC baselines (paper Sec. IV).
+
+    The gripper closes at ``closing_speed_mm_s`` until contact: the contact area reaches
+    ``contact_area_px`` or the marker signal reaches ``marker_signal_px`` (tactile evidence, as the
+    paper), or the gripper's force reading reaches ``contact_force_n`` (a backstop for objects too
+    soft to show a contact area). Once detected, contact is latched for the episode.
+    """
+
+    closing_speed_mm_s: float = 2.5
+    contact_area_px: float = 150.0
+    marker_signal_px: float = 30.0
+    contact_force_n: float = 1.5
+
+    def __post_init__(self) -> None:
+        require(self.closing_speed_mm_s > 0.0, "approach.closing_speed_mm_s must be > 0")
+        require(self.contact_area_px > 0.0, "approach.contact_area_px must be > 0")
+        require(self.marker_signal_px > 0.0, "approach.marker_signal_px must be > 0")
+        require(self.contact_force_n > 0.0, "approach.contact_force_n must be > 0")
+
+
+class ContactLatch:
+    """Detects first contact from an observation and stays latched until :meth:`reset`."""
+
+    def __init__(self, config: ApproachConfig) -> None:
+        self.config = config
+        self.in_contact = False
+        self.contact_time_s: float | None = None
+
+    def reset(self) -> None:
+        """Forget any contact (start of an episode)."""
+        self.in_contact = False
+        self.contact_time_s = None
+
+    def update(self, observation: Observation) -> bool:
+        """Latch contact if this observation shows it; returns the latched state."""
+        if self.in_contact:
+            return True
+        cd = usable_features(observation.features)
+        force = finite_or_none(observation.gripper.force_n)
+        touched = (
+            cd is not None and (cd[0] >= self.config.contact_area_px or cd[1] >= self.config.marker_signal_px)
+        ) or (force is not None and force >= self.config.contact_force_n)
+        if touched:
+            self.in_contact = True
+            self.contact_time_s = finite_or_none(observation.time_s)
+        return self.in_contact
+
+
+class HoldingController:
+    """Base of the controllers here: remembers the last width it commanded and holds it when the
+    observation is unusable. Subclasses set ``name``/``rate_hz`` and implement :meth:`_control`.
+
+    ``step`` never raises for bad observations: a non-finite gripper width, or an exception
+    inside ``_control`` of the kinds numerical code raises (ValueError, ArithmeticError, the
+    letac solver errors), become a hold of the last commanded width, counted in
+    ``fallback_count``.
+
+    ``width_limits_mm`` and ``speed_limit_mm_s`` state what the controller promises: every command
+    lies in [width_limits_mm[0], max(width_limits_mm[1], measured width)] (it never opens past its
+    box, but may approach it from outside) at a speed in (0, speed_limit_mm_s].
+    """
+
+    name: str = "base"
+    rate_hz: float = 60.0
+    uses_tactile: bool = True
+    min_speed_mm_s: float = 0.5
+    width_limits_mm: tuple[float, float] = (0.0, 110.0)
+    speed_limit_mm_s: float = 100.0
+
+    def __init__(self) -> None:
+        self._last_width_mm: float | None = None
+        self.fallback_count = 0
+
+    def reset(self, gripper: GripperState, seed: int | None = None) -> None:
+        """Start an episode holding the gripper's current width (subclasses extend this)."""
+        del seed
+        w = finite_or_none(gripper.width_mm)
+        self._last_width_mm = w
+        self.fallback_count = 0
+
+    def hold(self, observation: Observation | None = None) -> WidthCommand:
+        """Hold the last commanded width (or the measured one, before any command)."""
+        if self._last_width_mm is None and observation is not None:
+            self._last_width_mm = finite_or_none(observation.gripper.width_mm)
+        width = self.width_limits_mm[1] if self._last_width_mm is None else self._last_width_mm
+        return WidthCommand(width_mm=width, speed_mm_s=self.min_speed_mm_s)
+
+    def step(self, observation: Observation) -> WidthCommand:
+        """The next width command; holds on unusable input instead of raising."""
+        try:
+            command = self._control(observation)
+        except (ValueError, ArithmeticError, LetacError):
+            command = None
+        if command is None or finite_or_none(command.width_mm) is None:
+            self.fallback_count += 1
+            return self.hold(observation)
+        lo, hi = self.width_limits_mm
+        measured = finite_or_none(observation.gripper.width_mm)
+        if measured is not None:
+            hi = max(hi, min(measured, self._last_width_mm if self._last_width_mm is not None else measured))
+        width = min(max(float(command.width_mm), lo), hi)
+        speed = finite_or_none(command.speed_mm_s)
+        speed = self.min_speed_mm_s if speed is None or speed <= 0.0 else min(speed, self.speed_limit_mm_s)
+        self._last_width_mm = width
+        return WidthCommand(width, speed)
+
+    def _control(self, observation: Observation) -> WidthCommand | None:
+        """The controller's law; ``None`` means "hold"."""
+        raise NotImplementedError
