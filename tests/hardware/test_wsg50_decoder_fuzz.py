@@ -8,6 +8,8 @@ out in order; a frame with a corrupted CRC field never comes out.
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -29,7 +31,7 @@ frames_st = st.builds(
 def feed_in_chunks(decoder: wp.FrameDecoder, data: bytes, cuts: list[int]) -> list[wp.Frame]:
     points = sorted({min(c, len(data)) for c in cuts} | {0, len(data)})
     out: list[wp.Frame] = []
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         out += decoder.feed(data[a:b])
         assert decoder.buffered <= 6 + MAX_PAYLOAD + 2
     return out

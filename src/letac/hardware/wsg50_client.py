@@ -35,10 +35,12 @@ from typing import Literal
 
 from letac.hardware.wsg50_protocol import (
     AUTO_UPDATE_COMMANDS,
+    MOTION_COMMANDS,
     Command,
     Frame,
     FrameDecoder,
     GraspingState,
+    RejectedFrame,
     Reply,
     ScriptReply,
     StateBits,
@@ -102,13 +104,24 @@ class PositionStreamStats:
         return self.replies / self.elapsed_s if self.elapsed_s > 0 else 0.0
 
 
+class _CrcLost:
+    """Queue marker: a frame with this id arrived with a bad CRC."""
+
+
+_CRC_LOST = _CrcLost()
+
+
+class _CrcLostError(WSG50ProtocolError):
+    """The answer a request waited for arrived with a bad CRC."""
+
+
 class _ReplyBox:
     """Per-command-id storage filled by the reader thread (guarded by the client's condition)."""
 
     __slots__ = ("latest", "latest_time_s", "queue", "stale", "stale_until_s")
 
     def __init__(self) -> None:
-        self.queue: deque[Reply | WSG50ProtocolError] = deque(maxlen=_QUEUE_LEN)
+        self.queue: deque[Reply | WSG50ProtocolError | _CrcLost] = deque(maxlen=_QUEUE_LEN)
         self.latest: Reply | None = None
         self.latest_time_s = 0.0
         self.stale = 0  # replies still expected for requests that already timed out
@@ -250,7 +263,7 @@ class WSG50:
             except TimeoutError:
                 # A partial frame that stopped growing (corrupted length): rescan behind it.
                 if self._decoder.buffered and time.monotonic() - quiet_since > 0.2:
-                    self._dispatch(self._decoder.resync())
+                    self._dispatch(self._decoder.resync(), self._decoder.pop_rejected())
                     quiet_since = time.monotonic()
                 if self._closing:
                     return
@@ -262,7 +275,8 @@ class WSG50:
                 self._mark_lost("the gripper closed the connection")
                 return
             quiet_since = time.monotonic()
-            self._dispatch(self._decoder.feed(data))
+            frames = self._decoder.feed(data)
+            self._dispatch(frames, self._decoder.pop_rejected())
 
     def _mark_lost(self, why: str) -> None:
         with self._cond:
@@ -270,12 +284,16 @@ class WSG50:
                 self._lost = why
             self._cond.notify_all()
 
-    def _dispatch(self, frames: list[Frame]) -> None:
-        if not frames:
+    def _dispatch(self, frames: list[Frame], rejected: list[RejectedFrame]) -> None:
+        if not frames and not rejected:
             return
         now = time.monotonic()
         callbacks: list[tuple[Callable[[Reply], None], Reply]] = []
         with self._cond:
+            for bad in rejected:  # tell a waiter at once that its answer was lost to a bad CRC
+                bad_box = self._boxes.get(bad.command_id)
+                if bad_box is not None and bad_box.stale == 0:
+                    bad_box.queue.append(_CRC_LOST)
             for frame in frames:
                 box = self._boxes.setdefault(frame.command_id, _ReplyBox())
                 try:
@@ -330,13 +348,30 @@ class WSG50:
             box = self._boxes.setdefault(command_id, _ReplyBox())
             box.queue.clear()
 
-    def _wait(self, command_id: int, timeout_s: float, what: str) -> Reply:
-        """Next reply with ``command_id`` within ``timeout_s``; raises on timeout or a lost link."""
+    def _wait(
+        self,
+        command_id: int,
+        timeout_s: float,
+        what: str,
+        *,
+        crc_before: int | None = None,
+        ignore_crc_loss: bool = False,
+    ) -> Reply:
+        """Next reply with ``command_id`` within ``timeout_s``; raises on timeout or a lost link.
+
+        A frame of this id lost to a bad CRC raises at once (``_CrcLostError``) unless
+        ``ignore_crc_loss`` (motion commands: the final answer still follows a lost pending one).
+        """
         deadline_s = time.monotonic() + timeout_s
-        crc_before = self._decoder.crc_errors
+        if crc_before is None:
+            crc_before = self._decoder.crc_errors
         with self._cond:
             box = self._boxes.setdefault(command_id, _ReplyBox())
-            while not box.queue:
+            while True:
+                while box.queue and box.queue[0] is _CRC_LOST and ignore_crc_loss:
+                    box.queue.popleft()
+                if box.queue:
+                    break
                 if self._lost is not None:
                     raise WSG50ConnectionError(
                         f"lost the WSG 50 at {self.host}:{self.port} waiting for {what} "
@@ -358,6 +393,12 @@ class WSG50:
                     )
                 self._cond.wait(remaining)
             item = box.queue.popleft()
+        if isinstance(item, _CrcLost):
+            raise _CrcLostError(
+                f"the answer of the WSG 50 at {self.host}:{self.port} to {what} arrived with a bad CRC; "
+                "check the cable/network (EMI, a second client) and retry",
+                command=command_id,
+            )
         if isinstance(item, WSG50ProtocolError):
             raise item
         return item
@@ -372,7 +413,17 @@ class WSG50:
                 crc_before = self._decoder.crc_errors
                 self._send(frame)
                 try:
-                    return self._wait(command_id, timeout, command_name(command_id))
+                    return self._wait(
+                        command_id,
+                        timeout,
+                        command_name(command_id),
+                        crc_before=crc_before,
+                        ignore_crc_loss=command_id in MOTION_COMMANDS,
+                    )
+                except _CrcLostError:
+                    if attempt < retries:
+                        continue
+                    raise
                 except WSG50TimeoutError:
                     if attempt < retries and self._decoder.crc_errors > crc_before:
                         continue
@@ -405,9 +456,10 @@ class WSG50:
         deadline_s = time.monotonic() + timeout
         what = f"the end of {command_name(command_id)}"
         with self._id_lock(command_id):
-            reply = self._wait(command_id, timeout, what)
+            reply = self._wait(command_id, timeout, what, ignore_crc_loss=True)
             while reply.pending:  # a late first answer: the final one follows
-                reply = self._wait(command_id, max(deadline_s - time.monotonic(), 1e-3), what)
+                remaining_s = max(deadline_s - time.monotonic(), 1e-3)
+                reply = self._wait(command_id, remaining_s, what, ignore_crc_loss=True)
         return self._check(reply).status
 
     def home(self, direction: int = 0, *, wait: bool = True, timeout_s: float | None = None) -> Status:
