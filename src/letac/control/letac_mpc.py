@@ -158,7 +158,11 @@ class LeTacMPCController(HoldingController):
         solution = self.mpc.solve(f, width, v0, d)
         widths = np.asarray(solution.widths_mm, dtype=np.float64)
         speeds = np.asarray(solution.speeds_mm_s, dtype=np.float64)
-        if widths.size == 0 or not (np.all(np.isfinite(widths)) and np.all(np.isfinite(speeds))):
+        if (
+            getattr(solution, "status", "optimal") != "optimal"
+            or widths.size == 0
+            or not (np.all(np.isfinite(widths)) and np.all(np.isfinite(speeds)))
+        ):
             self._planned_speed_mm_s = 0.0
             return None
         self.last_solution = solution

@@ -17,8 +17,8 @@ B = [0, dt^2/2, dt]. Output y = [c, -d, v], e = y - [c_ref, 0, 0], stage cost e^
 Q = [[Q_c, Q_d Q_c, 0], [Q_d Q_c, Q_d^2 Q_c, 0], [0, 0, Q_v]]; expanding, e^T Q e equals
 Q_c (c - c_ref - Q_d d)^2 + Q_v v^2, which is what is condensed here (d is measured now and held
 constant over the horizon; the k = n term is constant and dropped). Box limits on p_k, v_k (k = 1..N)
-and a_k. The QP in a = [a_n .. a_{n+N-1}] is solved by DAQP (warm-started from the last active set;
-rows scaled to unit norm), with quadprog as the fallback.
+and a_k. The QP in a = [a_n .. a_{n+N-1}] is condensed and solved with letac.control.qp (DAQP,
+warm-started, rows scaled to unit norm, quadprog as the fallback).
 
 Table II values: c_ref = 900, Q_d = 2, P = 5, Q_c = 36, N = 10, K_c = 36000, Q_v = Q_a = 1, dt = 1/60,
 Table III limits: p in [0, 70] mm, v in [-15, 15] mm/s, a in [-100, 100] mm/s^2. The authors' code:
@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +47,9 @@ from letac.control.base import (
 )
 from letac.errors import ConfigError, SolverError
 from letac.types import GripperState, Observation, WidthCommand
+
+if TYPE_CHECKING:
+    from letac.control.qp import QPSolver
 
 __all__ = [
     "MODEL_MPC_PRESETS",
@@ -117,128 +121,75 @@ class ModelMPCSolution:
     contact_areas_px: NDArray[np.float64]
     solver: str
     solve_us: float
+    qp_us: float = float("nan")
 
 
 class ModelMPCProblem:
-    """The condensed QP of the model MPC: 0.5 a^T H a + g^T a, lo <= G a <= hi, a_min <= a <= a_max.
+    """The condensed QP of the model MPC over a = [a_n .. a_{n+N-1}], built once with
+    :func:`letac.control.qp.condense_linear_mpc` (output y = [c, v], Q_y = diag(Q_c, Q_v), reference
+    [c_ref + Q_d d, 0]; state rows on p and v for k = 1..N) and solved by a warm-started
+    :class:`letac.control.qp.QPSolver` (DAQP, rows scaled, quadprog fallback).
 
-    Everything that does not depend on the measurements (H, G and the free-response maps) is built
-    once in ``__init__``; :meth:`qp` fills in g and the bounds for one state in O(N^2).
+    The cost is divided by its largest Hessian diagonal (~1e6 with Table II's values) before it
+    reaches the solver: the minimiser is unchanged and DAQP's absolute tolerances stay meaningful.
     """
 
     def __init__(self, config: ModelMPCConfig) -> None:
+        from letac.control.qp import condense_linear_mpc
+
         self.config = config
-        n, dt = config.horizon, config.dt_s
-        k = np.arange(1, n + 1, dtype=np.float64)
-        j = np.arange(n, dtype=np.float64)
-        lower = (j[None, :] < k[:, None]).astype(np.float64)  # a_j influences x_k for j < k
-        steps_after = np.maximum(k[:, None] - 1.0 - j[None, :], 0.0)
-        self.gamma_v = dt * lower  # v_k = v0 + gamma_v a
-        self.gamma_p = (0.5 * dt * dt + steps_after * dt * dt) * lower  # p_k = p0 + k dt v0 + gamma_p a
-        # c_k = c0 - K_c dt sum_{i<k} v_i, v_i = v0 + dt sum_{j<i} a_j
-        #     = c0 - K_c k dt v0 - K_c dt^2 sum_{j<k} (k - 1 - j) a_j
-        self.gamma_c = -config.k_c_px_per_mm * steps_after * dt * dt * lower
-        self.free_v = np.ones(n)  # times v0
-        self.free_p_v = k * dt  # times v0
-        self.free_c_v = -config.k_c_px_per_mm * k * dt  # times v0
-        w = np.ones(n)
-        w[-1] = config.p_terminal
-        self.weight = w
-        h = 2.0 * (
-            config.q_c * (self.gamma_c.T * w) @ self.gamma_c
-            + config.q_v * (self.gamma_v.T * w) @ self.gamma_v
-            + config.q_a * np.eye(n)
+        dt = config.dt_s
+        a = np.array([[1.0, 0.0, -config.k_c_px_per_mm * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        b = np.array([[0.0], [0.5 * dt * dt], [dt]])
+        c = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        inf = np.inf
+        self.condensed = condense_linear_mpc(
+            a,
+            b,
+            c,
+            np.diag([config.q_c, config.q_v]),
+            np.array([[config.q_a]]),
+            config.horizon,
+            terminal_factor=config.p_terminal,
+            input_lower=-config.accel_max_mm_s2,
+            input_upper=config.accel_max_mm_s2,
+            state_lower=np.array([-inf, config.width_min_mm, -config.speed_max_mm_s]),
+            state_upper=np.array([inf, config.width_max_mm, config.speed_max_mm_s]),
         )
-        self.cost_scale = float(np.max(np.diag(h)))
-        self.hessian = 0.5 * (h + h.T) / self.cost_scale
-        g_rows = np.vstack([self.gamma_v, self.gamma_p])
-        self.row_scale = 1.0 / np.linalg.norm(g_rows, axis=1)
-        self.rows = g_rows * self.row_scale[:, None]
+        self.cost_scale = float(np.max(np.diag(self.condensed.hessian)))
+        self.hessian = self.condensed.hessian / self.cost_scale
+        self.rows = self.condensed.rows
+        # rows are step-major over the bounded components (p, v): even rows p_k, odd rows v_k
+        self.width_rows = np.arange(0, self.rows.shape[0], 2)
+
+    def state(self, c0_px: float, width_mm: float, speed_mm_s: float) -> NDArray[np.float64]:
+        """x_0 = [c, p, v]."""
+        return np.array([c0_px, width_mm, speed_mm_s])
 
     def qp(
         self, c0_px: float, d_px: float, width_mm: float, speed_mm_s: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """(g, upper, lower) for the state; bounds stacked as [a (N), v rows (N), p rows (N)].
+        """(g, row_lower, row_upper) for one state (cost-scaled g; unscaled row bounds).
 
         Position rows are dropped (made infinite) when the gripper starts outside the position box,
         which would otherwise make the QP infeasible (e.g. opened wider than 70 mm before contact).
         """
         cfg = self.config
-        c_target = cfg.c_ref_px + cfg.q_d * d_px
-        c_free = c0_px + self.free_c_v * speed_mm_s - c_target
-        v_free = self.free_v * speed_mm_s
-        p_free = width_mm + self.free_p_v * speed_mm_s
-        w = self.weight
-        g = 2.0 * (cfg.q_c * self.gamma_c.T @ (w * c_free) + cfg.q_v * self.gamma_v.T @ (w * v_free))
-        g = g / self.cost_scale
-        n = cfg.horizon
-        a_hi = np.full(n, cfg.accel_max_mm_s2)
-        v_hi = (cfg.speed_max_mm_s - v_free) * self.row_scale[:n]
-        v_lo = (-cfg.speed_max_mm_s - v_free) * self.row_scale[:n]
-        inside = cfg.width_min_mm <= width_mm <= cfg.width_max_mm
-        if inside:
-            p_hi = (cfg.width_max_mm - p_free) * self.row_scale[n:]
-            p_lo = (cfg.width_min_mm - p_free) * self.row_scale[n:]
-        else:
-            p_hi = np.full(n, np.inf)
-            p_lo = np.full(n, -np.inf)
-        upper = np.concatenate([a_hi, v_hi, p_hi])
-        lower = np.concatenate([-a_hi, v_lo, p_lo])
-        return g, upper, lower
+        x0 = self.state(c0_px, width_mm, speed_mm_s)
+        reference = np.array([cfg.c_ref_px + cfg.q_d * d_px, 0.0])
+        g = self.condensed.linear_term(x0, reference) / self.cost_scale
+        lower, upper = self.condensed.row_bounds(x0)
+        if not (cfg.width_min_mm <= width_mm <= cfg.width_max_mm):
+            lower[self.width_rows] = -np.inf
+            upper[self.width_rows] = np.inf
+        return g, lower, upper
 
     def trajectory(
         self, accels: NDArray[np.float64], c0_px: float, width_mm: float, speed_mm_s: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Predicted (widths, speeds, contact areas) for k = 1..N."""
-        widths = width_mm + self.free_p_v * speed_mm_s + self.gamma_p @ accels
-        speeds = self.free_v * speed_mm_s + self.gamma_v @ accels
-        areas = c0_px + self.free_c_v * speed_mm_s + self.gamma_c @ accels
-        return widths, speeds, areas
-
-
-class _DAQPWithFallback:
-    """DAQP on the scaled QP, warm-started from the previous active set; quadprog if DAQP fails."""
-
-    def __init__(self, hessian: NDArray[np.float64], rows: NDArray[np.float64]) -> None:
-        self.hessian = np.ascontiguousarray(hessian)
-        self.rows = np.ascontiguousarray(rows)
-        self.n = hessian.shape[0]
-        self.sense = np.zeros(self.n + rows.shape[0], dtype=np.int32)
-
-    def reset(self) -> None:
-        self.sense[:] = 0
-
-    def solve(
-        self, g: NDArray[np.float64], upper: NDArray[np.float64], lower: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], str]:
-        import daqp
-
-        finite_upper = np.where(np.isfinite(upper), upper, 1e30)
-        finite_lower = np.where(np.isfinite(lower), lower, -1e30)
-        x, _, flag, info = daqp.solve(self.hessian, g, self.rows, finite_upper, finite_lower, self.sense)
-        if flag == 1 and np.all(np.isfinite(x)):
-            lam = np.asarray(info["lam"])
-            self.sense[:] = np.where(lam != 0.0, 1, 0).astype(np.int32)
-            return np.asarray(x, dtype=np.float64), "daqp"
-        self.sense[:] = 0
-        return self._quadprog(g, finite_upper, finite_lower), "quadprog"
-
-    def _quadprog(
-        self, g: NDArray[np.float64], upper: NDArray[np.float64], lower: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        import quadprog
-
-        n = self.n
-        full = np.vstack([np.eye(n), self.rows])
-        keep_hi = upper < 1e29
-        keep_lo = lower > -1e29
-        c_mat = np.vstack([-full[keep_hi], full[keep_lo]]).T
-        b_vec = np.concatenate([-upper[keep_hi], lower[keep_lo]])
-        try:
-            x = quadprog.solve_qp(self.hessian, -g, c_mat, b_vec, 0)[0]
-        except ValueError as exc:
-            raise SolverError(f"model MPC QP infeasible ({exc}); check the box limits") from None
-        return np.asarray(x, dtype=np.float64)
+        states = self.condensed.predict(self.state(c0_px, width_mm, speed_mm_s), accels)
+        return states[:, 1].copy(), states[:, 2].copy(), states[:, 0].copy()
 
 
 class ModelMPCController(HoldingController):
@@ -253,10 +204,11 @@ class ModelMPCController(HoldingController):
         self.width_limits_mm = (self.config.width_min_mm, self.config.width_max_mm)
         self.speed_limit_mm_s = self.config.speed_max_mm_s + self.config.accel_max_mm_s2 * self.config.dt_s
         self.problem = ModelMPCProblem(self.config)
-        self._solver = _DAQPWithFallback(self.problem.hessian, self.problem.rows)
+        self.qp_solver = self._new_solver()
         self._latch = ContactLatch(self.config.approach)
         self._planned_speed_mm_s = 0.0
         self.last_solution: ModelMPCSolution | None = None
+        self._diag: dict[str, float] = {}
 
     @property
     def in_contact(self) -> bool:
@@ -267,21 +219,38 @@ class ModelMPCController(HoldingController):
         """Start an episode: closing approach, cold solver."""
         super().reset(gripper, seed)
         self._latch.reset()
-        self._solver.reset()
+        self.qp_solver = self._new_solver()
         self._planned_speed_mm_s = 0.0
         self.last_solution = None
+        self._diag = {}
+
+    def _new_solver(self) -> QPSolver:
+        from letac.control.qp import QPSolver
+
+        return QPSolver(self.problem.hessian, self.problem.rows, simple_bounds=True)
 
     def solve(self, c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> ModelMPCSolution:
-        """Solve the QP for one state (exposed for tests and the benchmark)."""
+        """Solve the QP for one state (exposed for tests and the benchmark); raises SolverError
+        when neither DAQP nor quadprog finds a solution."""
         t0 = time.perf_counter()
-        g, upper, lower = self.problem.qp(c0_px, d_px, width_mm, speed_mm_s)
-        accels, solver = self._solver.solve(g, upper, lower)
+        g, lower, upper = self.problem.qp(c0_px, d_px, width_mm, speed_mm_s)
+        cond = self.problem.condensed
+        result = self.qp_solver.solve(g, lower, upper, cond.input_lower, cond.input_upper)
         solve_us = (time.perf_counter() - t0) * 1e6
+        if result.status != "optimal":
+            raise SolverError(f"model MPC QP {result.status}; the controller holds")
+        accels = np.asarray(result.x, dtype=np.float64)
         widths, speeds, areas = self.problem.trajectory(accels, c0_px, width_mm, speed_mm_s)
-        return ModelMPCSolution(accels, widths, speeds, areas, solver, solve_us)
+        self._diag = {"qp_us": result.solve_us, "solve_us": solve_us, "c_px": c0_px, "d_px": d_px}
+        return ModelMPCSolution(accels, widths, speeds, areas, result.solver, solve_us, result.solve_us)
+
+    def diagnostics(self) -> dict[str, float]:
+        """Last tick's ``qp_us`` (solver call), ``solve_us`` (whole solve), c and d used."""
+        return dict(self._diag)
 
     def _control(self, observation: Observation) -> WidthCommand | None:
         cfg = self.config
+        self._diag = {}
         width = finite_or_none(observation.gripper.width_mm)
         if width is None:
             return None

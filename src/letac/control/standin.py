@@ -10,7 +10,9 @@ Symbols (paper -> code -> unit):
     tau      target_contrast        1     contrast at which the stand-in "wants" to hold
     kappa    contrast_per_mm        1/mm  assumed growth of x per mm of squeeze (sets A_f)
     A_f      a_f (M,)               1/(mm/s)  f_{n+1} = f_n + A_f v_n, so A_f = -u kappa/tau dt
-    L_f      l_f (M, M)             1     Q_f = L_f L_f^T + eps I, here l_f = I
+    L_f      l_f (M, M)             1     Q_f = L_f L_f^T + eps I, here l_f = lambda I
+    lambda   embedding_gain         1     weight of f against the deployed K_v Q_v = 2e4 on v^2;
+                                          300 gives ~1.7 mm/s closing on a no-contact frame
     W        projection (M, D)      1     fixed random projection (seeded), scaled by
                                           ``projection_weight``, of the downsampled image z
 
@@ -43,6 +45,7 @@ class StandInConfig:
     target_contrast: float = 0.02
     contrast_per_mm: float = 0.02
     projection_weight: float = 0.05
+    embedding_gain: float = 300.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -51,6 +54,7 @@ class StandInConfig:
         require(self.target_contrast > 0.0, "standin.target_contrast must be > 0")
         require(self.contrast_per_mm > 0.0, "standin.contrast_per_mm must be > 0")
         require(self.projection_weight >= 0.0, "standin.projection_weight must be >= 0")
+        require(self.embedding_gain > 0.0, "standin.embedding_gain must be > 0")
 
 
 class StandInEncoder:
@@ -112,4 +116,6 @@ def standin_model(
     # Closing (v < 0) raises the contrast by kappa per mm, i.e. f[0] by kappa/tau per mm; one step
     # at speed v travels v dt mm, so f_{n+1} - f_n = -(kappa/tau) dt (-v) ... = A_f v with:
     a_f = -encoder.direction * (cfg.contrast_per_mm / cfg.target_contrast) * layer.dt_s
-    return StandInModel(encoder=encoder, a_f=a_f, l_f=np.eye(cfg.embedding_dim), layer_config=layer)
+    return StandInModel(
+        encoder=encoder, a_f=a_f, l_f=cfg.embedding_gain * np.eye(cfg.embedding_dim), layer_config=layer
+    )
