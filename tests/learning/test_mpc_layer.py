@@ -265,3 +265,29 @@ def test_cuda_matches_cpu() -> None:
         cpu = layer(f, p, v).numpy()
         gpu = layer.cuda()(f.cuda(), p.cuda(), v.cuda()).cpu().numpy()
     np.testing.assert_allclose(gpu, cpu, rtol=0.0, atol=1e-10)
+
+
+def test_torch_layer_equals_deployed_controller_with_unit_gains_and_far_limits() -> None:
+    """DESIGN.md rule 2, torch side: the trained layer and the real-time QP plan the same widths."""
+    from letac.control.mpc_problem import DeployedLeTacMPC, DeployedMPCConfig
+
+    rng = np.random.default_rng(12)
+    config = LayerMPCConfig()
+    layer = random_layer(rng, config)
+    far = DeployedMPCConfig(
+        k_v=1.0,
+        k_a=1.0,
+        k_d=0.0,
+        width_min_mm=-1e6,
+        width_max_mm=1e6,
+        speed_max_mm_s=1e6,
+        accel_max_mm_s2=1e6,
+    )
+    mpc = DeployedLeTacMPC(config, far, layer.a_f.detach().numpy(), layer.l_f.detach().numpy())
+    f, p, v = random_inputs(rng, 6, config.embedding_dim)
+    with torch.no_grad():
+        out = layer(f, p, v).numpy()
+    for i in range(6):
+        sol = mpc.solve(f[i].numpy(), float(p[i]), float(v[i]), 0.0)
+        assert sol.status == "optimal"
+        np.testing.assert_allclose(sol.widths_mm, out[i], rtol=0.0, atol=1e-9)

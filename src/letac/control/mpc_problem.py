@@ -53,6 +53,8 @@ horizon: the model has no prediction of d). H >= 2 Q_a I > 0 for any A_f, L_f (p
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,8 +65,11 @@ from letac.config import require
 from letac.errors import InputError
 
 __all__ = [
+    "DeployedLeTacMPC",
+    "DeployedMPCConfig",
     "HorizonMaps",
     "LayerMPCConfig",
+    "MPCSolution",
     "embedding_scalars",
     "embedding_weight_matrix",
     "equilibrated_cholesky_solve",
@@ -263,3 +268,239 @@ def solve_layer(
     accels = -equilibrated_cholesky_solve(hessian, linear.reshape(-1, maps.horizon).T).T.reshape(linear.shape)
     widths, _ = trajectory_from_accels(maps, width_mm, speed_mm_s, accels)
     return widths
+
+
+@dataclass(frozen=True)
+class DeployedMPCConfig:
+    """Gains and box limits of the deployed controller (paper eq. 8-9, Sec. III-E).
+
+    ``k_v``, ``k_a`` multiply Q_v and Q_a (paper: 100 and 2). ``k_d`` (mm/s per px) sets the speed
+    the velocity term tracks, v_ref = K_d d: the paper gives no value. Closing is v < 0 and the
+    gripper must tighten as the marker signal d (px, typically 0-200) grows, so K_d <= 0; the default
+    -0.01 asks for -2 mm/s (a slow squeeze) at d = 200 px, well inside the 15 mm/s limit, so the
+    learned embedding term still decides where the grasp settles. Limits: widths in
+    [width_min_mm, width_max_mm], speeds within +-speed_max_mm_s, accelerations within
+    +-accel_max_mm_s2, on every step of the horizon (45 two-sided rows for N = 15).
+    ``scale_rows`` and ``warm_start`` are the QP options (see :mod:`letac.control.qp`).
+    """
+
+    k_v: float = 100.0
+    k_a: float = 2.0
+    k_d: float = -0.01
+    width_min_mm: float = 0.0
+    width_max_mm: float = 70.0
+    speed_max_mm_s: float = 15.0
+    accel_max_mm_s2: float = 100.0
+    scale_rows: bool = True
+    warm_start: bool = True
+
+    def __post_init__(self) -> None:
+        require(math.isfinite(self.k_v) and self.k_v > 0, f"k_v must be > 0, got {self.k_v}")
+        require(math.isfinite(self.k_a) and self.k_a > 0, f"k_a must be > 0, got {self.k_a}")
+        require(
+            math.isfinite(self.k_d) and self.k_d <= 0,
+            f"k_d must be <= 0 (closing is v < 0; a larger marker signal must tighten), got {self.k_d}",
+        )
+        require(
+            math.isfinite(self.width_min_mm)
+            and math.isfinite(self.width_max_mm)
+            and self.width_min_mm < self.width_max_mm,
+            f"need width_min_mm < width_max_mm, got {self.width_min_mm}, {self.width_max_mm}",
+        )
+        require(
+            math.isfinite(self.speed_max_mm_s) and self.speed_max_mm_s > 0,
+            f"speed_max_mm_s must be > 0, got {self.speed_max_mm_s}",
+        )
+        require(
+            math.isfinite(self.accel_max_mm_s2) and self.accel_max_mm_s2 > 0,
+            f"accel_max_mm_s2 must be > 0, got {self.accel_max_mm_s2}",
+        )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class MPCSolution:
+    """One solve of the deployed MPC: the planned trajectory for steps n+1..n+N.
+
+    ``widths_mm``, ``speeds_mm_s``, ``accels_mm_s2`` have shape (N,) (accels are a_n..a_{n+N-1}).
+    ``status`` is the QP status (``"optimal"`` or a failure, then the arrays hold a braking
+    fallback that keeps the current width as far as the limits allow); ``solve_us`` is the whole
+    :meth:`DeployedLeTacMPC.solve` call, ``qp_us`` the solver call alone (microseconds);
+    ``iterations`` DAQP's active-set iterations (-1 for quadprog); ``solver`` which solver answered;
+    ``relaxed`` True when the state started outside what the limits can reach, and the width/speed
+    bounds were loosened to the nearest reachable values so the QP stays feasible.
+    """
+
+    widths_mm: FloatArray
+    speeds_mm_s: FloatArray
+    accels_mm_s2: FloatArray
+    status: str
+    solve_us: float
+    iterations: int
+    qp_us: float = 0.0
+    solver: str = "daqp"
+    relaxed: bool = False
+
+
+class DeployedLeTacMPC:
+    """The constrained real-time LeTac MPC (paper eq. 8-9): same model, K_v Q_v, K_a Q_a, speed term
+    tracking K_d d, box limits on p, v, a over the horizon; DAQP with warm start and row scaling.
+
+    H is fixed by the learned A_f, L_f (through alpha) and is factorised once; each tick only builds
+    the linear term (from beta = A_f^T Q_f f_n, v_n, d_n) and the bounds (from p_n, v_n) in
+    preallocated arrays. The marker signal d is held constant over the horizon.
+    """
+
+    def __init__(
+        self,
+        layer: LayerMPCConfig,
+        deployed: DeployedMPCConfig,
+        a_f: FloatArray,
+        l_f: FloatArray,
+        *,
+        timer: Callable[[], int] = time.perf_counter_ns,
+    ) -> None:
+        from letac.control.qp import QPSolver
+
+        m, n = layer.embedding_dim, layer.horizon
+        a_vec = np.asarray(a_f, dtype=np.float64).reshape(-1)
+        l_mat = np.asarray(l_f, dtype=np.float64)
+        if a_vec.shape != (m,) or l_mat.shape != (m, m):
+            raise InputError(f"a_f must be ({m},) and l_f ({m}, {m}); got {a_vec.shape} and {l_mat.shape}")
+        if not (np.all(np.isfinite(a_vec)) and np.all(np.isfinite(l_mat))):
+            raise InputError("a_f and l_f must be finite; the checkpoint is corrupt, retrain or re-export it")
+        self.layer_config = layer
+        self.config = deployed
+        self.maps = horizon_maps(n, layer.dt_s, layer.p_terminal)
+        self.q_v = deployed.k_v * layer.q_v
+        self.q_a = deployed.k_a * layer.q_a
+        q_f = embedding_weight_matrix(l_mat, layer.eps)
+        self._qf_af = q_f @ a_vec  # beta = f . (Q_f A_f)
+        self.alpha = float(a_vec @ self._qf_af)
+        self.hessian = layer_hessian(self.alpha, self.q_v, self.q_a, self.maps)
+        maps = self.maps
+        # g = [beta, v_n, v_n - K_d d] @ coef, the three columns of layer_linear_term.
+        self._linear_coef = 2.0 * np.stack(
+            [maps.travel_weighted, self.alpha * maps.travel_step_weighted, self.q_v * maps.speed_weighted]
+        )
+        self.rows = np.vstack([maps.speed_map, maps.width_map])  # v_{1..N}, p_{1..N}
+        self.qp = QPSolver(
+            self.hessian,
+            self.rows,
+            simple_bounds=True,
+            scale_rows=deployed.scale_rows,
+            warm_start=deployed.warm_start,
+        )
+        v_max, p_lo, p_hi = deployed.speed_max_mm_s, deployed.width_min_mm, deployed.width_max_mm
+        self._row_lower_base = np.concatenate([np.full(n, -v_max), np.full(n, p_lo)])
+        self._row_upper_base = np.concatenate([np.full(n, v_max), np.full(n, p_hi)])
+        # bound shift = v_n * shift_v + p_n * shift_p  (rows minus what the free response adds)
+        self._shift_v = np.concatenate([np.ones(n), maps.dt_s * maps.steps])
+        self._shift_p = np.concatenate([np.zeros(n), np.ones(n)])
+        self._accel_lower = np.full(n, -deployed.accel_max_mm_s2)
+        self._accel_upper = np.full(n, deployed.accel_max_mm_s2)
+        self._reach = deployed.accel_max_mm_s2 * maps.dt_s * maps.steps  # |v_k - v_n| reachable
+        self._row_lower = np.empty(2 * n)
+        self._row_upper = np.empty(2 * n)
+        self._shift = np.empty(2 * n)
+        self._features = np.empty(3)
+        self._timer = timer
+
+    def linear_term(self, f: FloatArray, speed_mm_s: float, marker_signal: float) -> FloatArray:
+        """g (N,) of the deployed QP (same formula as :func:`layer_linear_term` with v_ref = K_d d)."""
+        beta = float(np.dot(f, self._qf_af))
+        return np.asarray(
+            np.array([beta, speed_mm_s, speed_mm_s - self.config.k_d * marker_signal]) @ self._linear_coef
+        )
+
+    def bounds(self, width_mm: float, speed_mm_s: float) -> tuple[FloatArray, FloatArray, bool]:
+        """Row bounds (2N,) on [S_v a; T a] for the state (p_n, v_n), and whether they were relaxed.
+
+        The limits hold from step n+1 on. A state they cannot contain (wider than the width limit,
+        faster than the speed limit, or too fast to stop before a width limit) gets each bound moved
+        out to the nearest value the extreme braking trajectory reaches, so the QP stays feasible and
+        the plan returns inside the limits as fast as the acceleration limit allows.
+        """
+        cfg = self.config
+        np.multiply(self._shift_v, speed_mm_s, out=self._shift)
+        self._shift += width_mm * self._shift_p
+        relaxed = not self._state_is_safe(width_mm, speed_mm_s)
+        if not relaxed:
+            np.subtract(self._row_lower_base, self._shift, out=self._row_lower)
+            np.subtract(self._row_upper_base, self._shift, out=self._row_upper)
+            return self._row_lower, self._row_upper, False
+        n, dt = self.maps.horizon, self.maps.dt_s
+        v_max = cfg.speed_max_mm_s
+        margin = 1e-7  # loosen relaxed bounds a hair beyond the witness trajectory (never the limits)
+        v_lo = np.minimum(-v_max, speed_mm_s + self._reach - margin)  # reachable lower speed bound
+        v_hi = np.maximum(v_max, speed_mm_s - self._reach + margin)
+        v_close = np.maximum(speed_mm_s - self._reach, v_lo)  # fastest closing within the bounds
+        v_open = np.minimum(speed_mm_s + self._reach, v_hi)
+        p_close = width_mm + dt * np.cumsum(0.5 * (np.concatenate([[speed_mm_s], v_close[:-1]]) + v_close))
+        p_open = width_mm + dt * np.cumsum(0.5 * (np.concatenate([[speed_mm_s], v_open[:-1]]) + v_open))
+        self._row_lower[:n] = v_lo
+        self._row_upper[:n] = v_hi
+        self._row_lower[n:] = np.minimum(cfg.width_min_mm, p_open - margin)
+        self._row_upper[n:] = np.maximum(cfg.width_max_mm, p_close + margin)
+        self._row_lower -= self._shift
+        self._row_upper -= self._shift
+        return self._row_lower, self._row_upper, True
+
+    def _state_is_safe(self, width_mm: float, speed_mm_s: float) -> bool:
+        """Sufficient test that the unrelaxed limits are feasible: speed inside its limit and
+        braking at full deceleration stops inside the width limits (v^2 / 2a plus one step)."""
+        cfg = self.config
+        if not (-cfg.speed_max_mm_s <= speed_mm_s <= cfg.speed_max_mm_s):
+            return False
+        stop_mm = speed_mm_s * speed_mm_s / (2.0 * cfg.accel_max_mm_s2) + self.maps.dt_s * abs(speed_mm_s)
+        if speed_mm_s >= 0.0:
+            return cfg.width_min_mm <= width_mm and width_mm + stop_mm <= cfg.width_max_mm
+        return width_mm <= cfg.width_max_mm and width_mm - stop_mm >= cfg.width_min_mm
+
+    def solve(self, f: FloatArray, width_mm: float, speed_mm_s: float, marker_signal: float) -> MPCSolution:
+        """Plan from embedding f (M,), width p_n (mm), speed v_n (mm/s) and marker signal d_n (px).
+
+        Raises InputError on non-finite inputs (the control loop's watchdog holds the last safe
+        width then). A QP failure is reported in ``status`` with a braking fallback plan.
+        """
+        start = self._timer()
+        beta = float(np.dot(f, self._qf_af))
+        p_n, v_n, d_n = float(width_mm), float(speed_mm_s), float(marker_signal)
+        if not (math.isfinite(beta) and math.isfinite(p_n) and math.isfinite(v_n) and math.isfinite(d_n)):
+            raise InputError(
+                "DeployedLeTacMPC.solve got a non-finite embedding, width, speed or marker signal"
+            )
+        feats = self._features
+        feats[0] = beta
+        feats[1] = v_n
+        feats[2] = v_n - self.config.k_d * d_n
+        linear = feats @ self._linear_coef
+        row_lower, row_upper, relaxed = self.bounds(p_n, v_n)
+        result = self.qp.solve(linear, row_lower, row_upper, self._accel_lower, self._accel_upper)
+        accels = result.x
+        status = result.status
+        if status != "optimal":
+            accels = self._braking_accels(v_n)
+        widths = p_n + v_n * self._shift_v[self.maps.horizon :] + self.maps.width_map @ accels
+        speeds = v_n + self.maps.speed_map @ accels
+        elapsed_us = (self._timer() - start) * 1e-3
+        return MPCSolution(
+            widths,
+            speeds,
+            accels,
+            status,
+            elapsed_us,
+            result.iterations,
+            result.solve_us,
+            result.solver,
+            relaxed,
+        )
+
+    def _braking_accels(self, speed_mm_s: float) -> FloatArray:
+        """Accelerations that bring the speed to zero as fast as the limit allows (fallback plan)."""
+        a_max, dt = self.config.accel_max_mm_s2, self.maps.dt_s
+        accels = np.zeros(self.maps.horizon)
+        v = speed_mm_s
+        for k in range(self.maps.horizon):
+            accels[k] = float(np.clip(-v / dt, -a_max, a_max))
+            v += dt * accels[k]
+        return accels
