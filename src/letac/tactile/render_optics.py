@@ -1,0 +1,136 @@
+"""Static optics of the simulated GelSight: three-light shading table, background, marker stamps.
+
+Everything here is computed once per renderer (per domain-randomised configuration) and reused
+for every frame, so the per-frame work is table look-ups.
+
+Photometric model (why a pixel's colour encodes slope, not depth; DESIGN.md section 6): the gel's
+reflective skin is lit by three coloured lights from the sides at a low elevation; a surface
+element with unit normal n reflects I = sum_k c_k max(0, n . l_k) (Lambertian). A flat surface,
+pressed or not, has the same normal and so the same colour; only slopes change it.
+
+Symbol table:
+
+=============  ==========================  =========================================
+symbol         code name                   unit
+=============  ==========================  =========================================
+z(x, y)        (gel surface height)        mm (negative into the gel)
+g = grad z     ``slope_x``, ``slope_y``    mm/mm
+n              (normal, from g)            -
+l_k            ``_LIGHTS`` azimuth/elev.   deg
+c_k            ``_LIGHTS`` colours         DN (8-bit digital numbers) per unit n.l
+r_m            ``radius_mm``               mm (marker radius)
+=============  ==========================  =========================================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "LUT_SIZE",
+    "LUT_SLOPE_RANGE",
+    "background_image",
+    "marker_stamp_table",
+    "shading_lut",
+]
+
+#: Side of the slope -> colour-change table (odd, so slope 0 sits on a node).
+LUT_SIZE = 129
+#: Largest slope (mm/mm) the table covers on each axis; steeper slopes saturate.
+LUT_SLOPE_RANGE = 2.0
+
+# (azimuth of the direction towards the light in image axes (x right, y down), elevation, RGB
+# colour in DN). Bottom: yellow-green; top-left: magenta-red; top-right: cyan-blue, which gives
+# the green/purple/cyan bands seen on the real frames' contact rims.
+_LIGHTS: tuple[tuple[float, float, tuple[float, float, float]], ...] = (
+    (90.0, 30.0, (70.0, 95.0, 10.0)),
+    (210.0, 30.0, (95.0, 25.0, 60.0)),
+    (330.0, 30.0, (15.0, 70.0, 95.0)),
+)
+
+
+def shading_lut(light_gain: float, light_rotation_deg: float = 0.0) -> NDArray[np.float32]:
+    """Colour change (DN, float32, LUT_SIZE x LUT_SIZE x 3) against a flat gel, by surface slope.
+
+    Index [j, i] holds slope_x = (i - c) / s, slope_y = (j - c) / s with c = (LUT_SIZE-1)/2 and
+    s = c / LUT_SLOPE_RANGE, i.e. the layout cv2.remap expects with map_x from slope_x.
+    ``light_gain`` scales all lights; ``light_rotation_deg`` turns the light ring (a domain
+    randomisation knob for mounting differences).
+    """
+    c = (LUT_SIZE - 1) / 2.0
+    s = c / LUT_SLOPE_RANGE
+    slope = (np.arange(LUT_SIZE, dtype=np.float64) - c) / s
+    gx = slope[None, :]
+    gy = slope[:, None]
+    norm = np.sqrt(1.0 + gx * gx + gy * gy)
+    nx, ny, nz = -gx / norm, -gy / norm, 1.0 / norm
+    out = np.zeros((LUT_SIZE, LUT_SIZE, 3), dtype=np.float64)
+    for azimuth_deg, elevation_deg, colour in _LIGHTS:
+        az = math.radians(azimuth_deg + light_rotation_deg)
+        el = math.radians(elevation_deg)
+        lx, ly, lz = math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)
+        lit = np.maximum(nx * lx + ny * ly + nz * lz, 0.0)
+        flat = max(lz, 0.0)
+        out += (lit - flat)[..., None] * np.asarray(colour)[None, None, :]
+    return (out * light_gain).astype(np.float32)
+
+
+def background_image(
+    height_px: int,
+    width_px: int,
+    base_rgb: tuple[float, float, float],
+    gain: float,
+    vignette_strength: float,
+    edge_tints_rgb: tuple[tuple[float, float, float], ...],
+    edge_tint_width_frac: float,
+) -> NDArray[np.float32]:
+    """No-contact gel image without markers or noise (float32 DN, H x W x 3).
+
+    ``base_rgb`` times ``gain`` at the centre, darkened towards the corners by
+    ``1 - vignette_strength * (r / r_corner)^2``, plus a colour tint along each side (left, top,
+    right, bottom, in that order) decaying with ``exp(-distance / (edge_tint_width_frac * min(H, W)))``:
+    the LEDs at the gel's edges light it unevenly, as the real frames show.
+    """
+    ys = (np.arange(height_px, dtype=np.float64) + 0.5) / height_px - 0.5
+    xs = (np.arange(width_px, dtype=np.float64) + 0.5) / width_px - 0.5
+    r2 = (xs[None, :] ** 2 + ys[:, None] ** 2) / 0.5
+    vignette = 1.0 - vignette_strength * r2
+    img = np.asarray(base_rgb, dtype=np.float64)[None, None, :] * (gain * vignette)[..., None]
+    width = max(edge_tint_width_frac * min(height_px, width_px), 1e-6)
+    col = np.arange(width_px, dtype=np.float64) + 0.5
+    row = np.arange(height_px, dtype=np.float64) + 0.5
+    distances = (
+        np.broadcast_to(col[None, :], (height_px, width_px)),
+        np.broadcast_to(row[:, None], (height_px, width_px)),
+        np.broadcast_to((width_px - col)[None, :], (height_px, width_px)),
+        np.broadcast_to((height_px - row)[:, None], (height_px, width_px)),
+    )
+    for tint, dist in zip(edge_tints_rgb, distances, strict=True):
+        img += np.exp(-dist / width)[..., None] * (gain * np.asarray(tint))[None, None, :]
+    return np.clip(img, 0.0, 255.0).astype(np.float32)
+
+
+def marker_stamp_table(
+    radius_mm: float, mm_per_px: float, phases: int
+) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    """Pre-drawn marker dots at ``phases`` x ``phases`` sub-pixel positions.
+
+    Returns (table, offsets): table[py, px] is an S x S float32 weight patch (1 at the dark core,
+    falling smoothly to 0 as exp(-(rho / r_m)^4), the look of a slightly defocused printed dot) for
+    a marker whose centre lies ``(px / phases, py / phases)`` pixels right of / below an integer
+    pixel; offsets (S,) are the pixel offsets of the patch columns/rows from that integer pixel.
+    """
+    radius_px = radius_mm / mm_per_px
+    half = math.ceil(1.7 * radius_px) + 1
+    offsets = np.arange(-half, half + 1, dtype=np.int64)
+    frac = np.arange(phases, dtype=np.float64) / phases
+    dx = offsets[None, :] - frac[:, None]  # (phases, S)
+    d2x = dx[None, :, None, :] ** 2  # (1, px, 1, S)
+    d2y = dx[:, None, :, None] ** 2  # (py, 1, S, 1)
+    rho2 = (d2x + d2y) / (radius_px * radius_px)
+    table = np.exp(-(rho2 * rho2)).astype(np.float32)
+    table[table < 1e-3] = 0.0
+    return table, offsets

@@ -1,0 +1,183 @@
+"""Object surface geometry for the GelSight renderer: height maps of the surfaces that press the gel.
+
+Every shape is described in its own frame (u along the shape's axis / box edge, v across it, both
+in mm from the contact centre) by a height h(u, v) >= 0 in mm above its lowest point, the point
+that touches the gel first. The renderer turns the height into gel indentation with the
+springs-in-series rule of :mod:`letac.tactile.render`.
+
+Symbol table (DESIGN.md section 6; the paper does not name these):
+
+=================  ====================  ====
+symbol             code name             unit
+=================  ====================  ====
+R                  ``radius_mm``         mm
+R2                 ``radius2_mm``        mm
+(L_x, L_y)         ``size_mm``           mm
+f                  ``fillet_mm``         mm
+theta              ``axis_deg``          deg
+A_t                ``texture_amplitude_mm``  mm (RMS of the texture height)
+lambda_t           ``texture_wavelength_mm`` mm
+delta              ``approach_mm``       mm (total approach = ContactPatch.squeeze_mm)
+h(u, v)            ``height_mm``         mm
+=================  ====================  ====
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.types import SurfaceKind, SurfaceSpec
+
+__all__ = [
+    "TEXTURE_PX_PER_WAVELENGTH",
+    "TEXTURE_TILE_PX",
+    "footprint_half_extent_mm",
+    "sample_texture_mm",
+    "surface_height_mm",
+    "texture_tile",
+]
+
+#: Side of the square, tileable texture height map, in tile pixels.
+TEXTURE_TILE_PX = 128
+#: Tile pixels per texture wavelength.
+TEXTURE_PX_PER_WAVELENGTH = 8.0
+#: Slope (mm/mm) of the wall beyond a box edge or the end of a cylinder: effectively vertical.
+_WALL_SLOPE = 8.0
+
+_TEXTURE_CACHE: dict[int, NDArray[np.float32]] = {}
+
+
+def texture_tile(seed: int) -> NDArray[np.float32]:
+    """A tileable random height field (TEXTURE_TILE_PX square, zero mean, unit RMS) for ``seed``.
+
+    Band-limited around one wavelength per :data:`TEXTURE_PX_PER_WAVELENGTH` tile pixels, so a
+    surface texture looks like grains of a chosen size; cached per seed (read-only array).
+    """
+    cached = _TEXTURE_CACHE.get(seed)
+    if cached is not None:
+        return cached
+    n = TEXTURE_TILE_PX
+    rng = np.random.default_rng(seed)
+    white = rng.standard_normal((n, n))
+    freq = np.fft.fftfreq(n)
+    radial = np.hypot(freq[:, None], freq[None, :]) * TEXTURE_PX_PER_WAVELENGTH
+    band = np.exp(-0.5 * ((radial - 1.0) / 0.35) ** 2)
+    field = np.real(np.fft.ifft2(np.fft.fft2(white) * band))
+    field -= field.mean()
+    field /= max(float(field.std()), 1e-12)
+    tile = field.astype(np.float32)
+    tile.setflags(write=False)
+    if len(_TEXTURE_CACHE) > 64:
+        _TEXTURE_CACHE.clear()
+    _TEXTURE_CACHE[seed] = tile
+    return tile
+
+
+def _fillet_profile_mm(excess_mm: NDArray[Any], fillet_mm: float) -> NDArray[np.float32]:
+    """Height of a rounded edge at distance ``excess_mm`` past the start of the rounding.
+
+    Inside the flat face (excess <= 0) the height is 0; over the fillet a circular arc of radius
+    ``fillet_mm``; beyond it a near-vertical wall.
+    """
+    e = np.maximum(excess_mm, 0.0)
+    if fillet_mm <= 0.0:
+        return (e * _WALL_SLOPE).astype(np.float32)
+    inside = np.minimum(e, fillet_mm)
+    arc = fillet_mm - np.sqrt(np.maximum(fillet_mm * fillet_mm - inside * inside, 0.0))
+    wall = np.maximum(e - fillet_mm, 0.0) * _WALL_SLOPE
+    return (arc + wall).astype(np.float32)
+
+
+def _round_profile_mm(offset_mm: NDArray[np.float32], radius_mm: float) -> NDArray[np.float32]:
+    """Height of a circular section of radius ``radius_mm`` at lateral offset ``offset_mm``."""
+    r2 = radius_mm * radius_mm
+    o2 = offset_mm * offset_mm
+    cap = radius_mm - np.sqrt(np.maximum(r2 - o2, 0.0))
+    beyond = np.maximum(np.abs(offset_mm) - radius_mm, 0.0) * _WALL_SLOPE
+    return (cap + beyond).astype(np.float32)
+
+
+def surface_height_mm(
+    spec: SurfaceSpec, u_mm: NDArray[np.float32], v_mm: NDArray[np.float32]
+) -> NDArray[np.float32]:
+    """Height h(u, v) in mm of the (untextured) surface above its lowest point.
+
+    ``u_mm``/``v_mm`` are broadcastable arrays of coordinates in the shape's frame (u along
+    ``axis_deg``). Spheres and cylinders use the exact circular section, ellipsoids the
+    paraboloid with curvature radii ``radius_mm`` (along u) and ``radius2_mm`` (along v), boxes
+    and flats a face of ``size_mm`` with edges rounded by ``fillet_mm``.
+    """
+    kind = spec.kind
+    if kind is SurfaceKind.SPHERE:
+        r = np.sqrt(u_mm * u_mm + v_mm * v_mm)
+        return _round_profile_mm(r, spec.radius_mm)
+    if kind is SurfaceKind.CYLINDER:
+        across = _round_profile_mm(v_mm, spec.radius_mm)
+        half_len = 0.5 * spec.size_mm[0]
+        fillet = min(spec.fillet_mm, half_len)
+        ends = _fillet_profile_mm(np.abs(u_mm) - (half_len - fillet), fillet)
+        return (across + ends).astype(np.float32)
+    if kind is SurfaceKind.ELLIPSOID:
+        h = u_mm * u_mm / (2.0 * spec.radius_mm) + v_mm * v_mm / (2.0 * spec.radius2_mm)
+        return np.asarray(h, dtype=np.float32)
+    # BOX and FLAT: a flat face with rounded edges and corners.
+    hx = 0.5 * spec.size_mm[0]
+    hy = 0.5 * spec.size_mm[1]
+    fillet = min(spec.fillet_mm, hx, hy)
+    ex = np.maximum(np.abs(u_mm) - (hx - fillet), 0.0)
+    ey = np.maximum(np.abs(v_mm) - (hy - fillet), 0.0)
+    return _fillet_profile_mm(np.sqrt(ex * ex + ey * ey).astype(np.float32), fillet)
+
+
+def footprint_half_extent_mm(spec: SurfaceSpec, approach_mm: float) -> tuple[float, float]:
+    """Half extents (along x, along y of the sensor) of the region where h < ``approach_mm``.
+
+    Includes texture peaks (3 RMS) and the in-plane rotation; used to crop the rendering to a
+    bounding box of the contact.
+    """
+    depth = max(approach_mm, 0.0) + 3.0 * max(spec.texture_amplitude_mm, 0.0)
+    kind = spec.kind
+    if kind is SurfaceKind.SPHERE:
+        d = min(depth, spec.radius_mm)
+        a = math.sqrt(max(2.0 * spec.radius_mm * d - d * d, 0.0))
+        return a, a
+    if kind is SurfaceKind.CYLINDER:
+        d = min(depth, spec.radius_mm)
+        a_u = 0.5 * spec.size_mm[0]
+        a_v = math.sqrt(max(2.0 * spec.radius_mm * d - d * d, 0.0))
+    elif kind is SurfaceKind.ELLIPSOID:
+        a_u = math.sqrt(2.0 * spec.radius_mm * depth)
+        a_v = math.sqrt(2.0 * spec.radius2_mm * depth)
+    else:
+        a_u = 0.5 * spec.size_mm[0]
+        a_v = 0.5 * spec.size_mm[1]
+    c = abs(math.cos(math.radians(spec.axis_deg)))
+    s = abs(math.sin(math.radians(spec.axis_deg)))
+    return c * a_u + s * a_v, s * a_u + c * a_v
+
+
+def sample_texture_mm(
+    spec: SurfaceSpec,
+    u_mm: NDArray[np.float32],
+    v_mm: NDArray[np.float32],
+    shift_mm: tuple[float, float] = (0.0, 0.0),
+) -> NDArray[np.float32]:
+    """Texture height (mm) at 2-D coordinate arrays ``u_mm``, ``v_mm`` (same shape, float32).
+
+    ``shift_mm`` moves the texture along (u, v) (the object's gross slip); it is reduced modulo
+    the tile period so the look-up coordinates stay small.
+    """
+    tile = texture_tile(spec.texture_seed)
+    scale = TEXTURE_PX_PER_WAVELENGTH / max(spec.texture_wavelength_mm, 1e-6)
+    n = float(TEXTURE_TILE_PX)
+    off_u = np.float32(math.fmod(-shift_mm[0] * scale, n) + n)
+    off_v = np.float32(math.fmod(-shift_mm[1] * scale, n) + n)
+    map_u = np.ascontiguousarray(u_mm * np.float32(scale) + off_u, dtype=np.float32)
+    map_v = np.ascontiguousarray(v_mm * np.float32(scale) + off_v, dtype=np.float32)
+    sampled = cv2.remap(tile, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+    return np.asarray(sampled, dtype=np.float32) * np.float32(spec.texture_amplitude_mm)

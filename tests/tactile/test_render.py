@@ -1,0 +1,275 @@
+"""Tests of the GelSight renderer: the ground truth it reports must agree with the image it draws."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from letac.config import from_mapping
+from letac.errors import ConfigError
+from letac.tactile.render import GelSightRenderer, RenderConfig, benchmark_patches, benchmark_render_fps
+from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
+
+
+@pytest.fixture(scope="module")
+def renderer() -> GelSightRenderer:
+    return GelSightRenderer()
+
+
+def _sphere(radius_mm: float = 8.0, depth_mm: float = 0.5, **kw: object) -> ContactPatch:
+    spec = SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=radius_mm)
+    return ContactPatch(surface=spec, gel_depth_mm=depth_mm, squeeze_mm=depth_mm, conformity=0.0, **kw)  # type: ignore[arg-type]
+
+
+def _near_markers(
+    shape: tuple[int, int], centres: list[NDArray[np.float32]], radius_px: float
+) -> NDArray[np.bool_]:
+    """Pixels within ``radius_px`` of any of the given marker centres."""
+    h, w = shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    near = np.zeros(shape, dtype=bool)
+    for pts in centres:
+        for x, y in pts:
+            x0, x1 = int(max(x - radius_px - 1, 0)), int(min(x + radius_px + 2, w))
+            y0, y1 = int(max(y - radius_px - 1, 0)), int(min(y + radius_px + 2, h))
+            sub = (xx[y0:y1, x0:x1] - x) ** 2 + (yy[y0:y1, x0:x1] - y) ** 2 <= radius_px**2
+            near[y0:y1, x0:x1] |= sub
+    return near
+
+
+def _dark_centroid(image: NDArray[np.uint8], x: float, y: float, half: int = 6) -> tuple[float, float]:
+    """Darkness-weighted centroid of the dot near (x, y), an independent marker tracker."""
+    gray = image.astype(np.float64).sum(axis=2)
+    h, w = gray.shape
+    x0, x1 = round(x) - half, round(x) + half + 1
+    y0, y1 = round(y) - half, round(y) + half + 1
+    win = gray[max(y0, 0) : min(y1, h), max(x0, 0) : min(x1, w)]
+    darkness = np.clip(np.percentile(win, 90) - win, 0.0, None)
+    darkness[darkness < 0.3 * darkness.max()] = 0.0
+    yy, xx = np.mgrid[max(y0, 0) : min(y1, h), max(x0, 0) : min(x1, w)]
+    total = darkness.sum()
+    return float((darkness * xx).sum() / total), float((darkness * yy).sum() / total)
+
+
+def test_default_geometry_and_marker_count(renderer: GelSightRenderer) -> None:
+    frame = renderer.reference_frame()
+    assert frame.image.shape == (240, 320, 3) and frame.image.dtype == np.uint8
+    assert frame.truth is not None
+    assert 120 <= renderer.marker_ref_px.shape[0] <= 160
+    assert frame.truth.marker_visible.all()
+    assert not frame.truth.contact_mask.any()
+    assert float(np.abs(frame.truth.marker_disp_px).max()) == 0.0
+
+
+def test_no_contact_equals_reference_up_to_noise(renderer: GelSightRenderer) -> None:
+    ref = renderer.render(None, seq=5)
+    again = renderer.render(None, seq=5)
+    np.testing.assert_array_equal(ref.image, again.image)
+    other = renderer.render(None, seq=6)
+    diff = other.image.astype(np.float64) - ref.image.astype(np.float64)
+    # two independent noise draws: difference std = sqrt(2) * noise_std (markers damp it a bit)
+    std = float(diff.std())
+    assert 0.8 * renderer.config.noise_std < std < 1.6 * renderer.config.noise_std
+    assert abs(float(diff.mean())) < 0.2
+    # a patch that does not touch the gel is no contact
+    untouched = renderer.render(dataclasses.replace(_sphere(), gel_depth_mm=0.0, squeeze_mm=0.0), seq=5)
+    np.testing.assert_array_equal(untouched.image, ref.image)
+
+
+def test_image_changes_only_where_the_gel_is_dented(renderer: GelSightRenderer) -> None:
+    patch = _sphere(radius_mm=6.0, depth_mm=0.6)
+    frame = renderer.render(patch, seq=3)
+    ref = renderer.render(None, seq=3)
+    truth = frame.truth
+    assert truth is not None
+    diff = np.abs(frame.image.astype(np.int16) - ref.image.astype(np.int16)).max(axis=2)
+    near = _near_markers(diff.shape, [truth.marker_ref_px, truth.marker_px], radius_px=6.0)
+    flat_far = (truth.depth_mm < 1e-4) & ~near
+    assert flat_far.sum() > 20000
+    assert int(diff[flat_far].max()) <= 1  # same noise frame: identical outside the dent
+    gy, gx = np.gradient(truth.depth_mm, renderer.config.mm_per_px)
+    sloped = (np.hypot(gx, gy) > 0.15) & ~near
+    assert sloped.sum() > 300
+    assert float(diff[sloped].mean()) > 12.0
+    # the contact mask is the region of the sphere cap: radius sqrt(2 R d - d^2)
+    area_mm2 = truth.contact_mask.sum() * renderer.config.mm_per_px**2
+    radius = np.sqrt(2 * 6.0 * 0.6 - 0.6**2)
+    assert area_mm2 == pytest.approx(np.pi * radius**2, rel=0.05)
+    assert float(truth.depth_mm.max()) == pytest.approx(0.6, abs=0.02)
+
+
+def test_flat_press_over_the_whole_view_is_nearly_invisible(renderer: GelSightRenderer) -> None:
+    # colour encodes slope, not depth: a uniform press shows (almost) nothing but marker motion
+    spec = SurfaceSpec(kind=SurfaceKind.FLAT, size_mm=(60.0, 60.0), fillet_mm=2.0)
+    patch = ContactPatch(surface=spec, gel_depth_mm=0.8, squeeze_mm=0.8, conformity=0.0)
+    frame = renderer.render(patch, seq=2)
+    ref = renderer.render(None, seq=2)
+    assert frame.truth is not None and frame.truth.contact_mask.all()
+    assert float(frame.truth.depth_mm.min()) == pytest.approx(0.8, abs=1e-4)
+    diff = np.abs(frame.image.astype(np.int16) - ref.image.astype(np.int16)).max(axis=2)
+    assert int(diff.max()) <= 1
+
+
+def test_markers_are_dark_where_reported(renderer: GelSightRenderer) -> None:
+    patch = _sphere(radius_mm=8.0, depth_mm=0.5, shear_mm=(0.25, -0.15), stick_ratio=0.6)
+    frame = renderer.render(patch, seq=1)
+    truth = frame.truth
+    assert truth is not None
+    errors = []
+    for (x, y), visible in zip(truth.marker_px, truth.marker_visible, strict=True):
+        if not visible or not (6 <= x < 314 and 6 <= y < 234):
+            continue
+        cx, cy = _dark_centroid(frame.image, float(x), float(y))
+        errors.append(np.hypot(cx - x, cy - y))
+    errors_arr = np.asarray(errors)
+    assert errors_arr.size > 100
+    assert float(np.median(errors_arr)) < 0.25
+    assert float(errors_arr.max()) < 0.8
+    # and the marker cores are much darker than the gel around them
+    gray = frame.image.astype(np.float64).mean(axis=2)
+    core = np.array([gray[round(y), round(x)] for x, y in truth.marker_px[truth.marker_visible]])
+    assert float(np.median(core)) < 0.6 * float(np.median(gray))
+
+
+def test_shear_moves_the_stick_zone_rigidly_and_the_rim_lags(renderer: GelSightRenderer) -> None:
+    spec = SurfaceSpec(kind=SurfaceKind.BOX, size_mm=(12.0, 10.0), fillet_mm=1.0)
+    base = ContactPatch(surface=spec, gel_depth_mm=0.4, squeeze_mm=0.4, conformity=0.0, stick_ratio=0.5)
+    shear = (0.20, -0.12)
+    still = renderer.render(base, seq=0).truth
+    moved = renderer.render(dataclasses.replace(base, shear_mm=shear), seq=0).truth
+    assert still is not None and moved is not None
+    delta = moved.marker_px - still.marker_px
+    expected = np.asarray(shear) / renderer.config.mm_per_px
+    centre = np.array([159.5, 119.5])
+    r_mm = (still.marker_ref_px - centre) * renderer.config.mm_per_px
+    # stick zone: more than half the inscribed distance (5 mm) from the rim
+    dist_to_rim = np.minimum(6.0 - np.abs(r_mm[:, 0]), 5.0 - np.abs(r_mm[:, 1]))
+    stick = dist_to_rim > 2.8
+    assert stick.sum() >= 4
+    np.testing.assert_allclose(delta[stick], np.broadcast_to(expected, delta[stick].shape), atol=0.05)
+    rim = (dist_to_rim > 0.0) & (dist_to_rim < 0.8)
+    outside = dist_to_rim < -2.0
+    assert rim.sum() > 4 and outside.sum() > 10
+    along = delta @ (expected / np.linalg.norm(expected)) / np.linalg.norm(expected)
+    assert np.all(along[rim] < 0.95) and np.all(along[rim] > 0.2)
+    assert float(np.median(along[outside])) < float(np.median(along[rim]))
+    # the lag disappears at full stick
+    full = renderer.render(dataclasses.replace(base, shear_mm=shear, stick_ratio=1.0), seq=0).truth
+    assert full is not None
+    along_full = (full.marker_px - still.marker_px) @ expected / float(expected @ expected)
+    np.testing.assert_allclose(along_full[dist_to_rim > 0.3], 1.0, atol=0.02)
+
+
+def test_bulge_pushes_markers_outwards(renderer: GelSightRenderer) -> None:
+    truth = renderer.render(_sphere(radius_mm=6.0, depth_mm=0.8), seq=0).truth
+    assert truth is not None
+    centre = np.array([159.5, 119.5])
+    radial = truth.marker_ref_px - centre
+    dist = np.linalg.norm(radial, axis=1)
+    ring = (dist > 20) & (dist < 70)
+    outward = np.sum(truth.marker_disp_px[ring] * radial[ring], axis=1) / dist[ring]
+    assert np.all(outward > 0.0)
+    assert float(outward.max()) > 0.5
+
+
+def test_determinism_same_seq_same_image() -> None:
+    a = GelSightRenderer(RenderConfig(noise_seed=3))
+    b = GelSightRenderer(RenderConfig(noise_seed=3))
+    for patch in benchmark_patches(6):
+        fa, fb = a.render(patch, seq=11), b.render(patch, seq=11)
+        np.testing.assert_array_equal(fa.image, fb.image)
+        assert fa.truth is not None and fb.truth is not None
+        np.testing.assert_array_equal(fa.truth.marker_px, fb.truth.marker_px)
+        np.testing.assert_array_equal(fa.truth.depth_mm, fb.truth.depth_mm)
+    c = GelSightRenderer(RenderConfig(noise_seed=4))
+    assert not np.array_equal(c.render(None, seq=11).image, a.render(None, seq=11).image)
+
+
+def test_224_frames() -> None:
+    square = GelSightRenderer(RenderConfig(height_px=224, width_px=224))
+    frame = square.render(_sphere(), seq=0)
+    assert frame.image.shape == (224, 224, 3)
+    assert frame.truth is not None and frame.truth.depth_mm.shape == (224, 224)
+    dataset = GelSightRenderer(RenderConfig.letac_dataset_224())
+    frame = dataset.render(_sphere(shear_mm=(0.1, 0.0)), seq=0)
+    assert frame.image.shape == (224, 224, 3)
+    assert frame.truth is not None
+    assert frame.truth.contact_mask.shape == (224, 224)
+    assert 130 <= dataset.marker_ref_px.shape[0] <= 150  # like the authors' frames (~140)
+    # the dot is still found where the truth says it is, after the anisotropic resize
+    x, y = frame.truth.marker_px[np.argmin(np.linalg.norm(frame.truth.marker_px - 112.0, axis=1))]
+    cx, cy = _dark_centroid(frame.image, float(x), float(y), half=5)
+    assert np.hypot(cx - x, cy - y) < 0.6
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("height_px", 0),
+        ("mm_per_px", -0.1),
+        ("noise_std", -1.0),
+        ("light_gain", float("nan")),
+        ("marker_darkness", 1.5),
+        ("noise_bank_size", 0),
+        ("optics_downsample", 3),
+        ("background_rgb", (300.0, 0.0, 0.0)),
+    ],
+)
+def test_bad_config_names_the_field(field: str, value: object) -> None:
+    with pytest.raises(ConfigError, match=field):
+        RenderConfig(**{field: value})  # type: ignore[arg-type]
+
+
+def test_config_from_toml_mapping() -> None:
+    cfg = from_mapping(RenderConfig, {"light_gain": 1.2, "marker_offset_px": [1.0, -2.0]}, "render")
+    assert cfg.light_gain == 1.2 and cfg.marker_offset_px == (1.0, -2.0)
+    with pytest.raises(ConfigError, match="nosie_std"):
+        from_mapping(RenderConfig, {"nosie_std": 1.0}, "render")
+
+
+def test_soft_objects_show_weaker_slopes_than_rigid_at_equal_force(renderer: GelSightRenderer) -> None:
+    # Winkler gel: force ~ gel_depth x approach x pi R for a paraboloid; keep that product equal.
+    spec = SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=10.0)
+    rigid = ContactPatch(surface=spec, gel_depth_mm=0.5, squeeze_mm=0.5, conformity=0.0, normal_force_n=8.0)
+    soft = ContactPatch(surface=spec, gel_depth_mm=0.1, squeeze_mm=2.5, conformity=0.85, normal_force_n=8.0)
+    ref = renderer.render(None, seq=0).image.astype(np.int16)
+    results = []
+    for patch in (rigid, soft):
+        frame = renderer.render(patch, seq=0)
+        assert frame.truth is not None
+        gy, gx = np.gradient(frame.truth.depth_mm, renderer.config.mm_per_px)
+        near = _near_markers(ref.shape[:2], [frame.truth.marker_ref_px, frame.truth.marker_px], 6.0)
+        colour = np.abs(frame.image.astype(np.int16) - ref).max(axis=2)[~near]
+        results.append((float(np.hypot(gx, gy).max()), float(np.percentile(colour, 99.5)), frame.truth))
+    (slope_r, colour_r, truth_r), (slope_s, colour_s, truth_s) = results
+    assert slope_s < 0.4 * slope_r
+    assert colour_s < 0.5 * colour_r
+    assert truth_s.contact_mask.sum() > 3 * truth_r.contact_mask.sum()  # wide, shallow dent
+    assert truth_s.normal_force_n == truth_r.normal_force_n == 8.0
+
+
+def test_textured_surface_moves_with_slip(renderer: GelSightRenderer) -> None:
+    spec = SurfaceSpec(
+        kind=SurfaceKind.FLAT,
+        size_mm=(60.0, 60.0),
+        texture_amplitude_mm=0.02,
+        texture_wavelength_mm=1.2,
+        texture_seed=7,
+    )
+    patch = ContactPatch(surface=spec, gel_depth_mm=0.3, squeeze_mm=0.3, conformity=0.0)
+    a = renderer.render(patch, seq=0).truth
+    b = renderer.render(dataclasses.replace(patch, slip_mm=(0.63, 0.0)), seq=0).truth
+    assert a is not None and b is not None
+    shift_px = 10  # 0.63 mm / 0.063 mm per px
+    np.testing.assert_allclose(
+        b.depth_mm[40:200, 60 + shift_px : 260 + shift_px], a.depth_mm[40:200, 60:260], atol=2e-3
+    )
+    assert float(a.depth_mm.std()) > 0.003
+
+
+def test_benchmark_function_runs() -> None:
+    fps = benchmark_render_fps(n_frames=20, repeats=1)
+    assert fps > 0.0
