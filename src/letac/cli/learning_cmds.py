@@ -1,10 +1,194 @@
-"""CLI commands (placeholder module until its owner fills it in)."""
+"""CLI of the learned model: ``letac train``, ``eval-offline``, ``export`` and ``bench encoder``.
+
+Each command parses its options, loads configs and calls one library function in
+:mod:`letac.learning`; torch is imported inside the command functions only.
+"""
 
 from __future__ import annotations
 
+import json
+import os
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
 from letac.cli.main import CliGroups
+from letac.errors import InputError
+
+__all__ = ["register"]
+
+
+def _code_version() -> str:
+    from letac.datasets.store import code_version
+
+    return code_version()
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(obj, indent=2, sort_keys=True, allow_nan=True))
+
+
+def train_cmd(
+    data: Annotated[
+        Path, typer.Option("--data", help="Data set folder (letac zarr store or the authors' format).")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Run folder for checkpoints, config and logs.")],
+    config: Annotated[Path | None, typer.Option("--config", help="TOML file of a TrainConfig.")] = None,
+    epochs: Annotated[int | None, typer.Option("--epochs", help="Override the number of epochs.")] = None,
+    seed: Annotated[
+        int | None, typer.Option("--seed", help="Override the seed (split, init, shuffling).")
+    ] = None,
+    threads: Annotated[
+        int | None, typer.Option("--threads", help="torch CPU threads (0: torch default).")
+    ] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from last.pt.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing run in --out.")] = False,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")] = True,
+) -> None:
+    """Train the LeTac-MPC model end to end (runs under torchrun for data parallelism)."""
+    import dataclasses
+
+    import torch
+
+    from letac.config import from_mapping, load_toml
+    from letac.datasets import open_dataset
+    from letac.learning.training import TrainConfig, train
+
+    cfg = from_mapping(TrainConfig, load_toml(config), str(config)) if config is not None else TrainConfig()
+    overrides: dict[str, Any] = {}
+    if epochs is not None:
+        overrides["epochs"] = epochs
+    if seed is not None:
+        overrides["seed"] = seed
+    if threads is not None:
+        overrides["num_threads"] = threads
+    if overrides:
+        cfg = dataclasses.replace(cfg, **overrides)
+    distributed = int(os.environ.get("WORLD_SIZE", "1")) > 1
+    if distributed:
+        backend = "nccl" if torch.cuda.is_available() else "gloo"
+        torch.distributed.init_process_group(backend=backend)
+    try:
+        dataset = open_dataset(data, seed=cfg.seed)
+        result = train(
+            dataset,
+            out,
+            cfg,
+            resume=resume,
+            force=force,
+            progress=progress,
+            command=shlex.join(["letac", *sys.argv[1:]]),
+            code_version=_code_version(),
+            log=lambda msg: print(msg, file=sys.stderr, flush=True),
+        )
+    finally:
+        if distributed:
+            torch.distributed.destroy_process_group()
+    if not distributed or int(os.environ.get("RANK", "0")) == 0:
+        best_val = result.best_metrics.get("val", {})
+        _print_json(
+            {
+                "run_dir": str(result.run_dir),
+                "best_checkpoint": str(result.best_path),
+                "best_epoch": result.best_epoch,
+                "epochs_run": len(result.history),
+                "val_mae_terminal_mm": best_val.get("mae_terminal_mm"),
+                "val_mae_horizon_mm": best_val.get("mae_horizon_mm"),
+                "train_samples_per_s": result.samples_per_s,
+            }
+        )
+
+
+def eval_offline_cmd(
+    data: Annotated[Path, typer.Option("--data", help="Data set folder to evaluate on.")],
+    checkpoint: Annotated[
+        Path, typer.Option("--checkpoint", help="Checkpoint (.pt) written by letac train.")
+    ],
+    split: Annotated[
+        str, typer.Option("--split", help="all | val | train: which side of the seeded trial split.")
+    ] = "all",
+    seed: Annotated[
+        int | None, typer.Option("--seed", help="Split and data seed (default: the checkpoint's).")
+    ] = None,
+    val_fraction: Annotated[
+        float | None, typer.Option("--val-fraction", help="Validation fraction (default: the checkpoint's).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Offline accuracy of a checkpoint: |p*_{n+N} - p_slip| over labelled contact frames."""
+    from letac.datasets import open_dataset
+    from letac.learning.offline import evaluate_checkpoint
+
+    if split not in ("all", "val", "train"):
+        raise InputError(f"--split must be all, val or train, got {split!r}")
+    result = evaluate_checkpoint(
+        data, checkpoint, split=split, seed=seed, val_fraction=val_fraction, opener=open_dataset
+    )
+    if as_json:
+        _print_json(result)
+        return
+    print(f"{checkpoint}: {result['n_frames']} frames of {result['n_trials']} trials ({split})")
+    print(
+        f"  mae_terminal_mm {result['mae_terminal_mm']:.4f}   mae_horizon_mm {result['mae_horizon_mm']:.4f}"
+    )
+    for name, m in result["per_material"].items():
+        print(f"  {name:16s} {m['mae_terminal_mm']:.4f} mm  ({m['n_frames']} frames)")
+
+
+def export_cmd(
+    checkpoint: Annotated[
+        Path, typer.Option("--checkpoint", help="Checkpoint (.pt) written by letac train.")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Output file.")],
+    kind: Annotated[
+        str,
+        typer.Option(
+            "--kind", help="torchscript: runtime encoder file; slim: checkpoint without training state."
+        ),
+    ] = "torchscript",
+    force: Annotated[bool, typer.Option("--force", help="Overwrite --out if it exists.")] = False,
+) -> None:
+    """Export the runtime encoder (TorchScript) or a slim checkpoint for shipping."""
+    from letac.learning.export import export_runtime, export_slim_checkpoint
+
+    if out.exists() and not force:
+        raise InputError(f"{out} exists; pass --force to overwrite it")
+    if kind == "torchscript":
+        export_runtime(checkpoint, out)
+    elif kind == "slim":
+        export_slim_checkpoint(checkpoint, out)
+    else:
+        raise InputError(f"--kind must be torchscript or slim, got {kind!r}")
+    print(str(out))
+
+
+def bench_encoder_cmd(
+    checkpoint: Annotated[
+        Path | None,
+        typer.Option("--checkpoint", help="Checkpoint or runtime file (default: letac-real-dev.pt)."),
+    ] = None,
+    repeats: Annotated[int, typer.Option("--repeats", help="Timed encodes per variant.")] = 300,
+    height_px: Annotated[int, typer.Option("--height", help="Raw frame height.")] = 224,
+    width_px: Annotated[int, typer.Option("--width", help="Raw frame width.")] = 224,
+    threads: Annotated[int, typer.Option("--threads", help="torch CPU threads.")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = True,
+) -> None:
+    """Single-image CPU latency of the runtime encoder (TorchScript vs eager), one JSON object."""
+    from letac.learning.export import benchmark_encoder
+    from letac.learning.runtime import shipped_checkpoint
+
+    path = checkpoint if checkpoint is not None else shipped_checkpoint("letac-real-dev")
+    result = benchmark_encoder(path, repeats=repeats, frame_shape=(height_px, width_px), num_threads=threads)
+    del as_json
+    _print_json(result)
 
 
 def register(groups: CliGroups) -> None:
-    """Add this module's commands to the CLI groups."""
-    del groups
+    """Add ``train``, ``eval-offline``, ``export`` and ``bench encoder``."""
+    groups.root.command("train")(train_cmd)
+    groups.root.command("eval-offline")(eval_offline_cmd)
+    groups.root.command("export")(export_cmd)
+    groups.bench.command("encoder")(bench_encoder_cmd)

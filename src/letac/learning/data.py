@@ -1,0 +1,92 @@
+"""Training samples from a grasp data set: a uint8 image cache at the model resolution plus labels.
+
+Every frame is decoded and resized once (:func:`build_frame_tensors`) into one contiguous uint8
+tensor (B, H, W, 3), so training epochs never touch JPEG decoding (13k frames at 112x112 RGB are
+0.5 GB). Labels come straight from the :class:`~letac.datasets.records.FrameRecord` of each frame:
+
+    p_n    -> ``width_mm``       (mm)     gripper width of the frame
+    v_n    -> ``velocity_mm_s``  (mm/s)   the record's velocity input
+    p_slip -> ``target_mm``      (mm)     the trial's slip width (training target)
+
+``scored`` marks the frames the offline metrics count: measured labels on contact frames.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from letac.datasets.records import FrameRecord, GraspDataset
+from letac.errors import DataError
+from letac.learning.preprocessing import PreprocessConfig, resize_image
+
+__all__ = ["FrameTensors", "build_frame_tensors", "select_frames"]
+
+
+@dataclass(frozen=True, eq=False)
+class FrameTensors:
+    """Frames of one split, ready for batching (all tensors share the first dimension B)."""
+
+    images: torch.Tensor  # (B, H, W, 3) uint8
+    width_mm: torch.Tensor  # (B,) float32
+    velocity_mm_s: torch.Tensor  # (B,) float32
+    target_mm: torch.Tensor  # (B,) float32
+    scored: torch.Tensor  # (B,) bool: measured label and in contact
+    record_index: torch.Tensor  # (B,) int64 into the data set's records
+    groups: tuple[str, ...]  # (B,) object folder (or material) of each frame
+
+    def __len__(self) -> int:
+        return int(self.images.shape[0])
+
+
+def frame_group(record: FrameRecord) -> str:
+    """The name metrics are grouped by: the object folder where known, else the material."""
+    return record.object_name or record.material
+
+
+def select_frames(
+    records: Sequence[FrameRecord], indices: Sequence[int], label_kinds: Sequence[str]
+) -> list[int]:
+    """Indices (a subset of ``indices``) with a finite label of one of ``label_kinds``."""
+    kinds = set(label_kinds)
+    return [
+        int(i)
+        for i in indices
+        if records[int(i)].label_kind in kinds
+        and math.isfinite(records[int(i)].p_slip_mm)
+        and math.isfinite(records[int(i)].width_mm)
+        and math.isfinite(records[int(i)].velocity_mm_s)
+    ]
+
+
+def build_frame_tensors(
+    dataset: GraspDataset,
+    indices: Sequence[int],
+    preprocess: PreprocessConfig,
+    *,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> FrameTensors:
+    """Decode, resize and stack the frames ``indices`` of ``dataset`` (labels from their records)."""
+    n = len(indices)
+    if n == 0:
+        raise DataError("no labelled frames selected; check the data folder and the label kinds")
+    images = np.empty((n, preprocess.height_px, preprocess.width_px, 3), dtype=np.uint8)
+    records = dataset.records
+    for k, i in enumerate(indices):
+        images[k] = resize_image(dataset.image(int(i)), preprocess)
+        if on_progress is not None and (k % 256 == 0 or k == n - 1):
+            on_progress(k + 1, n)
+    chosen = [records[int(i)] for i in indices]
+    return FrameTensors(
+        images=torch.from_numpy(images),
+        width_mm=torch.tensor([r.width_mm for r in chosen], dtype=torch.float32),
+        velocity_mm_s=torch.tensor([r.velocity_mm_s for r in chosen], dtype=torch.float32),
+        target_mm=torch.tensor([r.p_slip_mm for r in chosen], dtype=torch.float32),
+        scored=torch.tensor([r.label_kind == "measured" and r.in_contact for r in chosen], dtype=torch.bool),
+        record_index=torch.tensor([int(i) for i in indices], dtype=torch.int64),
+        groups=tuple(frame_group(r) for r in chosen),
+    )

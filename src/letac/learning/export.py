@@ -1,0 +1,137 @@
+"""Export for deployment: a TorchScript runtime file, a slim checkpoint, and the encoder latency bench.
+
+The runtime file is a ``torch.jit.save`` archive of the frozen embedding net (normalisation +
+encoder, eval mode) with an extra file ``letac_runtime.json`` holding the model config, A_f, L_f,
+the source checkpoint's SHA-256 and a SHA-256 of that metadata. :func:`load_runtime_model`
+reads it (or a checkpoint directly).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from letac.config import atomic_write_bytes
+from letac.learning.checkpoint import load_checkpoint, save_checkpoint
+from letac.learning.model import LeTacModel
+from letac.learning.preprocessing import resize_image
+from letac.learning.runtime import (
+    RUNTIME_FORMAT,
+    RUNTIME_META_FILE,
+    load_runtime_model,
+    quiet_torchscript,
+    runtime_metadata_sha256,
+    script_embedding_net,
+)
+
+__all__ = ["benchmark_encoder", "export_runtime", "export_slim_checkpoint"]
+
+
+def export_runtime(checkpoint: str | os.PathLike[str], out: str | os.PathLike[str]) -> Path:
+    """Write the TorchScript runtime file of ``checkpoint`` to ``out`` (atomically)."""
+    ckpt = load_checkpoint(checkpoint)
+    model = LeTacModel(ckpt.model_config)
+    model.load_state_dict(ckpt.state_dict)
+    model.eval()
+    scripted = script_embedding_net(model)
+    meta: dict[str, Any] = {
+        "format": RUNTIME_FORMAT,
+        "format_version": 1,
+        "model_config": ckpt.model_config.to_json(),
+        "a_f": model.layer.a_f.detach().to(torch.float64).tolist(),
+        "l_f": model.lower_triangular_l_f().to(torch.float64).tolist(),
+        "source_checkpoint_sha256": ckpt.sha256,
+        "info": {
+            k: ckpt.info.get(k) for k in ("command", "code_version", "data_fingerprint", "epoch", "metrics")
+        },
+    }
+    meta["sha256"] = runtime_metadata_sha256(meta)
+    buffer = io.BytesIO()
+    with quiet_torchscript():
+        torch.jit.save(scripted, buffer, _extra_files={RUNTIME_META_FILE: json.dumps(meta, sort_keys=True)})
+    atomic_write_bytes(out, buffer.getvalue())
+    return Path(out)
+
+
+def export_slim_checkpoint(checkpoint: str | os.PathLike[str], out: str | os.PathLike[str]) -> Path:
+    """Copy of ``checkpoint`` without its training state (what the package ships)."""
+    ckpt = load_checkpoint(checkpoint)
+    save_checkpoint(out, ckpt.model_config, ckpt.state_dict, ckpt.info)
+    return Path(out)
+
+
+def _timings_ms(fn: Any, repeats: int) -> dict[str, float]:
+    for _ in range(max(5, repeats // 10)):
+        fn()
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t0) * 1e3)
+    arr = np.asarray(samples)
+    return {
+        "median_ms": float(np.median(arr)),
+        "p99_ms": float(np.percentile(arr, 99)),
+        "mean_ms": float(arr.mean()),
+    }
+
+
+def benchmark_encoder(
+    path: str | os.PathLike[str],
+    *,
+    repeats: int = 300,
+    frame_shape: tuple[int, int] = (224, 224),
+    num_threads: int = 1,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Single-frame CPU latency of ``encode`` (resize + TorchScript net), beside the eager model.
+
+    Both variants run in the same process on the same seeded random frame; ``ratio_eager_vs_runtime``
+    is eager median / runtime median. ``max_abs_diff`` is the largest difference of their embeddings.
+    """
+    torch.set_num_threads(num_threads)
+    runtime = load_runtime_model(path)
+    frame = np.random.default_rng(seed).integers(0, 256, (*frame_shape, 3), dtype=np.uint8)
+    pre = runtime.model_config.preprocess
+    model = LeTacModel(runtime.model_config)
+    # Rebuild the eager twin from the checkpoint when we have one (runtime files carry no state dict).
+    eager_available = True
+    try:
+        ckpt = load_checkpoint(path)
+        model.load_state_dict(ckpt.state_dict)
+    except Exception:
+        eager_available = False
+    model.eval()
+    net = model.embedding_net().eval()
+
+    def eager_encode() -> np.ndarray:
+        resized = resize_image(frame, pre)
+        with torch.inference_mode():
+            return net(torch.from_numpy(resized).unsqueeze(0))[0].to(torch.float64).numpy()
+
+    runtime_t = _timings_ms(lambda: runtime.encoder.encode(frame), repeats)
+    resize_t = _timings_ms(lambda: resize_image(frame, pre), repeats)
+    result: dict[str, Any] = {
+        "model": str(path),
+        "encoder_kind": runtime.model_config.encoder.kind,
+        "input_px": [pre.height_px, pre.width_px],
+        "frame_px": list(frame_shape),
+        "torch_threads": torch.get_num_threads(),
+        "repeats": repeats,
+        "runtime_encode": runtime_t,
+        "resize_only": resize_t,
+        "n_parameters": int(sum(p.numel() for p in model.encoder.parameters())),
+    }
+    if eager_available:
+        eager_t = _timings_ms(eager_encode, repeats)
+        result["eager_encode"] = eager_t
+        result["ratio_eager_vs_runtime"] = eager_t["median_ms"] / runtime_t["median_ms"]
+        result["max_abs_diff"] = float(np.abs(eager_encode() - runtime.encoder.encode(frame)).max())
+    return result

@@ -1,0 +1,206 @@
+"""Image preprocessing for the learned model: resize, normalisation, sim-to-real augmentation.
+
+The preprocessing is part of the model configuration (:class:`PreprocessConfig`), so every
+checkpoint carries the exact resize and normalisation it was trained with and the runtime encoder
+repeats them bit for bit.
+
+Pipeline (the same at training, evaluation and run time):
+
+1. ``resize_image`` (numpy + OpenCV, done once per image into the uint8 training cache): optional
+   centre crop to a square, then area-interpolated resize to ``height_px x width_px``.
+2. ``Normalise`` (torch, inside the exported encoder): ``x / 255``, then ``(x - mean) / std`` per
+   channel. The authors' code uses mean 0 and std 0.2 (``x / 255 / 0.2``); that is our default.
+3. ``augment_batch`` (torch, training only): colour jitter (brightness, contrast, saturation,
+   per-channel gain), Gaussian blur, additive pixel noise, small integer shifts. Drawn from a
+   ``torch.Generator`` so a seeded run is reproducible.
+
+Units: pixel values are 0..255 before normalisation; ``noise_std`` is in those units;
+``shift_max_px`` and ``blur_sigma_max_px`` are pixels of the resized image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import cv2
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+from letac.config import require
+from letac.errors import InputError
+
+__all__ = [
+    "AugmentConfig",
+    "Normalise",
+    "PreprocessConfig",
+    "augment_batch",
+    "resize_image",
+    "uint8_batch_to_float",
+]
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Random image perturbations applied to training batches (sim-to-real robustness).
+
+    ``brightness``, ``contrast``, ``saturation`` and ``channel_gain`` are half-widths of uniform
+    factors around 1; ``blur_prob`` is the chance a sample is blurred with a Gaussian of sigma
+    drawn in (0, ``blur_sigma_max_px``]; ``noise_std`` is the std of additive Gaussian pixel noise
+    (0..255 units); ``shift_max_px`` the largest integer translation in each axis (edges
+    replicated).
+    """
+
+    enabled: bool = False
+    brightness: float = 0.1
+    contrast: float = 0.1
+    saturation: float = 0.1
+    channel_gain: float = 0.05
+    blur_prob: float = 0.2
+    blur_sigma_max_px: float = 1.0
+    noise_std: float = 2.0
+    shift_max_px: int = 2
+
+    def __post_init__(self) -> None:
+        for name in ("brightness", "contrast", "saturation", "channel_gain"):
+            value = getattr(self, name)
+            require(0.0 <= value < 1.0, f"augment.{name} must be in [0, 1), got {value}")
+        require(0.0 <= self.blur_prob <= 1.0, f"augment.blur_prob must be in [0, 1], got {self.blur_prob}")
+        require(self.blur_sigma_max_px >= 0.0, "augment.blur_sigma_max_px must be >= 0")
+        require(self.noise_std >= 0.0, "augment.noise_std must be >= 0")
+        require(self.shift_max_px >= 0, "augment.shift_max_px must be >= 0")
+
+
+@dataclass(frozen=True)
+class PreprocessConfig:
+    """How a raw uint8 RGB tactile image becomes the network input.
+
+    ``crop``: "none" resizes the whole frame; "center_square" first cuts the largest centred
+    square (useful when sim frames are 240x320 and real ones 224x224). ``mean``/``std`` apply after
+    scaling to [0, 1].
+    """
+
+    height_px: int = 112
+    width_px: int = 112
+    crop: Literal["none", "center_square"] = "none"
+    mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    std: tuple[float, float, float] = (0.2, 0.2, 0.2)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+
+    def __post_init__(self) -> None:
+        require(
+            8 <= self.height_px <= 1024, f"preprocess.height_px must be in [8, 1024], got {self.height_px}"
+        )
+        require(8 <= self.width_px <= 1024, f"preprocess.width_px must be in [8, 1024], got {self.width_px}")
+        require(all(s > 0 for s in self.std), f"preprocess.std must be > 0, got {self.std}")
+
+
+def resize_image(image: NDArray[np.uint8], config: PreprocessConfig) -> NDArray[np.uint8]:
+    """Crop (if configured) and resize one uint8 RGB image (H, W, 3) to the model's input size."""
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(
+            f"expected a uint8 RGB image of shape (H, W, 3), got {image.dtype} {image.shape}; "
+            "convert it first"
+        )
+    if config.crop == "center_square":
+        h, w = image.shape[:2]
+        side = min(h, w)
+        top, left = (h - side) // 2, (w - side) // 2
+        image = image[top : top + side, left : left + side]
+    h, w = image.shape[:2]
+    if (h, w) == (config.height_px, config.width_px):
+        return np.ascontiguousarray(image)
+    shrinking = config.height_px <= h and config.width_px <= w
+    interpolation = cv2.INTER_AREA if shrinking else cv2.INTER_LINEAR
+    out = cv2.resize(image, (config.width_px, config.height_px), interpolation=interpolation)
+    return np.ascontiguousarray(out)
+
+
+def uint8_batch_to_float(images: torch.Tensor) -> torch.Tensor:
+    """(B, H, W, 3) uint8 -> (B, 3, H, W) float32 in 0..255."""
+    return images.permute(0, 3, 1, 2).to(torch.float32)
+
+
+class Normalise(nn.Module):
+    """``(x / 255 - mean) / std`` per channel on a (B, 3, H, W) float tensor in 0..255."""
+
+    scale: torch.Tensor
+    offset: torch.Tensor
+
+    def __init__(self, config: PreprocessConfig) -> None:
+        super().__init__()
+        mean = torch.tensor(config.mean, dtype=torch.float32).view(1, 3, 1, 1)
+        std = torch.tensor(config.std, dtype=torch.float32).view(1, 3, 1, 1)
+        # Fold both steps into one scale and offset: x * scale + offset.
+        self.register_buffer("scale", 1.0 / (255.0 * std))
+        self.register_buffer("offset", -mean / std)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Normalised copy of ``x`` (pixel values 0..255)."""
+        return x * self.scale + self.offset
+
+
+def _gaussian_kernels(sigma_px: torch.Tensor, radius_px: int) -> torch.Tensor:
+    """(B, 1, k, k) normalised Gaussian kernels, one per sigma (k = 2 radius + 1)."""
+    offsets = torch.arange(-radius_px, radius_px + 1, dtype=torch.float32)
+    sig = sigma_px.clamp_min(1e-3).view(-1, 1)
+    g1 = torch.exp(-0.5 * (offsets.view(1, -1) / sig) ** 2)
+    g1 = g1 / g1.sum(dim=1, keepdim=True)
+    return (g1[:, :, None] * g1[:, None, :]).unsqueeze(1)
+
+
+def augment_batch(x: torch.Tensor, config: AugmentConfig, generator: torch.Generator) -> torch.Tensor:
+    """Randomly perturbed copy of a (B, 3, H, W) float batch in 0..255 (clamped back to 0..255).
+
+    All draws come from ``generator`` in a fixed order, so equal generator states give equal
+    batches.
+    """
+    if not config.enabled:
+        return x
+    b = x.shape[0]
+
+    def uniform(half_width: float, *shape: int) -> torch.Tensor:
+        u = torch.rand(*shape, generator=generator)
+        return 1.0 + half_width * (2.0 * u - 1.0)
+
+    out = x
+    # Colour jitter: per-sample brightness times per-channel gain, then saturation and contrast
+    # about the grey image (one fused affine map per sample and channel where possible).
+    if config.brightness > 0.0 or config.channel_gain > 0.0:
+        out = out * (uniform(config.brightness, b, 1, 1, 1) * uniform(config.channel_gain, b, 3, 1, 1))
+    if config.saturation > 0.0 or config.contrast > 0.0:
+        grey = 0.299 * out[:, 0:1] + 0.587 * out[:, 1:2] + 0.114 * out[:, 2:3]
+        sat = uniform(config.saturation, b, 1, 1, 1)
+        con = uniform(config.contrast, b, 1, 1, 1)
+        mean_grey = grey.mean(dim=(2, 3), keepdim=True)
+        # contrast(saturation(x)) = m + c (g + s (x - g) - m) = c s x + c (1 - s) g + (1 - c) m
+        out = (con * sat) * out + (con * (1.0 - sat)) * grey + (1.0 - con) * mean_grey
+    # Blur a random subset with per-sample sigma (grouped convolution, one kernel per sample).
+    if config.blur_prob > 0.0 and config.blur_sigma_max_px > 0.0:
+        radius = max(1, int(np.ceil(2.0 * config.blur_sigma_max_px)))
+        sigma = torch.rand(b, generator=generator) * config.blur_sigma_max_px
+        chosen = torch.nonzero(torch.rand(b, generator=generator) < config.blur_prob).flatten()
+        if chosen.numel() > 0:
+            k = int(chosen.numel())
+            kernels = _gaussian_kernels(sigma[chosen], radius).repeat_interleave(3, dim=0)  # (3k, 1, r, r)
+            h, w = out.shape[2:]
+            subset = out[chosen].reshape(1, 3 * k, h, w)
+            padded = torch.nn.functional.pad(subset, (radius,) * 4, mode="replicate")
+            out = out.clone() if out is x else out
+            out[chosen] = torch.nn.functional.conv2d(padded, kernels, groups=3 * k).reshape(k, 3, h, w)
+    if config.noise_std > 0.0:
+        # One noise field per sample shared by the channels (sensor noise is mostly luminance).
+        out = out + config.noise_std * torch.randn((b, 1, *out.shape[2:]), generator=generator)
+    if config.shift_max_px > 0:
+        s = config.shift_max_px
+        shifts = torch.randint(-s, s + 1, (b, 2), generator=generator)
+        h, w = out.shape[2:]
+        padded = torch.nn.functional.pad(out, (s, s, s, s), mode="replicate")
+        rows = []
+        for i in range(b):
+            dy, dx = int(shifts[i, 0]), int(shifts[i, 1])
+            rows.append(padded[i, :, s + dy : s + dy + h, s + dx : s + dx + w])
+        out = torch.stack(rows)
+    return out.clamp(0.0, 255.0)

@@ -1,0 +1,99 @@
+"""`letac train`, `letac eval-offline --json`, `letac export` end to end on a tiny authors'-format folder."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from conftest_helpers import write_authors_folder
+
+from letac.cli.main import main
+from letac.config import dump_toml
+from letac.learning.checkpoint import load_checkpoint
+from letac.learning.runtime import load_runtime_model
+
+
+def run_cli(args: list[str]) -> int:
+    """Run ``letac <args>``; returns the exit status (Typer exits via SystemExit)."""
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    from conftest_helpers import tiny_train_config
+
+    base = tmp_path_factory.mktemp("cli")
+    data = write_authors_folder(base / "data")
+    config = base / "train.toml"
+    config.write_text(dump_toml(tiny_train_config(epochs=2, val_fraction=0.34)))
+    assert (
+        run_cli(
+            [
+                "train",
+                "--data",
+                str(data),
+                "--out",
+                str(base / "run"),
+                "--config",
+                str(config),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    return data, base / "run"
+
+
+def test_train_writes_checkpoints_with_provenance(trained_run: tuple[Path, Path]) -> None:
+    _, run = trained_run
+    ckpt = load_checkpoint(run / "best.pt")
+    assert ckpt.info["command"].startswith("letac ")
+    assert len(ckpt.info["data_fingerprint"]) >= 16
+    assert "val" in ckpt.info["metrics"]
+    assert (run / "config.toml").is_file() and (run / "history.json").is_file()
+    assert load_checkpoint(run / "last.pt").training_state is not None
+
+
+def test_eval_offline_json(trained_run: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    data, run = trained_run
+    capsys.readouterr()
+    assert (
+        run_cli(
+            [
+                "eval-offline",
+                "--data",
+                str(data),
+                "--checkpoint",
+                str(run / "best.pt"),
+                "--json",
+                "--split",
+                "val",
+            ]
+        )
+        == 0
+    )
+    result = json.loads(capsys.readouterr().out)
+    for key in ("mae_terminal_mm", "mae_horizon_mm", "per_material", "n_frames", "n_trials"):
+        assert key in result
+    assert result["n_frames"] > 0 and result["mae_terminal_mm"] >= 0.0
+    assert set(result["per_material"]) <= {"gel", "soft_rubber_1"}
+    assert sum(m["n_frames"] for m in result["per_material"].values()) == result["n_frames"]
+    assert run_cli(["eval-offline", "--data", str(data), "--checkpoint", str(run / "best.pt"), "--json"]) == 0
+    everything = json.loads(capsys.readouterr().out)
+    assert everything["n_frames"] > result["n_frames"]
+
+
+def test_export_cli(trained_run: tuple[Path, Path], tmp_path: Path) -> None:
+    _, run = trained_run
+    out = tmp_path / "runtime.pt"
+    assert run_cli(["export", "--checkpoint", str(run / "best.pt"), "--out", str(out)]) == 0
+    runtime = load_runtime_model(out)
+    assert runtime.encoder.embedding_dim == runtime.a_f.shape[0]
+    assert (
+        run_cli(["export", "--checkpoint", str(run / "best.pt"), "--out", str(out)]) == 2
+    )  # exists, no --force
