@@ -64,9 +64,13 @@ class ApproachConfig:
     ``contact_area_px`` or the marker signal reaches ``marker_signal_px`` (tactile evidence, as the
     paper), or the gripper's force reading reaches ``contact_force_n`` (a backstop for objects too
     soft to show a contact area). Once detected, contact is latched for the episode.
+    The goal sent lies ``lookahead_s`` of travel ahead of the measured width, so a gripper whose
+    state reading lags (TCP, script mode) still moves at the closing speed, and a dead loop
+    leaves at most that much travel.
     """
 
     closing_speed_mm_s: float = 2.5
+    lookahead_s: float = 0.2
     contact_area_px: float = 150.0
     marker_signal_px: float = 30.0
     contact_force_n: float = 1.5
@@ -76,6 +80,7 @@ class ApproachConfig:
         require(self.contact_area_px > 0.0, "approach.contact_area_px must be > 0")
         require(self.marker_signal_px > 0.0, "approach.marker_signal_px must be > 0")
         require(self.contact_force_n > 0.0, "approach.contact_force_n must be > 0")
+        require(0.0 < self.lookahead_s <= 2.0, "approach.lookahead_s must be in (0, 2] s")
 
 
 class ContactLatch:

@@ -107,7 +107,8 @@ class LeTacMPCController(HoldingController):
             reset()
 
     def diagnostics(self) -> dict[str, float]:
-        """Last tick's ``encode_ms``, ``qp_us``, ``marker_signal_px``, ``planned_speed_mm_s``."""
+        """Last tick's ``encode_ms``, ``qp_us`` (solver call), ``solve_us`` (whole MPC solve),
+        ``qp_iterations``, ``marker_signal_px``, ``planned_speed_mm_s``."""
         return dict(self._diag)
 
     def _embedding(self, observation: Observation) -> NDArray[np.float64] | None:
@@ -169,7 +170,9 @@ class LeTacMPCController(HoldingController):
         target = min(max(float(widths[0]), box.width_min_mm), max(box.width_max_mm, width))
         self._planned_speed_mm_s = float(speeds[0])
         self._diag.update(
-            qp_us=float(getattr(solution, "solve_us", float("nan"))),
+            qp_us=float(getattr(solution, "qp_us", float("nan"))),
+            solve_us=float(getattr(solution, "solve_us", float("nan"))),
+            qp_iterations=float(getattr(solution, "iterations", -1)),
             marker_signal_px=d,
             planned_speed_mm_s=self._planned_speed_mm_s,
         )

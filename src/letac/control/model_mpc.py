@@ -256,7 +256,8 @@ class ModelMPCController(HoldingController):
             return None
         if not self._latch.update(observation):
             self._planned_speed_mm_s = -cfg.approach.closing_speed_mm_s
-            target = max(cfg.width_min_mm, width - cfg.approach.closing_speed_mm_s * cfg.dt_s)
+            ap = cfg.approach
+            target = max(cfg.width_min_mm, width - ap.closing_speed_mm_s * max(ap.lookahead_s, cfg.dt_s))
             return width_command(target, cfg.approach.closing_speed_mm_s, self.min_speed_mm_s)
         cd = usable_features(observation.features)
         if cd is None:

@@ -3,7 +3,9 @@
 Close at ``closing_speed_mm_s`` until the gripper's own force reading exceeds ``force_threshold_n``
 (10 N in the paper), then hold the width reached at that tick for the rest of the episode. Uses no
 tactile data. The paper does not state the closing speed; 10 mm/s is our estimate of a typical
-WSG 50 grasp speed (a faster close overshoots the threshold more, as the paper notes).
+WSG 50 grasp speed (a faster close overshoots the threshold more, as the paper notes). The goal
+sent while closing lies ``lookahead_s`` of travel ahead of the measured width (see
+letac.control.base.ApproachConfig).
 """
 
 from __future__ import annotations
@@ -25,11 +27,13 @@ class OpenLoopConfig:
     closing_speed_mm_s: float = 10.0
     dt_s: float = 1.0 / 60.0
     width_min_mm: float = 0.0
+    lookahead_s: float = 0.2
 
     def __post_init__(self) -> None:
         require(self.force_threshold_n > 0.0, "open_loop.force_threshold_n must be > 0")
         require(self.closing_speed_mm_s > 0.0, "open_loop.closing_speed_mm_s must be > 0")
         require(0.0 < self.dt_s <= 1.0, "open_loop.dt_s must be in (0, 1] s")
+        require(0.0 < self.lookahead_s <= 2.0, "open_loop.lookahead_s must be in (0, 2] s")
 
 
 class OpenLoopController(HoldingController):
@@ -61,5 +65,5 @@ class OpenLoopController(HoldingController):
         if force > cfg.force_threshold_n:
             self.stopped_width_mm = width
             return width_command(width, 0.0, self.min_speed_mm_s)
-        target = max(cfg.width_min_mm, width - cfg.closing_speed_mm_s * cfg.dt_s)
+        target = max(cfg.width_min_mm, width - cfg.closing_speed_mm_s * max(cfg.lookahead_s, cfg.dt_s))
         return width_command(target, cfg.closing_speed_mm_s, self.min_speed_mm_s)

@@ -10,8 +10,10 @@ Symbols (paper -> code -> unit):
     dt         dt_s                   s
     v_n        speed command          mm/s   (negative closes)
 
-Law: v_n = K_P (c_n - c_ref - Q_d d_n) + K_D dc_n/dt, clipped to +-speed_max_mm_s; the width goal is
-p_n + v_n dt. Table I: c_ref = 900, Q_d = 2, K_P = 1/(4e4 dt), K_D = 1/(3.6e5 dt), dt = 1/60 s.
+Law: v_n = K_P (c_n - c_ref - Q_d d_n) + K_D dc_n/dt, clipped to +-speed_max_mm_s; the goal sent is
+p_n + v_n * lookahead_s at speed |v_n| (the gripper moves at v_n towards a goal that stays ahead of
+it even when its state reading lags; re-sent every tick).
+Table I: c_ref = 900, Q_d = 2, K_P = 1/(4e4 dt), K_D = 1/(3.6e5 dt), dt = 1/60 s.
 The authors' code uses per-step gains k_p = 1/40000, k_d = 1/6000, which are the same gains at 60 Hz,
 and c_ref = 1000: preset ``authors-code``. Before contact the gripper closes at 2.5 mm/s.
 """
@@ -49,6 +51,7 @@ class PDConfig:
     speed_max_mm_s: float = 15.0
     width_min_mm: float = 0.0
     width_max_mm: float = 110.0
+    lookahead_s: float = 0.1
     approach: ApproachConfig = field(default_factory=ApproachConfig)
 
     def __post_init__(self) -> None:
@@ -59,6 +62,7 @@ class PDConfig:
         require(0.0 < self.dt_s <= 1.0, "pd.dt_s must be in (0, 1] s")
         require(self.speed_max_mm_s > 0.0, "pd.speed_max_mm_s must be > 0")
         require(self.width_min_mm < self.width_max_mm, "pd.width_min_mm must be below width_max_mm")
+        require(0.0 < self.lookahead_s <= 2.0, "pd.lookahead_s must be in (0, 2] s")
 
 
 PD_PRESETS: dict[str, PDConfig] = {
@@ -114,7 +118,8 @@ class PDController(HoldingController):
         if width is None:
             return None
         if not self._latch.update(observation):
-            target = max(cfg.width_min_mm, width - cfg.approach.closing_speed_mm_s * cfg.dt_s)
+            ap = cfg.approach
+            target = max(cfg.width_min_mm, width - ap.closing_speed_mm_s * max(ap.lookahead_s, cfg.dt_s))
             return width_command(target, cfg.approach.closing_speed_mm_s, self.min_speed_mm_s)
         cd = usable_features(observation.features)
         t = finite_or_none(observation.time_s)
@@ -130,5 +135,7 @@ class PDController(HoldingController):
         self._prev_c_px, self._prev_time_s = c, t
         v = cfg.k_p_mm_s_per_px * (c - cfg.c_ref_px - cfg.q_d * d) + cfg.k_d_mm_per_px * dc_dt
         v = min(max(v, -cfg.speed_max_mm_s), cfg.speed_max_mm_s)
-        target = min(max(width + v * cfg.dt_s, cfg.width_min_mm), max(cfg.width_max_mm, width))
+        target = min(
+            max(width + v * max(cfg.lookahead_s, cfg.dt_s), cfg.width_min_mm), max(cfg.width_max_mm, width)
+        )
         return width_command(target, v, self.min_speed_mm_s)

@@ -12,18 +12,19 @@ __all__ = ["ManualClock", "WallClock"]
 
 
 class WallClock:
-    """Monotonic real time in seconds since construction; ``sleep_until`` blocks.
+    """Monotonic real time, ``time.monotonic() - epoch_s`` (default epoch 0: the same time base as
+    the hardware drivers' frame and state stamps); ``sleep_until`` blocks.
 
     The last millisecond before a deadline is spent spinning, because ``time.sleep`` on Linux
     overshoots by up to ~1 ms, which is 2.5 % of a 25 Hz period.
     """
 
-    def __init__(self, spin_s: float = 1e-3) -> None:
-        self._t0 = time.monotonic()
+    def __init__(self, spin_s: float = 1e-3, epoch_s: float = 0.0) -> None:
+        self._t0 = epoch_s
         self._spin_s = spin_s
 
     def now_s(self) -> float:
-        """Seconds since this clock was created."""
+        """Seconds of ``time.monotonic()`` after the epoch."""
         return time.monotonic() - self._t0
 
     def sleep_until(self, t_s: float) -> None:

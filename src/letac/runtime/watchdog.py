@@ -47,13 +47,19 @@ FRAME_EVENTS = frozenset({"frame_missing", "frame_invalid", "frame_stale"})
 
 @dataclass(frozen=True)
 class WatchdogConfig:
-    """Thresholds of the watchdog (s, mm/s, px)."""
+    """Thresholds of the watchdog (s, mm/s, px).
+
+    ``frame_clock_shared`` says the frames' ``time_s`` is on the loop clock's time base (the
+    simulator, live cameras); for recorded videos it is the file's own time, so only a frozen
+    ``seq`` can reveal a stale frame.
+    """
 
     stale_frame_s: float = 0.25
     future_tolerance_s: float = 0.05
     max_width_rate_mm_s: float = 600.0
     width_jump_margin_mm: float = 2.0
     frame_shape: tuple[int, int] | None = None
+    frame_clock_shared: bool = True
 
     def __post_init__(self) -> None:
         require(self.stale_frame_s > 0.0, "watchdog.stale_frame_s must be > 0")
@@ -137,12 +143,17 @@ class GuardedController:
         )
         if shape_ok and self.config.frame_shape is not None:
             shape_ok = tuple(image.shape[:2]) == tuple(self.config.frame_shape)
-        if not shape_ok or not _finite(frame.time_s) or frame.time_s > now_s + self.config.future_tolerance_s:
+        shared = self.config.frame_clock_shared
+        if (
+            not shape_ok
+            or not _finite(frame.time_s)
+            or (shared and frame.time_s > now_s + self.config.future_tolerance_s)
+        ):
             return ["frame_invalid"]
         if frame.seq != self._last_seq:
             self._last_seq = frame.seq
             self._last_seq_change_s = now_s
-        stale_by_time = now_s - frame.time_s > self.config.stale_frame_s
+        stale_by_time = shared and now_s - frame.time_s > self.config.stale_frame_s
         frozen = (
             self._last_seq_change_s is not None
             and now_s - self._last_seq_change_s > self.config.stale_frame_s

@@ -1,0 +1,147 @@
+"""One simulated episode end to end: object + arm trajectory -> GraspWorld, its SimClock, the
+perception stream, a controller from the registry, :func:`letac.runtime.loop.run_episode`.
+
+This is what ``letac run --sim`` and the experiment runner call. The simulator's truth (slip,
+true force, dropped, broken, ...) is recorded per tick under ``world``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from letac.config import require, to_mapping
+from letac.control.registry import make_controller
+from letac.errors import ConfigError
+from letac.runtime.loop import EpisodeRecord, run_episode
+from letac.runtime.safety import SafetyLimits
+
+__all__ = ["TRAJECTORIES", "SimEpisodeSpec", "load_objects", "make_trajectory", "run_sim_episode"]
+
+TRAJECTORIES: tuple[str, ...] = ("transport", "shake", "collision", "hold")
+
+
+@dataclass(frozen=True)
+class SimEpisodeSpec:
+    """What to simulate. ``duration_s`` None: the trajectory's length plus ``settle_s`` after it
+    and the world's hand-over time before it. ``keep_frames_every``: keep every n-th frame for the
+    video (0: none). ``preset`` applies to ``mpc`` and ``pd`` (``paper`` or ``authors-code``)."""
+
+    object_name: str
+    controller: str
+    trajectory: str = "transport"
+    seed: int = 0
+    duration_s: float | None = None
+    settle_s: float = 2.0
+    preset: str = "paper"
+    keep_frames_every: int = 1
+    rate_hz: float | None = None
+
+    def __post_init__(self) -> None:
+        require(self.trajectory in TRAJECTORIES, f"trajectory must be one of {', '.join(TRAJECTORIES)}")
+        require(self.duration_s is None or self.duration_s > 0.0, "duration_s must be > 0")
+        require(self.settle_s >= 0.0, "settle_s must be >= 0")
+        require(self.keep_frames_every >= 0, "keep_frames_every must be >= 0")
+
+
+def load_objects(objects_file: str | Path | None = None) -> dict[str, Any]:
+    """The shipped catalogue, plus (overriding by name) the objects of a user's TOML file."""
+    from letac.physics.objects import load_catalogue, load_objects_toml
+
+    objects = dict(load_catalogue())
+    if objects_file is not None:
+        objects.update(load_objects_toml(objects_file))
+    return objects
+
+
+def make_trajectory(name: str) -> Any:
+    """The arm trajectory of an experiment: transport, shake, collision (or hold: no motion)."""
+    from letac.physics import trajectories
+
+    factories: dict[str, Callable[[], Any]] = {
+        "transport": trajectories.transport,
+        "shake": trajectories.shaking,
+        "collision": trajectories.collision,
+        "hold": trajectories.hold,
+    }
+    try:
+        return factories[name]()
+    except KeyError:
+        raise ConfigError(f"unknown trajectory {name!r}; choose one of {', '.join(TRAJECTORIES)}") from None
+
+
+def run_sim_episode(
+    spec: SimEpisodeSpec,
+    *,
+    model: Any | None = None,
+    objects_file: str | Path | None = None,
+    controller_config: Any | None = None,
+    safety: SafetyLimits | None = None,
+) -> EpisodeRecord:
+    """Simulate one episode. ``model`` is the LeTac runtime model (``"standin"`` builds the
+    stand-in from the sensor's reference frame); unused by the other controllers."""
+    from letac.sim.world import GraspWorld, SimClock
+    from letac.tactile.features import TactileFeatureStream
+
+    objects = load_objects(objects_file)
+    if spec.object_name not in objects:
+        raise ConfigError(
+            f"unknown object {spec.object_name!r}; choose one of {', '.join(sorted(objects))} "
+            "or add it with --objects FILE"
+        )
+    trajectory = make_trajectory(spec.trajectory)
+    world = GraspWorld(objects[spec.object_name], trajectory, seed=spec.seed)
+    clock = SimClock(world)
+    reference = world.sensor.read_frame().image
+    if spec.controller == "letac" and isinstance(model, str) and model == "standin":
+        from letac.control.standin import standin_model
+
+        model = standin_model(reference)
+    controller = make_controller(spec.controller, model=model, config=controller_config, preset=spec.preset)
+    duration = spec.duration_s
+    if duration is None:
+        handover = float(getattr(world, "trajectory_start_s", getattr(trajectory, "start_s", 0.0)) or 0.0)
+        duration = handover + float(trajectory.duration_s) + spec.settle_s
+        duration = max(duration, 3.0)
+    limits = getattr(getattr(world, "gripper", None), "limits", None)
+    if safety is None:
+        # In simulation the guard sits at the gripper's own force limit, so the baselines can show
+        # the paper's "reach force limit" failure; on hardware the CLI uses a lower guard.
+        max_force = float(getattr(limits, "max_force_n", 80.0))
+        max_width = float(getattr(limits, "max_width_mm", 110.0))
+        safety = SafetyLimits(width_max_mm=max_width, force_max_n=max_force)
+    features = TactileFeatureStream()  # for every controller: the records show c and d
+    meta = {
+        "object": spec.object_name,
+        "trajectory": spec.trajectory,
+        "seed": spec.seed,
+        "spec": to_mapping(spec),
+        "safety": to_mapping(safety),
+        "controller_config": _config_of(controller),
+        "sim": True,
+    }
+    return run_episode(
+        controller,
+        world.gripper,
+        world.sensor,
+        clock,
+        features=features,
+        duration_s=duration,
+        rate_hz=spec.rate_hz,
+        safety=safety,
+        world_status=lambda: world.status,
+        seed=spec.seed,
+        reference_image=reference,
+        keep_frames_every=spec.keep_frames_every,
+        meta=meta,
+    )
+
+
+def _config_of(controller: Any) -> Any:
+    config = getattr(controller, "config", None)
+    try:
+        return to_mapping(config) if config is not None else None
+    except Exception:
+        return repr(config)
