@@ -40,14 +40,24 @@ def _near_markers(
     return near
 
 
-def _dark_centroid(image: NDArray[np.uint8], x: float, y: float, half: int = 6) -> tuple[float, float]:
-    """Darkness-weighted centroid of the dot near (x, y), an independent marker tracker."""
+def _dark_centroid(
+    image: NDArray[np.uint8], x: float, y: float, half: int = 6, plain: NDArray[np.uint8] | None = None
+) -> tuple[float, float]:
+    """Darkness-weighted centroid of the dot near (x, y), an independent marker tracker.
+
+    Darkness is measured against ``plain`` (the same frame drawn without markers) when given,
+    else against the bright level of the window.
+    """
     gray = image.astype(np.float64).sum(axis=2)
     h, w = gray.shape
     x0, x1 = round(x) - half, round(x) + half + 1
     y0, y1 = round(y) - half, round(y) + half + 1
     win = gray[max(y0, 0) : min(y1, h), max(x0, 0) : min(x1, w)]
-    darkness = np.clip(np.percentile(win, 90) - win, 0.0, None)
+    if plain is not None:
+        bright = plain.astype(np.float64).sum(axis=2)[max(y0, 0) : min(y1, h), max(x0, 0) : min(x1, w)]
+    else:
+        bright = np.full_like(win, np.percentile(win, 90))
+    darkness = np.clip(bright - win, 0.0, None)
     darkness[darkness < 0.3 * darkness.max()] = 0.0
     yy, xx = np.mgrid[max(y0, 0) : min(y1, h), max(x0, 0) : min(x1, w)]
     total = darkness.sum()
@@ -87,7 +97,7 @@ def test_image_changes_only_where_the_gel_is_dented(renderer: GelSightRenderer) 
     assert truth is not None
     diff = np.abs(frame.image.astype(np.int16) - ref.image.astype(np.int16)).max(axis=2)
     near = _near_markers(diff.shape, [truth.marker_ref_px, truth.marker_px], radius_px=6.0)
-    flat_far = (truth.depth_mm < 1e-4) & ~near
+    flat_far = (np.abs(truth.depth_mm) < 1e-4) & ~near
     assert flat_far.sum() > 20000
     assert int(diff[flat_far].max()) <= 1  # same noise frame: identical outside the dent
     gy, gx = np.gradient(truth.depth_mm, renderer.config.mm_per_px)
@@ -116,18 +126,19 @@ def test_flat_press_over_the_whole_view_is_nearly_invisible(renderer: GelSightRe
 def test_markers_are_dark_where_reported(renderer: GelSightRenderer) -> None:
     patch = _sphere(radius_mm=8.0, depth_mm=0.5, shear_mm=(0.25, -0.15), stick_ratio=0.6)
     frame = renderer.render(patch, seq=1)
+    plain = GelSightRenderer(RenderConfig(marker_darkness=0.0)).render(patch, seq=1).image
     truth = frame.truth
     assert truth is not None
     errors = []
     for (x, y), visible in zip(truth.marker_px, truth.marker_visible, strict=True):
         if not visible or not (6 <= x < 314 and 6 <= y < 234):
             continue
-        cx, cy = _dark_centroid(frame.image, float(x), float(y))
+        cx, cy = _dark_centroid(frame.image, float(x), float(y), plain=plain)
         errors.append(np.hypot(cx - x, cy - y))
     errors_arr = np.asarray(errors)
     assert errors_arr.size > 100
-    assert float(np.median(errors_arr)) < 0.25
-    assert float(errors_arr.max()) < 0.8
+    assert float(np.median(errors_arr)) < 0.2
+    assert float(errors_arr.max()) < 0.5
     # and the marker cores are much darker than the gel around them
     gray = frame.image.astype(np.float64).mean(axis=2)
     core = np.array([gray[round(y), round(x)] for x, y in truth.marker_px[truth.marker_visible]])

@@ -97,7 +97,9 @@ class RenderConfig:
     Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``.
 
     Gel mechanics as seen by the optics: ``skirt_sigma_mm`` (+ ``skirt_conformity_gain`` times
-    conformity, relative), ``shear_decay_mm``, ``slip_rim_fraction``, ``bulge_gain_mm``,
+    conformity, relative), ``pileup_gain`` and ``pileup_sigma_ratio`` (the ridge of displaced gel
+    around a dent, as a fraction of the wide blur of the indentation beyond the skirt, and that
+    blur's width over the skirt's), ``shear_decay_mm``, ``slip_rim_fraction``, ``bulge_gain_mm``,
     ``bulge_sigma_mm``. ``optics_downsample`` is the coarsening of the shading grid (1 or 2).
     """
 
@@ -112,23 +114,25 @@ class RenderConfig:
     marker_offset_px: tuple[float, float] = (0.0, 0.0)
     marker_jitter_mm: float = 0.02
     marker_seed: int = 0
-    background_rgb: _RGB = (146.0, 156.0, 82.0)
+    background_rgb: _RGB = (156.0, 164.0, 94.0)
     background_gain: float = 1.0
-    vignette_strength: float = 0.22
+    vignette_strength: float = 0.15
     edge_tints_rgb: tuple[_RGB, _RGB, _RGB, _RGB] = (
-        (8.0, 0.0, -75.0),
-        (-14.0, -34.0, -8.0),
-        (14.0, -12.0, 2.0),
-        (-18.0, -22.0, -22.0),
+        (0.0, -12.0, -90.0),
+        (-30.0, -48.0, -18.0),
+        (8.0, -18.0, -7.0),
+        (-33.0, -25.0, -52.0),
     )
-    edge_tint_width_frac: float = 0.07
+    edge_tint_width_frac: float = 0.08
     light_gain: float = 1.0
     light_rotation_deg: float = 0.0
     noise_std: float = 2.0
     noise_bank_size: int = 16
     noise_seed: int = 0
-    skirt_sigma_mm: float = 0.28
-    skirt_conformity_gain: float = 4.0
+    skirt_sigma_mm: float = 0.22
+    skirt_conformity_gain: float = 2.5
+    pileup_gain: float = 1.0
+    pileup_sigma_ratio: float = 2.5
     shear_decay_mm: float = 1.6
     slip_rim_fraction: float = 0.35
     bulge_gain_mm: float = 0.7
@@ -193,6 +197,8 @@ class RenderConfig:
             ("noise_std", self.noise_std, 0.0, 50.0),
             ("skirt_sigma_mm", self.skirt_sigma_mm, 0.0, 5.0),
             ("skirt_conformity_gain", self.skirt_conformity_gain, 0.0, 20.0),
+            ("pileup_gain", self.pileup_gain, 0.0, 5.0),
+            ("pileup_sigma_ratio", self.pileup_sigma_ratio, 1.0, 10.0),
             ("shear_decay_mm", self.shear_decay_mm, 0.01, 20.0),
             ("slip_rim_fraction", self.slip_rim_fraction, 0.0, 1.0),
             ("bulge_gain_mm", self.bulge_gain_mm, 0.0, 10.0),
@@ -289,12 +295,14 @@ class GelSightRenderer:
         self._pad = half + 1
         self._padded_w = self._width + 2 * self._pad
         self._padded_h = self._height + 2 * self._pad
-        size = offsets.size
-        pixel_offsets = (offsets[:, None] * self._padded_w + offsets[None, :]).reshape(-1)
+        # Only the pixels some phase of the stamp darkens (a disc, not the whole square).
+        support = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1).max(axis=(0, 1)) > 0.0
+        pixel_offsets = (offsets[:, None] * self._padded_w + offsets[None, :]).reshape(-1)[support]
         self._stamp_index3 = (pixel_offsets[:, None] * 3 + np.arange(3)[None, :]).reshape(-1)
-        weights3 = np.repeat(stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, size * size), 3, axis=2)
+        weights = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1)[:, :, support]
+        weights3 = np.repeat(weights, 3, axis=2)
         self._stamps3 = (weights3 * np.float32(cfg.marker_darkness)).astype(np.float32)
-        self._marker_rgb3 = np.tile(np.asarray(cfg.marker_rgb, dtype=np.float32), size * size)
+        self._marker_rgb3 = np.tile(np.asarray(cfg.marker_rgb, dtype=np.float32), int(support.sum()))
         self._draw_enabled = cfg.marker_darkness > 0.0 and cfg.marker_radius_mm > 0.0
 
         self._marker_ref_int = self._marker_grid_px()
@@ -507,12 +515,18 @@ class GelSightRenderer:
         depth = np.maximum(signed, np.float32(0.0))
         depth *= share
         sigma_px = sigma_mm / self._work_pitch_mm
+        cfg = self.config
         if sigma_px > 0.05:
             skirt = self._blur(depth, sigma_px)
             kappa = np.float32(min(max(patch.conformity, 0.0), 1.0))
             draped = np.maximum(depth, skirt)
             if kappa > 0.0:
                 draped += kappa * (skirt - draped)
+            if cfg.pileup_gain > 0.0:
+                # incompressible gel: displaced volume rises in a low ridge around the dent
+                wide = self._blur(depth, sigma_px * cfg.pileup_sigma_ratio)
+                ridge = np.maximum(wide - draped, np.float32(0.0))
+                draped -= np.float32(cfg.pileup_gain) * ridge
             depth = draped
         return box, np.ascontiguousarray(depth, dtype=np.float32), signed
 
@@ -633,9 +647,7 @@ class GelSightRenderer:
         return np.ascontiguousarray(out, dtype=np.float32)
 
     @staticmethod
-    def _sample(
-        field: NDArray[Any], x: NDArray[Any], y: NDArray[Any]
-    ) -> NDArray[np.float32]:
+    def _sample(field: NDArray[Any], x: NDArray[Any], y: NDArray[Any]) -> NDArray[np.float32]:
         """Bilinear samples of a 2-D field at float pixel coordinates (edges replicated)."""
         mx = np.ascontiguousarray(x, dtype=np.float32).reshape(1, -1)
         my = np.ascontiguousarray(y, dtype=np.float32).reshape(1, -1)

@@ -46,9 +46,9 @@ LUT_SLOPE_RANGE = 2.0
 # colour in DN). Bottom: yellow-green; top-left: magenta-red; top-right: cyan-blue, which gives
 # the green/purple/cyan bands seen on the real frames' contact rims.
 _LIGHTS: tuple[tuple[float, float, tuple[float, float, float]], ...] = (
-    (90.0, 30.0, (70.0, 95.0, 10.0)),
-    (210.0, 30.0, (95.0, 25.0, 60.0)),
-    (330.0, 30.0, (15.0, 70.0, 95.0)),
+    (90.0, 30.0, (175.0, 240.0, 25.0)),
+    (210.0, 30.0, (240.0, 60.0, 150.0)),
+    (330.0, 30.0, (40.0, 175.0, 240.0)),
 )
 
 
@@ -91,7 +91,8 @@ def background_image(
 
     ``base_rgb`` times ``gain`` at the centre, darkened towards the corners by
     ``1 - vignette_strength * (r / r_corner)^2``, plus a colour tint along each side (left, top,
-    right, bottom, in that order) decaying with ``exp(-distance / (edge_tint_width_frac * min(H, W)))``:
+    right, bottom, in that order) that stays near full strength up to ``edge_tint_width_frac *
+    min(H, W)`` from the side and fades beyond (logistic profile):
     the LEDs at the gel's edges light it unevenly, as the real frames show.
     """
     ys = (np.arange(height_px, dtype=np.float64) + 0.5) / height_px - 0.5
@@ -100,6 +101,7 @@ def background_image(
     vignette = 1.0 - vignette_strength * r2
     img = np.asarray(base_rgb, dtype=np.float64)[None, None, :] * (gain * vignette)[..., None]
     width = max(edge_tint_width_frac * min(height_px, width_px), 1e-6)
+    softness = 0.3 * width
     col = np.arange(width_px, dtype=np.float64) + 0.5
     row = np.arange(height_px, dtype=np.float64) + 0.5
     distances = (
@@ -109,7 +111,9 @@ def background_image(
         np.broadcast_to((height_px - row)[:, None], (height_px, width_px)),
     )
     for tint, dist in zip(edge_tints_rgb, distances, strict=True):
-        img += np.exp(-dist / width)[..., None] * (gain * np.asarray(tint))[None, None, :]
+        # a plateau near the side that falls off around ``width`` (logistic profile)
+        profile = 1.0 / (1.0 + np.exp((dist - width) / softness))
+        img += profile[..., None] * (gain * np.asarray(tint))[None, None, :]
     return np.clip(img, 0.0, 255.0).astype(np.float32)
 
 
@@ -124,7 +128,7 @@ def marker_stamp_table(
     pixel; offsets (S,) are the pixel offsets of the patch columns/rows from that integer pixel.
     """
     radius_px = radius_mm / mm_per_px
-    half = math.ceil(1.7 * radius_px) + 1
+    half = math.ceil(1.6 * radius_px)
     offsets = np.arange(-half, half + 1, dtype=np.int64)
     frac = np.arange(phases, dtype=np.float64) / phases
     dx = offsets[None, :] - frac[:, None]  # (phases, S)
@@ -132,5 +136,5 @@ def marker_stamp_table(
     d2y = dx[:, None, :, None] ** 2  # (py, 1, S, 1)
     rho2 = (d2x + d2y) / (radius_px * radius_px)
     table = np.exp(-(rho2 * rho2)).astype(np.float32)
-    table[table < 1e-3] = 0.0
+    table[table < 2e-3] = 0.0
     return table, offsets
