@@ -65,3 +65,42 @@ def test_bench_prints_one_json_object() -> None:
         assert result[key] > 0
     assert result["roundtrip_ms_p99"] >= result["roundtrip_ms_p50"]
     assert result["stream_errors"] == 0
+
+
+@pytest.mark.timeout(120)
+def test_letac_run_end_to_end_with_the_simulated_server_and_a_video(tmp_path) -> None:
+    """`letac run --gripper wsg50://... --sensor video:...` closes the simulated fingers over TCP."""
+    import cv2
+    import numpy as np
+
+    from letac.hardware.wsg50_sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+
+    video = tmp_path / "tactile.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, (400, 300))
+    base = np.random.default_rng(0).integers(60, 120, (300, 400, 3), dtype=np.uint8)
+    for _ in range(30):
+        writer.write(base)
+    writer.release()
+    with WSG50SimServer(WSG50ServerConfig(port=0), SpringObject(30.0, 5.0)) as server:
+        host, port = server.address
+        out = subprocess.run(
+            letac_cmd(
+                "run",
+                "--controller",
+                "pd",
+                "--gripper",
+                f"wsg50://{host}:{port}?timeout=2",
+                "--sensor",
+                f"video:{video}?loop=1",
+                "--duration",
+                "1.5",
+            ),
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert out.returncode == 0, out.stderr
+        snap = server.snapshot()
+    assert snap.script_goals > 10  # goals streamed through script mode
+    assert snap.width_mm < 110.0 - 1.0  # the PD baseline closes at 2.5 mm/s before contact
+    assert not snap.fast_stop  # the run closed the connection with an announcement

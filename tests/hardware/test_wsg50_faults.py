@@ -128,3 +128,18 @@ def test_unreachable_gripper_is_a_connection_error() -> None:
     with pytest.raises(wp.WSG50ConnectionError) as err:
         WSG50("127.0.0.1", port, timeout_s=0.5).connect()
     assert "cannot reach" in str(err.value)
+
+
+def test_adapter_stops_reporting_state_after_the_link_drops(
+    client: WSG50, sim_server: WSG50SimServer, wait_for: Callable[..., None]
+) -> None:
+    adapter = WSG50Gripper(client, mode="script", rate_hz=100.0, owns_client=False)
+    adapter.command(WidthCommand(60.0, 300.0))
+    wait_for(lambda: abs(adapter.read_state().width_mm - 60.0) < 0.05, what="goal before the drop")
+    sim_server.inject(Fault(FaultKind.DROP_CONNECTION, wp.Command.SCRIPT_READ))
+    wait_for(lambda: not client.connected, what="the stream to notice the drop")
+    with pytest.raises(wp.WSG50ConnectionError):
+        adapter.read_state()  # never a stale state after the link is gone
+    with pytest.raises(wp.WSG50ConnectionError):
+        adapter.command(WidthCommand(50.0))
+    adapter.close()

@@ -650,6 +650,11 @@ class WSG50:
         stream = self._stream
         if stream is None:
             raise WSG50Error("no position stream runs; call start_position_stream() first")
+        if not stream.alive:
+            raise WSG50ConnectionError(
+                f"the position stream to {self.host}:{self.port} stopped ({stream.stats().last_error}); "
+                "call reconnect() and start_position_stream() again"
+            )
         stream.set_goal(width_mm, speed_mm_s)
 
     def stop_position_stream(self) -> PositionStreamStats | None:
@@ -707,6 +712,11 @@ class _PositionStream:
     def start(self) -> None:
         self._t_start = time.monotonic()
         self._thread.start()
+
+    @property
+    def alive(self) -> bool:
+        """False once the stream thread ended (stopped, or the connection was lost)."""
+        return self._thread.is_alive()
 
     def stop(self) -> None:
         self._stop.set()
@@ -816,6 +826,8 @@ class WSG50Gripper:
         self.default_speed_mm_s = default_speed_mm_s
         self._clock: Clock = clock if clock is not None else _MonotonicClock()
         self._owns_client = owns_client
+        #: read_state raises when the newest streamed state is older than this (s).
+        self.stale_after_s = max(0.5, 5.0 / rate_hz) + client.timeout_s
         self._started = False
         self._last_goal: tuple[float, float] | None = None
 
@@ -837,8 +849,23 @@ class WSG50Gripper:
         self._ensure_started()
         now = self._clock.now_s()
         if self.mode == "script":
+            if not self.client.connected:
+                raise WSG50ConnectionError(
+                    f"lost the WSG 50 at {self.client.host}:{self.client.port}; "
+                    "reconnect before reading its state"
+                )
             latest = self.client.stream_state
-            reply = self.client.script_read() if latest is None else latest[1]
+            if latest is None:
+                reply = self.client.script_read()
+            else:
+                age_s = time.monotonic() - latest[0]
+                if age_s > self.stale_after_s:
+                    stats = self.client.stream_stats()
+                    why = stats.last_error if stats is not None and stats.last_error else "no answers"
+                    raise WSG50TimeoutError(
+                        f"the newest gripper state is {age_s:.2f} s old ({why}); check the connection"
+                    )
+                reply = latest[1]
             return GripperState(now, reply.width_mm, reply.speed_mm_s, reply.motor_force_n)
         return GripperState(now, self.client.read_width(), self.client.read_speed(), self.client.read_force())
 
