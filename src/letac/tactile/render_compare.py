@@ -20,9 +20,9 @@ from numpy.typing import NDArray
 
 from letac.config import atomic_write_bytes
 from letac.errors import DataError
-from letac.physics.contact import ContactLaw, mindlin_gel_shear
 from letac.physics.objects import ObjectSpec, load_catalogue
 from letac.tactile.render import GelSightRenderer, RenderConfig
+from letac.tactile.render_scene import patch_at_force
 from letac.types import ContactPatch
 
 __all__ = ["MATERIALS", "block_patch", "real_vs_sim_picture", "typical_real_frame"]
@@ -80,26 +80,14 @@ def block_patch(
 ) -> ContactPatch:
     """The gel contact of a catalogue object at grip force ``force_n`` with a tangential load.
 
-    The load is ``load_fraction`` of the gel's friction capacity, along +x (partial slip, as
-    during the authors' loading); uses the physics helper's contact law and Mindlin shear.
+    The load is ``load_fraction`` of the grasp's friction capacity, along +x (partial slip, as
+    during the authors' loading); see :func:`letac.tactile.render_scene.patch_at_force`.
     """
-    law = ContactLaw(obj, center_mm=centre_mm)
-    point = law.point_at_force(force_n)
-    capacity = obj.mu_gel * force_n
-    stick, shear = mindlin_gel_shear(
-        load_fraction * capacity, capacity, law.shear_compliance_max_mm(force_n, point.contact_radius_mm)
-    )
-    return ContactPatch(
-        surface=obj.surface,
-        gel_depth_mm=point.gel_depth_mm,
-        squeeze_mm=point.sensor_squeeze_mm,
-        conformity=point.conformity,
-        center_mm=centre_mm,
-        shear_mm=(shear, 0.0),
-        stick_ratio=stick,
-        normal_force_n=force_n,
-        shear_force_n=(load_fraction * capacity, 0.0),
-    )
+    load = load_fraction * force_n * (obj.mu_gel + obj.mu_dummy)
+    grasp = patch_at_force(obj, force_n, tangential_load_n=load, direction_deg=0.0, centre_mm=centre_mm)
+    if grasp.patch is None:
+        raise DataError(f"{obj.name}: no contact at {force_n} N; use a positive grip force")
+    return grasp.patch
 
 
 def _label(image: NDArray[np.uint8], text: str) -> NDArray[np.uint8]:
