@@ -235,3 +235,15 @@ def test_condensed_mpc_constraints_hold_and_match_quadprog() -> None:
         for k in range(10):
             x = a @ x + b[:, 0] * result.x[k]
             np.testing.assert_allclose(states[k], x, rtol=1e-12, atol=1e-9)
+
+
+def test_qp_benchmark_reports_consistent_figures() -> None:
+    from letac.control.perf import benchmark_deployed_qp
+
+    out = benchmark_deployed_qp(n_ticks=60, rounds=1, seed=3)
+    assert out["n_ticks"] == 60
+    assert out["max_abs_diff_daqp"] < 1e-8
+    assert out["accuracy_ok"] is True
+    assert 0.0 < out["active_fraction"] <= 1.0
+    for key in ("qp_us_p50", "qp_us_p99", "osqp_us_p50", "ratio_vs_osqp", "mpc_solve_us_p50"):
+        assert out[key] > 0.0

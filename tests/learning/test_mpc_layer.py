@@ -291,3 +291,17 @@ def test_torch_layer_equals_deployed_controller_with_unit_gains_and_far_limits()
         sol = mpc.solve(f[i].numpy(), float(p[i]), float(v[i]), 0.0)
         assert sol.status == "optimal"
         np.testing.assert_allclose(sol.widths_mm, out[i], rtol=0.0, atol=1e-9)
+
+
+def test_qpth_formulation_of_the_benchmark_solves_the_same_problem() -> None:
+    pytest.importorskip("qpth")
+    from letac.learning.perf_layer import QpthMPCLayer
+
+    rng = np.random.default_rng(13)
+    config = LayerMPCConfig(embedding_dim=6, horizon=6)
+    layer = random_layer(rng, config)
+    f, p, v = random_inputs(rng, 4, 6)
+    with torch.no_grad():
+        ours = layer(f, p, v).numpy()
+        theirs = QpthMPCLayer(layer)(f, p, v).numpy()
+    np.testing.assert_allclose(theirs, ours, atol=1e-4)

@@ -370,6 +370,8 @@ class DeployedLeTacMPC:
             raise InputError("a_f and l_f must be finite; the checkpoint is corrupt, retrain or re-export it")
         self.layer_config = layer
         self.config = deployed
+        self.a_f = a_vec.copy()
+        self.l_f = np.tril(l_mat)
         self.maps = horizon_maps(n, layer.dt_s, layer.p_terminal)
         self.q_v = deployed.k_v * layer.q_v
         self.q_a = deployed.k_a * layer.q_a

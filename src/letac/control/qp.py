@@ -125,6 +125,8 @@ class QPSolver:
         self._upper = np.full(n_simple + self.n_rows, INFINITY)
         self._lower = np.full(n_simple + self.n_rows, -INFINITY)
         self._linear = np.zeros(n)
+        self._lower_rows = self._lower[n_simple:]  # views: the general-row part of the bounds
+        self._upper_rows = self._upper[n_simple:]
         self._daqp = daqp
         self._settings = {"primal_tol": primal_tol}
         self._model = self._new_model()
@@ -161,22 +163,21 @@ class QPSolver:
                 raise InputError("QPSolver was built with simple_bounds=True; pass var_lower and var_upper")
             self._lower[:n_s] = var_lower
             self._upper[:n_s] = var_upper
-        np.multiply(row_lower, self._row_scale, out=self._lower[n_s:])
-        np.multiply(row_upper, self._row_scale, out=self._upper[n_s:])
-        self._linear[:] = linear
+        np.multiply(row_lower, self._row_scale, out=self._lower_rows)
+        np.multiply(row_upper, self._row_scale, out=self._upper_rows)
         start = self._timer()
         if not self._warm_start:
+            self._linear[:] = linear
             self._model = self._new_model()
         else:
-            self._model.update(f=self._linear, bupper=self._upper, blower=self._lower)
+            self._model.update(f=linear, bupper=self._upper, blower=self._lower)
         x, objective, exitflag, info = self._model.solve()
         elapsed_ns = self._timer() - start
+        if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); DAQP's x is finite then
+            self.last_status = "optimal"
+            return QPResult(x, "optimal", "daqp", elapsed_ns * 1e-3, info["iterations"], objective)
         status = _DAQP_STATUS.get(int(exitflag), "failed")
-        if status == "optimal" and np.all(np.isfinite(x)):
-            self.last_status = status
-            return QPResult(
-                x, "optimal", "daqp", elapsed_ns * 1e-3, int(info["iterations"]), float(objective)
-            )
+        self._linear[:] = linear
         # DAQP failed: cold-start DAQP next time and try quadprog now.
         self._model = self._new_model()
         if self._fallback:

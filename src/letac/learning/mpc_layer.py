@@ -55,6 +55,12 @@ class MPCLayer(nn.Module):
     width_map: torch.Tensor
     speed_map: torch.Tensor
     step_times_s: torch.Tensor
+    hessian_const: torch.Tensor
+    travel_gram2: torch.Tensor
+    neg_beta_coef: torch.Tensor
+    neg_alpha_speed_coef: torch.Tensor
+    neg_speed_coef: torch.Tensor
+    free_map: torch.Tensor
 
     def __init__(self, config: LayerMPCConfig | None = None) -> None:
         super().__init__()
@@ -75,6 +81,13 @@ class MPCLayer(nn.Module):
             "width_map": maps.width_map,
             "speed_map": maps.speed_map,
             "step_times_s": maps.dt_s * maps.steps,
+            # fused forward pass: H = hessian_const + alpha * travel_gram2; -g^T = coef @ [beta; v]
+            "hessian_const": 2.0 * (self.config.q_a * np.eye(n) + self.config.q_v * maps.speed_gram),
+            "travel_gram2": 2.0 * maps.travel_gram,
+            "neg_beta_coef": -2.0 * maps.travel_weighted,
+            "neg_alpha_speed_coef": -2.0 * maps.travel_step_weighted,
+            "neg_speed_coef": -2.0 * self.config.q_v * maps.speed_weighted,
+            "free_map": np.stack([np.ones(n), maps.dt_s * maps.steps], axis=1),
         }
         for name, value in self._buffer_sources.items():
             # Not persistent: derived from the config, so checkpoints hold only a_f and l_f.
@@ -125,13 +138,28 @@ class MPCLayer(nn.Module):
         )
         return hessian, linear
 
+    def _solve_scaled(self, f: torch.Tensor, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """y (N, B) and D (N,) with the optimal accelerations a*^T = D y (fused, few-op version of
+        :meth:`qp_terms` + the equilibrated Cholesky solve; per-op overhead dominates at N = 15)."""
+        cfg = self.config
+        lower = self.l_f * self.lower_mask
+        qf_af = torch.add(lower @ (lower.T @ self.a_f), self.a_f, alpha=cfg.eps)  # Q_f A_f
+        alpha = self.a_f @ qf_af
+        beta = f @ qf_af  # (B,)
+        hessian = self.hessian_const + alpha * self.travel_gram2
+        scale = torch.rsqrt(torch.diagonal(hessian))
+        factor = torch.linalg.cholesky(hessian * torch.outer(scale, scale))
+        coef = torch.stack([self.neg_beta_coef, alpha * self.neg_alpha_speed_coef + self.neg_speed_coef], 1)
+        rhs = (scale[:, None] * coef) @ torch.stack([beta, v])  # D (-g^T), (N, B)
+        return torch.cholesky_solve(rhs, factor), scale
+
     def plan(
         self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Optimal trajectory: widths (B, N) mm, speeds (B, N) mm/s, accelerations (B, N) mm/s^2."""
         f, p, v = self._check_inputs(f, p, v)
-        hessian, linear = self.qp_terms(f, v)
-        accels = -_equilibrated_cholesky_solve(hessian, linear.T).T  # (B, N)
+        scaled, scale = self._solve_scaled(f, v)
+        accels = (scale[:, None] * scaled).T
         widths = p[:, None] + v[:, None] * self.step_times_s + accels @ self.width_map.T
         speeds = v[:, None] + accels @ self.speed_map.T
         return widths, speeds, accels
@@ -139,9 +167,9 @@ class MPCLayer(nn.Module):
     def forward(self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """Predicted widths p*_{n+1..n+N} (B, N) in mm from f (B, M), p (B,) mm, v (B,) mm/s."""
         f, p, v = self._check_inputs(f, p, v)
-        hessian, linear = self.qp_terms(f, v)
-        accels_t = -_equilibrated_cholesky_solve(hessian, linear.T)  # (N, B)
-        return p[:, None] + v[:, None] * self.step_times_s + (self.width_map @ accels_t).T
+        scaled, scale = self._solve_scaled(f, v)
+        free = self.free_map @ torch.stack([p, v])  # p_n + k dt v_n, (N, B)
+        return torch.addmm(free, self.width_map * scale, scaled).T
 
     def _check_inputs(
         self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
@@ -155,12 +183,6 @@ class MPCLayer(nn.Module):
                 f"MPCLayer expects p and v of shape ({batch},), got {tuple(p.shape)} and {tuple(v.shape)}"
             )
         dtype = self.a_f.dtype
-        return f.to(dtype), p.to(dtype), v.to(dtype)
-
-
-def _equilibrated_cholesky_solve(hessian: torch.Tensor, rhs: torch.Tensor) -> torch.Tensor:
-    """H^-1 rhs for rhs (N, B) by one Cholesky of D H D, D = diag(H)^-1/2 (torch twin of
-    :func:`letac.control.mpc_problem.equilibrated_cholesky_solve`; keeps huge-alpha cases exact)."""
-    scale = torch.rsqrt(torch.diagonal(hessian))
-    factor = torch.linalg.cholesky(hessian * scale[:, None] * scale[None, :])
-    return scale[:, None] * torch.cholesky_solve(scale[:, None] * rhs, factor)
+        if f.dtype != dtype or p.dtype != dtype or v.dtype != dtype:
+            return f.to(dtype), p.to(dtype), v.to(dtype)
+        return f, p, v

@@ -1,0 +1,297 @@
+"""QP benchmarks for the MPC controllers: DAQP (our :class:`~letac.control.qp.QPSolver`) vs OSQP.
+
+Both solvers get the identical sequence of QPs (same H, rows, linear terms and bounds, rows scaled
+to unit norm for both), are timed around the same work (update the data + solve, from Python), in
+interleaved rounds so machine load hits both alike, and are checked against quadprog: equal
+accuracy means OSQP runs with tight tolerances and solution polishing (``eps_abs = eps_rel``,
+``polishing=True``), with the loosest eps at which every OSQP solution agrees with quadprog within
+``tolerance`` (1e-5 by default, in the units of the decision variable: mm/s^2 for the LeTac QP,
+i.e. 1e-7 relative to the 100 mm/s^2 limit; on these ticks OSQP misses 1e-6 now and then even at
+eps 1e-10, while DAQP lands within ~1e-11). The report says how far each solver got.
+
+:func:`benchmark_deployed_qp` produces a seeded sequence of realistic LeTac-MPC ticks (a closed loop
+of the deployed controller on a synthetic grasp: closing from open, contact, load changes, marker
+signal) and compares the solvers on it; :func:`compare_qp_solvers` does the comparison for any
+problem sequence (the model-based MPC's, for example).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import statistics
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.control.mpc_problem import DeployedLeTacMPC, DeployedMPCConfig, LayerMPCConfig
+from letac.control.qp import QPSolver
+from letac.errors import ConfigError, SolverError
+
+__all__ = [
+    "OSQP_EPS_CANDIDATES",
+    "QPProblemData",
+    "benchmark_deployed_qp",
+    "compare_qp_solvers",
+    "realistic_letac_problems",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class QPProblemData:
+    """One tick's QP data for a fixed (H, rows): min 1/2 x^T H x + linear^T x, bounds as in QPSolver."""
+
+    linear: FloatArray
+    row_lower: FloatArray
+    row_upper: FloatArray
+    var_lower: FloatArray
+    var_upper: FloatArray
+
+
+@contextlib.contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """Send file descriptor 1 to /dev/null (OSQP's C code prints polish notes even when quiet)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def _percentile(samples: Sequence[float], q: float) -> float:
+    return float(np.percentile(np.asarray(samples, dtype=np.float64), q))
+
+
+OSQP_EPS_CANDIDATES: tuple[float, ...] = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+
+
+def compare_qp_solvers(
+    hessian: FloatArray,
+    rows: FloatArray,
+    problems: Sequence[QPProblemData],
+    *,
+    rounds: int = 3,
+    osqp_eps: float | None = None,
+    tolerance: float = 1e-5,
+    setup_per_tick_ticks: int = 200,
+) -> dict[str, Any]:
+    """Time DAQP (warm-started QPSolver) and OSQP (warm-started, polished) on ``problems``.
+
+    Equal accuracy: ``osqp_eps=None`` picks the loosest OSQP tolerance (eps_abs = eps_rel, from
+    :data:`OSQP_EPS_CANDIDATES`) whose solutions all agree with quadprog within ``tolerance``
+    (DAQP's deviation is reported too). Returns ``qp_us_p50``, ``qp_us_p99``
+    (DAQP), ``osqp_us_p50``, ``osqp_us_p99``, ``ratio_vs_osqp`` (OSQP p50 / DAQP p50), and
+    ``osqp_setup_per_tick_us_p50`` with ``ratio_vs_osqp_setup_per_tick`` (OSQP set up afresh every
+    tick, as simple MPC scripts use it, on the first ``setup_per_tick_ticks`` ticks),
+    ``quadprog_us_p50``, the deviations ``max_abs_diff_daqp``/``max_abs_diff_osqp`` from quadprog,
+    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound) and the settings used.
+    """
+    import osqp
+    import scipy.sparse as sparse
+
+    if not problems or rounds < 1:
+        raise ConfigError("compare_qp_solvers needs at least one problem and rounds >= 1")
+    n = hessian.shape[0]
+    daqp = QPSolver(hessian, rows, simple_bounds=True, warm_start=True)
+    reference = QPSolver(hessian, rows, simple_bounds=True)
+    norms = np.linalg.norm(rows, axis=1)
+    a_osqp = sparse.csc_matrix(np.vstack([np.eye(n), rows / norms[:, None]]))
+    p_osqp = sparse.triu(sparse.csc_matrix(hessian), format="csc")
+
+    def osqp_bounds(pr: QPProblemData) -> tuple[FloatArray, FloatArray]:
+        lower = np.concatenate([pr.var_lower, pr.row_lower / norms]).clip(-1e30, 1e30)
+        upper = np.concatenate([pr.var_upper, pr.row_upper / norms]).clip(-1e30, 1e30)
+        return lower, upper
+
+    osqp_data = [(pr.linear, *osqp_bounds(pr)) for pr in problems]
+
+    def new_osqp(eps: float, index: int = 0) -> Any:
+        solver = osqp.OSQP()
+        q, lo, hi = osqp_data[index]
+        solver.setup(
+            p_osqp, q, a_osqp, lo, hi,
+            eps_abs=eps, eps_rel=eps, polishing=True, verbose=False, max_iter=200000, warm_starting=True,
+        )  # fmt: skip
+        return solver
+
+    ref_x = []
+    quadprog_us = []
+    for pr in problems:
+        start = time.perf_counter_ns()
+        res = reference.solve_quadprog(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper)
+        quadprog_us.append((time.perf_counter_ns() - start) * 1e-3)
+        if res.status != "optimal":
+            raise SolverError("compare_qp_solvers: quadprog found a tick infeasible; pass feasible problems")
+        ref_x.append(res.x)
+
+    def osqp_pass(solver: Any, times: list[float] | None) -> float:
+        worst = 0.0
+        with _stdout_silenced():
+            for (q, lo, hi), ref in zip(osqp_data, ref_x, strict=True):
+                start = time.perf_counter_ns()
+                solver.update(q=q, l=lo, u=hi)
+                out = solver.solve(raise_error=False)
+                if times is not None:
+                    times.append((time.perf_counter_ns() - start) * 1e-3)
+                x = out.x if out.x is not None else np.full(n, np.nan)
+                diff = float(np.abs(x - ref).max())
+                worst = max(worst, diff if np.isfinite(diff) else np.inf)
+        return worst
+
+    candidates = OSQP_EPS_CANDIDATES if osqp_eps is None else (osqp_eps,)
+    chosen = candidates[-1]
+    for eps in candidates:
+        if osqp_pass(new_osqp(eps), None) <= tolerance:
+            chosen = eps
+            break
+    solver = new_osqp(chosen)
+    daqp_us: list[float] = []
+    osqp_us: list[float] = []
+    max_daqp = max_osqp = 0.0
+    iterations: list[int] = []
+    for _ in range(rounds):
+        for pr, ref in zip(problems, ref_x, strict=True):
+            start = time.perf_counter_ns()
+            res = daqp.solve(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper)
+            daqp_us.append((time.perf_counter_ns() - start) * 1e-3)
+            iterations.append(res.iterations)
+            max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
+        max_osqp = max(max_osqp, osqp_pass(solver, osqp_us))
+    setup_us: list[float] = []
+    with _stdout_silenced():
+        for index in range(min(setup_per_tick_ticks, len(problems))):
+            start = time.perf_counter_ns()
+            new_osqp(chosen, index).solve(raise_error=False)
+            setup_us.append((time.perf_counter_ns() - start) * 1e-3)
+    active = 0
+    for pr, x in zip(problems, ref_x, strict=True):
+        r = rows @ x
+        slack = 1e-7 * np.maximum(1.0, np.abs(r))
+        hit = (
+            np.any(r - pr.row_lower <= slack)
+            or np.any(pr.row_upper - r <= slack)
+            or np.any(x - pr.var_lower <= 1e-7)
+            or np.any(pr.var_upper - x <= 1e-7)
+        )
+        active += int(hit)
+    qp_p50 = statistics.median(daqp_us)
+    osqp_p50 = statistics.median(osqp_us)
+    setup_p50 = statistics.median(setup_us)
+    return {
+        "qp_us_p50": qp_p50,
+        "qp_us_p99": _percentile(daqp_us, 99),
+        "osqp_us_p50": osqp_p50,
+        "osqp_us_p99": _percentile(osqp_us, 99),
+        "ratio_vs_osqp": osqp_p50 / qp_p50,
+        "osqp_setup_per_tick_us_p50": setup_p50,
+        "ratio_vs_osqp_setup_per_tick": setup_p50 / qp_p50,
+        "quadprog_us_p50": statistics.median(quadprog_us),
+        "max_abs_diff_daqp": max_daqp,
+        "max_abs_diff_osqp": max_osqp,
+        "tolerance": tolerance,
+        "accuracy_ok": bool(max_daqp <= tolerance and max_osqp <= tolerance),
+        "osqp_eps": chosen,
+        "daqp_iterations_mean": float(np.mean(iterations)),
+        "active_fraction": active / len(problems),
+        "n_ticks": len(problems),
+        "rounds": rounds,
+    }
+
+
+def realistic_letac_problems(
+    mpc: DeployedLeTacMPC, *, n_ticks: int = 2000, seed: int = 0, episode_ticks: int = 100
+) -> tuple[list[QPProblemData], list[tuple[FloatArray, float, float, float]]]:
+    """A seeded closed loop of the deployed controller on a synthetic grasp, as QPs and as inputs.
+
+    Each episode (``episode_ticks`` at 25 Hz) starts open (55-70 mm, at rest), closes on an object
+    whose equilibrium width is 15-45 mm (the embedding is f = A_f (p - p_eq) / dt + noise, the
+    linear model the layer learns), sees the marker signal rise after contact (0-200 px) and the
+    load step up half-way (p_eq shrinks by up to 3 mm). The state follows the plan's first step
+    with small noise. Returns the QP of every tick and its (f, width, speed, marker) inputs.
+    """
+    rng = np.random.default_rng(seed)
+    m = mpc.layer_config.embedding_dim
+    dt = mpc.maps.dt_s
+    a_f = mpc.a_f
+    problems: list[QPProblemData] = []
+    inputs: list[tuple[FloatArray, float, float, float]] = []
+    accel_max = mpc.config.accel_max_mm_s2
+    var_lower, var_upper = np.full(mpc.maps.horizon, -accel_max), np.full(mpc.maps.horizon, accel_max)
+    while len(problems) < n_ticks:
+        width, speed = rng.uniform(55.0, 70.0), 0.0
+        p_eq = rng.uniform(15.0, 45.0)
+        marker, marker_level = 0.0, rng.uniform(20.0, 200.0)
+        residual = rng.normal(0.0, 0.05, m)
+        for tick in range(episode_ticks):
+            if len(problems) >= n_ticks:
+                break
+            if tick == episode_ticks // 2:
+                p_eq -= rng.uniform(0.0, 3.0)
+                marker_level = min(200.0, marker_level * rng.uniform(1.0, 1.5))
+            in_contact = width < p_eq + 2.0
+            marker = 0.8 * marker + 0.2 * (marker_level if in_contact else 0.0) + rng.normal(0.0, 2.0)
+            marker = max(marker, 0.0)
+            residual = 0.9 * residual + rng.normal(0.0, 0.02, m)
+            f = a_f * (width - p_eq) / dt + residual
+            linear = mpc.linear_term(f, speed, marker)
+            lower, upper, _ = mpc.bounds(width, speed)
+            problems.append(QPProblemData(linear, lower.copy(), upper.copy(), var_lower, var_upper))
+            inputs.append((f, width, speed, marker))
+            plan = mpc.solve(f, width, speed, marker)
+            width = float(plan.widths_mm[0]) + rng.normal(0.0, 0.02)
+            speed = float(plan.speeds_mm_s[0]) + rng.normal(0.0, 0.1)
+    return problems, inputs
+
+
+def benchmark_deployed_qp(
+    mpc: DeployedLeTacMPC | None = None,
+    *,
+    n_ticks: int = 2000,
+    seed: int = 0,
+    rounds: int = 3,
+    osqp_eps: float | None = None,
+    tolerance: float = 1e-5,
+) -> dict[str, Any]:
+    """QP figures of the deployed LeTac-MPC on realistic ticks (see :func:`compare_qp_solvers`).
+
+    Without ``mpc``, uses the default configs with seeded stand-in parameters (a_f ~ N(0, 1),
+    L_f lower-triangular N(0, 1): alpha ~ 100, which closes from 65 to 25 mm in about 4 s and hits
+    the speed limit on the way); pass the controller built from a trained checkpoint to
+    measure that one. Adds ``mpc_solve_us_p50``/``_p99`` (the whole DeployedLeTacMPC.solve call:
+    linear term, bounds, QP, trajectory) and ``relaxed_fraction``.
+    """
+    if mpc is None:
+        rng = np.random.default_rng(seed)
+        layer = LayerMPCConfig()
+        m = layer.embedding_dim
+        mpc = DeployedLeTacMPC(
+            layer, DeployedMPCConfig(), rng.normal(0.0, 1.0, m), np.tril(rng.normal(0.0, 1.0, (m, m)))
+        )
+    problems, inputs = realistic_letac_problems(mpc, n_ticks=n_ticks, seed=seed)
+    out = compare_qp_solvers(
+        mpc.hessian, mpc.rows, problems, rounds=rounds, osqp_eps=osqp_eps, tolerance=tolerance
+    )
+    fresh = DeployedLeTacMPC(mpc.layer_config, mpc.config, mpc.a_f, mpc.l_f)
+    solve_us: list[float] = []
+    relaxed = 0
+    for _ in range(rounds):
+        for f, width, speed, marker in inputs:
+            sol = fresh.solve(f, width, speed, marker)
+            solve_us.append(sol.solve_us)
+            relaxed += int(sol.relaxed)
+    out["mpc_solve_us_p50"] = statistics.median(solve_us)
+    out["mpc_solve_us_p99"] = _percentile(solve_us, 99)
+    out["relaxed_fraction"] = relaxed / (rounds * len(inputs))
+    return out
