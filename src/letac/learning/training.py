@@ -161,6 +161,7 @@ class _ProgressReporter:
     def __init__(self, enabled: bool, epochs: int) -> None:
         self.progress: Any = None
         if enabled:
+            from rich.console import Console
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
             self.progress = Progress(
@@ -169,6 +170,7 @@ class _ProgressReporter:
                 MofNCompleteColumn(),
                 TimeElapsedColumn(),
                 TextColumn("{task.fields[status]}"),
+                console=Console(stderr=True),
             )
             self.progress.start()
             self.epochs_task = self.progress.add_task("epochs", total=epochs, status="")
@@ -189,6 +191,13 @@ class _ProgressReporter:
     def end_epoch(self, epoch: int, status: str) -> None:
         if self.progress is not None:
             self.progress.update(self.epochs_task, completed=epoch + 1, status=status)
+
+    def log(self, message: str, fallback: Callable[[str], None]) -> None:
+        """Print above the bar when it is shown, else through ``fallback``."""
+        if self.progress is not None:
+            self.progress.console.print(message, markup=False, highlight=False)
+        else:
+            fallback(message)
 
     def close(self) -> None:
         if self.progress is not None:
@@ -227,7 +236,7 @@ def train(
     run = Path(run_dir)
     rank, world = _dist_info()
     is_main = rank == 0
-    say = log if (log is not None and is_main) else (lambda _msg: None)
+    plain_say: Callable[[str], None] = log if (log is not None and is_main) else (lambda _msg: None)
     last_path, best_path = run / "last.pt", run / "best.pt"
     if not resume and last_path.exists() and not force:
         raise DataError(
@@ -254,12 +263,16 @@ def train(
         )
     train_trials = sorted({records[i].trial_id for i in train_idx})
     val_trial_of_frame = [records[i].trial_id for i in val_idx]
-    say(
+    plain_say(
         f"split: {len(train_idx)} training frames ({len(train_trials)} trials), "
         f"{len(val_idx)} validation frames"
     )
 
     reporter = _ProgressReporter(progress and is_main, config.epochs)
+
+    def say(message: str) -> None:
+        reporter.log(message, plain_say)
+
     try:
         pre = config.model.preprocess
         t0 = time.perf_counter()
