@@ -1,0 +1,304 @@
+"""Normal and tangential contact mechanics between the sensor gel, the object and the dummy finger.
+
+Normal direction: the object is squeezed between the sensor finger (an elastomer gel on a rigid
+backing) and a rigid dummy finger. Gel and object act as springs in series: for a grip force F
+each part takes the approach its own law gives, and the total squeeze is their sum. Curved
+surfaces follow Hertz's laws (sphere/ellipsoid: point contact, cylinder: line contact) with the
+combined modulus E* = 1 / ((1 - nu_g^2)/E_g + (1 - nu_o^2)/E_o); in a Hertz contact the two bodies'
+approaches split in proportion to their compliances, so the gel's share is delta_s E*/E_g' and the
+rest is the object flattening against the gel (``conformity``). Flat faces (box, flat) press the
+thin gel layer like a Winkler foundation (F = E_g' A delta_g / h) and compress the object through its
+width (F = E_o A delta_o / W0). The object's total compression saturates at ``compressible_fraction``
+of its width (densification: delta_eff = d_max (1 - exp(-delta / d_max))), or follows a measured
+force-deformation curve. All laws are evaluated once, on a force grid, into a table of squeeze
+versus force, so the 1 kHz step only interpolates (pure Python, no numpy per step).
+
+The consequence DESIGN.md section 6 asks for follows from the laws, not from object names: at
+equal force a soft object (small E*) is squeezed far more, so its contact spreads wide
+(a = sqrt(R delta_s)) while the gel is dented little (delta_g ~ E*^(1/3)) - a wide shallow patch;
+a rigid one dents the gel sharply over a small patch.
+
+Tangential direction: the load on the object (gravity, inertia, contents, external pushes) is
+shared by the two fingers in proportion to their friction capacities mu_i F (so both reach full
+slip together and the grasp holds iff |T| <= (mu_g + mu_d) F). At the gel, the Cattaneo-Mindlin
+solution gives the stick-zone radius c/a = (1 - T_s/(mu_g F))^(1/3) and the tangential
+displacement of the stuck gel s = s_max (1 - (1 - T_s/(mu_g F))^(2/3)), s_max = 3 mu_g F/(16 G* a),
+which the renderer turns into marker shear and rim lag.
+
+Symbols (paper / DESIGN.md section 6 -> code name -> unit):
+
+    F        force_n              grip (normal) force                            N
+    delta    squeeze_mm           total approach of the fingers into the object  mm
+    delta_s  sensor_squeeze_mm    approach at the sensor contact (gel + object)  mm
+    delta_g  gel_depth_mm         gel indentation at the deepest point           mm
+    a        contact_radius_mm    equivalent contact radius at the gel           mm
+    E_g      gel.modulus_mpa      gel Young's modulus (XP-565, ~0.994 MPa)       MPa
+    E*       reduced_modulus      combined Hertz modulus                         MPa
+    G*       shear_modulus        combined Mindlin shear modulus                 MPa
+    h        gel.thickness_mm     gel layer thickness                            mm
+    T        load_n               tangential load on the object (pad plane)      N
+    mu       mu_gel, mu_dummy     static friction coefficients                   -
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from letac.config import require
+from letac.physics.objects import ObjectSpec
+from letac.types import SurfaceKind
+
+__all__ = ["ContactLaw", "ContactPoint", "GelSpec", "mindlin_gel_shear"]
+
+
+@dataclass(frozen=True)
+class GelSpec:
+    """The sensor elastomer and pad.
+
+    ``modulus_mpa``: XP-565 silicone, Shore A 27, ~0.9942 MPa (paper Sec. III-D, citing the
+    maker's data sheet and a Shore-to-modulus conversion). ``poisson_ratio`` 0.49: silicone
+    elastomers are nearly incompressible (estimate). ``thickness_mm`` 2.5: typical GelSight gel
+    layer (estimate). ``pad_size_mm`` (x, y) 18.6 x 14.3 mm: GelSight Mini sensing area (maker's
+    data sheet).
+    """
+
+    modulus_mpa: float = 0.9942
+    poisson_ratio: float = 0.49
+    thickness_mm: float = 2.5
+    pad_size_mm: tuple[float, float] = (18.6, 14.3)
+
+    def __post_init__(self) -> None:
+        require(self.modulus_mpa > 0.0, f"gel modulus_mpa must be > 0, got {self.modulus_mpa}")
+        require(
+            0.0 <= self.poisson_ratio < 0.5,
+            f"gel poisson_ratio must be in [0, 0.5), got {self.poisson_ratio}",
+        )
+        require(self.thickness_mm > 0.0, f"gel thickness_mm must be > 0, got {self.thickness_mm}")
+        require(
+            all(v > 0.0 for v in self.pad_size_mm),
+            f"gel pad_size_mm must be positive, got {self.pad_size_mm}",
+        )
+
+    @property
+    def reduced_modulus_mpa(self) -> float:
+        """E_g' = E_g / (1 - nu_g^2), the plane-strain modulus, MPa."""
+        return self.modulus_mpa / (1.0 - self.poisson_ratio**2)
+
+    @property
+    def shear_modulus_mpa(self) -> float:
+        """G_g = E_g / (2 (1 + nu_g)), MPa."""
+        return self.modulus_mpa / (2.0 * (1.0 + self.poisson_ratio))
+
+
+@dataclass(frozen=True, slots=True)
+class ContactPoint:
+    """The normal contact state at one grip force (all from the table of :class:`ContactLaw`)."""
+
+    force_n: float
+    squeeze_mm: float
+    sensor_squeeze_mm: float
+    gel_depth_mm: float
+    object_compression_mm: float
+    contact_radius_mm: float
+    conformity: float
+
+
+def mindlin_gel_shear(
+    load_n: float, capacity_n: float, shear_compliance_max_mm: float
+) -> tuple[float, float]:
+    """Cattaneo-Mindlin partial slip: (stick ratio c/a, tangential gel displacement in mm).
+
+    ``load_n`` is the tangential load on the gel contact, ``capacity_n`` its friction capacity
+    mu F, ``shear_compliance_max_mm`` the displacement at full slip, 3 mu F / (16 G* a).
+    """
+    if capacity_n <= 0.0:
+        return 0.0, 0.0
+    ratio = min(abs(load_n) / capacity_n, 1.0)
+    rest = 1.0 - ratio
+    return rest ** (1.0 / 3.0), shear_compliance_max_mm * (1.0 - rest ** (2.0 / 3.0))
+
+
+class ContactLaw:
+    """Force <-> squeeze relation for one object in the gripper, tabulated on a force grid.
+
+    ``force_at(squeeze_mm)`` (elastic, instantaneous) and ``point_at_force(force_n)`` are pure
+    Python interpolations (microseconds), so they can run every 1 ms step and inside the
+    gripper's force-limit search. The table is built with numpy once, from the closed-form laws
+    in the module docstring.
+    """
+
+    _N_GRID = 500
+    _F_MIN_N = 1e-5
+    _F_MAX_N = 2000.0
+
+    def __init__(
+        self, obj: ObjectSpec, gel: GelSpec | None = None, center_mm: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
+        self.obj = obj
+        self.gel = gel if gel is not None else GelSpec()
+        g = self.gel
+        e_g = g.reduced_modulus_mpa
+        e_o = obj.elastic_modulus_mpa / (1.0 - obj.poisson_ratio**2)
+        e_star = 1.0 / (1.0 / e_g + 1.0 / e_o)
+        g_g = g.shear_modulus_mpa
+        g_o = obj.elastic_modulus_mpa / (2.0 * (1.0 + obj.poisson_ratio))
+        #: Mindlin combined shear modulus G* = 1 / ((2 - nu_g)/G_g + (2 - nu_o)/G_o), MPa.
+        self.shear_modulus_mpa = 1.0 / ((2.0 - g.poisson_ratio) / g_g + (2.0 - obj.poisson_ratio) / g_o)
+        self.reduced_modulus_mpa = e_star
+        force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
+        s = obj.surface
+        kind = s.kind
+        pad_x, pad_y = g.pad_size_mm
+        h = g.thickness_mm
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if kind in (SurfaceKind.SPHERE, SurfaceKind.ELLIPSOID):
+                r_eq = math.sqrt(s.radius_mm * s.radius2_mm) if kind is SurfaceKind.ELLIPSOID else s.radius_mm
+                # object against a rigid flat, per side (Hertz: F = 4/3 E' sqrt(R) delta^(3/2))
+                obj_side = (3.0 * force / (4.0 * e_o * math.sqrt(r_eq))) ** (2.0 / 3.0)
+                # gel as a half-space, its Hertz share of the pair's approach
+                pair = (3.0 * force / (4.0 * e_star * math.sqrt(r_eq))) ** (2.0 / 3.0)
+                gel_half_space = pair * e_star / e_g
+                # gel as a thin layer (Winkler) under the object's own pressure, p0 = 3F / (2 pi a^2)
+                p_peak = 3.0 * force / (2.0 * math.pi * r_eq * np.maximum(obj_side, 1e-300))
+                gel_layer_soft = p_peak * h / e_g
+                # gel as a thin layer under a rigid sphere: F = pi E' R delta^2 / h
+                gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * r_eq))
+            elif kind is SurfaceKind.CYLINDER:
+                r_eq = s.radius_mm
+                length = min(s.size_mm[0], math.hypot(pad_x, pad_y))
+                # line contact, approach taken linear in F: F = (pi/4) E' L delta
+                obj_side = force / (0.25 * math.pi * e_o * length)
+                pair = force / (0.25 * math.pi * e_star * length)
+                gel_half_space = pair * e_star / e_g
+                half_width = np.sqrt(4.0 * force * r_eq / (math.pi * length * e_o))
+                p_peak = 2.0 * force / (math.pi * np.maximum(half_width, 1e-300) * length)
+                gel_layer_soft = p_peak * h / e_g
+                # thin layer under a rigid cylinder: F = (4/3) E' L sqrt(2R) delta^(3/2) / h
+                gel_layer_rigid = (3.0 * force * h / (4.0 * e_g * length * math.sqrt(2.0 * r_eq))) ** (
+                    2.0 / 3.0
+                )
+            else:  # BOX, FLAT: flat face on the thin gel layer
+                r_eq = math.inf
+                area = self._flat_overlap_mm2(s.size_mm, center_mm, s.axis_deg)
+                gel_layer_soft = force * h / (e_g * area)
+                gel_half_space = gel_layer_rigid = np.full_like(force, math.inf)
+                # the object compresses through its width (uniaxial), half per side
+                obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area)
+            # the stiffest description of the gel wins (harmonic blend of the three limits)
+            gel_depth = (gel_half_space**-2 + gel_layer_soft**-2 + gel_layer_rigid**-2) ** -0.5
+        gel_depth[0] = 0.0
+        sensor_obj = obj_side
+        dummy_obj = obj_side
+        obj_comp = sensor_obj + dummy_obj
+        if obj.has_curve:
+            obj_comp = np.interp(
+                force,
+                np.asarray(obj.curve_force_n),
+                np.asarray(obj.curve_deformation_mm),
+                right=np.nan,
+            )
+            # beyond the last point: continue with the last segment's slope
+            d, f = obj.curve_deformation_mm, obj.curve_force_n
+            slope = (d[-1] - d[-2]) / (f[-1] - f[-2])
+            beyond = np.isnan(obj_comp)
+            obj_comp[beyond] = d[-1] + (force[beyond] - f[-1]) * slope
+        d_max = obj.compressible_fraction * obj.width_mm
+        obj_eff = d_max * (1.0 - np.exp(-obj_comp / d_max))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            share = np.where(sensor_obj + dummy_obj > 0, sensor_obj / (sensor_obj + dummy_obj), 0.5)
+        sensor_obj_eff = obj_eff * share
+        sensor_total = gel_depth + sensor_obj_eff
+        total = gel_depth + obj_eff
+        if math.isinf(r_eq):
+            radius = np.full_like(force, math.sqrt(area / math.pi))
+        elif kind is SurfaceKind.CYLINDER:
+            # equivalent radius of the strip 2 b x L, b = sqrt(2 R delta_s) (geometric overlap)
+            radius = np.sqrt(2.0 * np.sqrt(2.0 * r_eq * sensor_total) * length / math.pi)
+        else:
+            radius = np.sqrt(r_eq * sensor_total)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            conformity = np.where(sensor_total > 0, sensor_obj_eff / sensor_total, 0.0)
+        conformity[0] = conformity[1]
+        # strictly increasing squeeze for interpolation
+        total = np.maximum.accumulate(total) + np.arange(total.size) * 1e-12
+        self._force = force.tolist()
+        self._squeeze = total.tolist()
+        self._sensor = sensor_total.tolist()
+        self._gel = gel_depth.tolist()
+        self._obj = obj_eff.tolist()
+        self._radius = radius.tolist()
+        self._conformity = conformity.tolist()
+        #: Largest tabulated squeeze, mm (beyond it the force is extrapolated linearly).
+        self.max_squeeze_mm = self._squeeze[-1]
+        n = len(self._force)
+        self._end_slope = (self._force[n - 1] - self._force[n - 2]) / (
+            self._squeeze[n - 1] - self._squeeze[n - 2]
+        )
+
+    def _flat_overlap_mm2(
+        self, size_mm: tuple[float, float], center_mm: tuple[float, float], axis_deg: float
+    ) -> float:
+        """Area of the flat face that lies on the pad (face rotated by ``axis_deg``, bounding box)."""
+        pad_x, pad_y = self.gel.pad_size_mm
+        c, s_ = abs(math.cos(math.radians(axis_deg))), abs(math.sin(math.radians(axis_deg)))
+        ex = size_mm[0] * c + size_mm[1] * s_
+        ey = size_mm[0] * s_ + size_mm[1] * c
+        ox = min(pad_x / 2, center_mm[0] + ex / 2) - max(-pad_x / 2, center_mm[0] - ex / 2)
+        oy = min(pad_y / 2, center_mm[1] + ey / 2) - max(-pad_y / 2, center_mm[1] - ey / 2)
+        # at least a sliver of 1 mm x 1 mm so the law stays finite for an edge contact
+        return max(ox, 1.0) * max(oy, 1.0)
+
+    def force_at(self, squeeze_mm: float) -> float:
+        """Elastic (instantaneous) grip force in N at a total squeeze in mm (0 for no contact)."""
+        if squeeze_mm <= 0.0:
+            return 0.0
+        sq = self._squeeze
+        if squeeze_mm >= sq[-1]:
+            return self._force[-1] + (squeeze_mm - sq[-1]) * self._end_slope
+        i = bisect.bisect_right(sq, squeeze_mm)
+        s0 = sq[i - 1]
+        f0 = self._force[i - 1]
+        return f0 + (self._force[i] - f0) * (squeeze_mm - s0) / (sq[i] - s0)
+
+    def squeeze_at(self, force_n: float) -> float:
+        """Inverse of :meth:`force_at`: total squeeze in mm at a grip force in N."""
+        if force_n <= 0.0:
+            return 0.0
+        fo = self._force
+        if force_n >= fo[-1]:
+            return self._squeeze[-1] + (force_n - fo[-1]) / self._end_slope
+        i = bisect.bisect_right(fo, force_n)
+        f0 = fo[i - 1]
+        w = (force_n - f0) / (fo[i] - f0)
+        return self._squeeze[i - 1] + w * (self._squeeze[i] - self._squeeze[i - 1])
+
+    def point_at_force(self, force_n: float) -> ContactPoint:
+        """Everything about the normal contact at grip force ``force_n`` (interpolated)."""
+        fo = self._force
+        f = min(max(force_n, 0.0), fo[-1])
+        i = min(max(bisect.bisect_right(fo, f), 1), len(fo) - 1)
+        f0 = fo[i - 1]
+        w = (f - f0) / (fo[i] - f0)
+
+        def lerp(arr: list[float]) -> float:
+            return arr[i - 1] + w * (arr[i] - arr[i - 1])
+
+        return ContactPoint(
+            force_n=force_n,
+            squeeze_mm=lerp(self._squeeze),
+            sensor_squeeze_mm=lerp(self._sensor),
+            gel_depth_mm=lerp(self._gel),
+            object_compression_mm=lerp(self._obj),
+            contact_radius_mm=lerp(self._radius),
+            conformity=lerp(self._conformity),
+        )
+
+    def shear_compliance_max_mm(self, force_n: float, contact_radius_mm: float) -> float:
+        """Mindlin gel displacement at full slip, 3 mu_g F / (16 G* a), mm."""
+        if force_n <= 0.0 or contact_radius_mm <= 0.0:
+            return 0.0
+        return 3.0 * self.obj.mu_gel * force_n / (16.0 * self.shear_modulus_mpa * contact_radius_mm)

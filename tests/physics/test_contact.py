@@ -1,0 +1,128 @@
+"""Contact mechanics: closed forms, monotonicity, series split, the soft-vs-rigid patch shapes."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from letac.physics.contact import ContactLaw, GelSpec, mindlin_gel_shear
+from letac.physics.objects import ObjectSpec, load_catalogue
+from letac.types import SurfaceKind, SurfaceSpec
+
+
+def _sphere(modulus_mpa: float, radius_mm: float = 20.0) -> ObjectSpec:
+    return ObjectSpec(
+        name="ball",
+        width_mm=2 * radius_mm,
+        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=radius_mm),
+        mass_kg=0.05,
+        elastic_modulus_mpa=modulus_mpa,
+        mu_gel=0.5,
+        mu_dummy=0.4,
+    )
+
+
+@pytest.mark.parametrize("name", sorted(load_catalogue()))
+def test_no_force_without_contact_and_force_monotone_in_squeeze(name: str) -> None:
+    law = ContactLaw(load_catalogue()[name])
+    assert law.force_at(0.0) == 0.0
+    assert law.force_at(-1.0) == 0.0
+    squeeze = np.linspace(1e-4, 0.95 * law.max_squeeze_mm, 400)
+    force = np.array([law.force_at(float(s)) for s in squeeze])
+    assert np.all(np.diff(force) > 0.0)
+    # the inverse really is the inverse
+    for f in (0.1, 1.0, 5.0, 20.0, 60.0):
+        assert law.force_at(law.squeeze_at(f)) == pytest.approx(f, rel=1e-6)
+
+
+def test_rigid_sphere_small_load_follows_hertz_half_space() -> None:
+    gel = GelSpec()
+    law = ContactLaw(_sphere(1e6), gel)
+    f = 1e-5
+    hertz = (3 * f / (4 * gel.reduced_modulus_mpa * math.sqrt(20.0))) ** (2 / 3)
+    p = law.point_at_force(f)
+    assert p.gel_depth_mm == pytest.approx(hertz, rel=0.03)
+    assert p.conformity < 1e-3
+
+
+def test_flat_face_presses_the_gel_like_a_winkler_layer() -> None:
+    gel = GelSpec()
+    obj = ObjectSpec(
+        name="slab",
+        width_mm=10.0,
+        surface=SurfaceSpec(SurfaceKind.FLAT, size_mm=(8.0, 6.0)),
+        mass_kg=0.01,
+        elastic_modulus_mpa=5.0,
+        mu_gel=0.5,
+        mu_dummy=0.5,
+        compressible_fraction=1.0,
+    )
+    law = ContactLaw(obj, gel)
+    f = 2.0
+    p = law.point_at_force(f)
+    area = 8.0 * 6.0
+    assert p.gel_depth_mm == pytest.approx(f * gel.thickness_mm / (gel.reduced_modulus_mpa * area), rel=1e-3)
+    # object compression (uniaxial through its width), before densification matters
+    d = f * 10.0 / (5.0 * area)
+    assert p.object_compression_mm == pytest.approx(10.0 * (1 - math.exp(-d / 10.0)), rel=2e-3)
+
+
+def test_series_split_softer_objects_conform_more() -> None:
+    conformity = [
+        ContactLaw(_sphere(e)).point_at_force(5.0).conformity for e in (1000.0, 10.0, 1.0, 0.3, 0.05)
+    ]
+    assert all(b > a for a, b in itertools.pairwise(conformity))
+    assert conformity[0] < 0.05 and conformity[-1] > 0.9
+
+
+@pytest.mark.parametrize("force_n", [3.0, 10.0, 30.0])
+def test_soft_objects_wide_shallow_rigid_sharp_deep_at_equal_force(force_n: float) -> None:
+    rigid = ContactLaw(_sphere(2000.0)).point_at_force(force_n)
+    soft = ContactLaw(_sphere(0.1)).point_at_force(force_n)
+    assert soft.contact_radius_mm > 1.5 * rigid.contact_radius_mm
+    assert soft.gel_depth_mm < 0.5 * rigid.gel_depth_mm
+    # slope scale of the dent (what a GelSight pixel sees)
+    assert soft.gel_depth_mm / soft.contact_radius_mm < 0.2 * rigid.gel_depth_mm / rigid.contact_radius_mm
+    cat = load_catalogue()
+    sharp = [ContactLaw(cat[n]).point_at_force(force_n) for n in ("egg", "screwdriver")]
+    wide = [ContactLaw(cat[n]).point_at_force(force_n) for n in ("bagel", "tomato")]
+    for w in wide:
+        for s in sharp:
+            assert w.gel_depth_mm / w.contact_radius_mm < s.gel_depth_mm / s.contact_radius_mm
+
+
+def test_gel_depth_bounded_by_the_layer() -> None:
+    # a thin layer cannot be dented through: the rigid-backing limit keeps the depth finite and small
+    law = ContactLaw(_sphere(1e5))
+    assert law.point_at_force(80.0).gel_depth_mm < GelSpec().thickness_mm
+
+
+def test_mindlin_partial_slip_closed_form() -> None:
+    cap, s_max = 4.0, 0.6
+    assert mindlin_gel_shear(0.0, cap, s_max) == (1.0, 0.0)
+    stick, disp = mindlin_gel_shear(cap, cap, s_max)
+    assert stick == 0.0 and disp == pytest.approx(s_max)
+    loads = np.linspace(0, cap, 50)
+    pairs = [mindlin_gel_shear(float(t), cap, s_max) for t in loads]
+    sticks = np.array([p[0] for p in pairs])
+    disps = np.array([p[1] for p in pairs])
+    assert np.all(np.diff(sticks) < 0) and np.all(np.diff(disps) > 0)
+    # initial compliance ds/dT = (2/3) s_max / cap  (= 1 / (8 G* a) with s_max = 3 cap / (16 G* a))
+    eps = 1e-7
+    slope = (mindlin_gel_shear(eps, cap, s_max)[1]) / eps
+    assert slope == pytest.approx(2 / 3 * s_max / cap, rel=1e-4)
+    # c/a = (1 - T/cap)^(1/3)
+    assert mindlin_gel_shear(0.5 * cap, cap, s_max)[0] == pytest.approx(0.5 ** (1 / 3))
+
+
+def test_curve_objects_follow_their_curve_at_small_compression() -> None:
+    box = load_catalogue()["box_of_beads"]
+    law = ContactLaw(replace(box, compressible_fraction=1.0))
+    p = law.point_at_force(7.0)
+    # the curve says 2 mm at 7 N; densification d_max (1 - exp(-d / d_max)) shaves a little
+    d_max = box.width_mm
+    assert p.object_compression_mm == pytest.approx(d_max * (1 - math.exp(-2.0 / d_max)), rel=5e-3)
