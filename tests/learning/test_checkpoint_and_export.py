@@ -152,3 +152,19 @@ def test_edited_runtime_file_and_slim_export(tmp_path: Path) -> None:
     slim = tmp_path / "slim.pt"
     export_slim_checkpoint(path, slim)
     assert load_checkpoint(slim).training_state is None
+
+
+def test_benchmark_encoder_reports_both_variants(tmp_path: Path) -> None:
+    from letac.learning.export import benchmark_encoder
+
+    model = _trained_like_model()
+    path = tmp_path / "m.pt"
+    _save(model, path)
+    threads = torch.get_num_threads()
+    try:
+        result = benchmark_encoder(path, repeats=10, frame_shape=(30, 40))
+    finally:
+        torch.set_num_threads(threads)
+    assert result["runtime_encode"]["median_ms"] > 0 and result["eager_encode"]["median_ms"] > 0
+    assert result["max_abs_diff"] < 1e-5
+    assert result["input_px"] == [24, 24]
