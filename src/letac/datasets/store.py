@@ -6,21 +6,24 @@ Layout::
                                    collection config, code version, source), created by the writer
     DIR/trials/zarr.json           group holding the trials
     DIR/trials/<trial_id>/         one group per trial; attrs: trial_id, material, object_name,
-                                   label_kind, p_slip_mm, load_n, load_r_mm, n_frames, digest, extra
-        frames        (T, H, W, 3) uint8, chunk = 1 frame, zstd
-        width_mm      (T,) float64  gripper width when the frame was taken
-        velocity_mm_s (T,) float64  training velocity input v (the paper's rule)
-        label_mm      (T,) float64  p_slip per frame (nan where a pseudo-label is fitted on read)
-        load_n        (T,) float64  external load on the block (nan if unknown)
-        in_contact    (T,) bool
-        time_s        (T,) float64  capture time from the start of the trial
-        truth/<name>  (T,) float64  simulator ground truth per frame (when present)
+                                   label_kind, p_slip_mm, load_r_mm, n_frames, digest,
+                                   per_frame_columns, truth_columns, extra
+        frames     (T, H, W, 3) uint8, chunk = 1 frame, all in one shard (one file), zstd
+        per_frame  (T, 6) float64, columns ``PER_FRAME_COLUMNS``:
+                   width_mm (gripper width when the frame was taken), velocity_mm_s (training
+                   velocity input v, the paper's rule), label_mm (p_slip per frame; nan where a
+                   pseudo-label is fitted on read), load_n (external load, nan if unknown),
+                   time_s (capture time from the trial's start), in_contact (0/1)
+        truth      (T, K) float64, columns ``truth_columns``: simulator ground truth per frame
+                   (forces, slide, stick ratio, contact area, marker signal), when present
     DIR/.staging/                  trials being written (a run killed mid-trial leaves debris here)
 
 A trial is written into ``.staging`` and then renamed into ``trials/`` (``os.rename`` is atomic on
 one file system), so a reader sees a trial completely or not at all and a killed run loses at most
-the trial in flight. Trials are never overwritten; a store is only replaced with ``force``. (No
-fsync: this guards against killed processes, not against power loss.)
+the trial in flight. Few arrays per trial on purpose: zarr 3 costs milliseconds per array and per
+chunk file, so a trial is three data files (frames as one shard, two small tables) plus metadata.
+Trials are never overwritten; a store is only replaced with ``force``. (No fsync: this guards
+against killed processes, not against power loss.)
 
 Labels: ``label_kind`` is "measured" (slip seen), "pseudo" (already fitted, e.g. imported),
 "empty" (no-contact frames) or "no_slip" (pseudo-label fitted per material on read, from the
@@ -68,6 +71,8 @@ FORMAT_VERSION = 1
 StoredLabelKind = Literal["measured", "pseudo", "empty", "no_slip"]
 _SAFE_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
 _VECTOR_FIELDS = ("width_mm", "velocity_mm_s", "label_mm", "load_n", "time_s")
+PER_FRAME_COLUMNS: tuple[str, ...] = (*_VECTOR_FIELDS, "in_contact")
+"""Columns of a trial's ``per_frame`` table (T, 6) float64; ``in_contact`` is stored as 0/1."""
 
 
 def code_version() -> str:
@@ -207,19 +212,20 @@ def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
             shape=trial.frames.shape,
             dtype="uint8",
             chunks=(1, h, w, 3),
+            shards=trial.frames.shape,
             compressors=[ZstdCodec(level=1)],
         )
         a[...] = trial.frames
-        for name in _VECTOR_FIELDS:
-            v = g.create_array(name, shape=(n,), dtype="float64", chunks=(n,))
-            v[...] = np.asarray(getattr(trial, name), dtype=np.float64)
-        c = g.create_array("in_contact", shape=(n,), dtype="bool", chunks=(n,))
-        c[...] = np.asarray(trial.in_contact, dtype=bool)
-        if trial.truth:
-            tg = g.create_group("truth")
-            for name, arr in trial.truth.items():
-                t = tg.create_array(name, shape=(n,), dtype="float64", chunks=(n,))
-                t[...] = np.asarray(arr, dtype=np.float64)
+        table = np.stack([np.asarray(getattr(trial, c), dtype=np.float64) for c in PER_FRAME_COLUMNS], axis=1)
+        t = g.create_array(
+            "per_frame", shape=table.shape, dtype="float64", chunks=table.shape, compressors=None
+        )
+        t[...] = table
+        truth_names = sorted(trial.truth)
+        if truth_names:
+            tt = np.stack([np.asarray(trial.truth[c], dtype=np.float64) for c in truth_names], axis=1)
+            ta = g.create_array("truth", shape=tt.shape, dtype="float64", chunks=tt.shape, compressors=None)
+            ta[...] = tt
         g.attrs.update(
             {
                 "trial_id": trial.trial_id,
@@ -231,6 +237,8 @@ def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
                 "n_frames": n,
                 "image_shape": [h, w],
                 "digest": digest,
+                "per_frame_columns": list(PER_FRAME_COLUMNS),
+                "truth_columns": truth_names,
                 "extra": to_mapping(dict(trial.extra)),
             }
         )
@@ -298,7 +306,7 @@ class DatasetWriter:
             shutil.rmtree(self.root / ".staging", ignore_errors=True)
         elif exists and not force:
             raise DataError(
-                f"{self.root}: dataset exists; pass --resume to continue it or --force to replace it"
+                f"{self.root}: dataset exists; pass --force to replace it (or --resume, where offered)"
             )
         else:
             if exists:
@@ -390,7 +398,10 @@ class ZarrGraspDataset:
             try:
                 g = zarr.open_group(str(path), mode="r")
                 attrs = dict(g.attrs)
-                vectors = {name: np.asarray(_array(g, name)[...]) for name in (*_VECTOR_FIELDS, "in_contact")}
+                table = np.asarray(_array(g, "per_frame")[...])
+                columns = [str(c) for c in attrs["per_frame_columns"]]  # type: ignore[union-attr]
+                vectors = {name: table[:, columns.index(name)] for name in PER_FRAME_COLUMNS}
+                vectors["in_contact"] = vectors["in_contact"] > 0.5
             except Exception as exc:  # zarr raises several types for damaged groups
                 raise DataError(
                     f"{path}: damaged trial group ({exc}); delete this folder and collect with --resume"
@@ -509,12 +520,11 @@ class ZarrGraspDataset:
         import zarr
 
         g = zarr.open_group(str(self.trial_paths[trial_id]), mode="r")
-        if "truth" not in g:
+        names = [str(c) for c in g.attrs.get("truth_columns", [])]  # type: ignore[union-attr]
+        if not names:
             return {}
-        tg = g["truth"]
-        if not isinstance(tg, zarr.Group):
-            raise DataError(f"{self.trial_paths[trial_id]}: 'truth' is not a group; the trial is damaged")
-        return {name: np.asarray(arr[...], dtype=np.float64) for name, arr in tg.arrays()}
+        table = np.asarray(_array(g, "truth")[...], dtype=np.float64)
+        return {name: table[:, i].copy() for i, name in enumerate(names)}
 
     def trial_attrs(self, trial_id: str) -> dict[str, Any]:
         """The stored attributes (label kind, digest, extra metadata) of a trial."""

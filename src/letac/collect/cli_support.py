@@ -1,0 +1,74 @@
+"""Glue between ``letac collect`` and :func:`letac.collect.runner.collect_dataset` (config, progress)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from letac.collect.config import CollectionConfig, load_collection_config
+from letac.collect.runner import CollectionReport, TrialOutcome, collect_dataset
+
+__all__ = ["build_collection_config", "run_collect_command"]
+
+
+def build_collection_config(
+    config_path: Path | None, objects: str, trials: int | None, seed: int | None
+) -> CollectionConfig:
+    """The config file (or defaults) with the command-line overrides applied."""
+    config = load_collection_config(config_path) if config_path is not None else CollectionConfig()
+    changes: dict[str, object] = {}
+    names = tuple(o.strip() for o in objects.split(",") if o.strip())
+    if names:
+        changes["objects"] = names
+    if trials is not None:
+        changes["trials_per_object"] = trials
+    if seed is not None:
+        changes["seed"] = seed
+    return dataclasses.replace(config, **changes) if changes else config  # type: ignore[arg-type]
+
+
+def run_collect_command(
+    *,
+    out: Path,
+    objects: str,
+    trials: int | None,
+    config_path: Path | None,
+    seed: int | None,
+    workers: int,
+    resume: bool,
+    force: bool,
+    ray_address: str | None,
+    quiet: bool,
+) -> CollectionReport:
+    """Run ``letac collect``: a rich progress bar unless ``quiet``; prints a one-line summary."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    config = build_collection_config(config_path, objects, trials, seed)
+    with Progress(
+        TextColumn("collecting"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        TextColumn("{task.fields[last]}"),
+        disable=quiet,
+        transient=True,
+    ) as progress:
+        task = progress.add_task("trials", total=None, last="")
+
+        def tick(outcome: TrialOutcome, done: int, total: int) -> None:
+            progress.update(
+                task,
+                completed=done,
+                total=total,
+                last=f"{outcome.trial_id}: {outcome.n_frames} frames, {outcome.label_kind}",
+            )
+
+        report = collect_dataset(
+            config, out, workers=workers, resume=resume, force=force, ray_address=ray_address, on_trial=tick
+        )
+    print(
+        f"wrote {report.trials_written} trials ({report.frames_written} frames) to {out} in "
+        f"{report.elapsed_s:.1f} s ({report.frames_per_s:.0f} frames/s, {report.workers} workers); "
+        f"{report.trials_skipped} already there"
+    )
+    return report

@@ -1,0 +1,196 @@
+"""Configuration of automated data collection (paper Sec. III-D), loadable from TOML.
+
+Every number of the paper's protocol is a field with the paper's value as default; domain
+randomisation ranges (sensor optics, block properties) are ``(low, high)`` pairs drawn uniformly
+per trial (block) or per sensor variant (optics). Load a file with :func:`load_collection_config`.
+
+Symbols (paper -> code -> unit):
+    dx, dy      -> max_offset_x_mm, max_offset_y_mm       -> mm (|dx| < 35, |dy| < 21)
+    4.5 mm/s    -> open_speed_mm_s                         -> mm/s
+    60 Hz       -> frame_rate_hz                           -> Hz
+    5 mm/s      -> slip_speed_mm_s                         -> mm/s (follower speed = slip)
+    0.2 s       -> post_slip_s                             -> s
+    K           -> impedance_stiffness_n_per_mm            -> N/mm (load = K * offset, 0-12 N)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+from letac.config import from_mapping, load_toml, require
+from letac.datasets.labels import EmptyFrameRule
+from letac.physics.objects import TRAINING_BLOCKS
+
+__all__ = [
+    "DEFAULT_TRAINING_BLOCKS",
+    "BlockRandomisation",
+    "CollectionConfig",
+    "ProtocolConfig",
+    "RigConfig",
+    "SensorRandomisation",
+    "load_collection_config",
+]
+
+Range = tuple[float, float]
+
+DEFAULT_TRAINING_BLOCKS: tuple[str, ...] = TRAINING_BLOCKS
+"""Catalogue names of the paper's four training blocks (rigid 3D print, hard rubber, soft rubber,
+XP-565 gel), from ``letac.physics.objects.TRAINING_BLOCKS``."""
+
+
+def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.inf) -> None:
+    require(
+        len(r) == 2 and math.isfinite(r[0]) and math.isfinite(r[1]) and lo <= r[0] <= r[1] <= hi,
+        f"{name} must be (low, high) with {lo} <= low <= high <= {hi}, got {r}",
+    )
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """The trial protocol of the paper (defaults are its numbers; see the module symbol table).
+
+    ``impedance_stiffness_n_per_mm`` maps the leader offsets to the horizontal load (the paper:
+    0-12 N over the offset range, so 12 N / |(35, 21)| mm = 0.294 N/mm). ``grasp_force_n`` is the
+    range of the follower's initial tight grasp; ``settle_s`` the time allowed for the load to
+    build up before the gripper opens; ``max_open_s`` ends a trial that never slips.
+    ``empty_trial_fraction`` adds that many no-contact trials (relative to the contact trials)
+    of ``empty_frames`` frames each, labelled by ``empty``.
+    """
+
+    max_offset_x_mm: float = 35.0
+    max_offset_y_mm: float = 21.0
+    impedance_stiffness_n_per_mm: float = 12.0 / math.hypot(35.0, 21.0)
+    open_speed_mm_s: float = 4.5
+    frame_rate_hz: float = 60.0
+    slip_speed_mm_s: float = 5.0
+    post_slip_s: float = 0.2
+    grasp_force_n: Range = (12.0, 20.0)
+    settle_s: float = 0.3
+    max_open_s: float = 4.0
+    contact_velocity_max_mm_s: float = 1.0
+    empty_trial_fraction: float = 0.2
+    empty_frames: int = 10
+    empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
+
+    def __post_init__(self) -> None:
+        require(self.max_offset_x_mm >= 0 and self.max_offset_y_mm >= 0, "max offsets must be >= 0")
+        require(self.impedance_stiffness_n_per_mm > 0, "impedance_stiffness_n_per_mm must be > 0")
+        require(self.open_speed_mm_s > 0, "open_speed_mm_s must be > 0")
+        require(0 < self.frame_rate_hz <= 1000, "frame_rate_hz must be in (0, 1000]")
+        require(self.slip_speed_mm_s > 0, "slip_speed_mm_s must be > 0")
+        require(self.post_slip_s >= 0, "post_slip_s must be >= 0")
+        _check_range("grasp_force_n", self.grasp_force_n, 0.0)
+        require(self.settle_s >= 0 and self.max_open_s > 0, "settle_s >= 0 and max_open_s > 0 required")
+        require(self.contact_velocity_max_mm_s >= 0, "contact_velocity_max_mm_s must be >= 0")
+        require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
+        require(self.empty_frames >= 1, "empty_frames must be >= 1")
+
+
+@dataclass(frozen=True)
+class SensorRandomisation:
+    """Ranges of the GelSight optics randomised per sensor variant.
+
+    ``variants`` distinct sensors are drawn from the master seed; each trial uses one of them
+    (building a renderer costs ~50-100 ms, a trial ~50 ms of rendering, so sensors are shared by
+    trials rather than rebuilt per trial). Gains multiply the renderer's defaults; the background
+    colour moves by up to ``background_rgb_jitter`` per channel; marker grid offsets are in px.
+    """
+
+    variants: int = 8
+    light_gain: Range = (0.85, 1.15)
+    light_rotation_deg: Range = (-6.0, 6.0)
+    background_gain: Range = (0.92, 1.08)
+    background_rgb_jitter: float = 8.0
+    marker_offset_px: Range = (-4.0, 4.0)
+    noise_std: Range = (1.0, 3.0)
+
+    def __post_init__(self) -> None:
+        require(self.variants >= 1, "variants must be >= 1")
+        _check_range("light_gain", self.light_gain, 0.0)
+        _check_range("light_rotation_deg", self.light_rotation_deg, -180.0, 180.0)
+        _check_range("background_gain", self.background_gain, 0.0)
+        require(self.background_rgb_jitter >= 0, "background_rgb_jitter must be >= 0")
+        _check_range("marker_offset_px", self.marker_offset_px)
+        _check_range("noise_std", self.noise_std, 0.0)
+
+
+@dataclass(frozen=True)
+class BlockRandomisation:
+    """Ranges of the block properties randomised per trial (multipliers on the catalogue values)."""
+
+    friction_scale: Range = (0.9, 1.1)
+    modulus_scale: Range = (0.8, 1.25)
+    mass_scale: Range = (0.9, 1.1)
+
+    def __post_init__(self) -> None:
+        _check_range("friction_scale", self.friction_scale, 0.0)
+        _check_range("modulus_scale", self.modulus_scale, 0.0)
+        _check_range("mass_scale", self.mass_scale, 0.0)
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """The simulated dual-arm rig (see :mod:`letac.collect.sim_rig`; values are estimates).
+
+    ``contact_centre_x_mm``/``contact_centre_y_mm``: where the block's face centre lands on the
+    pad, drawn per trial. The impedance stiffness is the protocol's.
+    """
+
+    follower_mass_kg: float = 2.0
+    damping_ratio: float = 0.7
+    finger_compliance_mm_per_n: float = 0.25
+    contact_centre_x_mm: Range = (-1.5, 1.5)
+    contact_centre_y_mm: Range = (-1.5, 1.5)
+
+    def __post_init__(self) -> None:
+        require(self.follower_mass_kg > 0 and self.damping_ratio >= 0, "follower mass > 0, damping >= 0")
+        require(self.finger_compliance_mm_per_n >= 0, "finger_compliance_mm_per_n must be >= 0")
+        _check_range("contact_centre_x_mm", self.contact_centre_x_mm)
+        _check_range("contact_centre_y_mm", self.contact_centre_y_mm)
+
+
+@dataclass(frozen=True)
+class CollectionConfig:
+    """A whole collection run: which objects, how many trials, frame size, protocol, randomisation.
+
+    ``trials_per_object`` contact trials per object (plus the protocol's no-contact trials);
+    ``seed`` is the master seed (trial seeds derive from it, object name and trial number);
+    ``store_truth`` keeps simulator ground truth per frame (and renders with image truth, to
+    record contact area and marker signal); ``objects_file`` adds objects from a user TOML
+    (``letac.physics.objects.load_objects_toml`` schema) to the shipped catalogue.
+    """
+
+    objects: tuple[str, ...] = DEFAULT_TRAINING_BLOCKS
+    trials_per_object: int = 20
+    seed: int = 0
+    frame_height_px: int = 240
+    frame_width_px: int = 320
+    store_truth: bool = True
+    objects_file: str | None = None
+    rig: RigConfig = field(default_factory=RigConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    sensor: SensorRandomisation = field(default_factory=SensorRandomisation)
+    block: BlockRandomisation = field(default_factory=BlockRandomisation)
+
+    def __post_init__(self) -> None:
+        require(len(self.objects) >= 1, "objects must name at least one catalogue object")
+        require(len(set(self.objects)) == len(self.objects), "objects must not repeat")
+        require(
+            all(o and o != "empty" for o in self.objects), "object names must be non-empty and not 'empty'"
+        )
+        require(self.trials_per_object >= 1, "trials_per_object must be >= 1")
+        require(
+            16 <= self.frame_height_px <= 2048 and 16 <= self.frame_width_px <= 2048, "frame size 16..2048 px"
+        )
+
+    @property
+    def n_empty_trials(self) -> int:
+        """Number of no-contact trials: round(fraction x all contact trials)."""
+        return round(self.protocol.empty_trial_fraction * self.trials_per_object * len(self.objects))
+
+
+def load_collection_config(path: str | os.PathLike[str]) -> CollectionConfig:
+    """Read a :class:`CollectionConfig` from TOML (unknown keys are errors)."""
+    return from_mapping(CollectionConfig, load_toml(path), where=str(path))

@@ -1,0 +1,177 @@
+"""The paper's release-until-slip trial (Sec. III-D) on any dual-arm rig, simulated or real.
+
+One trial: both grippers hold the block tightly; the leader arm moves by random offsets
+(|dx| < 35 mm, |dy| < 21 mm) and the follower arm, under an impedance controller, is dragged along,
+so a horizontal load K * |(dx, dy)| acts on the block through the follower's fingers. The follower
+gripper then opens at 4.5 mm/s while frames and width are recorded at 60 Hz. When the grip can no
+longer carry the load the follower slides back towards its equilibrium: slip is the follower's
+end-effector speed above 5 mm/s, p_slip is the width at the first such frame, and recording stops
+0.2 s later (the follower keeps being watched after the fingers let go, as on the real rig, where a
+released follower springs back and so "slips"; such frames are recorded with ``in_contact``
+False). A trial that never slips (small load) ends 0.2 s after contact is lost, or after
+``max_open_s``, and is labelled later by the per-material fit on the load.
+
+Symbols (paper -> code -> unit): dx, dy -> offset_x_mm, offset_y_mm (mm); p_n -> width_mm (mm);
+p_slip -> p_slip_mm (mm); F_ext -> load_n (N); follower speed -> follower_speed_mm_s (mm/s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.collect.config import ProtocolConfig
+from letac.interfaces import Clock, Gripper, TactileSensor
+from letac.types import WidthCommand
+
+__all__ = [
+    "CollectionRig",
+    "TrialRecording",
+    "draw_leader_offsets_mm",
+    "run_empty_trial",
+    "run_release_trial",
+]
+
+
+class CollectionRig(Protocol):
+    """The dual-arm collection setup as the protocol sees it (simulated or hardware).
+
+    ``gripper``/``sensor`` are the follower's gripper and tactile sensor, ``clock`` the time
+    source. ``grasp`` closes both grippers on the block at the given follower force and waits
+    until still; ``load_block`` moves the leader by the offsets and waits ``settle_s``;
+    ``follower_speed_mm_s`` is the follower end-effector speed; ``external_load_n`` the measured
+    horizontal load; ``in_contact`` whether the follower still touches the block;
+    ``ground_truth`` simulator-only per-frame truth (an empty dict on hardware).
+    """
+
+    @property
+    def gripper(self) -> Gripper: ...
+
+    @property
+    def sensor(self) -> TactileSensor: ...
+
+    @property
+    def clock(self) -> Clock: ...
+
+    def grasp(self, force_n: float) -> None: ...
+
+    def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None: ...
+
+    def follower_speed_mm_s(self) -> float: ...
+
+    def external_load_n(self) -> float: ...
+
+    def in_contact(self) -> bool: ...
+
+    def ground_truth(self) -> dict[str, float]: ...
+
+
+@dataclass
+class TrialRecording:
+    """What one trial recorded (T frames). ``slip_index`` is the first frame with slip (None: none)."""
+
+    frames: list[NDArray[np.uint8]] = field(default_factory=list)
+    time_s: list[float] = field(default_factory=list)
+    width_mm: list[float] = field(default_factory=list)
+    follower_speed_mm_s: list[float] = field(default_factory=list)
+    load_n: list[float] = field(default_factory=list)
+    in_contact: list[bool] = field(default_factory=list)
+    truth: dict[str, list[float]] = field(default_factory=dict)
+    slip_index: int | None = None
+    offset_x_mm: float = 0.0
+    offset_y_mm: float = 0.0
+    grasp_force_n: float = 0.0
+    opening_start_time_s: float = 0.0
+    end_reason: str = ""
+
+    @property
+    def slipped(self) -> bool:
+        """True when slip was seen."""
+        return self.slip_index is not None
+
+    @property
+    def p_slip_mm(self) -> float:
+        """Width at the first slipping frame (nan without slip)."""
+        return self.width_mm[self.slip_index] if self.slip_index is not None else math.nan
+
+
+def draw_leader_offsets_mm(protocol: ProtocolConfig, rng: np.random.Generator) -> tuple[float, float]:
+    """Leader offsets (dx, dy) uniform in the open box |dx| < max_x, |dy| < max_y (mm)."""
+    while True:
+        dx = float(rng.uniform(-protocol.max_offset_x_mm, protocol.max_offset_x_mm))
+        dy = float(rng.uniform(-protocol.max_offset_y_mm, protocol.max_offset_y_mm))
+        x_ok = abs(dx) < protocol.max_offset_x_mm or protocol.max_offset_x_mm == 0.0
+        if x_ok and (abs(dy) < protocol.max_offset_y_mm or protocol.max_offset_y_mm == 0.0):
+            return dx, dy
+
+
+def run_release_trial(
+    rig: CollectionRig, protocol: ProtocolConfig, rng: np.random.Generator, *, open_to_mm: float = 110.0
+) -> TrialRecording:
+    """Run one release-until-slip trial on ``rig``; draws offsets and grasp force from ``rng``."""
+    dx, dy = draw_leader_offsets_mm(protocol, rng)
+    grasp_force = float(rng.uniform(*protocol.grasp_force_n))
+    rec = TrialRecording(offset_x_mm=dx, offset_y_mm=dy, grasp_force_n=grasp_force)
+    rig.grasp(grasp_force)
+    rig.load_block(dx, dy, protocol.settle_s)
+    clock = rig.clock
+    t0 = clock.now_s()
+    rec.opening_start_time_s = t0
+    rig.gripper.command(WidthCommand(open_to_mm, protocol.open_speed_mm_s))
+    dt = 1.0 / protocol.frame_rate_hz
+    slip_time: float | None = None
+    lost_time: float | None = None
+    window = protocol.post_slip_s - 1e-9
+    k = 0
+    while True:
+        clock.sleep_until(t0 + k * dt)
+        t = clock.now_s() - t0
+        touching = rig.in_contact()
+        if not touching and lost_time is None:
+            lost_time = t
+        state = rig.gripper.read_state()
+        frame = rig.sensor.read_frame()
+        speed = rig.follower_speed_mm_s()
+        rec.frames.append(frame.image)
+        rec.time_s.append(t)
+        rec.width_mm.append(state.width_mm)
+        rec.follower_speed_mm_s.append(speed)
+        rec.load_n.append(rig.external_load_n())
+        rec.in_contact.append(touching)
+        for name, value in rig.ground_truth().items():
+            rec.truth.setdefault(name, []).append(value)
+        if slip_time is None and speed > protocol.slip_speed_mm_s:
+            slip_time = t
+            rec.slip_index = len(rec.frames) - 1
+        if slip_time is not None and t - slip_time >= window:
+            rec.end_reason = "post-slip window recorded"
+            break
+        if slip_time is None and lost_time is not None and t - lost_time >= window:
+            rec.end_reason = "released without slip"
+            break
+        if t >= protocol.max_open_s:
+            rec.end_reason = "max_open_s reached without slip" if slip_time is None else "max_open_s reached"
+            break
+        k += 1
+    rig.gripper.stop()
+    return rec
+
+
+def run_empty_trial(sensor: TactileSensor, clock: Clock, protocol: ProtocolConfig) -> TrialRecording:
+    """Record ``protocol.empty_frames`` frames with nothing touching the sensor (60 Hz)."""
+    rec = TrialRecording(end_reason="no-contact frames")
+    dt = 1.0 / protocol.frame_rate_hz
+    t0 = clock.now_s()
+    for k in range(protocol.empty_frames):
+        clock.sleep_until(t0 + k * dt)
+        rec.frames.append(sensor.read_frame().image)
+        rec.time_s.append(clock.now_s() - t0)
+        rec.width_mm.append(protocol.empty.width_mm)
+        rec.follower_speed_mm_s.append(0.0)
+        rec.load_n.append(0.0)
+        rec.in_contact.append(False)
+    return rec

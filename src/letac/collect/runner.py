@@ -1,0 +1,445 @@
+"""Collect a simulated data set: plan trials, run them (serially, on a process pool, or on Ray),
+write each one atomically into a letac zarr store, resume after a crash.
+
+Reproducibility: trial ``(object, n)`` draws everything from ``SeedSequence([seed, crc32(object),
+n])`` (physics, offsets, block properties, sensor variant; a spawned child for the labels'
+random velocities), so a trial's content depends only on the config and its id - not on the
+order trials run in, on the worker that ran it, or on which trials were already on disk. A
+serial run, a pool run and a killed-and-resumed run therefore write identical trials (equal
+digests). Sensor optics come in ``sensor.variants`` variants drawn from
+``SeedSequence([seed, crc32("sensor"), v])``; each process keeps the renderers it has built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+import zlib
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from letac.collect.config import CollectionConfig
+from letac.collect.protocol import TrialRecording, run_empty_trial, run_release_trial
+from letac.collect.sim_rig import DualArmSimRig, FollowerArm
+from letac.config import to_mapping
+from letac.datasets.labels import contact_velocities_mm_s, empty_frame_labels
+from letac.datasets.store import DatasetWriter, StoredLabelKind, TrialData, code_version, write_trial
+from letac.errors import ConfigError
+from letac.physics.objects import ObjectSpec, load_catalogue, load_objects_toml
+from letac.tactile.render import GelSightRenderer, RenderConfig
+from letac.types import TactileFrame
+
+__all__ = [
+    "EMPTY_OBJECT",
+    "CollectionReport",
+    "TrialOutcome",
+    "TrialSpec",
+    "collect_dataset",
+    "plan_trials",
+    "randomised_block",
+    "sensor_config",
+    "simulate_trial",
+]
+
+EMPTY_OBJECT = "empty"
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One unit of work: trial number ``index`` of ``object_name`` ("empty": no contact)."""
+
+    object_name: str
+    index: int
+
+    @property
+    def trial_id(self) -> str:
+        """``"<object>-<index:05d>"``."""
+        return f"{self.object_name}-{self.index:05d}"
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """What a worker reports back after writing a trial."""
+
+    trial_id: str
+    n_frames: int
+    label_kind: str
+    digest: str
+
+
+@dataclass(frozen=True)
+class CollectionReport:
+    """Summary of one ``collect_dataset`` call (``frames_per_s`` over this call's trials)."""
+
+    out: str
+    trials_planned: int
+    trials_written: int
+    trials_skipped: int
+    frames_written: int
+    elapsed_s: float
+    workers: int
+
+    @property
+    def frames_per_s(self) -> float:
+        """Frames written per second of wall time."""
+        return self.frames_written / self.elapsed_s if self.elapsed_s > 0 else math.nan
+
+
+def plan_trials(config: CollectionConfig) -> list[TrialSpec]:
+    """Every trial of the run: ``trials_per_object`` per object, then the no-contact trials."""
+    specs = [TrialSpec(o, i) for o in config.objects for i in range(config.trials_per_object)]
+    specs.extend(TrialSpec(EMPTY_OBJECT, i) for i in range(config.n_empty_trials))
+    return specs
+
+
+def _seed_words(seed: int, name: str, index: int) -> list[int]:
+    return [int(seed) & 0xFFFFFFFF, zlib.crc32(name.encode("utf-8")), int(index)]
+
+
+@lru_cache(maxsize=4)
+def _objects(objects_file: str | None) -> dict[str, ObjectSpec]:
+    objects = dict(load_catalogue())
+    if objects_file is not None:
+        objects.update(load_objects_toml(objects_file))
+    return objects
+
+
+def resolve_objects(config: CollectionConfig) -> dict[str, ObjectSpec]:
+    """The config's objects from the catalogue (+ ``objects_file``); unknown names are an error."""
+    known = _objects(config.objects_file)
+    missing = [o for o in config.objects if o not in known]
+    if missing:
+        raise ConfigError(f"unknown object {missing[0]!r}; catalogue objects are: {', '.join(sorted(known))}")
+    return {o: known[o] for o in config.objects}
+
+
+def sensor_config(config: CollectionConfig, variant: int) -> RenderConfig:
+    """Render config of sensor variant ``variant`` (optics drawn from the sensor ranges)."""
+    s = config.sensor
+    rng = np.random.default_rng(_seed_words(config.seed, "sensor", variant))
+    base = RenderConfig()
+    h, w = config.frame_height_px, config.frame_width_px
+    field_h_mm, field_w_mm = base.field_mm
+    bg = tuple(
+        float(np.clip(c + rng.uniform(-s.background_rgb_jitter, s.background_rgb_jitter), 0, 255))
+        for c in base.background_rgb
+    )
+    return dataclasses.replace(
+        base,
+        height_px=h,
+        width_px=w,
+        mm_per_px=field_w_mm / w,
+        mm_per_px_y=None if math.isclose(field_h_mm / h, field_w_mm / w) else field_h_mm / h,
+        light_gain=float(rng.uniform(*s.light_gain)),
+        light_rotation_deg=float(rng.uniform(*s.light_rotation_deg)),
+        background_gain=float(rng.uniform(*s.background_gain)),
+        background_rgb=(bg[0], bg[1], bg[2]),
+        marker_offset_px=(float(rng.uniform(*s.marker_offset_px)), float(rng.uniform(*s.marker_offset_px))),
+        noise_std=float(rng.uniform(*s.noise_std)),
+        noise_seed=int(rng.integers(2**31)),
+        marker_seed=int(rng.integers(2**31)),
+    )
+
+
+_RENDERERS: OrderedDict[RenderConfig, GelSightRenderer] = OrderedDict()
+
+
+def _renderer(cfg: RenderConfig) -> GelSightRenderer:
+    r = _RENDERERS.get(cfg)
+    if r is None:
+        r = GelSightRenderer(cfg)
+        _RENDERERS[cfg] = r
+        if len(_RENDERERS) > 16:
+            _RENDERERS.popitem(last=False)
+    return r
+
+
+def randomised_block(obj: ObjectSpec, config: CollectionConfig, rng: np.random.Generator) -> ObjectSpec:
+    """``obj`` with friction, modulus (and force curve) and mass scaled by factors drawn from ``rng``."""
+    b = config.block
+    f_mu = float(rng.uniform(*b.friction_scale))
+    f_e = float(rng.uniform(*b.modulus_scale))
+    f_m = float(rng.uniform(*b.mass_scale))
+    return dataclasses.replace(
+        obj,
+        mu_gel=min(3.0, obj.mu_gel * f_mu),
+        mu_dummy=min(3.0, obj.mu_dummy * f_mu),
+        elastic_modulus_mpa=obj.elastic_modulus_mpa * f_e,
+        curve_force_n=tuple(v * f_e for v in obj.curve_force_n),
+        mass_kg=obj.mass_kg * f_m,
+    )
+
+
+class _FrameSource:
+    """A TactileSensor rendering a fixed (no) contact: the no-contact trials."""
+
+    def __init__(self, renderer: GelSightRenderer) -> None:
+        self._renderer = renderer
+        self._seq = 0
+
+    @property
+    def frame_shape(self) -> tuple[int, int]:
+        return self._renderer.config.height_px, self._renderer.config.width_px
+
+    def read_frame(self) -> TactileFrame:
+        self._seq += 1
+        return self._renderer.render(None, seq=self._seq, with_truth=False)
+
+
+class _StepClock:
+    def __init__(self) -> None:
+        self.t_s = 0.0
+
+    def now_s(self) -> float:
+        return self.t_s
+
+    def sleep_until(self, t_s: float) -> None:
+        self.t_s = max(self.t_s, t_s)
+
+
+def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
+    """Run one trial in simulation and return it ready to write (pure: same inputs, same trial)."""
+    ss = np.random.SeedSequence(_seed_words(config.seed, spec.object_name, spec.index))
+    phys_ss, label_ss, grip_ss = ss.spawn(3)
+    rng = np.random.default_rng(phys_ss)
+    label_rng = np.random.default_rng(label_ss)
+    variant = int(rng.integers(config.sensor.variants))
+    renderer = _renderer(sensor_config(config, variant))
+    extra: dict[str, Any] = {
+        "seed_words": _seed_words(config.seed, spec.object_name, spec.index),
+        "sensor_variant": variant,
+    }
+    kind: StoredLabelKind
+    if spec.object_name == EMPTY_OBJECT:
+        rec = run_empty_trial(_FrameSource(renderer), _StepClock(), config.protocol)
+        labels, velocities = empty_frame_labels(len(rec.frames), config.protocol.empty, label_rng)
+        kind, material, load_r, p_slip = "empty", EMPTY_OBJECT, 0.0, math.nan
+        load = np.zeros(len(rec.frames))
+    else:
+        base = resolve_objects(config)[spec.object_name]
+        block = randomised_block(base, config, rng)
+        centre = (
+            float(rng.uniform(*config.rig.contact_centre_x_mm)),
+            float(rng.uniform(*config.rig.contact_centre_y_mm)),
+        )
+        arm = FollowerArm(
+            stiffness_n_per_mm=config.protocol.impedance_stiffness_n_per_mm,
+            follower_mass_kg=config.rig.follower_mass_kg,
+            damping_ratio=config.rig.damping_ratio,
+            finger_compliance_mm_per_n=config.rig.finger_compliance_mm_per_n,
+        )
+        rig = DualArmSimRig(
+            block,
+            renderer,
+            arm=arm,
+            contact_centre_mm=centre,
+            rng=np.random.default_rng(grip_ss),
+            with_truth=config.store_truth,
+        )
+        rec = run_release_trial(rig, config.protocol, rng)
+        n = len(rec.frames)
+        velocities = contact_velocities_mm_s(n, config.protocol.contact_velocity_max_mm_s, label_rng)
+        kind = "measured" if rec.slipped else "no_slip"
+        p_slip = rec.p_slip_mm
+        labels = np.full(n, p_slip)
+        material, load_r = spec.object_name, math.hypot(rec.offset_x_mm, rec.offset_y_mm)
+        load = np.full(n, rec.load_n[0])
+        extra.update(
+            offset_x_mm=rec.offset_x_mm,
+            offset_y_mm=rec.offset_y_mm,
+            grasp_force_n=rec.grasp_force_n,
+            contact_centre_mm=list(centre),
+            slip_index=rec.slip_index,
+            end_reason=rec.end_reason,
+            opening_start_time_s=rec.opening_start_time_s,
+            slip_onset_time_s=_none_if_nan(rig.slip_onset_time_s),
+            slip_onset_width_mm=_none_if_nan(rig.slip_onset_width_mm),
+            block={
+                "mu_gel": block.mu_gel,
+                "mu_dummy": block.mu_dummy,
+                "elastic_modulus_mpa": block.elastic_modulus_mpa,
+                "mass_kg": block.mass_kg,
+            },
+        )
+    return _trial_data(spec, kind, material, rec, labels, velocities, load, load_r, p_slip, extra, config)
+
+
+def _none_if_nan(x: float) -> float | None:
+    return None if math.isnan(x) else float(x)
+
+
+def _trial_data(
+    spec: TrialSpec,
+    kind: StoredLabelKind,
+    material: str,
+    rec: TrialRecording,
+    labels: np.ndarray,
+    velocities: np.ndarray,
+    load: np.ndarray,
+    load_r: float,
+    p_slip: float,
+    extra: dict[str, Any],
+    config: CollectionConfig,
+) -> TrialData:
+    truth: dict[str, np.ndarray] = {}
+    if config.store_truth:
+        truth = {k: np.asarray(v, dtype=np.float64) for k, v in rec.truth.items()}
+        truth["measured_load_n"] = np.asarray(rec.load_n, dtype=np.float64)
+        truth["follower_speed_reading_mm_s"] = np.asarray(rec.follower_speed_mm_s, dtype=np.float64)
+    return TrialData(
+        trial_id=spec.trial_id,
+        material=material,
+        object_name=spec.object_name,
+        label_kind=kind,
+        frames=np.stack(rec.frames),
+        width_mm=np.asarray(rec.width_mm, dtype=np.float64),
+        velocity_mm_s=np.asarray(velocities, dtype=np.float64),
+        label_mm=np.asarray(labels, dtype=np.float64),
+        load_n=np.asarray(load, dtype=np.float64),
+        in_contact=np.asarray(rec.in_contact, dtype=bool),
+        time_s=np.asarray(rec.time_s, dtype=np.float64),
+        load_r_mm=load_r,
+        p_slip_mm=p_slip,
+        truth=truth,
+        extra=extra,
+    )
+
+
+def _collect_one(args: tuple[CollectionConfig, TrialSpec, str]) -> TrialOutcome:
+    """Worker entry point: simulate one trial and write it atomically into the store."""
+    config, spec, out = args
+    trial = simulate_trial(spec, config)
+    digest = write_trial(out, trial)
+    return TrialOutcome(spec.trial_id, trial.n_frames, trial.label_kind, digest)
+
+
+def store_metadata(config: CollectionConfig) -> dict[str, Any]:
+    """Metadata saved in the store: resumes must match ``config`` (everything that shapes a trial)."""
+    full = to_mapping(config)
+    trial_shaping = {k: v for k, v in full.items() if k not in ("objects", "trials_per_object")}
+    return {
+        "source": "simulation",
+        "config": trial_shaping,
+        "collection": full,
+        "code_version": code_version(),
+    }
+
+
+def _default_workers() -> int:
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def collect_dataset(
+    config: CollectionConfig,
+    out: str | os.PathLike[str],
+    *,
+    workers: int = 0,
+    resume: bool = False,
+    force: bool = False,
+    ray_address: str | None = None,
+    on_trial: Callable[[TrialOutcome, int, int], None] | None = None,
+) -> CollectionReport:
+    """Collect every planned trial not yet in ``out``; returns a report.
+
+    ``workers``: 0 = one process per available CPU, 1 = serial in this process. ``ray_address``
+    runs the trials as Ray tasks instead (``pip install 'letac[ray]'``; the workers must see
+    ``out`` on a shared file system). ``on_trial(outcome, done, total)`` follows progress.
+    """
+    resolve_objects(config)
+    if ray_address is not None:
+        _import_ray()
+    writer = DatasetWriter(out, store_metadata(config), force=force, resume=resume)
+    plan = plan_trials(config)
+    done_ids = writer.completed_trial_ids()
+    todo = [s for s in plan if s.trial_id not in done_ids]
+    n_workers = workers if workers > 0 else _default_workers()
+    jobs = [(config, spec, str(Path(out))) for spec in todo]
+    t0 = time.perf_counter()
+    frames = 0
+    finished = 0
+
+    def record(outcome: TrialOutcome) -> None:
+        nonlocal frames, finished
+        frames += outcome.n_frames
+        finished += 1
+        if on_trial is not None:
+            on_trial(outcome, finished, len(jobs))
+
+    if ray_address is not None:
+        _run_on_ray(jobs, ray_address, record)
+    elif n_workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            record(_collect_one(job))
+    else:
+        _run_on_pool(jobs, n_workers, record)
+    return CollectionReport(
+        out=str(out),
+        trials_planned=len(plan),
+        trials_written=finished,
+        trials_skipped=len(plan) - len(todo),
+        frames_written=frames,
+        elapsed_s=time.perf_counter() - t0,
+        workers=1 if ray_address is None and (n_workers == 1 or len(jobs) <= 1) else n_workers,
+    )
+
+
+def _run_on_pool(
+    jobs: list[tuple[CollectionConfig, TrialSpec, str]],
+    n_workers: int,
+    record: Callable[[TrialOutcome], None],
+) -> None:
+    import multiprocessing as mp
+
+    # forkserver: children fork from a clean server process, never from this one (whose zarr
+    # I/O threads must not be forked).
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["letac.collect.runner"])
+    pool = ProcessPoolExecutor(max_workers=min(n_workers, len(jobs)), mp_context=ctx)
+    try:
+        futures = [pool.submit(_collect_one, job) for job in jobs]
+        for fut in as_completed(futures):
+            record(fut.result())
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "--ray-address needs Ray, which is not installed: pip install 'letac[ray]'"
+        ) from None
+    return ray
+
+
+def _run_on_ray(
+    jobs: list[tuple[CollectionConfig, TrialSpec, str]], address: str, record: Callable[[TrialOutcome], None]
+) -> None:
+    ray = _import_ray()
+    ray.init(address=address, ignore_reinit_error=True)
+    remote = ray.remote(_collect_one)
+    pending = [remote.remote(job) for job in jobs]
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        for ref in ready:
+            record(ray.get(ref))
+
+
+def objects_summary(objects: Mapping[str, ObjectSpec]) -> dict[str, str]:
+    """Object name -> description, for logs."""
+    return {k: v.description for k, v in objects.items()}

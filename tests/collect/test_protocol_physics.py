@@ -1,0 +1,101 @@
+"""The release-until-slip protocol against the rig's physics: labels are where slip began."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from letac.collect.config import CollectionConfig, ProtocolConfig
+from letac.collect.protocol import draw_leader_offsets_mm, run_release_trial
+from letac.collect.runner import TrialSpec, randomised_block, sensor_config, simulate_trial
+from letac.collect.sim_rig import DualArmSimRig, FollowerArm
+from letac.physics.objects import TRAINING_BLOCKS, load_catalogue
+from letac.tactile.render import GelSightRenderer
+
+SMALL = CollectionConfig(trials_per_object=1, frame_height_px=60, frame_width_px=80, store_truth=False)
+FRAME_STEP_MM = 4.5 / 60.0  # gripper travel between two frames
+
+
+@pytest.fixture(scope="module")
+def renderer() -> GelSightRenderer:
+    return GelSightRenderer(sensor_config(SMALL, 0))
+
+
+@pytest.mark.parametrize("name", TRAINING_BLOCKS)
+def test_label_is_width_at_physical_slip_onset(name: str, renderer: GelSightRenderer) -> None:
+    obj = load_catalogue()[name]
+    protocol = ProtocolConfig()
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        rig = DualArmSimRig(obj, renderer, rng=np.random.default_rng(100 + seed), with_truth=False)
+        rec = run_release_trial(rig, protocol, rng)
+        assert rec.slipped, rec.end_reason
+        assert rec.p_slip_mm == rec.width_mm[rec.slip_index]
+        # First frame taken at or after the physical stick-to-slip instant.
+        times = np.asarray(rec.time_s) + rec.opening_start_time_s
+        first_after = int(np.searchsorted(times, rig.slip_onset_time_s - 1e-9))
+        assert rec.slip_index - first_after in (0, 1)
+        assert abs(rec.p_slip_mm - rig.slip_onset_width_mm) <= 2 * FRAME_STEP_MM + 1e-9
+        # Recording stops 0.2 s after slip was detected (within one frame).
+        assert rec.time_s[-1] - rec.time_s[rec.slip_index] == pytest.approx(0.2, abs=1 / 60 + 1e-9)
+
+
+def test_offsets_stay_in_the_papers_box() -> None:
+    rng = np.random.default_rng(0)
+    p = ProtocolConfig()
+    d = np.array([draw_leader_offsets_mm(p, rng) for _ in range(2000)])
+    assert np.all(np.abs(d[:, 0]) < 35.0) and np.all(np.abs(d[:, 1]) < 21.0)
+    assert np.abs(d[:, 0]).max() > 33.0 and np.abs(d[:, 1]).max() > 20.0  # fills the box
+
+
+@pytest.mark.parametrize("name", TRAINING_BLOCKS)
+def test_labels_follow_coulomb(name: str, renderer: GelSightRenderer) -> None:
+    """p_slip = W0 - squeeze(T / (mu_g + mu_d)): decreasing in the load, as the paper's Fig. 6."""
+    obj = load_catalogue()[name]
+    protocol = ProtocolConfig()
+    loads, labels = [], []
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        rig = DualArmSimRig(
+            obj, renderer, arm=FollowerArm(), rng=np.random.default_rng(seed), with_truth=False
+        )
+        rec = run_release_trial(rig, protocol, rng)
+        if not rec.slipped:
+            continue
+        load = rec.load_n[0]
+        # Independent reference: the width where friction capacity equals the load.
+        f_slip = load / (obj.mu_gel + obj.mu_dummy)
+        w_ref = obj.width_mm - rig.law.squeeze_at(f_slip) - FollowerArm().finger_compliance_mm_per_n * f_slip
+        assert rec.p_slip_mm == pytest.approx(w_ref, abs=2 * FRAME_STEP_MM + 0.02)
+        loads.append(load)
+        labels.append(rec.p_slip_mm)
+    assert len(loads) >= 4
+    slope = np.polyfit(loads, labels, 1)[0]
+    assert slope < 0
+
+
+def test_simulated_trial_is_pure_and_uses_the_randomisation() -> None:
+    spec = TrialSpec("gel_block", 3)
+    a = simulate_trial(spec, SMALL)
+    b = simulate_trial(spec, SMALL)
+    assert a.digest() == b.digest()
+    c = simulate_trial(TrialSpec("gel_block", 4), SMALL)
+    assert c.digest() != a.digest()
+    assert a.frames.shape[1:] == (60, 80, 3)
+    assert a.label_kind in ("measured", "no_slip")
+    assert np.all(np.abs(a.velocity_mm_s) < 1.0)
+    if a.label_kind == "measured":
+        assert np.all(a.label_mm == a.p_slip_mm) and a.p_slip_mm in a.width_mm
+    e = simulate_trial(TrialSpec("empty", 0), SMALL)
+    assert e.label_kind == "empty" and not e.in_contact.any() and e.n_frames == 10
+    assert np.all((e.label_mm >= 28.0) & (e.label_mm <= 29.0))
+    assert e.velocity_mm_s == pytest.approx((e.label_mm - 30.0) / 3.0)
+    assert np.all(e.width_mm == 30.0)
+    base = load_catalogue()["gel_block"]
+    varied = {randomised_block(base, SMALL, np.random.default_rng(s)).mu_gel for s in range(5)}
+    assert len(varied) == 5 and all(0.9 * base.mu_gel <= m <= 1.1 * base.mu_gel for m in varied)
+    lights = {sensor_config(SMALL, v).light_gain for v in range(4)}
+    assert len(lights) == 4 and all(0.85 <= g <= 1.15 for g in lights)
+    assert not math.isnan(a.load_r_mm)
