@@ -38,7 +38,9 @@ __all__ = [
     "QPProblemData",
     "benchmark_deployed_qp",
     "compare_qp_solvers",
+    "compare_with_osqp",
     "realistic_letac_problems",
+    "realistic_model_mpc_problems",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -96,7 +98,10 @@ def compare_qp_solvers(
     ``osqp_setup_per_tick_us_p50`` with ``ratio_vs_osqp_setup_per_tick`` (OSQP set up afresh every
     tick, as simple MPC scripts use it, on the first ``setup_per_tick_ticks`` ticks),
     ``quadprog_us_p50``, the deviations ``max_abs_diff_daqp``/``max_abs_diff_osqp`` from quadprog,
-    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound) and the settings used.
+    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound) and the settings used. When no
+    eps meets the tolerance (ill-conditioned QPs such as the model MPC's), OSQP runs at the most
+    accurate eps tried and ``accuracy_ok`` is False; ``osqp_eps_errors`` lists the error per eps and
+    ``osqp_default_us_p50``/``max_abs_diff_osqp_default`` give OSQP at its default settings.
     """
     import osqp
     import scipy.sparse as sparse
@@ -151,11 +156,18 @@ def compare_qp_solvers(
         return worst
 
     candidates = OSQP_EPS_CANDIDATES if osqp_eps is None else (osqp_eps,)
-    chosen = candidates[-1]
+    errors: dict[float, float] = {}
     for eps in candidates:
-        if osqp_pass(new_osqp(eps), None) <= tolerance:
-            chosen = eps
+        errors[eps] = osqp_pass(new_osqp(eps), None)
+        if errors[eps] <= tolerance:
             break
+    # the loosest eps meeting the tolerance; if none does, the most accurate one tried
+    meeting = [eps for eps, err in errors.items() if err <= tolerance]
+    chosen = meeting[0] if meeting else min(errors, key=lambda eps: errors[eps])
+    default_us: list[float] = []
+    default_solver = osqp.OSQP()
+    q0, lo0, hi0 = osqp_data[0]
+    default_solver.setup(p_osqp, q0, a_osqp, lo0, hi0, verbose=False)  # OSQP's own defaults
     solver = new_osqp(chosen)
     daqp_us: list[float] = []
     osqp_us: list[float] = []
@@ -169,6 +181,16 @@ def compare_qp_solvers(
             iterations.append(res.iterations)
             max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
         max_osqp = max(max_osqp, osqp_pass(solver, osqp_us))
+    max_default = 0.0
+    with _stdout_silenced():
+        for (q, lo, hi), ref in zip(osqp_data, ref_x, strict=True):
+            start = time.perf_counter_ns()
+            default_solver.update(q=q, l=lo, u=hi)
+            out = default_solver.solve(raise_error=False)
+            default_us.append((time.perf_counter_ns() - start) * 1e-3)
+            x = out.x if out.x is not None else np.full(n, np.nan)
+            diff = float(np.abs(x - ref).max())
+            max_default = max(max_default, diff if np.isfinite(diff) else np.inf)
     setup_us: list[float] = []
     with _stdout_silenced():
         for index in range(min(setup_per_tick_ticks, len(problems))):
@@ -203,6 +225,9 @@ def compare_qp_solvers(
         "tolerance": tolerance,
         "accuracy_ok": bool(max_daqp <= tolerance and max_osqp <= tolerance),
         "osqp_eps": chosen,
+        "osqp_eps_errors": {f"{eps:.0e}": err for eps, err in errors.items()},
+        "osqp_default_us_p50": statistics.median(default_us),
+        "max_abs_diff_osqp_default": max_default,
         "daqp_iterations_mean": float(np.mean(iterations)),
         "active_fraction": active / len(problems),
         "n_ticks": len(problems),
@@ -295,3 +320,67 @@ def benchmark_deployed_qp(
     out["mpc_solve_us_p99"] = _percentile(solve_us, 99)
     out["relaxed_fraction"] = relaxed / (rounds * len(inputs))
     return out
+
+
+def realistic_model_mpc_problems(problem: Any, *, n_ticks: int = 300, seed: int = 0) -> list[QPProblemData]:
+    """Seeded ticks of the model-based MPC's QP (``problem``: a ``ModelMPCProblem``: ``qp(c, d, p, v)``,
+    ``hessian``, ``rows``, ``condensed``, ``config``), from a closed loop on its own contact model.
+
+    Episodes of 120 ticks start just after contact (c 100-400 px, width 20-60 mm, closing at
+    2.5 mm/s); c follows c_{n+1} = c_n - K_c v_n dt with noise, d rises towards 20-100 px and steps
+    up half-way; the state follows the plan's first step. Ticks the QP cannot solve are skipped.
+    """
+    cfg = problem.config
+    rng = np.random.default_rng(seed)
+    solver = QPSolver(problem.hessian, problem.rows, simple_bounds=True)
+    cond = problem.condensed
+    dt = cfg.dt_s
+    problems: list[QPProblemData] = []
+    attempts = 0
+    while len(problems) < n_ticks and attempts < 20 * n_ticks:
+        c, width, speed = rng.uniform(100.0, 400.0), rng.uniform(20.0, 60.0), -2.5
+        d, d_level = 0.0, rng.uniform(20.0, 100.0)
+        for tick in range(120):
+            attempts += 1
+            if len(problems) >= n_ticks:
+                break
+            if tick == 60:
+                d_level *= rng.uniform(1.0, 1.5)
+            d = max(0.0, 0.8 * d + 0.2 * d_level + rng.normal(0.0, 2.0))
+            g, lower, upper = problem.qp(c, d, width, speed)
+            result = solver.solve(g, lower, upper, cond.input_lower, cond.input_upper)
+            if result.status != "optimal":
+                break
+            problems.append(QPProblemData(g, lower.copy(), upper.copy(), cond.input_lower, cond.input_upper))
+            accel = float(result.x[0])
+            c = max(0.0, c - cfg.k_c_px_per_mm * speed * dt + rng.normal(0.0, 10.0))
+            width += dt * speed + 0.5 * dt * dt * accel + rng.normal(0.0, 0.01)
+            speed += dt * accel + rng.normal(0.0, 0.05)
+    if not problems:
+        raise SolverError("realistic_model_mpc_problems: no solvable tick; check the model MPC config")
+    return problems
+
+
+def compare_with_osqp(
+    controller: Any, *, samples: int = 300, seed: int = 0, rounds: int = 3, tolerance: float = 1e-5
+) -> dict[str, Any]:
+    """DAQP vs OSQP figures for a controller's QP (what ``letac bench controller`` reports).
+
+    ``controller`` is the LeTac-MPC controller (has ``mpc``: a :class:`DeployedLeTacMPC`) or the
+    model MPC (has ``problem``: a ``ModelMPCProblem``); ``samples`` realistic ticks are generated
+    with its own parameters (:func:`realistic_letac_problems` / :func:`realistic_model_mpc_problems`)
+    and compared by :func:`compare_qp_solvers`. Keys: ``qp_us_p50``, ``qp_us_p99``, ``osqp_us_p50``,
+    ``ratio_vs_osqp`` and the rest of :func:`compare_qp_solvers`' report, prefixed nothing.
+    """
+    mpc = getattr(controller, "mpc", None)
+    if isinstance(mpc, DeployedLeTacMPC):
+        letac_problems, _ = realistic_letac_problems(mpc, n_ticks=samples, seed=seed)
+        return compare_qp_solvers(mpc.hessian, mpc.rows, letac_problems, rounds=rounds, tolerance=tolerance)
+    problem = getattr(controller, "problem", None)
+    if problem is not None and hasattr(problem, "qp") and hasattr(problem, "condensed"):
+        model_problems = realistic_model_mpc_problems(problem, n_ticks=samples, seed=seed)
+        # the model MPC's g is divided by its cost scale; tolerance is on the accelerations either way
+        return compare_qp_solvers(
+            problem.hessian, problem.rows, model_problems, rounds=rounds, tolerance=tolerance
+        )
+    raise ConfigError(f"compare_with_osqp: {type(controller).__name__} has no MPC QP to compare")
