@@ -34,12 +34,14 @@ from letac.errors import InputError
 from letac.tactile.markers import as_u8, structuring_square
 
 __all__ = [
+    "CHANNEL_MEAN",
     "ContactConfig",
     "MorphologyOptions",
     "apply_morphology",
     "contact_mask_from_depth",
     "contact_mask_from_difference",
     "difference_image",
+    "difference_threshold",
     "fill_holes",
     "marker_mask",
     "remove_markers",
@@ -47,23 +49,33 @@ __all__ = [
 
 MarkerRemoval = Literal["closing", "inpaint"]
 
+#: Weights of the per-pixel channel mean (the lights' colours have similar channel sums, so the
+#: mean responds about equally to slopes in every direction; luma would favour the green light).
+CHANNEL_MEAN = np.full((1, 3), 1.0 / 3.0, np.float32)
+
 
 @dataclass(frozen=True)
 class MorphologyOptions:
     """Clean-up of a thresholded mask (sizes in px; 0 switches a step off).
 
-    Order: opening (``open_px``), closing (``close_px``), hole filling, then components smaller
-    than ``min_component_px`` are dropped and, with ``keep_largest``, only the largest is kept.
+    Order: opening (``open_px``), closing (``close_px``), hole filling, erosion (``erode_px``,
+    which takes back the sloping gel skirt around a contact that the difference image also
+    sees), then components smaller than ``min_component_px`` are dropped and, with
+    ``keep_largest``, only the largest is kept.
     """
 
     open_px: int = 3
     close_px: int = 7
     fill_holes: bool = True
+    erode_px: int = 5
     min_component_px: int = 0
     keep_largest: bool = False
 
     def __post_init__(self) -> None:
-        require(self.open_px >= 0 and self.close_px >= 0, "open_px and close_px must be >= 0")
+        require(
+            self.open_px >= 0 and self.close_px >= 0 and self.erode_px >= 0,
+            "open_px, close_px and erode_px must be >= 0",
+        )
         require(self.min_component_px >= 0, "min_component_px must be >= 0")
 
 
@@ -71,20 +83,28 @@ class MorphologyOptions:
 class ContactConfig:
     """Thresholds and options of both contact-area methods.
 
-    ``difference_threshold`` is in grey levels of the per-pixel mean absolute colour difference
-    (after ``blur_px`` box blur); ``depth_threshold_mm`` the paper's 0.05 read as mm of
-    indentation. ``marker_removal`` picks how markers are taken out of the difference image.
+    The difference-image threshold is the larger of ``difference_threshold`` (grey levels of the
+    per-pixel channel-mean absolute colour difference after ``blur_px`` box blur; above the
+    sensor noise) and ``difference_relative`` times the frame's largest difference, so that it
+    scales with the lights' strength and the press (a brighter sensor needs no retuning).
+    ``depth_threshold_mm`` is the paper's 0.05, read as mm of indentation. ``marker_removal``
+    picks how markers are taken out of the difference image.
+    ``morphology`` cleans the difference-image mask (with an erosion that takes back the gel
+    skirt), ``depth_morphology`` the depth mask (no erosion: depth already ends at the rim).
     """
 
-    difference_threshold: float = 10.0
+    difference_threshold: float = 5.0
+    difference_relative: float = 0.25
     depth_threshold_mm: float = 0.05
     marker_removal: MarkerRemoval = "closing"
     closing_kernel_px: int = 9
     blur_px: int = 3
     morphology: MorphologyOptions = field(default_factory=MorphologyOptions)
+    depth_morphology: MorphologyOptions = field(default_factory=lambda: MorphologyOptions(erode_px=0))
 
     def __post_init__(self) -> None:
         require(self.difference_threshold > 0.0, "difference_threshold must be > 0 grey levels")
+        require(0.0 <= self.difference_relative < 1.0, "difference_relative must be in [0, 1)")
         require(self.depth_threshold_mm > 0.0, "depth_threshold_mm must be > 0")
         require(
             self.marker_removal in ("closing", "inpaint"), "marker_removal must be 'closing' or 'inpaint'"
@@ -125,6 +145,8 @@ def apply_morphology(
         m = as_u8(cv2.morphologyEx(m, cv2.MORPH_CLOSE, _square(options.close_px)))
     if options.fill_holes:
         m = fill_holes(m)
+    if options.erode_px > 1:
+        m = as_u8(cv2.erode(m, _square(options.erode_px)))
     if options.min_component_px > 0 or options.keep_largest:
         n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         if n > 1:
@@ -173,7 +195,7 @@ def difference_image(
     *,
     reference_is_clean: bool = False,
 ) -> NDArray[np.uint8]:
-    """Luma-weighted mean absolute colour difference (H, W) uint8 of two marker-free frames, grey levels.
+    """Channel-mean absolute colour difference (H, W) uint8 of two marker-free frames, grey levels.
 
     ``reference_is_clean`` says ``reference`` already had its markers removed (the streaming
     path precomputes it once).
@@ -190,28 +212,38 @@ def difference_image(
         else remove_markers(reference, cfg.marker_removal, cfg.closing_kernel_px)
     )
     diff = cv2.absdiff(clean, ref)
-    mean = cv2.cvtColor(diff, cv2.COLOR_RGB2GRAY)
+    mean = as_u8(cv2.transform(diff, CHANNEL_MEAN))
     if cfg.blur_px > 1:
-        mean = cv2.blur(mean, (cfg.blur_px, cfg.blur_px))
+        mean = as_u8(cv2.blur(mean, (cfg.blur_px, cfg.blur_px)))
     return np.asarray(mean, dtype=np.uint8).reshape(image.shape[:2])
 
 
 def contact_mask_from_difference(
     diff: NDArray[np.uint8] | NDArray[np.floating], config: ContactConfig | None = None
 ) -> NDArray[np.bool_]:
-    """Contact mask: difference image above ``config.difference_threshold``, then morphology."""
+    """Contact mask: difference image above :func:`difference_threshold`, then morphology."""
     cfg = config or ContactConfig()
-    return apply_morphology(np.asarray(diff) > cfg.difference_threshold, cfg.morphology)
+    d = np.asarray(diff)
+    return apply_morphology(d > difference_threshold(d, cfg), cfg.morphology)
+
+
+def difference_threshold(diff: NDArray[np.uint8] | NDArray[np.floating], config: ContactConfig) -> float:
+    """The threshold used on ``diff``: max(absolute floor, relative fraction of its maximum)."""
+    peak = (
+        float(cv2.minMaxLoc(np.asarray(diff, dtype=np.float32))[1]) if config.difference_relative > 0 else 0.0
+    )
+    return max(config.difference_threshold, config.difference_relative * peak)
 
 
 def contact_mask_from_depth(
     depth_mm: NDArray[np.floating], config: ContactConfig | None = None
 ) -> NDArray[np.bool_]:
-    """Contact mask: indentation above ``config.depth_threshold_mm`` (paper: 0.05), then morphology."""
+    """Contact mask: indentation above ``config.depth_threshold_mm`` (paper: 0.05), then
+    ``config.depth_morphology``."""
     cfg = config or ContactConfig()
     depth = np.asarray(depth_mm)
     if depth.ndim != 2:
         raise InputError(f"depth map must be 2-D (H, W), got shape {depth.shape}")
     if not np.all(np.isfinite(depth)):
         raise InputError("depth map holds NaN or inf; reconstruct it again from a valid frame")
-    return apply_morphology(depth > cfg.depth_threshold_mm, cfg.morphology)
+    return apply_morphology(depth > cfg.depth_threshold_mm, cfg.depth_morphology)

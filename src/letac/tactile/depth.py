@@ -26,7 +26,7 @@ import io
 import json
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -224,14 +224,18 @@ def locate_ball_press(
 ) -> BallPress:
     """Find the contact circle of a ball press from the difference image (largest blob, filled).
 
-    The circle's centre is the mask centroid and its radius sqrt(area / pi); a press whose mask
-    touches the image border or is tiny is refused (the ball must sit inside the view).
+    The difference image is thresholded at its median plus 5 robust standard deviations (MAD),
+    so the threshold follows the sensor's noise; the circle's centre is the mask centroid and its
+    radius sqrt(area / pi) (a few px too large, since the gel skirt around the contact also
+    slopes; :func:`calibrate_from_ball_presses` uses only the inner part of the circle). A press
+    whose mask touches the image border or is tiny is refused (the ball must sit inside the view).
     """
-    cfg = config or ContactConfig(marker_removal="inpaint")
-    diff = difference_image(image, reference, cfg)
-    from dataclasses import replace
-
-    mask = apply_morphology(diff > cfg.difference_threshold, replace(cfg.morphology, keep_largest=True))
+    cfg = config or ContactConfig(marker_removal="closing")
+    diff = difference_image(image, reference, cfg).astype(np.float64)
+    med = float(np.median(diff))
+    mad = float(np.median(np.abs(diff - med)))
+    threshold = med + 5.0 * 1.4826 * max(mad, 0.5)
+    mask = apply_morphology(diff > threshold, replace(cfg.morphology, keep_largest=True))
     area = int(mask.sum())
     if area < 50:
         raise InputError("no ball press visible in the calibration frame; press the ball harder")
@@ -257,8 +261,8 @@ def calibrate_from_ball_presses(
     *,
     degree: int = 3,
     colour_feature: ColourFeature = "difference",
-    marker_removal: Literal["closing", "inpaint"] = "inpaint",
-    inner_fraction: float = 0.9,
+    marker_removal: Literal["closing", "inpaint"] = "closing",
+    inner_fraction: float = 0.8,
     flat_frames: Sequence[NDArray[np.uint8]] = (),
     ridge: float = 1e-6,
 ) -> DepthCalibration:

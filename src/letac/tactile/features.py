@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import cv2
@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from letac.config import require
 from letac.errors import InputError
+from letac.tactile.contact import CHANNEL_MEAN as _CHANNEL_MEAN
 from letac.tactile.contact import ContactConfig, apply_morphology, contact_mask_from_depth
 from letac.tactile.depth import DepthCalibration, DepthReconstructor
 from letac.tactile.markers import (
@@ -60,11 +61,20 @@ class FeatureConfig:
     markers: MarkerConfig = field(default_factory=MarkerConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     contact_source: ContactSource = "difference"
+    contact_downsample: int = 2
 
     def __post_init__(self) -> None:
+        require(self.contact_downsample in (1, 2, 4), "contact_downsample must be 1, 2 or 4")
         require(
             self.contact_source in ("difference", "depth"), "contact_source must be 'difference' or 'depth'"
         )
+
+
+def _scaled_odd(size_px: int, factor: int) -> int:
+    """A kernel size divided by ``factor``, kept odd (0 and 1 stay as they are)."""
+    if size_px <= 1:
+        return size_px
+    return max(1, round(size_px / factor) | 1)
 
 
 class TactileFeatureStream:
@@ -98,6 +108,17 @@ class TactileFeatureStream:
         self._ref_clean: NDArray[np.uint8] | None = None
         self._depth: DepthReconstructor | None = None
         self._shape: tuple[int, int] | None = None
+        self._small_size = (0, 0)
+        self._area_scale = 1.0
+        m = self.config.contact.morphology
+        ds = self.config.contact_downsample
+        self._small_morphology = replace(
+            m,
+            open_px=_scaled_odd(m.open_px, ds),
+            close_px=_scaled_odd(m.close_px, ds),
+            erode_px=_scaled_odd(m.erode_px, ds),
+            min_component_px=m.min_component_px // (ds * ds),
+        )
         self.last_tracking: MarkerTracking | None = None
         self.last_contact_mask: NDArray[np.bool_] | None = None
         self.last_difference: NDArray[np.uint8] | None = None
@@ -119,6 +140,12 @@ class TactileFeatureStream:
         _, closed, _ = darkness_map(img, self._kernel)
         self._ref_clean = closed
         self._shape = (int(img.shape[0]), int(img.shape[1]))
+        ds = self.config.contact_downsample if self.config.contact_source == "difference" else 1
+        h, w = self._shape
+        self._small_size = (-(-w // ds), -(-h // ds))
+        self._area_scale = (h * w) / float(self._small_size[0] * self._small_size[1])
+        if ds > 1:
+            self._ref_clean = as_u8(cv2.resize(closed, self._small_size, interpolation=cv2.INTER_AREA))
         if self._calibration is not None:
             self._depth = DepthReconstructor(self._calibration, img)
         self.last_tracking = None
@@ -148,13 +175,19 @@ class TactileFeatureStream:
             self.last_depth_mm = depth
             mask = contact_mask_from_depth(depth, cfg)
         else:
-            diff = as_u8(cv2.cvtColor(cv2.absdiff(closed, self._ref_clean), cv2.COLOR_RGB2GRAY))
+            ds = self.config.contact_downsample
+            small = cv2.resize(closed, self._small_size, interpolation=cv2.INTER_AREA) if ds > 1 else closed
+            absdiff = cv2.absdiff(small, self._ref_clean)
+            diff = as_u8(cv2.transform(absdiff, _CHANNEL_MEAN))
             if cfg.blur_px > 1:
                 diff = as_u8(cv2.blur(diff, (cfg.blur_px, cfg.blur_px)))
             self.last_difference = diff
-            mask = apply_morphology(diff > cfg.difference_threshold, cfg.morphology)
+            threshold = cfg.difference_threshold
+            if cfg.difference_relative > 0.0:
+                threshold = max(threshold, cfg.difference_relative * float(cv2.minMaxLoc(diff)[1]))
+            mask = apply_morphology(diff > threshold, self._small_morphology)
         self.last_contact_mask = mask
-        area = float(np.count_nonzero(mask))
+        area = float(np.count_nonzero(mask)) * self._area_scale
         return TactileFeatures(
             contact_area_px=area,
             marker_signal_px=tracking.marker_signal_px,

@@ -51,7 +51,9 @@ class MarkerConfig:
     ``closing_kernel_px`` must exceed a marker's diameter (odd). ``search_radius_frac`` is the
     coarse search radius around a marker's last position as a fraction of the smaller grid
     spacing (so a marker cannot jump onto its neighbour); ``refine_radius_px`` the window of the
-    sub-pixel centroid; ``refine_iterations`` mean-shift steps. A tracked marker is valid when
+    sub-pixel centroid; ``refine_iterations`` mean-shift steps; the centroid weighs only darkness
+    above ``core_frac`` of the marker's peak (and above ``weight_floor_frac`` of the frame's
+    strongest marker contrast). A tracked marker is valid when
     its dark mass is at least ``min_mass_ratio`` of its reference mass, its window lies inside
     the image, and its displacement differs from the median of its grid neighbours' by less
     than ``outlier_frac`` of the spacing. A frame whose valid fraction falls below
@@ -64,9 +66,10 @@ class MarkerConfig:
     min_area_px: int = 4
     max_area_px: int = 200
     search_radius_frac: float = 0.42
-    refine_radius_px: int = 4
-    refine_iterations: int = 3
+    refine_radius_px: int = 5
+    refine_iterations: int = 2
     weight_floor_frac: float = 0.2
+    core_frac: float = 0.5
     min_mass_ratio: float = 0.3
     outlier_frac: float = 0.3
     min_valid_fraction: float = 0.5
@@ -84,6 +87,7 @@ class MarkerConfig:
         require(1 <= self.refine_radius_px <= 12, "refine_radius_px must be in [1, 12]")
         require(1 <= self.refine_iterations <= 10, "refine_iterations must be in [1, 10]")
         require(0.0 <= self.weight_floor_frac < 1.0, "weight_floor_frac must be in [0, 1)")
+        require(0.0 <= self.core_frac < 1.0, "core_frac must be in [0, 1)")
         require(0.0 < self.min_mass_ratio < 1.0, "min_mass_ratio must be in (0, 1)")
         require(0.0 < self.outlier_frac <= 1.0, "outlier_frac must be in (0, 1]")
         require(0.0 < self.min_valid_fraction <= 1.0, "min_valid_fraction must be in (0, 1]")
@@ -161,11 +165,37 @@ def darkness_map(
     return dark, closed, gray
 
 
+_OFFSETS: dict[int, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
+
+
 def _window_offsets(radius: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Flattened (dx, dy) offsets of a square window of half-size ``radius``."""
-    r = np.arange(-radius, radius + 1)
-    dy, dx = np.meshgrid(r, r, indexing="ij")
-    return dx.ravel().astype(np.intp), dy.ravel().astype(np.intp)
+    """Flattened (dx, dy) offsets of a square window of half-size ``radius`` (cached, read-only)."""
+    cached = _OFFSETS.get(radius)
+    if cached is None:
+        r = np.arange(-radius, radius + 1)
+        dy, dx = np.meshgrid(r, r, indexing="ij")
+        cached = (dx.ravel().astype(np.intp), dy.ravel().astype(np.intp))
+        for a in cached:
+            a.setflags(write=False)
+        _OFFSETS[radius] = cached
+    return cached
+
+
+_RINGS: dict[int, tuple[NDArray[np.intp], NDArray[np.float32], NDArray[np.float32]]] = {}
+
+
+def _ring_plane(radius: int) -> tuple[NDArray[np.intp], NDArray[np.float32], NDArray[np.float32]]:
+    """(border-ring indices, pseudo-inverse of the plane design on the ring, plane design on the
+    whole window) of a square window; cached."""
+    cached = _RINGS.get(radius)
+    if cached is None:
+        dx, dy = _window_offsets(radius)
+        ring = np.flatnonzero((np.abs(dx) == radius) | (np.abs(dy) == radius)).astype(np.intp)
+        design = np.column_stack([np.ones(len(dx)), dx, dy]).astype(np.float64)
+        pinv = np.linalg.pinv(design[ring])
+        cached = (ring, pinv.astype(np.float32), design.astype(np.float32))
+        _RINGS[radius] = cached
+    return cached
 
 
 class _PaddedMap:
@@ -201,33 +231,47 @@ def _refine_centroids(
     radius: int,
     iterations: int,
     floor: float,
+    peak_frac: float = 0.0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
     """Mean-shift darkness-weighted centroids around ``start_px`` (K, 2).
 
-    Returns (positions, mass, peak, inside): ``mass`` is the sum of ``dark - floor`` (clipped at 0)
-    in the final window, ``peak`` its largest darkness, ``inside`` whether the window lay fully
-    in the image.
+    Each window's weights are its darkness minus max(``floor``, ``peak_frac`` x the window's
+    peak), clipped at 0: only the marker's dark core counts, not a fainter shading band (a
+    contact's edge) that runs past it. Returns (positions, mass, peak, inside): ``mass`` is the
+    sum of darkness above ``floor`` in the final window, ``peak`` its largest darkness,
+    ``inside`` whether the window lay fully in the image.
     """
     dx, dy = _window_offsets(radius)
     dxf = dx.astype(np.float32)
     dyf = dy.astype(np.float32)
+    ring, ring_pinv, _ = _ring_plane(radius)
     pos = start_px.astype(np.float64).copy()
     mass = np.zeros(len(pos))
     peak = np.zeros(len(pos))
     inside = np.ones(len(pos), dtype=bool)
-    for _ in range(iterations):
+    for it in range(iterations):
         cx = np.rint(pos[:, 0]).astype(np.intp)
         cy = np.rint(pos[:, 1]).astype(np.intp)
         vals, cx, cy = dark.gather(cx, cy, dx, dy, radius)
         vals32 = vals.astype(np.float32)
-        inside = (cx >= radius) & (cx < dark.w - radius) & (cy >= radius) & (cy < dark.h - radius)
-        peak = vals32.max(axis=1)
-        wts = np.maximum(vals32 - np.float32(floor), np.float32(0.0))
-        mass = wts.sum(axis=1)
-        ok = mass > 1e-6
-        safe = np.where(ok, mass, 1.0)
-        pos[:, 0] = np.where(ok, cx + (wts @ dxf) / safe, pos[:, 0])
-        pos[:, 1] = np.where(ok, cy + (wts @ dyf) / safe, pos[:, 1])
+        if it == iterations - 1:
+            inside = (cx >= radius) & (cx < dark.w - radius) & (cy >= radius) & (cy < dark.h - radius)
+            peak = vals32.max(axis=1)
+            mass = np.maximum(vals32 - np.float32(floor), np.float32(0.0)).sum(axis=1)
+        # take out a plane fitted to the window's border ring (a shading band crossing it)
+        # (element-wise products, not BLAS: small products on BLAS threads cost latency spikes)
+        border = vals32[:, ring]
+        a0 = (border * ring_pinv[0]).sum(axis=1)
+        a1 = (border * ring_pinv[1]).sum(axis=1)
+        a2 = (border * ring_pinv[2]).sum(axis=1)
+        vals32 = vals32 - (a0[:, None] + a1[:, None] * dxf[None, :] + a2[:, None] * dyf[None, :])
+        level = np.maximum(np.float32(floor), np.float32(peak_frac) * vals32.max(axis=1))
+        wts = np.maximum(vals32 - level[:, None], np.float32(0.0))
+        wsum = wts.sum(axis=1)
+        ok = wsum > 1e-6
+        safe = np.where(ok, wsum, 1.0)
+        pos[:, 0] = np.where(ok, cx + (wts * dxf).sum(axis=1) / safe, pos[:, 0])
+        pos[:, 1] = np.where(ok, cy + (wts * dyf).sum(axis=1) / safe, pos[:, 1])
     return pos, mass.astype(np.float64), peak.astype(np.float64), inside
 
 
@@ -514,7 +558,8 @@ class MarkerTracker:
         self.reference_mass = mass
         self.grid = grid
         self._last_px = pos.copy()
-        radius = max(2, int(self.config.search_radius_frac * min(grid.spacing_px)))
+        # coarse search on the darkness map at half resolution (4x fewer pixels to look at)
+        radius = max(2, int(self.config.search_radius_frac * min(grid.spacing_px) / 2.0))
         self._search_offsets = _window_offsets(radius)
         return grid
 
@@ -543,15 +588,22 @@ class MarkerTracker:
         h, w = self._shape
         dx, dy = self._search_offsets
         radius = int(dx.max())
-        pad = radius + cfg.refine_radius_px + 2
-        blurred = _PaddedMap(as_u8(cv2.blur(dark, (3, 3))), pad)
-        cx = np.rint(self._last_px[:, 0]).astype(np.intp)
-        cy = np.rint(self._last_px[:, 1]).astype(np.intp)
-        vals, cx, cy = blurred.gather(cx, cy, dx, dy, radius)
+        half = _PaddedMap(
+            as_u8(cv2.resize(dark, ((w + 1) // 2, (h + 1) // 2), interpolation=cv2.INTER_AREA)), radius + 1
+        )
+        cx = np.rint((self._last_px[:, 0] - 0.5) / 2.0).astype(np.intp)
+        cy = np.rint((self._last_px[:, 1] - 0.5) / 2.0).astype(np.intp)
+        vals, cx, cy = half.gather(cx, cy, dx, dy, radius)
         best = np.argmax(vals, axis=1)
-        start = np.column_stack([cx + dx[best], cy + dy[best]]).astype(np.float64)
+        start = np.column_stack([2 * (cx + dx[best]) + 0.5, 2 * (cy + dy[best]) + 0.5])
+        pad = cfg.refine_radius_px + 2
         pos, mass, peak, inside = _refine_centroids(
-            _PaddedMap(dark, pad), start, cfg.refine_radius_px, cfg.refine_iterations, self._floor
+            _PaddedMap(dark, pad),
+            start,
+            cfg.refine_radius_px,
+            cfg.refine_iterations,
+            self._floor,
+            cfg.core_frac,
         )
         disp = pos - self.reference_px
         margin = cfg.edge_margin_px

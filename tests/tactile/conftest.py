@@ -1,0 +1,112 @@
+"""Fixtures for the perception tests: the simulated sensor and contact patches with known truth."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
+
+MM_PER_PX = 0.063
+
+
+@pytest.fixture(scope="module")
+def renderer() -> Any:
+    """The default simulated GelSight (240 x 320); skips if the renderer is not importable."""
+    render = pytest.importorskip("letac.tactile.render")
+    return render.GelSightRenderer()
+
+
+def ball_patch(
+    radius_mm: float, depth_mm: float, center_mm: tuple[float, float] = (0.0, 0.0)
+) -> ContactPatch:
+    """A rigid ball pressed ``depth_mm`` into the gel (conformity 0: the gel takes its shape)."""
+    return ContactPatch(
+        surface=SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=radius_mm),
+        gel_depth_mm=depth_mm,
+        squeeze_mm=depth_mm,
+        conformity=0.0,
+        center_mm=center_mm,
+    )
+
+
+#: (centre mm, depth mm) of the calibration presses of a 4 mm ball; all well inside the view.
+CALIBRATION_PRESSES = (
+    ((0.0, 0.0), 0.3),
+    ((-3.0, -1.5), 0.5),
+    ((3.0, 1.5), 0.4),
+    ((2.0, -2.0), 0.25),
+    ((-2.0, 2.0), 0.6),
+    ((4.0, -1.0), 0.45),
+    ((-4.0, 1.0), 0.35),
+)
+CALIBRATION_BALL_MM = 4.0
+
+
+def rigid_patches(n: int, seed: int, shear_std_mm: float = 0.2) -> list[ContactPatch]:
+    """Rigid spheres, cylinders and small boxes whose contact lies inside the view, with shear."""
+    rng = np.random.default_rng(seed)
+    kinds = (SurfaceKind.SPHERE, SurfaceKind.CYLINDER, SurfaceKind.BOX)
+    out = []
+    for i in range(n):
+        spec = SurfaceSpec(
+            kind=kinds[i % 3],
+            radius_mm=float(rng.uniform(3.0, 12.0)),
+            size_mm=(float(rng.uniform(5.0, 9.0)), float(rng.uniform(4.0, 7.0))),
+            fillet_mm=1.0,
+            axis_deg=float(rng.uniform(-90.0, 90.0)),
+        )
+        depth = float(rng.uniform(0.2, 0.6))
+        shear = rng.normal(0.0, shear_std_mm, 2)
+        out.append(
+            ContactPatch(
+                surface=spec,
+                gel_depth_mm=depth,
+                squeeze_mm=depth,
+                conformity=0.0,
+                center_mm=(float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-1.5, 1.5))),
+                shear_mm=(float(shear[0]), float(shear[1])),
+            )
+        )
+    return out
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two boolean masks."""
+    union = int(np.count_nonzero(a | b))
+    return int(np.count_nonzero(a & b)) / union if union else 1.0
+
+
+class SimHelpers:
+    """The helpers above, handed to tests as a fixture (conftest modules are not importable)."""
+
+    mm_per_px = MM_PER_PX
+    calibration_presses = CALIBRATION_PRESSES
+    calibration_ball_mm = CALIBRATION_BALL_MM
+    ball_patch = staticmethod(ball_patch)
+    rigid_patches = staticmethod(rigid_patches)
+    iou = staticmethod(iou)
+
+
+@pytest.fixture(scope="session")
+def sim() -> SimHelpers:
+    """Patch builders and metrics for tests against simulator ground truth."""
+    return SimHelpers()
+
+
+@pytest.fixture(scope="module")
+def calibration(renderer: Any) -> Any:
+    """A depth calibration from simulated 4 mm ball presses, contact circles located in the images."""
+    from letac.tactile.depth import calibrate_from_ball_presses, locate_ball_press
+
+    ref = renderer.reference_frame().image
+    presses = [
+        locate_ball_press(
+            renderer.render(ball_patch(CALIBRATION_BALL_MM, d, c), seq=i + 1).image, ref, CALIBRATION_BALL_MM
+        )
+        for i, (c, d) in enumerate(CALIBRATION_PRESSES)
+    ]
+    flat = renderer.render(None, seq=9).image
+    return calibrate_from_ball_presses(ref, presses, renderer.config.mm_per_px, flat_frames=[flat])
