@@ -91,7 +91,8 @@ class RenderConfig:
     ``marker_rgb`` by ``marker_darkness`` at their core.
 
     Lighting: ``background_rgb`` times ``background_gain`` at the pad centre, vignetting,
-    coloured tints along the sides (``edge_tints_rgb``: left, top, right, bottom), shading
+    coloured tints along the sides (``edge_tints_rgb``: left, top, right, bottom), a fixed blotchy
+    gel pattern of RMS ``background_texture_dn`` (drawn from ``noise_seed``), shading
     contrast ``light_gain``; ``light_rotation_deg`` turns the light ring.
 
     Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``.
@@ -110,7 +111,7 @@ class RenderConfig:
     marker_pitch_mm: float = 1.42
     marker_radius_mm: float = 0.19
     marker_darkness: float = 0.78
-    marker_rgb: _RGB = (28.0, 30.0, 12.0)
+    marker_rgb: _RGB = (34.0, 38.0, 8.0)
     marker_offset_px: tuple[float, float] = (0.0, 0.0)
     marker_jitter_mm: float = 0.02
     marker_seed: int = 0
@@ -124,6 +125,7 @@ class RenderConfig:
         (-33.0, -25.0, -52.0),
     )
     edge_tint_width_frac: float = 0.08
+    background_texture_dn: float = 2.5
     light_gain: float = 1.0
     light_rotation_deg: float = 0.0
     noise_std: float = 2.0
@@ -192,6 +194,7 @@ class RenderConfig:
             ("background_gain", self.background_gain, 0.0, 4.0),
             ("vignette_strength", self.vignette_strength, 0.0, 1.0),
             ("edge_tint_width_frac", self.edge_tint_width_frac, 0.001, 1.0),
+            ("background_texture_dn", self.background_texture_dn, 0.0, 50.0),
             ("light_gain", self.light_gain, 0.0, 10.0),
             ("light_rotation_deg", self.light_rotation_deg, -360.0, 360.0),
             ("noise_std", self.noise_std, 0.0, 50.0),
@@ -327,6 +330,14 @@ class GelSightRenderer:
             cfg.edge_tint_width_frac,
         )
         rng = np.random.default_rng(cfg.noise_seed)
+        if cfg.background_texture_dn > 0.0:
+            # the gel's own blotchy, fixed pattern (uneven coating and illumination), ~1-3 mm
+            white = rng.standard_normal((self._padded_h, self._padded_w, 3)).astype(np.float32)
+            blotch = np.asarray(
+                cv2.GaussianBlur(white, (0, 0), 1.2 / pitch, borderType=cv2.BORDER_REFLECT), dtype=np.float32
+            )
+            blotch *= np.float32(cfg.background_texture_dn) / max(float(blotch.std()), 1e-6)
+            background = background + blotch
         shape = (cfg.noise_bank_size, self._padded_h, self._padded_w, 3)
         plain = np.empty(shape, dtype=np.uint8)
         marked = np.empty(shape, dtype=np.uint8)

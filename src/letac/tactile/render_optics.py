@@ -128,7 +128,7 @@ def marker_stamp_table(
     pixel; offsets (S,) are the pixel offsets of the patch columns/rows from that integer pixel.
     """
     radius_px = radius_mm / mm_per_px
-    half = math.ceil(1.6 * radius_px)
+    half = math.ceil(1.45 * radius_px)
     offsets = np.arange(-half, half + 1, dtype=np.int64)
     frac = np.arange(phases, dtype=np.float64) / phases
     dx = offsets[None, :] - frac[:, None]  # (phases, S)
@@ -136,5 +136,5 @@ def marker_stamp_table(
     d2y = dx[:, None, :, None] ** 2  # (py, 1, S, 1)
     rho2 = (d2x + d2y) / (radius_px * radius_px)
     table = np.exp(-(rho2 * rho2)).astype(np.float32)
-    table[table < 2e-3] = 0.0
+    table[table < 0.02] = 0.0  # below 1.5 DN at full darkness: lost in the noise
     return table, offsets
