@@ -381,8 +381,8 @@ class WSG50SimServer:
                 self._advance_physics()
                 self._check_motion()
                 self._push_auto_updates()
+                self._publish_snapshot()  # before sending: a client that got an answer sees its effect
                 self._flush_all()
-                self._publish_snapshot()
         finally:
             self._close_all()
 
@@ -499,8 +499,7 @@ class WSG50SimServer:
         due = self._now_s() + delay_s
         if conn.outbox:  # keep the order of the byte stream: nothing overtakes a delayed answer
             due = max(due, conn.outbox[-1][0])
-        conn.outbox.append((due, data))
-        self._flush(conn)
+        conn.outbox.append((due, data))  # sent by _flush_all, after the snapshot is published
 
     def _flush(self, conn: _Connection) -> None:
         now = self._now_s()
