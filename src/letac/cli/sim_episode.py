@@ -1,10 +1,168 @@
-"""CLI commands (placeholder module until its owner fills it in)."""
+"""``letac sim episode`` (a scripted grasp episode: video, plot, records) and ``letac bench sim``."""
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
 from letac.cli.main import CliGroups
+
+TRAJECTORY_CHOICES = ("transport", "shake", "collision", "hold")
+
+
+def sim_episode(
+    object_name: Annotated[str, typer.Option("--object", help="Object name (catalogue or --objects FILE).")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (must be empty unless --force).")],
+    trajectory: Annotated[
+        str, typer.Option("--trajectory", help="transport, shake, collision or hold.")
+    ] = "transport",
+    controller: Annotated[
+        str, typer.Option("--controller", help="hold: close to contact, squeeze, hold.")
+    ] = "hold",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the hand-over, noise and jitter.")] = 0,
+    objects: Annotated[
+        Path | None, typer.Option("--objects", help="Extra objects (TOML, docs/physics.md).")
+    ] = None,
+    duration_s: Annotated[
+        float | None, typer.Option("--duration", help="Seconds (default: until settled).")
+    ] = None,
+    gif: Annotated[bool, typer.Option("--gif", help="Write a GIF instead of an MP4.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite a non-empty output folder.")] = False,
+) -> None:
+    """Run one scripted grasp episode in the simulator; save frames (MP4/GIF), a plot and records."""
+    from letac.errors import ConfigError, DataError
+
+    if controller != "hold":
+        raise ConfigError(
+            f"--controller {controller!r}: sim episode runs the scripted 'hold' grasp; "
+            "use `letac run --sim --controller NAME` for the paper's controllers"
+        )
+    if trajectory not in TRAJECTORY_CHOICES:
+        raise ConfigError(f"--trajectory {trajectory!r}: choose one of {', '.join(TRAJECTORY_CHOICES)}")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
+        raise DataError(f"{out} is not empty; pass --force to overwrite or choose another --out")
+    summary = run_scripted_episode(
+        object_name, trajectory, out, seed=seed, objects_file=objects, duration_s=duration_s, gif=gif
+    )
+    typer.echo(json.dumps(summary, indent=2))
+
+
+def run_scripted_episode(
+    object_name: str,
+    trajectory: str,
+    out: Path,
+    *,
+    seed: int = 0,
+    objects_file: Path | None = None,
+    duration_s: float | None = None,
+    gif: bool = False,
+) -> dict[str, object]:
+    """The body of ``letac sim episode`` (overwrites files in ``out``)."""
+    from letac.config import atomic_write_text, to_mapping
+    from letac.errors import ConfigError
+    from letac.physics import trajectories as traj_mod
+    from letac.physics.objects import load_catalogue, load_objects_toml
+    from letac.runtime.loop import run_episode
+    from letac.runtime.media import plot_episode, write_frames_video
+    from letac.runtime.records import json_ready, save_episode
+    from letac.runtime.safety import SafetyLimits
+    from letac.sim.scenarios import ScriptedGraspController
+    from letac.sim.world import GraspWorld, SimClock
+
+    catalogue = dict(load_catalogue())
+    if objects_file is not None:
+        catalogue.update(load_objects_toml(objects_file))
+    if object_name not in catalogue:
+        raise ConfigError(
+            f"unknown object {object_name!r}; choose one of {', '.join(sorted(catalogue))} "
+            "or add it with --objects FILE"
+        )
+    factories: dict[str, Callable[[], traj_mod.ArmTrajectory]] = {
+        "transport": traj_mod.transport,
+        "shake": traj_mod.shaking,
+        "collision": traj_mod.collision,
+        "hold": traj_mod.hold,
+    }
+    traj = factories[trajectory]()
+    world = GraspWorld(catalogue[object_name], traj, seed=seed)
+    clock = SimClock(world)
+    ctrl = ScriptedGraspController()
+    setup = world.setup
+    limit = setup.handover_timeout_s + setup.trajectory_delay_s + traj.duration_s + 2.0
+    failed: list[float] = []
+
+    def finished() -> bool:
+        if duration_s is not None:
+            return False
+        if world.dropped or world.broken:
+            failed.append(world.time_s)
+            return world.time_s >= failed[0] + 0.5
+        start = world.trajectory_start_s
+        return start is not None and world.time_s >= start + traj.duration_s + 2.0
+
+    limits = world.gripper_dynamics.limits
+    episode = run_episode(
+        ctrl,
+        world.gripper,
+        world.sensor,
+        clock,
+        features=None,
+        duration_s=duration_s if duration_s is not None else limit,
+        safety=SafetyLimits(width_max_mm=limits.max_width_mm, force_max_n=limits.max_force_n),
+        world_status=lambda: world.status,
+        seed=seed,
+        reference_image=world.sensor.reference_frame().image,
+        keep_frames_every=1,
+        meta={"object": object_name, "trajectory": trajectory, "seed": seed, "controller": "hold"},
+        stop_when=finished,
+    )
+    episode.meta["final_status"] = to_mapping(world.status)
+    episode.meta["object_spec"] = to_mapping(world.obj)
+    episode.meta["setup"] = to_mapping(world.setup)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = save_episode(episode, out, force=True)
+    plot = plot_episode(
+        episode, out / "episode.png", force=True, title=f"{object_name} - {trajectory} - hold (seed {seed})"
+    )
+    if gif:
+        import imageio.v2 as imageio
+        import numpy as np
+
+        video = out / "frames.gif"
+        imgs: list[Any] = [np.asarray(f.image) for f in episode.frames[::3]]
+        tmp = out / ".frames.tmp.gif"
+        imageio.mimsave(tmp, imgs, duration=3 / 60.0)
+        tmp.replace(video)
+    else:
+        video = write_frames_video(episode.frames, out / "frames.mp4", fps=60.0, force=True)
+    summary = {
+        "out": str(out),
+        "files": [str(p) for p in (*paths, plot, video)],
+        "final_status": json_ready(to_mapping(world.status)),
+        "sim_time_s": world.time_s,
+    }
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
+    return summary
+
+
+def bench_sim(
+    as_json: Annotated[
+        bool, typer.Option("--json/--no-json", help="One JSON line (default) or indented.")
+    ] = True,
+    repeats: Annotated[int, typer.Option("--repeats", help="Repeats of each timing (median reported).")] = 5,
+) -> None:
+    """Simulator speed: renderer frames/s at 240x320 and the episode real-time factor (JSON)."""
+    from letac.sim.benchmark import run_sim_benchmark
+
+    result = run_sim_benchmark(repeats=repeats)
+    typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
 
 def register(groups: CliGroups) -> None:
-    """Add this module's commands to the CLI groups."""
-    del groups
+    """Add ``sim episode`` and ``bench sim``."""
+    groups.sim.command("episode")(sim_episode)
+    groups.bench.command("sim")(bench_sim)

@@ -124,11 +124,21 @@ class TrialSetup:
 
 @dataclass(frozen=True, slots=True)
 class WorldStatus:
-    """Simulator truth at one instant (what a real robot would not know)."""
+    """Simulator truth at one instant (what a real robot would not know).
+
+    ``normal_force_n`` (= ``true_force_n``, the noise-free grip force) is what both fingers carry;
+    ``tangential_load_n`` the magnitude of the load on the object in the pad plane and
+    ``friction_capacity_n`` = (mu_gel + mu_dummy) x normal force; ``slip_mm`` the accumulated
+    gross-slip path, ``slip_x_mm``/``slip_z_mm`` the object's displacement relative to the fingers
+    and ``slip_speed_mm_s`` its speed (the data-collection slip detector's follower speed);
+    ``squeeze_mm`` the total approach of the fingers into the object; ``failure`` is "", "drop"
+    or "broken" (the first that happened).
+    """
 
     time_s: float
     width_mm: float
     normal_force_n: float
+    true_force_n: float
     tangential_load_n: float
     friction_capacity_n: float
     in_contact: bool
@@ -466,6 +476,7 @@ class GraspWorld:
             time_s=self.time_s,
             width_mm=self.gripper_dynamics.width_mm,
             normal_force_n=force,
+            true_force_n=force,
             tangential_load_n=math.hypot(self._load_x, self._load_z),
             friction_capacity_n=self._capacity_n,
             in_contact=force > 0.0,

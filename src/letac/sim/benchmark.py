@@ -1,0 +1,120 @@
+"""The simulator benchmark behind ``letac bench sim --json``.
+
+``render_fps_240x320``: median frames per second of the GelSight renderer at 240 x 320 over the
+contact patches the physics produces for every catalogue object at several forces (one frame in
+eight without contact), ground truth included, in the calling thread. ``episode_realtime_factor``:
+simulated seconds per wall second of a 60 Hz episode (hand-over, transport, settle) with the
+scripted hold grasp and a frame rendered every control step. Side by side, in the same process:
+the same episode without rendering (physics alone) and with the camera at 25 fps, and the mean
+cost of one 1 kHz physics step. Pin the process to one core for one-core numbers.
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+from typing import Any
+
+from letac.physics import trajectories
+from letac.physics.objects import load_catalogue
+from letac.sim.scenarios import ScriptedGraspController, physics_patches
+from letac.sim.world import GraspWorld
+from letac.types import ContactPatch, Observation
+
+__all__ = ["episode_realtime_factor", "render_fps", "run_sim_benchmark"]
+
+
+def render_fps(n_frames: int = 300, repeats: int = 5) -> float:
+    """Median renderer frames/s over physics-made patches (see the module docstring)."""
+    from letac.tactile.render import GelSightRenderer
+
+    renderer = GelSightRenderer()
+    patches: list[ContactPatch | None] = list(physics_patches(load_catalogue()))
+    patches = [None if i % 8 == 7 else p for i, p in enumerate(patches)]
+    for i, p in enumerate(patches):  # warm caches (texture tiles, LUTs)
+        renderer.render(p, seq=i)
+    rates = []
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        for i in range(n_frames):
+            renderer.render(patches[i % len(patches)], seq=i, time_s=i / 60.0)
+        rates.append(n_frames / (time.perf_counter() - t0))
+    return float(statistics.median(rates))
+
+
+def episode_realtime_factor(
+    object_name: str = "tomato",
+    *,
+    rate_hz: float = 60.0,
+    render: bool = True,
+    camera_fps: float | None = None,
+    repeats: int = 3,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """(median simulated-s per wall-s, simulated seconds per episode) of the scripted hold episode."""
+    from letac.tactile.render import GelSightRenderer
+
+    obj = load_catalogue()[object_name]
+    renderer = GelSightRenderer() if render else None
+    factors = []
+    sim_s = 0.0
+    for r in range(max(1, repeats)):
+        traj = trajectories.transport()
+        world = GraspWorld(obj, traj, renderer=renderer, seed=seed + r, frame_rate_hz=camera_fps)
+        controller = ScriptedGraspController()
+        controller.reset(world.gripper.read_state())
+        period = 1.0 / rate_hz
+        t0 = time.perf_counter()
+        while True:
+            state = world.gripper.read_state()
+            frame = world.sensor.read_frame() if render else None
+            world.gripper.command(
+                controller.step(Observation(time_s=world.time_s, gripper=state, frame=frame))
+            )
+            world.advance(period)
+            start = world.trajectory_start_s
+            if world.dropped or world.broken:
+                break
+            if start is not None and world.time_s >= start + traj.duration_s + 1.0:
+                break
+            if world.time_s > 30.0:
+                break
+        wall = time.perf_counter() - t0
+        sim_s = world.time_s
+        factors.append(sim_s / wall)
+    return float(statistics.median(factors)), sim_s
+
+
+def physics_step_us(steps: int = 20000) -> float:
+    """Mean wall time of one 1 kHz physics step while holding the box of beads under shaking, us."""
+    obj = load_catalogue()["box_of_beads"]
+    world = GraspWorld(
+        obj, trajectories.shaking(), seed=0, hand_over=False, initial_width_mm=obj.width_mm - 2.0
+    )
+    t0 = time.perf_counter()
+    world.advance(steps * 1e-3)
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+def run_sim_benchmark(repeats: int = 5) -> dict[str, Any]:
+    """All simulator figures as one JSON-ready dict."""
+    from letac.tactile.render import benchmark_render_fps
+
+    fps = render_fps(repeats=repeats)
+    rt_render, sim_s = episode_realtime_factor(render=True)
+    rt_camera, _ = episode_realtime_factor(render=True, camera_fps=25.0)
+    rt_physics, _ = episode_realtime_factor(render=False)
+    return {
+        "render_fps_240x320": round(fps, 1),
+        "render_fps_240x320_renderer_patches": round(benchmark_render_fps(repeats=repeats), 1),
+        "episode_realtime_factor": round(rt_render, 2),
+        "episode_realtime_factor_camera_25fps": round(rt_camera, 2),
+        "episode_realtime_factor_physics_only": round(rt_physics, 2),
+        "physics_step_us": round(physics_step_us(), 2),
+        "episode_sim_s": round(sim_s, 3),
+        "episode": "tomato, transport, scripted hold grasp, 60 Hz control",
+        "render_bound_realtime_factor": round(fps / 60.0, 2),
+        "python": platform.python_version(),
+        "note": "medians; one process, calling thread; pin with taskset -c N for one-core figures",
+    }

@@ -1,0 +1,98 @@
+"""Scripted scenarios: the 'hold' grasp of ``letac sim episode`` and realistic contact patches.
+
+:class:`ScriptedGraspController` is the simplest grasp that exercises the whole simulator: close
+at a constant speed until the gripper's force reading passes a threshold, squeeze a fixed extra
+distance, hold that width. It is not one of the paper's controllers (those live in
+``letac.control``); it makes episodes and benchmarks reproducible without tactile feedback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from letac.config import require
+from letac.physics.objects import ObjectSpec
+from letac.physics.trajectories import ArmTrajectory
+from letac.types import ContactPatch, GripperState, Observation, WidthCommand
+
+__all__ = ["ScriptedGraspConfig", "ScriptedGraspController", "physics_patches"]
+
+
+@dataclass(frozen=True)
+class ScriptedGraspConfig:
+    """Close at ``close_speed_mm_s`` until the force reading exceeds ``contact_force_n`` (3 N is
+    2.5 sigma of the simulated reading noise), then go ``squeeze_mm`` further and hold."""
+
+    close_speed_mm_s: float = 10.0
+    contact_force_n: float = 3.0
+    squeeze_mm: float = 0.3
+    rate_hz: float = 60.0
+
+    def __post_init__(self) -> None:
+        require(self.close_speed_mm_s > 0.0, "close_speed_mm_s must be > 0")
+        require(self.contact_force_n > 0.0, "contact_force_n must be > 0")
+        require(self.squeeze_mm >= 0.0, "squeeze_mm must be >= 0")
+        require(self.rate_hz > 0.0, "rate_hz must be > 0")
+
+
+class ScriptedGraspController:
+    """``hold``: close to contact, squeeze a fixed width further, hold (a letac Controller)."""
+
+    name = "hold"
+
+    def __init__(self, config: ScriptedGraspConfig | None = None) -> None:
+        self.config = config or ScriptedGraspConfig()
+        self.rate_hz = self.config.rate_hz
+        self._hold_width_mm: float | None = None
+        self._start_width_mm = 110.0
+
+    def reset(self, gripper: GripperState, seed: int | None = None) -> None:
+        """Start closing from the gripper's present width."""
+        del seed
+        self._hold_width_mm = None
+        self._start_width_mm = gripper.width_mm
+
+    def step(self, observation: Observation) -> WidthCommand:
+        """Closing command until the force threshold is passed, then the fixed hold width."""
+        g = observation.gripper
+        cfg = self.config
+        if self._hold_width_mm is None and np.isfinite(g.force_n) and g.force_n > cfg.contact_force_n:
+            self._hold_width_mm = max(g.width_mm - cfg.squeeze_mm, 0.0)
+        if self._hold_width_mm is not None:
+            return WidthCommand(self._hold_width_mm, cfg.close_speed_mm_s)
+        return WidthCommand(0.0, cfg.close_speed_mm_s)
+
+
+def physics_patches(
+    objects: dict[str, ObjectSpec],
+    forces_n: tuple[float, ...] = (2.0, 6.0, 15.0),
+    seed: int = 0,
+    trajectory: ArmTrajectory | None = None,
+) -> list[ContactPatch]:
+    """Contact patches the physics produces for each object at each grip force (seeded hand-over
+    poses, gravity loading the contact) - realistic input for renderer benchmarks."""
+    from letac.physics.gripper import GripperLimits
+    from letac.sim.world import GraspWorld
+
+    patches: list[ContactPatch] = []
+    for i, (name, obj) in enumerate(sorted(objects.items())):
+        for j, force in enumerate(forces_n):
+            probe = GraspWorld(obj, trajectory, seed=seed + 97 * i + j, hand_over=False)
+            squeeze = probe.law.squeeze_at(force)
+            world = GraspWorld(
+                obj,
+                trajectory,
+                seed=seed + 97 * i + j,
+                hand_over=False,
+                initial_width_mm=max(obj.width_mm - squeeze, 0.0),
+                gripper_limits=GripperLimits(force_noise_n=0.0, min_force_n=0.5),
+                setup=probe.setup,
+            )
+            world.advance(0.002)
+            patch = world.contact_patch()
+            if patch is not None:
+                patches.append(patch)
+            del name
+    return patches

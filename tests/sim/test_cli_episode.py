@@ -1,0 +1,41 @@
+"""`letac sim episode`: writes video, plot and records; refuses a non-empty folder without --force."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from letac.cli.main import main
+
+pytest.importorskip("letac.tactile.render")
+
+
+def _run(args: list[str]) -> int:
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+def test_episode_outputs_and_overwrite_guard(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "ep"
+    args = ["sim", "episode", "--object", "egg", "--trajectory", "hold", "--out", str(out), "--duration", "1.0"]
+    assert _run(args) == 0
+    for name in ("frames.mp4", "episode.png", "ticks.jsonl", "episode.json", "summary.json"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sim_time_s"] == pytest.approx(1.0, abs=0.05)
+    capsys.readouterr()
+    assert _run(args) == 2
+    assert "--force" in capsys.readouterr().err
+    assert _run([*args, "--force", "--gif"]) == 0
+    assert (out / "frames.gif").stat().st_size > 0
+
+
+def test_unknown_object_is_a_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert _run(["sim", "episode", "--object", "anvil", "--out", str(tmp_path / "x"), "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "anvil" in err and "--objects" in err

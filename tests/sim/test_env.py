@@ -1,0 +1,51 @@
+"""The Gymnasium environment: registration, spaces, determinism, termination on failure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+pytest.importorskip("letac.tactile.render")
+
+from letac.sim import ENV_ID, register_envs  # noqa: E402
+
+
+def test_make_by_module_prefix_and_spaces() -> None:
+    env = gymnasium.make(f"letac.sim:{ENV_ID}", object_name="egg")
+    obs, info = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+    assert obs["tactile"].shape == (240, 320, 3) and obs["tactile"].dtype == np.uint8
+    assert info["hand_holding"] is True
+    obs, reward, terminated, truncated, info = env.step(np.array([30.0], dtype=np.float32))
+    assert env.observation_space.contains(obs) and isinstance(reward, float)
+    env.close()
+
+
+def test_same_seed_same_rollout_and_breakage_terminates() -> None:
+    register_envs()
+
+    def rollout(seed: int) -> list[float]:
+        env = gymnasium.make(ENV_ID, object_name="egg", trajectory="hold")
+        env.reset(seed=seed)
+        out = []
+        for _ in range(40):
+            obs, reward, terminated, truncated, info = env.step(np.array([38.0], dtype=np.float32))
+            out.append(float(obs["gripper"][2]))
+            if terminated:
+                assert info["broken"] and reward < 0
+                break
+        env.close()
+        return out
+
+    a, b = rollout(5), rollout(5)
+    assert a == b
+    assert len(a) < 40  # squeezing an egg 6 mm cracks it: the episode terminated
+
+
+def test_env_checker_passes() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    from letac.sim.env import TactileGraspEnv
+
+    check_env(TactileGraspEnv(object_name="tomato", trajectory="hold"), skip_render_check=True)
