@@ -168,7 +168,6 @@ def compare_qp_solvers(
     default_solver = osqp.OSQP()
     q0, lo0, hi0 = osqp_data[0]
     default_solver.setup(p_osqp, q0, a_osqp, lo0, hi0, verbose=False)  # OSQP's own defaults
-    solver = new_osqp(chosen)
     daqp_us: list[float] = []
     osqp_us: list[float] = []
     max_daqp = max_osqp = 0.0
@@ -180,7 +179,8 @@ def compare_qp_solvers(
             daqp_us.append((time.perf_counter_ns() - start) * 1e-3)
             iterations.append(res.iterations)
             max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
-        max_osqp = max(max_osqp, osqp_pass(solver, osqp_us))
+        # a fresh OSQP each round (set up untimed): every round repeats the accuracy-checked pass
+        max_osqp = max(max_osqp, osqp_pass(new_osqp(chosen), osqp_us))
     max_default = 0.0
     with _stdout_silenced():
         for (q, lo, hi), ref in zip(osqp_data, ref_x, strict=True):
