@@ -219,3 +219,15 @@ def test_decoder_oversize_length_and_resync() -> None:
     decoder = wp.FrameDecoder(max_payload=16)
     assert decoder.feed(b"\xaa\xaa\xaa\x01\x0a\x00" + VECTOR_STOP) == []
     assert decoder.resync() == [wp.Frame(0x22, b"")]
+
+
+def test_decoder_on_pathological_streams_stays_bounded() -> None:
+    decoder = wp.FrameDecoder(max_payload=64)
+    assert decoder.feed(b"\xaa" * 20_000) == []  # endless preambles: id 0xAA, length 0xAAAA > max
+    assert decoder.buffered < 6  # at most an incomplete header waits
+    # Many false headers with the largest allowed length, then a real frame.
+    false_header = b"\xaa\xaa\xaa\x01\x40\x00"
+    out = decoder.feed(false_header * 200 + VECTOR_STOP)
+    out += decoder.feed(b"\x00" * 80)  # enough bytes to complete and reject every false candidate
+    assert wp.Frame(0x22, b"") in out
+    assert decoder.buffered <= 6 + 64 + 2
