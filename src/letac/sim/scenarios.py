@@ -77,7 +77,7 @@ def physics_patches(
     from letac.sim.world import GraspWorld
 
     patches: list[ContactPatch] = []
-    for i, (name, obj) in enumerate(sorted(objects.items())):
+    for i, (_name, obj) in enumerate(sorted(objects.items())):
         for j, force in enumerate(forces_n):
             probe = GraspWorld(obj, trajectory, seed=seed + 97 * i + j, hand_over=False)
             squeeze = probe.law.squeeze_at(force)
@@ -94,5 +94,4 @@ def physics_patches(
             patch = world.contact_patch()
             if patch is not None:
                 patches.append(patch)
-            del name
     return patches
