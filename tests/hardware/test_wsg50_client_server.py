@@ -224,3 +224,12 @@ def test_gripper_adapter_move_mode(
     wait_for(lambda: abs(adapter.read_state().width_mm - 70.0) < 0.05, what="move-mode goal reached")
     adapter.stop()
     adapter.close()
+
+
+def test_move_into_the_object_ends_axis_blocked(client: WSG50) -> None:
+    client.set_force_limit(10.0)
+    with pytest.raises(wp.WSG50CommandError) as err:
+        client.move(20.0, 100.0, stop_on_block=True)  # the 40 mm spring is in the way
+    assert err.value.status is wp.Status.AXIS_BLOCKED
+    assert client.read_width() == pytest.approx(40.0 - 10.0 / 5.0, abs=0.1)
+    assert wp.StateBits.BLOCKED_MINUS in client.read_system_state()

@@ -867,6 +867,17 @@ class WSG50Gripper:
                     )
                 reply = latest[1]
             return GripperState(now, reply.width_mm, reply.speed_mm_s, reply.motor_force_n)
+        if not self.client.connected:
+            raise WSG50ConnectionError(
+                f"lost the WSG 50 at {self.client.host}:{self.client.port}; "
+                "reconnect before reading its state"
+            )
+        pushed = self.client.latest(Command.GET_WIDTH)
+        if pushed is not None and time.monotonic() - pushed[0] > self.stale_after_s:
+            raise WSG50TimeoutError(
+                f"the gripper stopped pushing its width ({time.monotonic() - pushed[0]:.2f} s ago); "
+                "check the connection"
+            )
         return GripperState(now, self.client.read_width(), self.client.read_speed(), self.client.read_force())
 
     def command(self, command: WidthCommand) -> None:

@@ -260,6 +260,7 @@ class WSG50SimServer:
         self._fast_stop = False
         self._referenced = cfg.referenced
         self._grasp_state = GraspingState.IDLE
+        self._blocked_latched = False  # the last motion ended blocked; cleared by the next one
         self._accel_mm_s2 = GripperLimits().max_accel_mm_s2
         self._force_limit_n = dynamics.force_limit_n
         self._t0_s = 0.0
@@ -557,7 +558,7 @@ class WSG50SimServer:
             bits |= StateBits.MOVING
         else:
             bits |= StateBits.AXIS_STOPPED
-        if dyn.blocked:
+        if dyn.blocked or self._blocked_latched:
             bits |= StateBits.BLOCKED_MINUS
         if abs(dyn.target_width_mm - dyn.width_mm) <= self.config.position_tolerance_mm:
             bits |= StateBits.TARGET_POS_REACHED
@@ -625,6 +626,7 @@ class WSG50SimServer:
                 status = Status.CMD_FAILED
         elif blocked:
             status = Status.AXIS_BLOCKED
+            self._blocked_latched = True
             if motion.stop_on_block or motion.command_id != Command.MOVE:
                 dyn.stop()
             if motion.command_id == Command.RELEASE:
@@ -644,6 +646,7 @@ class WSG50SimServer:
         self, conn: _Connection, command_id: int, target_mm: float, speed_mm_s: float
     ) -> Status:
         """Begin a motion (the caller has validated it); returns the immediate status."""
+        self._blocked_latched = False
         self._dyn.set_target(target_mm, speed_mm_s)
         self._motion = _Motion(command_id, conn, target_mm)
         return Status.CMD_PENDING
@@ -820,6 +823,7 @@ class WSG50SimServer:
                     self._abort_motion()
                     self._dyn.set_target(width, speed)
                     self._stats["script"] += 1
+                    self._blocked_latched = False
             else:  # SCRIPT_SPEED: drive towards an end at |speed|; speed 0 holds
                 if not math.isfinite(speed) or abs(speed) > LIMITS.max_speed_mm_s:
                     status = Status.RANGE_ERROR
@@ -831,6 +835,7 @@ class WSG50SimServer:
                         end = LIMITS.max_width_mm if speed > 0 else LIMITS.min_width_mm
                         self._dyn.set_target(end, abs(speed))
                     self._stats["script"] += 1
+                    self._blocked_latched = False
         return [encode_script_reply(command, status, self._script_reply())]
 
     _HANDLERS: ClassVar[
