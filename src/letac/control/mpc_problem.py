@@ -56,6 +56,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -317,9 +318,9 @@ class DeployedMPCConfig:
         )
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class MPCSolution:
-    """One solve of the deployed MPC: the planned trajectory for steps n+1..n+N.
+class MPCSolution(NamedTuple):
+    """One solve of the deployed MPC: the planned trajectory for steps n+1..n+N (a named tuple:
+    immutable, cheap to create at 25 Hz x microseconds).
 
     ``widths_mm``, ``speeds_mm_s``, ``accels_mm_s2`` have shape (N,) (accels are a_n..a_{n+N-1}).
     ``status`` is the QP status (``"optimal"`` or a failure, then the arrays hold a braking

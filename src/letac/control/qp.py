@@ -30,7 +30,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import quadprog
@@ -58,9 +58,9 @@ INFINITY = 1e30
 _DAQP_STATUS: dict[int, QPStatus] = {1: "optimal", 2: "optimal", -1: "infeasible", -4: "iteration_limit"}
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class QPResult:
-    """Solution of one QP.
+class QPResult(NamedTuple):
+    """Solution of one QP (a named tuple: immutable and ~4x cheaper to create than a frozen
+    dataclass, which matters at a few microseconds per solve).
 
     ``x`` is the minimiser (NaN-filled when ``status`` is not ``"optimal"``); ``solver`` says which
     solver produced it (``"quadprog"`` after a DAQP failure); ``solve_us`` is the wall time of the
