@@ -35,16 +35,16 @@ def _server(width_mm: float = 45.0):
 
 
 def test_open_loop_grasps_the_spring_on_the_simulated_wsg50(grasp_video: Path) -> None:
-    with _server() as srv:
+    with _server(width_mm=41.0) as srv:
         host, port = srv.address
         ep = run_hardware_episode(
             HardwareRunSpec(
-                f"wsg50://{host}:{port}", f"video:{grasp_video}?crop=0&loop=1", "open-loop", duration_s=1.6
+                f"wsg50://{host}:{port}", f"video:{grasp_video}?crop=0&loop=1", "open-loop", duration_s=2.2
             )
         )
     force = ep.column("force_n")
     width = ep.column("width_mm")
-    assert width[0] == pytest.approx(45.0, abs=0.1)
+    assert width[0] == pytest.approx(41.0, abs=0.1)
     assert width[-1] < 40.0  # squeezing the 40 mm spring
     assert force[-1] > 8.0  # stopped just past the 10 N threshold (noisy reading)
     assert np.ptp(width[-15:]) < 0.5  # holding

@@ -73,7 +73,7 @@ class ApproachConfig:
     lookahead_s: float = 0.2
     contact_area_px: float = 150.0
     marker_signal_px: float = 30.0
-    contact_force_n: float = 1.5
+    contact_force_n: float = 6.0
 
     def __post_init__(self) -> None:
         require(self.closing_speed_mm_s > 0.0, "approach.closing_speed_mm_s must be > 0")

@@ -2,8 +2,9 @@
 
 Close at ``closing_speed_mm_s`` until the gripper's own force reading exceeds ``force_threshold_n``
 (10 N in the paper), then hold the width reached at that tick for the rest of the episode. Uses no
-tactile data. The paper does not state the closing speed; 10 mm/s is our estimate of a typical
-WSG 50 grasp speed (a faster close overshoots the threshold more, as the paper notes). The goal
+tactile data. The paper does not state the closing speed; we use the 2.5 mm/s it gives for the
+other baselines' approach, so all baselines touch the object alike (a faster close overshoots
+the threshold more, as the paper notes: at 10 mm/s the simulated cracker breaks). The goal
 sent while closing lies ``lookahead_s`` of travel ahead of the measured width (see
 letac.control.base.ApproachConfig).
 """
@@ -24,7 +25,7 @@ class OpenLoopConfig:
     """Threshold and closing speed of the open-loop baseline."""
 
     force_threshold_n: float = 10.0
-    closing_speed_mm_s: float = 10.0
+    closing_speed_mm_s: float = 2.5
     dt_s: float = 1.0 / 60.0
     width_min_mm: float = 0.0
     lookahead_s: float = 0.2

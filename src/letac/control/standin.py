@@ -42,7 +42,7 @@ class StandInConfig:
 
     embedding_dim: int = 20
     downsample_hw: tuple[int, int] = (30, 40)
-    target_contrast: float = 0.02
+    target_contrast: float = 0.006
     contrast_per_mm: float = 0.02
     projection_weight: float = 0.05
     embedding_gain: float = 300.0

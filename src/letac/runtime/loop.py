@@ -170,6 +170,7 @@ def run_episode(
     reference_image: NDArray[np.uint8] | None = None,
     keep_frames_every: int = 0,
     meta: Mapping[str, Any] | None = None,
+    stop_when: Callable[[], bool] | None = None,
 ) -> EpisodeRecord:
     """Run ``controller`` for ``duration_s`` seconds at ``rate_hz`` (default: the controller's).
 
@@ -177,6 +178,8 @@ def run_episode(
     None, with the first frame the sensor gives (the gripper is expected open, touching nothing).
     ``world_status`` is called after each command to record the simulator's truth.
     ``keep_frames_every`` = n keeps every n-th new frame in ``EpisodeRecord.frames`` (0: none).
+    ``stop_when`` (checked after each tick) ends the episode early when it returns True; then
+    ``duration_s`` is the upper bound.
     Exceptions from devices, perception and the controller are caught, counted and answered with a
     hold; only argument errors raise (InputError).
     """
@@ -304,6 +307,13 @@ def run_episode(
             )
         )
         k += 1
+        if stop_when is not None:
+            try:
+                if stop_when():
+                    clock.sleep_until(t_start + k * period)
+                    break
+            except Exception:
+                counts["stop_when_error"] += 1
         if late > 0.0 and k < n_ticks:
             deadline_misses += 1
             counts["deadline_miss"] += 1

@@ -25,8 +25,9 @@ TRAJECTORIES: tuple[str, ...] = ("transport", "shake", "collision", "hold")
 
 @dataclass(frozen=True)
 class SimEpisodeSpec:
-    """What to simulate. ``duration_s`` None: the trajectory's length plus ``settle_s`` after it
-    and the world's hand-over time before it. ``keep_frames_every``: keep every n-th frame for the
+    """What to simulate. ``duration_s`` None: until ``settle_s`` after the arm trajectory ends
+    (or 0.5 s after a drop or breakage), at most the hand-over timeout + arm delay + trajectory +
+    settle time. ``keep_frames_every``: keep every n-th frame for the
     video (0: none). ``preset`` applies to ``mpc`` and ``pd`` (``paper`` or ``authors-code``)."""
 
     object_name: str
@@ -93,25 +94,39 @@ def run_sim_episode(
         )
     trajectory = make_trajectory(spec.trajectory)
     world = GraspWorld(objects[spec.object_name], trajectory, seed=spec.seed)
+    world.sensor.with_truth = False  # controllers never see the truth; rendering is faster without
     clock = SimClock(world)
-    reference = world.sensor.read_frame().image
+    reference = world.sensor.reference_frame().image
     if spec.controller == "letac" and isinstance(model, str) and model == "standin":
         from letac.control.standin import standin_model
 
         model = standin_model(reference)
     controller = make_controller(spec.controller, model=model, config=controller_config, preset=spec.preset)
-    duration = spec.duration_s
-    if duration is None:
-        handover = float(getattr(world, "trajectory_start_s", getattr(trajectory, "start_s", 0.0)) or 0.0)
-        duration = handover + float(trajectory.duration_s) + spec.settle_s
-        duration = max(duration, 3.0)
-    limits = getattr(getattr(world, "gripper", None), "limits", None)
+    setup = world.setup
+    # upper bound: hand-over timeout, arm start delay, the trajectory, the settling time
+    max_duration = (
+        setup.handover_timeout_s + setup.trajectory_delay_s + float(trajectory.duration_s) + spec.settle_s
+    )
+    duration = spec.duration_s if spec.duration_s is not None else max_duration
+    traj_len = float(trajectory.duration_s)
+
+    failed_at: list[float] = []
+
+    def finished() -> bool:
+        if spec.duration_s is not None:
+            return False
+        if world.dropped or world.broken:
+            if not failed_at:
+                failed_at.append(world.time_s)
+            return world.time_s >= failed_at[0] + 0.5
+        start = world.trajectory_start_s
+        return start is not None and world.time_s >= start + traj_len + spec.settle_s
+
+    limits = world.gripper_dynamics.limits
     if safety is None:
         # In simulation the guard sits at the gripper's own force limit, so the baselines can show
         # the paper's "reach force limit" failure; on hardware the CLI uses a lower guard.
-        max_force = float(getattr(limits, "max_force_n", 80.0))
-        max_width = float(getattr(limits, "max_width_mm", 110.0))
-        safety = SafetyLimits(width_max_mm=max_width, force_max_n=max_force)
+        safety = SafetyLimits(width_max_mm=float(limits.max_width_mm), force_max_n=float(limits.max_force_n))
     features = TactileFeatureStream()  # for every controller: the records show c and d
     meta = {
         "object": spec.object_name,
@@ -122,7 +137,7 @@ def run_sim_episode(
         "controller_config": _config_of(controller),
         "sim": True,
     }
-    return run_episode(
+    episode = run_episode(
         controller,
         world.gripper,
         world.sensor,
@@ -136,7 +151,13 @@ def run_sim_episode(
         reference_image=reference,
         keep_frames_every=spec.keep_frames_every,
         meta=meta,
+        stop_when=finished,
     )
+    final = world.status
+    episode.meta["final_status"] = to_mapping(final)
+    episode.meta["release_time_s"] = world.release_time_s
+    episode.meta["trajectory_start_s"] = world.trajectory_start_s
+    return episode
 
 
 def _config_of(controller: Any) -> Any:
