@@ -270,3 +270,26 @@ def test_configs_validate_and_load_from_mappings() -> None:
         DeployedMPCConfig(k_d=0.5)
     with pytest.raises(ConfigError):
         from_mapping(DeployedMPCConfig, {"k_x": 1.0})
+
+
+def test_fuzzed_states_never_break_the_acceleration_limit() -> None:
+    rng = np.random.default_rng(21)
+    cfg = LayerMPCConfig()
+    dep = DeployedMPCConfig()
+    a_f, l_f = random_params(rng, 20)
+    mpc = DeployedLeTacMPC(cfg, dep, a_f, l_f)
+    statuses = set()
+    for _ in range(300):
+        f = rng.normal(0.0, 10.0 ** rng.uniform(-2, 3), 20)
+        p, v = rng.uniform(-50.0, 200.0), rng.uniform(-100.0, 100.0)
+        d = 10.0 ** rng.uniform(-1, 4)
+        sol = mpc.solve(f, p, v, d)
+        statuses.add(sol.status)
+        assert np.all(np.isfinite(sol.widths_mm)) and np.all(np.isfinite(sol.speeds_mm_s))
+        assert np.all(np.abs(sol.accels_mm_s2) <= dep.accel_max_mm_s2 + 1e-9)
+        # the first planned step moves towards (or stays inside) the width and speed limits
+        if p > dep.width_max_mm and v <= 0.0:
+            assert sol.widths_mm[0] <= p + 1e-9
+        if abs(v) > dep.speed_max_mm_s:
+            assert abs(sol.speeds_mm_s[0]) < abs(v)
+    assert statuses == {"optimal"}
