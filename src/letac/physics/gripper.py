@@ -224,17 +224,25 @@ class GripperDynamics:
         the limit (the limit was lowered, the object swelled) the fingers give way, at most at the
         speed limit, until it no longer does.
         """
+        self.advance(dt_s, reaction_force_n)
+        return self.state
+
+    def advance(self, dt_s: float, reaction_force_n: Callable[[float], float] | None = None) -> None:
+        """:meth:`step` without building the returned state (and without drawing the reading's
+        noise, which happens only when ``state`` is read) - the simulator's fast path."""
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             if dt_s == 0.0:
-                return self.state
+                return
             raise ValueError(f"dt_s must be a positive finite number, got {dt_s}")
-        n = max(1, math.ceil(dt_s / _MAX_SUBSTEP_S - 1e-9))
-        h = dt_s / n
-        for _ in range(n):
-            self._substep(h, reaction_force_n)
+        if dt_s <= _MAX_SUBSTEP_S:
+            self._substep(dt_s, reaction_force_n)
+        else:
+            n = math.ceil(dt_s / _MAX_SUBSTEP_S - 1e-9)
+            h = dt_s / n
+            for _ in range(n):
+                self._substep(h, reaction_force_n)
         self._time_s += dt_s
         self._noise_n = None
-        return self.state
 
     def _substep(self, h: float, reaction: Callable[[float], float] | None) -> None:
         lim = self.limits

@@ -321,10 +321,10 @@ class GraspWorld:
         grip = self.gripper_dynamics
         # 1. gripper against the object
         if self.dropped:
-            grip.step(STEP_S, None)
+            grip.advance(STEP_S, None)
             self._force_n = 0.0
         else:
-            grip.step(STEP_S, self._reaction)
+            grip.advance(STEP_S, self._reaction)
             w = grip.width_mm
             delta = obj.width_mm + obj.taper_mm_per_mm * self._u_z - w
             if delta > 0.0:
