@@ -99,3 +99,34 @@ def test_simulated_trial_is_pure_and_uses_the_randomisation() -> None:
     lights = {sensor_config(SMALL, v).light_gain for v in range(4)}
     assert len(lights) == 4 and all(0.85 <= g <= 1.15 for g in lights)
     assert not math.isnan(a.load_r_mm)
+
+
+@pytest.mark.parametrize("name", TRAINING_BLOCKS)
+def test_world_backend_runs_the_same_protocol(name: str, renderer: GelSightRenderer) -> None:
+    """On GraspWorld (no finger compliance) the label is still a recorded width just after onset."""
+    from letac.collect.world_rig import WorldCollectionRig
+
+    obj = load_catalogue()[name]
+    rng = np.random.default_rng(1)
+    rig = WorldCollectionRig(obj, renderer, seed=1)
+    rec = run_release_trial(rig, ProtocolConfig(), rng)
+    assert rec.slipped
+    times = np.asarray(rec.time_s) + rec.opening_start_time_s
+    first_after = int(np.searchsorted(times, rig.slip_onset_time_s - 1e-9))
+    # The 2 kg follower needs up to ~2 frames to pass 5 mm/s once the bare contact lets go.
+    assert 0 <= rec.slip_index - first_after <= 2
+    assert rec.p_slip_mm == rec.width_mm[rec.slip_index] >= rig.slip_onset_width_mm
+
+
+def test_world_backend_collects(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import dataclasses
+
+    from letac.collect.config import RigConfig
+    from letac.collect.runner import collect_dataset
+    from letac.datasets import open_dataset
+
+    cfg = dataclasses.replace(SMALL, objects=("gel_block",), rig=RigConfig(backend="world"))
+    report = collect_dataset(cfg, tmp_path / "w", workers=1)
+    assert report.trials_written == 1
+    ds = open_dataset(tmp_path / "w")
+    assert ds.trial_ids() == ["gel_block-00000"]

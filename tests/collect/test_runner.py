@@ -23,6 +23,7 @@ TINY = CollectionConfig(
     frame_height_px=48,
     frame_width_px=64,
     store_truth=True,
+    image_truth=True,
 )
 
 

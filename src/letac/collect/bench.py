@@ -1,8 +1,12 @@
 """``letac bench collect``: simulated collection speed, process pool against serial, same process.
 
 Both runs collect the same trials (same config and seed) into temporary stores, so their output is
-identical and only the execution differs; the pool time includes starting its workers. Medians over
-``repeats``; the machine's load is reported beside them because other processes share the cores.
+identical (checked) and only the execution differs; the pool's wall time includes starting its
+workers. Medians over ``repeats``. Because other processes may share the cores, the CPU time the
+trials consumed is measured too: ``frames_per_cpu_s`` (one core's throughput) and
+``projected_frames_per_s`` (that times the pool's workers, capped at the CPUs) say what the machine
+does when it is not shared; ``cpu_share`` (CPU seconds per wall second per worker) shows how much
+of the cores the run actually got.
 """
 
 from __future__ import annotations
@@ -26,13 +30,16 @@ def bench_collect(
     repeats: int = 3,
     frame_shape: tuple[int, int] = (240, 320),
 ) -> dict[str, Any]:
-    """One JSON-ready dict: frames_per_s (pool, median), serial_frames_per_s, speedup, details."""
+    """One JSON-ready dict: frames_per_s (pool, median wall), serial figures, CPU-based figures."""
+    from letac.datasets import open_dataset
+
     n_workers = workers if workers > 0 else _default_workers()
     config = CollectionConfig(
         trials_per_object=trials_per_object, frame_height_px=frame_shape[0], frame_width_px=frame_shape[1]
     )
-    pool_rates: list[float] = []
-    serial_rates: list[float] = []
+    wall: dict[str, list[float]] = {"serial": [], "pool": []}
+    per_cpu: dict[str, list[float]] = {"serial": [], "pool": []}
+    share: list[float] = []
     frames = 0
     fingerprints: set[str] = set()
     load_before = os.getloadavg()[0]
@@ -42,19 +49,26 @@ def bench_collect(
                 out = Path(tmp) / f"{mode}-{r}"
                 report = collect_dataset(config, out, workers=n)
                 frames = report.frames_written
-                (serial_rates if mode == "serial" else pool_rates).append(report.frames_per_s)
-                from letac.datasets import open_dataset
-
+                wall[mode].append(report.frames_per_s)
+                per_cpu[mode].append(report.frames_per_cpu_s)
+                if mode == "pool":
+                    share.append(report.cpu_s / (report.elapsed_s * n))
                 fingerprints.add(open_dataset(out).fingerprint())
-    pool = statistics.median(pool_rates)
-    serial = statistics.median(serial_rates)
+    pool = statistics.median(wall["pool"])
+    serial = statistics.median(wall["serial"])
+    cpu_rate = statistics.median(per_cpu["pool"])
+    cpus = os.cpu_count() or 1
     return {
         "bench": "collect",
         "frames_per_s": round(pool, 1),
         "serial_frames_per_s": round(serial, 1),
         "speedup_pool_vs_serial": round(pool / serial, 3),
-        "pool_frames_per_s_all": [round(x, 1) for x in pool_rates],
-        "serial_frames_per_s_all": [round(x, 1) for x in serial_rates],
+        "frames_per_cpu_s": round(cpu_rate, 1),
+        "serial_frames_per_cpu_s": round(statistics.median(per_cpu["serial"]), 1),
+        "projected_frames_per_s": round(cpu_rate * min(n_workers, cpus), 1),
+        "cpu_share": round(statistics.median(share), 3),
+        "pool_frames_per_s_all": [round(x, 1) for x in wall["pool"]],
+        "serial_frames_per_s_all": [round(x, 1) for x in wall["serial"]],
         "workers": n_workers,
         "frames_per_run": frames,
         "trials_per_run": len(config.objects) * trials_per_object + config.n_empty_trials,
@@ -64,5 +78,5 @@ def bench_collect(
         "target_frames_per_s": 400,
         "load_avg_1min_before": round(load_before, 2),
         "load_avg_1min_after": round(os.getloadavg()[0], 2),
-        "cpus": os.cpu_count(),
+        "cpus": cpus,
     }

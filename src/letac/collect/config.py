@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from typing import Literal
 
 from letac.config import from_mapping, load_toml, require
 from letac.datasets.labels import EmptyFrameRule
@@ -132,12 +133,18 @@ class BlockRandomisation:
 
 @dataclass(frozen=True)
 class RigConfig:
-    """The simulated dual-arm rig (see :mod:`letac.collect.sim_rig`; values are estimates).
+    """The simulated dual-arm rig (values are estimates).
 
+    ``backend``: "dual_arm" (:mod:`letac.collect.sim_rig`: gripper dynamics + contact law +
+    impedance follower, with the fingers' structural compliance ``finger_compliance_mm_per_n``
+    in series) or "world" (:mod:`letac.collect.world_rig`: the same protocol on the physics
+    helper's ``GraspWorld``, which has no finger compliance, so the follower lets go within a
+    tenth of a millimetre for stiff blocks and p_slip barely depends on the load).
     ``contact_centre_x_mm``/``contact_centre_y_mm``: where the block's face centre lands on the
     pad, drawn per trial. The impedance stiffness is the protocol's.
     """
 
+    backend: Literal["dual_arm", "world"] = "dual_arm"
     follower_mass_kg: float = 2.0
     damping_ratio: float = 0.7
     finger_compliance_mm_per_n: float = 0.25
@@ -145,6 +152,10 @@ class RigConfig:
     contact_centre_y_mm: Range = (-1.5, 1.5)
 
     def __post_init__(self) -> None:
+        require(
+            self.backend in ("dual_arm", "world"),
+            f"rig.backend must be dual_arm or world, got {self.backend!r}",
+        )
         require(self.follower_mass_kg > 0 and self.damping_ratio >= 0, "follower mass > 0, damping >= 0")
         require(self.finger_compliance_mm_per_n >= 0, "finger_compliance_mm_per_n must be >= 0")
         _check_range("contact_centre_x_mm", self.contact_centre_x_mm)
@@ -157,8 +168,9 @@ class CollectionConfig:
 
     ``trials_per_object`` contact trials per object (plus the protocol's no-contact trials);
     ``seed`` is the master seed (trial seeds derive from it, object name and trial number);
-    ``store_truth`` keeps simulator ground truth per frame (and renders with image truth, to
-    record contact area and marker signal); ``objects_file`` adds objects from a user TOML
+    ``store_truth`` keeps the simulator's physical ground truth per frame (forces, slide, stick
+    state); ``image_truth`` also renders image truth to record the true contact area and marker
+    signal per frame (slower: ~30 % more render time); ``objects_file`` adds objects from a user TOML
     (``letac.physics.objects.load_objects_toml`` schema) to the shipped catalogue.
     """
 
@@ -168,6 +180,7 @@ class CollectionConfig:
     frame_height_px: int = 240
     frame_width_px: int = 320
     store_truth: bool = True
+    image_truth: bool = False
     objects_file: str | None = None
     rig: RigConfig = field(default_factory=RigConfig)
     protocol: ProtocolConfig = field(default_factory=ProtocolConfig)

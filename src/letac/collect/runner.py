@@ -30,6 +30,7 @@ import numpy as np
 from letac.collect.config import CollectionConfig
 from letac.collect.protocol import TrialRecording, run_empty_trial, run_release_trial
 from letac.collect.sim_rig import DualArmSimRig, FollowerArm
+from letac.collect.world_rig import WorldCollectionRig
 from letac.config import to_mapping
 from letac.datasets.labels import contact_velocities_mm_s, empty_frame_labels
 from letac.datasets.store import DatasetWriter, StoredLabelKind, TrialData, code_version, write_trial
@@ -68,17 +69,23 @@ class TrialSpec:
 
 @dataclass(frozen=True)
 class TrialOutcome:
-    """What a worker reports back after writing a trial."""
+    """What a worker reports back after writing a trial (``cpu_s``: its process CPU time for it)."""
 
     trial_id: str
     n_frames: int
     label_kind: str
     digest: str
+    cpu_s: float = 0.0
 
 
 @dataclass(frozen=True)
 class CollectionReport:
-    """Summary of one ``collect_dataset`` call (``frames_per_s`` over this call's trials)."""
+    """Summary of one ``collect_dataset`` call (``frames_per_s`` over this call's trials).
+
+    ``cpu_s`` sums the CPU time the trials took in their processes (simulation, rendering,
+    compression, writing; not pool start-up), so ``frames_per_cpu_s`` says what one free core
+    achieves, independent of other load on the machine.
+    """
 
     out: str
     trials_planned: int
@@ -87,11 +94,17 @@ class CollectionReport:
     frames_written: int
     elapsed_s: float
     workers: int
+    cpu_s: float = 0.0
 
     @property
     def frames_per_s(self) -> float:
         """Frames written per second of wall time."""
         return self.frames_written / self.elapsed_s if self.elapsed_s > 0 else math.nan
+
+    @property
+    def frames_per_cpu_s(self) -> float:
+        """Frames written per second of CPU time spent on the trials."""
+        return self.frames_written / self.cpu_s if self.cpu_s > 0 else math.nan
 
 
 def plan_trials(config: CollectionConfig) -> list[TrialSpec]:
@@ -237,14 +250,25 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
             damping_ratio=config.rig.damping_ratio,
             finger_compliance_mm_per_n=config.rig.finger_compliance_mm_per_n,
         )
-        rig = DualArmSimRig(
-            block,
-            renderer,
-            arm=arm,
-            contact_centre_mm=centre,
-            rng=np.random.default_rng(grip_ss),
-            with_truth=config.store_truth,
-        )
+        rig: DualArmSimRig | WorldCollectionRig
+        if config.rig.backend == "world":
+            rig = WorldCollectionRig(
+                block,
+                renderer,
+                arm=arm,
+                contact_centre_mm=centre,
+                seed=int(grip_ss.generate_state(1)[0]),
+                image_truth=config.image_truth,
+            )
+        else:
+            rig = DualArmSimRig(
+                block,
+                renderer,
+                arm=arm,
+                contact_centre_mm=centre,
+                rng=np.random.default_rng(grip_ss),
+                with_truth=config.image_truth,
+            )
         rec = run_release_trial(rig, config.protocol, rng)
         n = len(rec.frames)
         velocities = contact_velocities_mm_s(n, config.protocol.contact_velocity_max_mm_s, label_rng)
@@ -317,9 +341,10 @@ def _trial_data(
 def _collect_one(args: tuple[CollectionConfig, TrialSpec, str]) -> TrialOutcome:
     """Worker entry point: simulate one trial and write it atomically into the store."""
     config, spec, out = args
+    cpu0 = time.process_time()
     trial = simulate_trial(spec, config)
     digest = write_trial(out, trial)
-    return TrialOutcome(spec.trial_id, trial.n_frames, trial.label_kind, digest)
+    return TrialOutcome(spec.trial_id, trial.n_frames, trial.label_kind, digest, time.process_time() - cpu0)
 
 
 def store_metadata(config: CollectionConfig) -> dict[str, Any]:
@@ -369,11 +394,13 @@ def collect_dataset(
     t0 = time.perf_counter()
     frames = 0
     finished = 0
+    cpu_s = 0.0
 
     def record(outcome: TrialOutcome) -> None:
-        nonlocal frames, finished
+        nonlocal frames, finished, cpu_s
         frames += outcome.n_frames
         finished += 1
+        cpu_s += outcome.cpu_s
         if on_trial is not None:
             on_trial(outcome, finished, len(jobs))
 
@@ -384,6 +411,7 @@ def collect_dataset(
             record(_collect_one(job))
     else:
         _run_on_pool(jobs, n_workers, record)
+    serial = ray_address is None and (n_workers == 1 or len(jobs) <= 1)
     return CollectionReport(
         out=str(out),
         trials_planned=len(plan),
@@ -391,7 +419,8 @@ def collect_dataset(
         trials_skipped=len(plan) - len(todo),
         frames_written=frames,
         elapsed_s=time.perf_counter() - t0,
-        workers=1 if ray_address is None and (n_workers == 1 or len(jobs) <= 1) else n_workers,
+        workers=1 if serial else n_workers,
+        cpu_s=cpu_s,
     )
 
 

@@ -143,7 +143,7 @@ class DualArmSimRig:
         with_truth: bool = True,
     ) -> None:
         self.obj = obj
-        self.law = ContactLaw(obj)
+        self.law = ContactLaw(obj, center_mm=contact_centre_mm)
         self.renderer = renderer
         self.arm = arm or FollowerArm()
         self.contact_centre_mm = contact_centre_mm

@@ -152,13 +152,13 @@ class TrialData:
             "extra": to_mapping(dict(self.extra)),
         }
         h.update(json.dumps(head, sort_keys=True).encode())
-        h.update(np.ascontiguousarray(self.frames).tobytes())
+        h.update(np.ascontiguousarray(self.frames).data)
         for name in (*_VECTOR_FIELDS, "in_contact"):
             h.update(name.encode())
-            h.update(np.ascontiguousarray(getattr(self, name)).tobytes())
+            h.update(np.ascontiguousarray(getattr(self, name)).data)
         for name in sorted(self.truth):
             h.update(name.encode())
-            h.update(np.ascontiguousarray(self.truth[name], dtype=np.float64).tobytes())
+            h.update(np.ascontiguousarray(self.truth[name], dtype=np.float64).data)
         return h.hexdigest()
 
 
