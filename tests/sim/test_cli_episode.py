@@ -22,7 +22,8 @@ def _run(args: list[str]) -> int:
 
 def test_episode_outputs_and_overwrite_guard(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "ep"
-    args = ["sim", "episode", "--object", "egg", "--trajectory", "hold", "--out", str(out), "--duration", "1.0"]
+    args = ["sim", "episode", "--object", "egg", "--trajectory", "hold", "--out", str(out)]
+    args += ["--duration", "1.0"]
     assert _run(args) == 0
     for name in ("frames.mp4", "episode.png", "ticks.jsonl", "episode.json", "summary.json"):
         assert (out / name).stat().st_size > 0, name
@@ -36,6 +37,7 @@ def test_episode_outputs_and_overwrite_guard(tmp_path: Path, capsys: pytest.Capt
 
 
 def test_unknown_object_is_a_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert _run(["sim", "episode", "--object", "anvil", "--out", str(tmp_path / "x"), "--duration", "0.1"]) == 2
+    args = ["sim", "episode", "--object", "anvil", "--out", str(tmp_path / "x"), "--duration", "0.1"]
+    assert _run(args) == 2
     err = capsys.readouterr().err
     assert "anvil" in err and "--objects" in err

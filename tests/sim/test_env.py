@@ -17,7 +17,7 @@ def test_make_by_module_prefix_and_spaces() -> None:
     assert env.observation_space.contains(obs)
     assert obs["tactile"].shape == (240, 320, 3) and obs["tactile"].dtype == np.uint8
     assert info["hand_holding"] is True
-    obs, reward, terminated, truncated, info = env.step(np.array([30.0], dtype=np.float32))
+    obs, reward, _terminated, _truncated, info = env.step(np.array([30.0], dtype=np.float32))
     assert env.observation_space.contains(obs) and isinstance(reward, float)
     env.close()
 
@@ -30,7 +30,7 @@ def test_same_seed_same_rollout_and_breakage_terminates() -> None:
         env.reset(seed=seed)
         out = []
         for _ in range(40):
-            obs, reward, terminated, truncated, info = env.step(np.array([38.0], dtype=np.float32))
+            obs, reward, terminated, _truncated, info = env.step(np.array([38.0], dtype=np.float32))
             out.append(float(obs["gripper"][2]))
             if terminated:
                 assert info["broken"] and reward < 0
