@@ -97,3 +97,15 @@ def test_export_cli(trained_run: tuple[Path, Path], tmp_path: Path) -> None:
     assert (
         run_cli(["export", "--checkpoint", str(run / "best.pt"), "--out", str(out)]) == 2
     )  # exists, no --force
+
+
+def test_export_shipped_writes_a_manifest(trained_run: tuple[Path, Path], tmp_path: Path) -> None:
+    _, run = trained_run
+    out = tmp_path / "shipped.pt"
+    code = run_cli(
+        ["export", "--checkpoint", str(run / "best.pt"), "--out", str(out), "--kind", "shipped", "--reproduce", "x"]
+    )
+    assert code == 0
+    manifest = json.loads(out.with_suffix(".json").read_text())
+    assert manifest["command"] == "x" and manifest["data_fingerprint"]
+    assert load_checkpoint(out).training_state is None

@@ -146,13 +146,23 @@ def export_cmd(
     kind: Annotated[
         str,
         typer.Option(
-            "--kind", help="torchscript: runtime encoder file; slim: checkpoint without training state."
+            "--kind",
+            help="torchscript: runtime encoder file; slim: checkpoint without training state; "
+            "shipped: slim checkpoint plus a manifest <out>.json.",
         ),
     ] = "torchscript",
+    eval_json: Annotated[
+        Path | None,
+        typer.Option("--eval-json", help="(shipped) eval-offline JSON to record in the manifest."),
+    ] = None,
+    reproduce: Annotated[
+        str, typer.Option("--reproduce", help="(shipped) command that reproduces the run.")
+    ] = "",
+    notes: Annotated[str, typer.Option("--notes", help="(shipped) free text for the manifest.")] = "",
     force: Annotated[bool, typer.Option("--force", help="Overwrite --out if it exists.")] = False,
 ) -> None:
-    """Export the runtime encoder (TorchScript) or a slim checkpoint for shipping."""
-    from letac.learning.export import export_runtime, export_slim_checkpoint
+    """Export the runtime encoder (TorchScript), a slim checkpoint, or a shipped checkpoint + manifest."""
+    from letac.learning.export import export_runtime, export_slim_checkpoint, ship_checkpoint
 
     if out.exists() and not force:
         raise InputError(f"{out} exists; pass --force to overwrite it")
@@ -160,8 +170,15 @@ def export_cmd(
         export_runtime(checkpoint, out)
     elif kind == "slim":
         export_slim_checkpoint(checkpoint, out)
+    elif kind == "shipped":
+        if not reproduce:
+            raise InputError(
+                "--kind shipped needs --reproduce 'letac train ...' (the command for the manifest)"
+            )
+        evaluation = json.loads(eval_json.read_text()) if eval_json is not None else None
+        ship_checkpoint(checkpoint, out, reproduce_command=reproduce, evaluation=evaluation, notes=notes)
     else:
-        raise InputError(f"--kind must be torchscript or slim, got {kind!r}")
+        raise InputError(f"--kind must be torchscript, slim or shipped, got {kind!r}")
     print(str(out))
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from letac.config import atomic_write_bytes
-from letac.learning.checkpoint import load_checkpoint, save_checkpoint
+from letac.learning.checkpoint import load_checkpoint, save_checkpoint, write_manifest
 from letac.learning.model import LeTacModel
 from letac.learning.preprocessing import resize_image
 from letac.learning.runtime import (
@@ -31,7 +31,7 @@ from letac.learning.runtime import (
     script_embedding_net,
 )
 
-__all__ = ["benchmark_encoder", "export_runtime", "export_slim_checkpoint"]
+__all__ = ["benchmark_encoder", "export_runtime", "export_slim_checkpoint", "ship_checkpoint"]
 
 
 def export_runtime(checkpoint: str | os.PathLike[str], out: str | os.PathLike[str]) -> Path:
@@ -64,6 +64,42 @@ def export_slim_checkpoint(checkpoint: str | os.PathLike[str], out: str | os.Pat
     """Copy of ``checkpoint`` without its training state (what the package ships)."""
     ckpt = load_checkpoint(checkpoint)
     save_checkpoint(out, ckpt.model_config, ckpt.state_dict, ckpt.info)
+    return Path(out)
+
+
+def ship_checkpoint(
+    checkpoint: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    reproduce_command: str,
+    evaluation: dict[str, Any] | None = None,
+    notes: str = "",
+) -> Path:
+    """Slim copy of ``checkpoint`` at ``out`` plus its manifest ``out.json``.
+
+    The manifest records the command that reproduces the training run, the training command
+    actually run, the data fingerprint, the validation metrics stored in the checkpoint, an
+    optional offline ``evaluation`` (``letac eval-offline --json`` output) and the code version.
+    """
+    ckpt = load_checkpoint(checkpoint)
+    save_checkpoint(out, ckpt.model_config, ckpt.state_dict, ckpt.info)
+    write_manifest(
+        out,
+        {
+            "command": reproduce_command,
+            "training_command": ckpt.info.get("command", ""),
+            "code_version": ckpt.info.get("code_version", ""),
+            "data_fingerprint": ckpt.info.get("data_fingerprint", ""),
+            "epoch": ckpt.info.get("epoch"),
+            "seed": ckpt.info.get("seed"),
+            "metrics": {
+                "training_validation": ckpt.info.get("metrics", {}),
+                "eval_offline": evaluation or {},
+            },
+            "model_config": json.loads(ckpt.model_config.to_json()),
+            "notes": notes,
+        },
+    )
     return Path(out)
 
 
