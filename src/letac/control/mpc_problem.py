@@ -407,6 +407,20 @@ class DeployedLeTacMPC:
         self._shift = np.empty(2 * n)
         self._features = np.empty(3)
         self._timer = timer
+        # Solver-side bounds (accelerations first, then the rows scaled to unit norm), built in
+        # place each tick: rows = base - [v_n, p_n] @ shift, all pre-multiplied by the row scale.
+        scale = self.qp.row_scale
+        self._solver_lower, self._solver_upper = self.qp.prepare_bounds(
+            self._row_lower_base, self._row_upper_base, self._accel_lower, self._accel_upper
+        )
+        self._solver_lower_rows = self._solver_lower[n:]
+        self._solver_upper_rows = self._solver_upper[n:]
+        self._scaled_lower_base = self._row_lower_base * scale
+        self._scaled_upper_base = self._row_upper_base * scale
+        self._scaled_shift = np.stack([self._shift_v * scale, self._shift_p * scale])  # (2, 2N)
+        self._row_scale = scale
+        self._state = np.empty(2)
+        self._free_widths = np.stack([np.ones(n), maps.dt_s * maps.steps])  # [p_n, v_n] -> p_k free
 
     def linear_term(self, f: FloatArray, speed_mm_s: float, marker_signal: float) -> FloatArray:
         """g (N,) of the deployed QP (same formula as :func:`layer_linear_term` with v_ref = K_d d)."""
@@ -477,13 +491,26 @@ class DeployedLeTacMPC:
         feats[1] = v_n
         feats[2] = v_n - self.config.k_d * d_n
         linear = feats @ self._linear_coef
-        row_lower, row_upper, relaxed = self.bounds(p_n, v_n)
-        result = self.qp.solve(linear, row_lower, row_upper, self._accel_lower, self._accel_upper)
+        relaxed = not self._state_is_safe(p_n, v_n)
+        if relaxed:
+            row_lower, row_upper, _ = self.bounds(p_n, v_n)
+            np.multiply(row_lower, self._row_scale, out=self._solver_lower_rows)
+            np.multiply(row_upper, self._row_scale, out=self._solver_upper_rows)
+        else:
+            state = self._state
+            state[0] = v_n
+            state[1] = p_n
+            shift = state @ self._scaled_shift
+            np.subtract(self._scaled_lower_base, shift, out=self._solver_lower_rows)
+            np.subtract(self._scaled_upper_base, shift, out=self._solver_upper_rows)
+        result = self.qp.solve_prepared(linear, self._solver_lower, self._solver_upper)
         accels = result.x
         status = result.status
         if status != "optimal":
             accels = self._braking_accels(v_n)
-        widths = p_n + v_n * self._shift_v[self.maps.horizon :] + self.maps.width_map @ accels
+        self._state[0] = p_n
+        self._state[1] = v_n
+        widths = self._state @ self._free_widths + self.maps.width_map @ accels
         speeds = v_n + self.maps.speed_map @ accels
         elapsed_us = (self._timer() - start) * 1e-3
         return MPCSolution(

@@ -91,6 +91,9 @@ def compare_qp_solvers(
 ) -> dict[str, Any]:
     """Time DAQP (warm-started QPSolver) and OSQP (warm-started, polished) on ``problems``.
 
+    Both are timed around the same work: the solver's data update plus its solve, called from
+    Python, with the per-tick data (scaled bounds, linear term) prepared before the timer starts.
+
     Equal accuracy: ``osqp_eps=None`` picks the loosest OSQP tolerance (eps_abs = eps_rel, from
     :data:`OSQP_EPS_CANDIDATES`) whose solutions all agree with quadprog within ``tolerance``
     (DAQP's deviation is reported too). Returns ``qp_us_p50``, ``qp_us_p99``
@@ -172,12 +175,23 @@ def compare_qp_solvers(
     osqp_us: list[float] = []
     max_daqp = max_osqp = 0.0
     iterations: list[int] = []
+    daqp_data = [
+        (pr.linear, *daqp.prepare_bounds(pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper))
+        for pr in problems
+    ]
+    adapter_us: list[float] = []
     for _ in range(rounds):
-        for pr, ref in zip(problems, ref_x, strict=True):
+        # timed like OSQP below: data prepared beforehand, the warm-started update + solve timed
+        for (q, lo, hi), ref in zip(daqp_data, ref_x, strict=True):
             start = time.perf_counter_ns()
-            res = daqp.solve(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper)
+            res = daqp.solve_prepared(q, lo, hi)
             daqp_us.append((time.perf_counter_ns() - start) * 1e-3)
             iterations.append(res.iterations)
+            max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
+        for pr, ref in zip(problems, ref_x, strict=True):  # the convenience path, bounds scaled inside
+            start = time.perf_counter_ns()
+            res = daqp.solve(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper)
+            adapter_us.append((time.perf_counter_ns() - start) * 1e-3)
             max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
         # a fresh OSQP each round (set up untimed): every round repeats the accuracy-checked pass
         max_osqp = max(max_osqp, osqp_pass(new_osqp(chosen), osqp_us))
@@ -214,6 +228,7 @@ def compare_qp_solvers(
     return {
         "qp_us_p50": qp_p50,
         "qp_us_p99": _percentile(daqp_us, 99),
+        "qp_adapter_us_p50": statistics.median(adapter_us),
         "osqp_us_p50": osqp_p50,
         "osqp_us_p99": _percentile(osqp_us, 99),
         "ratio_vs_osqp": osqp_p50 / qp_p50,

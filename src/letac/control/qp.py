@@ -165,12 +165,45 @@ class QPSolver:
             self._upper[:n_s] = var_upper
         np.multiply(row_lower, self._row_scale, out=self._lower_rows)
         np.multiply(row_upper, self._row_scale, out=self._upper_rows)
+        return self.solve_prepared(linear, self._lower, self._upper)
+
+    @property
+    def row_scale(self) -> FloatArray:
+        """The factor each general row (and its bounds) is multiplied by (1 / row norm, or 1)."""
+        return self._row_scale
+
+    def prepare_bounds(
+        self,
+        row_lower: FloatArray,
+        row_upper: FloatArray,
+        var_lower: FloatArray | None = None,
+        var_upper: FloatArray | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Full solver-side bounds (simple bounds first, then the scaled rows), new arrays, for
+        :meth:`solve_prepared` (callers that build bounds every tick can build these directly)."""
+        n_s = self._n_simple
+        lower = np.empty(n_s + self.n_rows)
+        upper = np.empty(n_s + self.n_rows)
+        if n_s:
+            if var_lower is None or var_upper is None:
+                raise InputError("QPSolver was built with simple_bounds=True; pass var_lower and var_upper")
+            lower[:n_s] = var_lower
+            upper[:n_s] = var_upper
+        lower[n_s:] = row_lower * self._row_scale
+        upper[n_s:] = row_upper * self._row_scale
+        return lower, upper
+
+    def solve_prepared(self, linear: FloatArray, lower: FloatArray, upper: FloatArray) -> QPResult:
+        """Solve with bounds already in solver form (:meth:`prepare_bounds`): the bare DAQP call
+        (warm-started update + solve) with the quadprog fallback, no copying."""
         start = self._timer()
         if not self._warm_start:
             self._linear[:] = linear
+            self._lower[:] = lower
+            self._upper[:] = upper
             self._model = self._new_model()
         else:
-            self._model.update(f=linear, bupper=self._upper, blower=self._lower)
+            self._model.update(f=linear, bupper=upper, blower=lower)
         x, objective, exitflag, info = self._model.solve()
         elapsed_ns = self._timer() - start
         if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); DAQP's x is finite then
@@ -178,6 +211,9 @@ class QPSolver:
             return QPResult(x, "optimal", "daqp", elapsed_ns * 1e-3, info["iterations"], objective)
         status = _DAQP_STATUS.get(int(exitflag), "failed")
         self._linear[:] = linear
+        if lower is not self._lower:
+            self._lower[:] = lower
+            self._upper[:] = upper
         # DAQP failed: cold-start DAQP next time and try quadprog now.
         self._model = self._new_model()
         if self._fallback:
