@@ -1,10 +1,144 @@
-"""CLI commands (placeholder module until its owner fills it in)."""
+"""Tactile perception commands: ``letac tactile inspect``, ``letac tactile calibrate``,
+``letac bench tactile``.
+
+``letac tactile inspect FRAMES... --out DIR`` draws tracked markers with arrows, the contact mask
+and the depth map (with ``--calibration`` or ``--sim-calibration``; else the difference image)
+for image files or folders of them; the first frame (or ``--reference``) is the no-contact
+reference. ``letac tactile calibrate`` fits a depth calibration from ball presses (simulated with
+``--sim``, or your own frames). ``letac bench tactile --json`` prints the latency/accuracy JSON.
+"""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
 from letac.cli.main import CliGroups
+
+__all__ = ["register"]
+
+
+def _inspect(
+    frames: Annotated[list[Path], typer.Argument(help="Image files and/or folders of frames, in order.")],
+    out: Annotated[Path, typer.Option("--out", help="Folder for the overlay PNGs.")],
+    reference: Annotated[
+        Path | None,
+        typer.Option("--reference", help="No-contact reference frame (default: the first frame)."),
+    ] = None,
+    calibration: Annotated[
+        Path | None, typer.Option("--calibration", help="Depth calibration .npz (letac tactile calibrate).")
+    ] = None,
+    sim_calibration: Annotated[
+        bool,
+        typer.Option("--sim-calibration", help="Calibrate depth on the default simulated sensor first."),
+    ] = False,
+    arrow_gain: Annotated[float, typer.Option("--arrow-gain", help="Arrow length over displacement.")] = 3.0,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite existing PNGs.")] = False,
+) -> None:
+    """Overlay PNGs (markers + arrows, contact mask, depth map) for simulated or real frames."""
+    from letac.errors import DataError, InputError
+    from letac.tactile.depth import DepthCalibration
+    from letac.tactile.inspect import inspect_frames, load_frame_paths, read_rgb, write_png
+
+    if calibration is not None and sim_calibration:
+        raise InputError("give --calibration or --sim-calibration, not both")
+    paths = load_frame_paths(frames)
+    ref_path = reference if reference is not None else paths[0]
+    ref = read_rgb(ref_path)
+    calib = None
+    if calibration is not None:
+        calib = DepthCalibration.load(calibration, expected_shape=(int(ref.shape[0]), int(ref.shape[1])))
+    elif sim_calibration:
+        from letac.tactile.perf import simulated_calibration
+        from letac.tactile.render import GelSightRenderer
+
+        calib = simulated_calibration(GelSightRenderer())
+    if out.exists() and not out.is_dir():
+        raise DataError(f"{out} exists and is not a folder")
+    targets = [out / f"{i:04d}_{p.stem}.png" for i, p in enumerate(paths)]
+    if not force:
+        for t in targets:
+            if t.exists():
+                raise DataError(f"{t} exists; pass --force to overwrite")
+    results = inspect_frames(
+        [(p.name, read_rgb(p)) for p in paths], ref, calibration=calib, arrow_gain=arrow_gain
+    )
+    n_invalid = 0
+    for target, res in zip(targets, results, strict=True):
+        write_png(target, res.picture, force=force)
+        n_invalid += 0 if res.features.valid else 1
+    typer.echo(f"{out}: {len(results)} overlay PNGs ({n_invalid} invalid frames), reference {ref_path}")
+
+
+def _calibrate(
+    out: Annotated[Path, typer.Option("--out", help="Calibration file to write (.npz).")],
+    sim: Annotated[
+        bool, typer.Option("--sim", help="Press a ball into the default simulated sensor.")
+    ] = False,
+    reference: Annotated[
+        Path | None, typer.Option("--reference", help="No-contact frame of your sensor.")
+    ] = None,
+    press: Annotated[
+        list[Path] | None, typer.Option("--press", help="Frame of a ball press (repeat for several).")
+    ] = None,
+    ball_radius_mm: Annotated[float, typer.Option("--ball-radius-mm", help="Radius of the ball, mm.")] = 4.0,
+    mm_per_px: Annotated[float, typer.Option("--mm-per-px", help="Pixel pitch of your sensor, mm.")] = 0.063,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+) -> None:
+    """Fit the colour -> gradient map from ball presses and save it (for depth and --calibration)."""
+    from letac.errors import DataError, InputError
+    from letac.tactile.depth import calibrate_from_ball_presses, locate_ball_press
+    from letac.tactile.inspect import read_rgb
+
+    if out.exists() and not force:
+        raise DataError(f"{out} exists; pass --force to overwrite it")
+    if sim:
+        from letac.tactile.perf import simulated_calibration
+        from letac.tactile.render import GelSightRenderer
+
+        calib = simulated_calibration(GelSightRenderer(), ball_radius_mm)
+    else:
+        if reference is None or not press:
+            raise InputError("give --sim, or --reference FRAME and at least one --press FRAME of your sensor")
+        ref = read_rgb(reference)
+        presses = [locate_ball_press(read_rgb(p), ref, ball_radius_mm) for p in press]
+        calib = calibrate_from_ball_presses(ref, presses, mm_per_px)
+    calib.save(out, force=force)
+    typer.echo(
+        f"{out}: depth calibration for {calib.image_shape[0]}x{calib.image_shape[1]} frames from "
+        f"{calib.n_presses} presses, gradient RMS error {calib.fit_rmse:.4f}"
+    )
+
+
+def _bench_tactile(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object (the default form).")] = True,
+    repeats: Annotated[int, typer.Option("--repeats", help="Timing rounds (medians are reported).")] = 5,
+    frames_per_contact: Annotated[
+        int, typer.Option("--frames-per-contact", help="Frames per simulated grasp ramp.")
+    ] = 10,
+    accuracy: Annotated[
+        bool, typer.Option("--accuracy/--no-accuracy", help="Also measure accuracy against ground truth.")
+    ] = True,
+) -> None:
+    """Latency of the streaming features (markers + contact area + d) on 240x320 frames, and accuracy."""
+    from letac.errors import ConfigError
+    from letac.tactile.perf import benchmark_tactile
+
+    if repeats < 1 or frames_per_contact < 1:
+        raise ConfigError("bench tactile needs --repeats >= 1 and --frames-per-contact >= 1")
+    result = benchmark_tactile(repeats=repeats, frames_per_contact=frames_per_contact, accuracy=accuracy)
+    if as_json:
+        typer.echo(json.dumps(result))
+    else:
+        for key, value in result.items():
+            typer.echo(f"{key}: {value}")
 
 
 def register(groups: CliGroups) -> None:
-    """Add this module's commands to the CLI groups."""
-    del groups
+    """Add ``letac tactile inspect``, ``letac tactile calibrate`` and ``letac bench tactile``."""
+    groups.tactile.command("inspect")(_inspect)
+    groups.tactile.command("calibrate")(_calibrate)
+    groups.bench.command("tactile")(_bench_tactile)

@@ -38,11 +38,13 @@ __all__ = [
     "ContactConfig",
     "MorphologyOptions",
     "apply_morphology",
+    "channel_mean_difference",
     "contact_mask_from_depth",
     "contact_mask_from_difference",
     "difference_image",
     "difference_threshold",
     "fill_holes",
+    "global_shift",
     "marker_mask",
     "remove_markers",
 ]
@@ -89,7 +91,10 @@ class ContactConfig:
     scales with the lights' strength and the press (a brighter sensor needs no retuning).
     ``depth_threshold_mm`` is the paper's 0.05, read as mm of indentation. ``marker_removal``
     picks how markers are taken out of the difference image.
-    ``morphology`` cleans the difference-image mask (with an erosion that takes back the gel
+    ``compensate_global_shift`` first takes out the per-channel median colour change over the
+    frame (real sensors' exposure drifts, and a large press dims the whole gel; a contact
+    covering less than half the view leaves the median unchanged). ``morphology`` cleans the
+    difference-image mask (with an erosion that takes back the gel
     skirt), ``depth_morphology`` the depth mask (no erosion: depth already ends at the rim).
     """
 
@@ -99,6 +104,7 @@ class ContactConfig:
     marker_removal: MarkerRemoval = "closing"
     closing_kernel_px: int = 9
     blur_px: int = 3
+    compensate_global_shift: bool = True
     morphology: MorphologyOptions = field(default_factory=MorphologyOptions)
     depth_morphology: MorphologyOptions = field(default_factory=lambda: MorphologyOptions(erode_px=0))
 
@@ -211,11 +217,31 @@ def difference_image(
         if reference_is_clean
         else remove_markers(reference, cfg.marker_removal, cfg.closing_kernel_px)
     )
-    diff = cv2.absdiff(clean, ref)
-    mean = as_u8(cv2.transform(diff, CHANNEL_MEAN))
-    if cfg.blur_px > 1:
-        mean = as_u8(cv2.blur(mean, (cfg.blur_px, cfg.blur_px)))
-    return np.asarray(mean, dtype=np.uint8).reshape(image.shape[:2])
+    return channel_mean_difference(clean, ref, cfg)
+
+
+def global_shift(clean: NDArray[np.uint8], clean_reference: NDArray[np.uint8]) -> tuple[float, float, float]:
+    """Per-channel median of (frame - reference) over every 4th pixel: a global colour shift
+    (camera exposure or white balance drifting, the whole gel dimming under a large press)."""
+    a = clean[::4, ::4].reshape(-1, 3).astype(np.int16)
+    b = clean_reference[::4, ::4].reshape(-1, 3).astype(np.int16)
+    med = np.median(a - b, axis=0)
+    return float(med[0]), float(med[1]), float(med[2])
+
+
+def channel_mean_difference(
+    clean: NDArray[np.uint8], clean_reference: NDArray[np.uint8], config: ContactConfig
+) -> NDArray[np.uint8]:
+    """|frame - reference - global shift| averaged over channels, box-blurred (H, W) uint8."""
+    ref = clean_reference
+    if config.compensate_global_shift:
+        s0, s1, s2 = global_shift(clean, clean_reference)
+        if s0 or s1 or s2:
+            ref = as_u8(cv2.add(clean_reference, (s0, s1, s2, 0.0)))
+    mean = as_u8(cv2.transform(cv2.absdiff(clean, ref), CHANNEL_MEAN))
+    if config.blur_px > 1:
+        mean = as_u8(cv2.blur(mean, (config.blur_px, config.blur_px)))
+    return np.asarray(mean, dtype=np.uint8).reshape(clean.shape[:2])
 
 
 def contact_mask_from_difference(

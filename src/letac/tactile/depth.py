@@ -27,9 +27,11 @@ import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from itertools import combinations_with_replacement
 from pathlib import Path
 from typing import Literal
 
+import cv2
 import numpy as np
 import scipy.fft
 from numpy.typing import NDArray
@@ -43,7 +45,7 @@ from letac.tactile.contact import (
     marker_mask,
     remove_markers,
 )
-from letac.tactile.markers import check_image
+from letac.tactile.markers import as_u8, check_image
 
 __all__ = [
     "CALIBRATION_VERSION",
@@ -62,19 +64,17 @@ ColourFeature = Literal["difference", "ratio"]
 
 def _poly_terms(features: NDArray[np.float32], degree: int) -> NDArray[np.float32]:
     """All monomials of the columns of ``features`` (N, 3) up to ``degree`` (N, n_terms)."""
-    n = features.shape[0]
-    cols = [np.ones(n, np.float32)]
-    f = [features[:, i] for i in range(features.shape[1])]
-    # degree-ordered monomials via combinations with replacement
-    from itertools import combinations_with_replacement
-
-    for d in range(1, degree + 1):
-        for combo in combinations_with_replacement(range(len(f)), d):
-            term = f[combo[0]].copy()
-            for c in combo[1:]:
-                term *= f[c]
-            cols.append(term)
-    return np.asarray(np.column_stack(cols), dtype=np.float32)
+    n, m = features.shape
+    combos = [c for d in range(1, degree + 1) for c in combinations_with_replacement(range(m), d)]
+    out = np.empty((n, 1 + len(combos)), dtype=np.float32)
+    out[:, 0] = 1.0
+    col: dict[tuple[int, ...], int] = {(): 0}
+    for k, combo in enumerate(combos, start=1):
+        # each monomial is a lower one times one more feature (combos come in degree order)
+        lower = int(col[combo[:-1]])
+        np.multiply(out[:, lower], features[:, int(combo[-1])], out=out[:, k])
+        col[combo] = k
+    return out
 
 
 def colour_features(
@@ -326,55 +326,116 @@ def calibrate_from_ball_presses(
     )
 
 
-def poisson_integrate(gx: NDArray[np.floating], gy: NDArray[np.floating]) -> NDArray[np.float64]:
-    """Height z (H, W) whose forward-difference gradients best match (gx, gy); z = 0 on the border.
+def poisson_integrate(gx: NDArray[np.floating], gy: NDArray[np.floating]) -> NDArray[np.floating]:
+    """Height z (H, W) whose forward-difference gradients best match (gx, gy) in least squares.
 
     Solves lap(z) = d(gx)/dx + d(gy)/dy (backward differences of the forward-difference
-    gradient field, i.e. the 5-point Laplacian) with the type-I DST on the interior.
+    gradient field, i.e. the 5-point Laplacian: the normal equations) with the type-I DST, with
+    z = 0 one or two pixels outside the image (see the padding note below). float32 in, float32
+    out (about twice as fast); anything else is computed in float64.
     """
-    gx = np.asarray(gx, dtype=np.float64)
-    gy = np.asarray(gy, dtype=np.float64)
+    dtype = (
+        np.float32
+        if (np.asarray(gx).dtype == np.float32 and np.asarray(gy).dtype == np.float32)
+        else np.float64
+    )
+    gx = np.asarray(gx, dtype=dtype)
+    gy = np.asarray(gy, dtype=dtype)
     if gx.shape != gy.shape or gx.ndim != 2:
         raise InputError(f"gradient fields must be 2-D and of one shape, got {gx.shape} and {gy.shape}")
     if not (np.all(np.isfinite(gx)) and np.all(np.isfinite(gy))):
         raise InputError("gradient fields hold NaN or inf")
     h, w = gx.shape
-    div = np.zeros((h, w))
-    div[:, 1:] += gx[:, 1:] - gx[:, :-1]
-    div[1:, :] += gy[1:, :] - gy[:-1, :]
-    f = div[1:-1, 1:-1]
-    ny, nx = f.shape
-    coeffs = scipy.fft.dstn(f, type=1)
-    ky = np.arange(1, ny + 1)
-    kx = np.arange(1, nx + 1)
-    lam = (2 * np.cos(np.pi * ky / (ny + 1)) - 2)[:, None] + (2 * np.cos(np.pi * kx / (nx + 1)) - 2)[None, :]
-    z_int = scipy.fft.idstn(coeffs / lam, type=1)
-    z = np.zeros((h, w))
-    z[1:-1, 1:-1] = z_int
-    return z
+    # Embed the field in a slightly larger grid of flat gel (zero gradient) whose interior sizes
+    # make the DST (an FFT of length 2 (n + 1)) factor into 2, 3 and 5; z = 0 on that grid's
+    # border, a pixel or two outside the image. The slopes out of the last column and row
+    # (forward differences to pixels outside the image) are unknown and taken as flat.
+    hp, wp = _fast_dst_size(h) + 2, _fast_dst_size(w) + 2
+    top, left = (hp - h) // 2, (wp - w) // 2
+    gxp = np.zeros((hp, wp), dtype=dtype)
+    gyp = np.zeros((hp, wp), dtype=dtype)
+    gxp[top : top + h, left : left + w - 1] = gx[:, :-1]
+    gyp[top : top + h - 1, left : left + w] = gy[:-1, :]
+    div = np.zeros((hp, wp), dtype=dtype)
+    div[:, 1:] += gxp[:, 1:] - gxp[:, :-1]
+    div[1:, :] += gyp[1:, :] - gyp[:-1, :]
+    ny, nx = hp - 2, wp - 2
+    coeffs = scipy.fft.dstn(div[1:-1, 1:-1], type=1, workers=1)
+    z_int = scipy.fft.idstn(coeffs / _laplacian_eigenvalues(ny, nx).astype(dtype), type=1, workers=1)
+    return np.ascontiguousarray(z_int[top - 1 : top - 1 + h, left - 1 : left - 1 + w])
+
+
+def _fast_dst_size(n: int) -> int:
+    """The smallest m >= n with m + 1 a product of 2, 3 and 5 (fast type-I DST length)."""
+    m = n
+    while True:
+        k = m + 1
+        for p in (2, 3, 5):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+        m += 1
+
+
+_EIGEN: dict[tuple[int, int], NDArray[np.float64]] = {}
+
+
+def _laplacian_eigenvalues(ny: int, nx: int) -> NDArray[np.float64]:
+    """Eigenvalues of the 5-point Laplacian with zero Dirichlet border on an ny x nx interior (cached)."""
+    lam = _EIGEN.get((ny, nx))
+    if lam is None:
+        ky = np.arange(1, ny + 1)
+        kx = np.arange(1, nx + 1)
+        lam = (2 * np.cos(np.pi * ky / (ny + 1)) - 2)[:, None] + (2 * np.cos(np.pi * kx / (nx + 1)) - 2)[
+            None, :
+        ]
+        _EIGEN[(ny, nx)] = lam
+    return lam
 
 
 class DepthReconstructor:
     """Depth maps (mm) of frames from one sensor, given its calibration and a no-contact reference."""
 
-    def __init__(self, calibration: DepthCalibration, reference_image: NDArray[np.uint8]) -> None:
+    def __init__(
+        self, calibration: DepthCalibration, reference_image: NDArray[np.uint8], *, downsample: int = 1
+    ) -> None:
+        """``downsample`` 2 or 4 computes gradients and depth on a coarser grid (4 or 16 times
+        fewer pixels, for streaming) and returns the depth map at full size."""
         ref = check_image(reference_image, what="reference image")
         calibration.check_shape((int(ref.shape[0]), int(ref.shape[1])))
+        if downsample not in (1, 2, 4):
+            raise InputError("downsample must be 1, 2 or 4")
         self.calibration = calibration
-        self._ref_clean = _clean(ref, calibration.marker_removal)
         self._shape = (int(ref.shape[0]), int(ref.shape[1]))
+        self._ds = downsample
+        h, w = self._shape
+        self._small = (-(-h // downsample), -(-w // downsample))
+        self._ref_clean = self._shrink(_clean(ref, calibration.marker_removal))
+
+    def _shrink(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        if self._ds == 1:
+            return image
+        return as_u8(cv2.resize(image, (self._small[1], self._small[0]), interpolation=cv2.INTER_AREA))
 
     def gradients(self, image: NDArray[np.uint8]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """(gx, gy) maps (H, W) of one frame."""
+        """(gx, gy) maps of one frame on the (possibly coarser) working grid, per full-size pixel."""
         img = check_image(image, self._shape)
         f = colour_features(
-            _clean(img, self.calibration.marker_removal), self._ref_clean, self.calibration.colour_feature
+            self._shrink(_clean(img, self.calibration.marker_removal)),
+            self._ref_clean,
+            self.calibration.colour_feature,
         )
         gx, gy = self.calibration.gradients(f)
-        return gx.reshape(self._shape), gy.reshape(self._shape)
+        return gx.reshape(self._small), gy.reshape(self._small)
 
     def depth_mm(self, image: NDArray[np.uint8]) -> NDArray[np.float32]:
-        """Indentation map (H, W) in mm, positive into the gel, 0 on the image border."""
+        """Indentation map (H, W) in mm, positive into the gel (about 0 at the image border)."""
         gx, gy = self.gradients(image)
-        z_px = poisson_integrate(gx, gy)
-        return (z_px * self.calibration.mm_per_px).astype(np.float32)
+        # one coarse pixel spans ``ds`` full-size pixels: the height step is ds times the slope
+        z_mm = np.asarray(poisson_integrate(gx, gy), dtype=np.float32)
+        z_mm *= np.float32(self._ds * self.calibration.mm_per_px)
+        if self._ds > 1:
+            size = (self._shape[1], self._shape[0])
+            z_mm = np.asarray(cv2.resize(z_mm, size, interpolation=cv2.INTER_LINEAR), dtype=np.float32)
+        return z_mm

@@ -28,8 +28,12 @@ from numpy.typing import NDArray
 
 from letac.config import require
 from letac.errors import InputError
-from letac.tactile.contact import CHANNEL_MEAN as _CHANNEL_MEAN
-from letac.tactile.contact import ContactConfig, apply_morphology, contact_mask_from_depth
+from letac.tactile.contact import (
+    ContactConfig,
+    apply_morphology,
+    channel_mean_difference,
+    contact_mask_from_depth,
+)
 from letac.tactile.depth import DepthCalibration, DepthReconstructor
 from letac.tactile.markers import (
     MarkerConfig,
@@ -147,7 +151,9 @@ class TactileFeatureStream:
         if ds > 1:
             self._ref_clean = as_u8(cv2.resize(closed, self._small_size, interpolation=cv2.INTER_AREA))
         if self._calibration is not None:
-            self._depth = DepthReconstructor(self._calibration, img)
+            self._depth = DepthReconstructor(
+                self._calibration, img, downsample=self.config.contact_downsample
+            )
         self.last_tracking = None
         self.last_contact_mask = None
 
@@ -163,6 +169,7 @@ class TactileFeatureStream:
         dark, closed, gray = darkness_map(img, self._kernel)
         problem = image_content_problem(gray)
         if problem:
+            self.last_tracking = None
             return self._invalid(problem, t0)
         tracking = self.tracker.track_darkness(dark, gray)
         self.last_tracking = tracking
@@ -177,10 +184,7 @@ class TactileFeatureStream:
         else:
             ds = self.config.contact_downsample
             small = cv2.resize(closed, self._small_size, interpolation=cv2.INTER_AREA) if ds > 1 else closed
-            absdiff = cv2.absdiff(small, self._ref_clean)
-            diff = as_u8(cv2.transform(absdiff, _CHANNEL_MEAN))
-            if cfg.blur_px > 1:
-                diff = as_u8(cv2.blur(diff, (cfg.blur_px, cfg.blur_px)))
+            diff = channel_mean_difference(as_u8(small), self._ref_clean, cfg)
             self.last_difference = diff
             threshold = cfg.difference_threshold
             if cfg.difference_relative > 0.0:
