@@ -42,11 +42,13 @@ def test_failures_have_precedence():
 
 def test_bad_series_are_refused():
     with pytest.raises(InputError, match="same length"):
-        compute_metrics(np.arange(3.0), np.zeros(2), np.zeros(3), force_limit_n=80, dropped=False,
-                        broken=False, slip_mm=0)
+        compute_metrics(
+            np.arange(3.0), np.zeros(2), np.zeros(3), force_limit_n=80, dropped=False, broken=False, slip_mm=0
+        )
     with pytest.raises(InputError, match="increasing"):
-        compute_metrics(np.zeros(3), np.zeros(3), np.zeros(3), force_limit_n=80, dropped=False,
-                        broken=False, slip_mm=0)
+        compute_metrics(
+            np.zeros(3), np.zeros(3), np.zeros(3), force_limit_n=80, dropped=False, broken=False, slip_mm=0
+        )
 
 
 def test_seeds_do_not_depend_on_controller_and_differ_by_trial():
@@ -68,8 +70,12 @@ def test_summary_pools_successful_trials_and_counts_failures():
             "metrics": {"success": ok, "failure": failure, "force_mean_n": mean, "force_std_n": std},
         }
 
-    trials = [trial("pd", 4.0, 1.0), trial("pd", 6.0, 1.0), trial("pd", None, None, False, "drop"),
-              trial("mpc", 3.0, 0.5)]
+    trials = [
+        trial("pd", 4.0, 1.0),
+        trial("pd", 6.0, 1.0),
+        trial("pd", None, None, False, "drop"),
+        trial("mpc", 3.0, 0.5),
+    ]
     s = summarise(trials, ("mpc", "pd"))
     cell = s.cells[("daily", "tomato", "pd")]
     assert (cell.n_trials, cell.n_success, cell.failures) == (3, 2, {"drop": 1})

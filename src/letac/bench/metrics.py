@@ -9,7 +9,8 @@ Symbols (all per trial):
 | F      | force_n         | N    | true grip (normal) force on the object                       |
 | t_c    | contact_time_s  | s    | first tick with F above the contact threshold                |
 | t_s    | settle_time_s   | s    | first time after t_c from which |dp/dt| stays below a band    |
-| F̄, σ_F | force_mean_n/std| N    | mean and std of F over [t_s, end] ("after stabilisation")   |
+| F̄, σ_F | force_mean_n/std| N    | mean and std of F over [t_s, end] ("after stabilisation");   |
+|        |                 |      | if the width never settles, over the second half of contact  |
 | s      | slip_mm         | mm   | total gross slip of the object in the fingers                |
 
 Success means: the object was neither dropped nor broken and the grip force never reached the
@@ -19,7 +20,7 @@ gripper's force limit (the paper counts 'reach force limit' as a failure).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,7 +30,7 @@ from letac.errors import InputError
 __all__ = ["FailureKind", "MetricsConfig", "TrialMetrics", "compute_metrics"]
 
 
-class FailureKind(str, Enum):
+class FailureKind(StrEnum):
     """Why a trial failed ("none" when it succeeded). Order = precedence when several apply."""
 
     NONE = "none"
@@ -68,6 +69,7 @@ class TrialMetrics:
     settle_time_s: float
     contact_time_s: float
     slip_mm: float
+    settled: bool
 
     def to_json(self) -> dict[str, object]:
         """JSON-ready dict (nan -> None)."""
@@ -135,12 +137,14 @@ def compute_metrics(
         calm &= touching
         settle_idx = _first_sustained(calm, t, cfg.settle_hold_s)
 
+    settle_time = float(t[settle_idx] - t[0]) if settle_idx >= 0 else float("nan")
     if settle_idx >= 0:
         after = f_clean[settle_idx:]
-        mean, std = float(after.mean()), float(after.std())
-        settle_time = float(t[settle_idx] - t[0])
+    elif contact_idx >= 0:
+        after = f_clean[(contact_idx + t.size) // 2 :]
     else:
-        mean = std = settle_time = float("nan")
+        after = np.zeros(0)
+    mean, std = (float(after.mean()), float(after.std())) if after.size else (float("nan"), float("nan"))
 
     if broken:
         failure = FailureKind.BROKEN
@@ -161,4 +165,5 @@ def compute_metrics(
         settle_time_s=settle_time,
         contact_time_s=float(t[contact_idx] - t[0]) if contact_idx >= 0 else float("nan"),
         slip_mm=float(slip_mm),
+        settled=settle_idx >= 0,
     )

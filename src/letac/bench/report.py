@@ -24,7 +24,12 @@ import numpy as np
 from letac.bench.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
 from letac.config import atomic_write_bytes, atomic_write_text
 
-__all__ = ["CellSummary", "SuiteSummary", "summarise", "write_report"]
+__all__ = ["CellSummary", "SuiteSummary", "is_success_experiment", "summarise", "write_report"]
+
+
+def is_success_experiment(experiment: str) -> bool:
+    """Experiments reported as success counts (shaking, collision, the peeled egg); others as force tables."""
+    return experiment in PAPER_SUCCESS or experiment == "egg"
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,11 +109,14 @@ def summarise(trials: list[dict[str, Any]], controllers: tuple[str, ...]) -> Sui
         groups[(s["experiment"], s["object_name"], s["controller"])].append(t["metrics"])
     cells = {}
     for key, ms in groups.items():
-        ok = [m for m in ms if m["success"] and m["force_mean_n"] is not None]
+        succeeded = [m for m in ms if m["success"]]
+        ok = [m for m in succeeded if m["force_mean_n"] is not None]
         failures: dict[str, int] = defaultdict(int)
         for m in ms:
             if not m["success"]:
                 failures[m["failure"]] += 1
+            elif not m.get("settled", True):
+                failures["not settled (held)"] += 1
         if ok:
             means = np.array([m["force_mean_n"] for m in ok])
             stds = np.array([m["force_std_n"] for m in ok])
@@ -116,7 +124,7 @@ def summarise(trials: list[dict[str, Any]], controllers: tuple[str, ...]) -> Sui
             std = float(np.sqrt(np.mean(stds**2) + means.var()))
         else:
             mean = std = float("nan")
-        cells[key] = CellSummary(len(ms), len(ok), mean, std, dict(failures))
+        cells[key] = CellSummary(len(ms), len(succeeded), mean, std, dict(failures))
     return SuiteSummary(cells=cells, controllers=controllers)
 
 
@@ -130,7 +138,7 @@ def markdown_tables(summary: SuiteSummary) -> str:
     lines: list[str] = []
     for exp in summary.experiments():
         objs = summary.objects(exp)
-        if exp in PAPER_SUCCESS or len(objs) == 1:
+        if is_success_experiment(exp):
             lines.append(f"### {exp}: successes")
             lines.append("| controller | ours | paper |")
             lines.append("|---|---|---|")
@@ -210,8 +218,13 @@ def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, An
     summary = summarise(trials, controllers)
     results = {"meta": meta, "summary": summary.to_json(), "trials": trials}
     atomic_write_text(run_dir / "results.json", json.dumps(results, indent=1, sort_keys=True))
-    md = [f"# letac evaluation: suite `{meta['suite']}`", "", meta.get("notes_md", ""), "",
-          markdown_tables(summary)]
+    md = [
+        f"# letac evaluation: suite `{meta['suite']}`",
+        "",
+        meta.get("notes_md", ""),
+        "",
+        markdown_tables(summary),
+    ]
     atomic_write_text(run_dir / "summary.md", "\n".join(md))
 
     figs = trace_figures(run_dir, summary)
@@ -219,17 +232,24 @@ def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, An
     body = [f"<h1>letac evaluation: suite <code>{html.escape(meta['suite'])}</code></h1>"]
     body.append(f"<p>{html.escape(json.dumps({k: v for k, v in meta.items() if k != 'notes_md'}))}</p>")
     if meta.get("notes_md"):
-        body.append("<div class='notes'>" + "".join(
-            f"<p>{html.escape(p)}</p>" for p in meta["notes_md"].split("\n\n")) + "</div>")
+        body.append(
+            "<div class='notes'>"
+            + "".join(f"<p>{html.escape(p)}</p>" for p in meta["notes_md"].split("\n\n"))
+            + "</div>"
+        )
     body.append(_html_tables(summary))
     body.append("<h2>Gripper width and grip force (trial 0)</h2><div class='grid'>")
     for key, png in figs.items():
-        body.append(f"<figure><img alt='{html.escape(key)}' src='{_png_data_uri(png)}'>"
-                    f"<figcaption>{html.escape(key)}</figcaption></figure>")
+        body.append(
+            f"<figure><img alt='{html.escape(key)}' src='{_png_data_uri(png)}'>"
+            f"<figcaption>{html.escape(key)}</figcaption></figure>"
+        )
     body.append("</div><h2>Tactile image strips (contact, settled, peak load, end)</h2><div class='grid'>")
     for p in strips:
-        body.append(f"<figure><img alt='{html.escape(p.stem)}' src='{_png_data_uri(p.read_bytes())}'>"
-                    f"<figcaption>{html.escape(p.stem)}</figcaption></figure>")
+        body.append(
+            f"<figure><img alt='{html.escape(p.stem)}' src='{_png_data_uri(p.read_bytes())}'>"
+            f"<figcaption>{html.escape(p.stem)}</figcaption></figure>"
+        )
     body.append("</div>")
     page = (
         "<!doctype html><html lang='en'><head><meta charset='utf-8'><title>letac report</title>"
@@ -238,7 +258,8 @@ def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, An
         ".paper{color:#777;font-size:11px}.best{font-weight:bold}.fail{color:#c00}"
         ".grid{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{max-width:560px}"
         ".notes{background:#f6f6f6;padding:0.5em 1em}</style></head><body>"
-        + "\n".join(body) + "</body></html>"
+        + "\n".join(body)
+        + "</body></html>"
     )
     atomic_write_bytes(run_dir / "report.html", page.encode("utf-8"))
     return summary
@@ -248,21 +269,28 @@ def _html_tables(summary: SuiteSummary) -> str:
     out: list[str] = []
     for exp in summary.experiments():
         objs = summary.objects(exp)
-        if exp in PAPER_SUCCESS or len(objs) == 1:
-            out.append(f"<h2>{html.escape(exp)}: successes ({html.escape(objs[0])})</h2><table>"
-                       "<tr><th>controller</th><th>ours</th><th>paper</th><th>details</th></tr>")
+        if is_success_experiment(exp):
+            out.append(
+                f"<h2>{html.escape(exp)}: successes ({html.escape(objs[0])})</h2><table>"
+                "<tr><th>controller</th><th>ours</th><th>paper</th><th>details</th></tr>"
+            )
             for ctrl in summary.controllers:
                 c = summary.cells.get((exp, objs[0], ctrl))
                 if c is None:
                     continue
                 paper = PAPER_SUCCESS.get(exp, {}).get(ctrl)
-                out.append(f"<tr><td>{ctrl}</td><td>{c.n_success}/{c.n_trials}</td>"
-                           f"<td>{'-' if paper is None else f'{paper}/10'}</td>"
-                           f"<td>{html.escape(c.text())}</td></tr>")
+                out.append(
+                    f"<tr><td>{ctrl}</td><td>{c.n_success}/{c.n_trials}</td>"
+                    f"<td>{'-' if paper is None else f'{paper}/10'}</td>"
+                    f"<td>{html.escape(c.text())}</td></tr>"
+                )
             out.append("</table>")
             continue
-        out.append(f"<h2>{html.escape(exp)}: grip force after stabilisation</h2><table><tr><th></th>"
-                   + "".join(f"<th>{html.escape(o)}</th>" for o in objs) + "</tr>")
+        out.append(
+            f"<h2>{html.escape(exp)}: grip force after stabilisation</h2><table><tr><th></th>"
+            + "".join(f"<th>{html.escape(o)}</th>" for o in objs)
+            + "</tr>"
+        )
         for ctrl in summary.controllers:
             out.append(f"<tr><th>{html.escape(ctrl)}</th>")
             for obj in objs:
@@ -273,8 +301,10 @@ def _html_tables(summary: SuiteSummary) -> str:
                 if summary.lowest_force_controller(exp, obj) == ctrl:
                     cls.append("best")
                 txt = html.escape(c.text()) if c else "-"
-                out.append(f"<td class='{' '.join(cls)}'>{txt}<div class='paper'>paper: "
-                           f"{html.escape(_paper_daily_text(ctrl, obj))}</div></td>")
+                out.append(
+                    f"<td class='{' '.join(cls)}'>{txt}<div class='paper'>paper: "
+                    f"{html.escape(_paper_daily_text(ctrl, obj))}</div></td>"
+                )
             out.append("</tr>")
         out.append("</table>")
     return "\n".join(out)

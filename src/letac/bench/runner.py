@@ -61,7 +61,9 @@ def _prepare_dir(run_dir: Path, config: RunConfig, force: bool) -> None:
         if force:
             shutil.rmtree(run_dir)
         elif not cfg_path.is_file():
-            raise DataError(f"{run_dir} exists and is not a letac run folder; choose another --out or pass --force")
+            raise DataError(
+                f"{run_dir} exists and is not a letac run folder; choose another --out or pass --force"
+            )
         else:
             have = json.loads(cfg_path.read_text())
             if have != wanted:
@@ -103,7 +105,12 @@ def run_suite(
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+    )
     with Progress(*columns, disable=not progress, transient=False) as bar:
         task = bar.add_task(f"{suite.name} trials", total=len(specs), completed=len(specs) - len(todo))
         if ray_address is not None:

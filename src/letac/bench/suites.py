@@ -21,18 +21,20 @@ __all__ = ["Experiment", "Suite", "TrialSpec", "build_suite", "trial_seed"]
 
 @dataclass(frozen=True, slots=True)
 class Experiment:
-    """One experiment: objects x controllers x trials on one arm trajectory."""
+    """One experiment: objects x controllers x trials on one arm trajectory.
+
+    An episode lasts the hand-over, the trajectory and a settling time after it (see
+    :func:`letac.runtime.sim_run.run_sim_episode`), or ends 0.5 s after a drop or breakage.
+    """
 
     name: str
     trajectory: str
     objects: tuple[str, ...]
     controllers: tuple[str, ...]
     trials: int
-    duration_s: float
 
     def __post_init__(self) -> None:
         require(self.trials >= 1, f"experiment {self.name}: trials must be >= 1, got {self.trials}")
-        require(self.duration_s > 0, f"experiment {self.name}: duration_s must be > 0")
         require(len(self.objects) > 0 and len(self.controllers) > 0, f"experiment {self.name} is empty")
 
 
@@ -46,7 +48,6 @@ class TrialSpec:
     controller: str
     trial_index: int
     seed: int
-    duration_s: float
 
     @property
     def trial_id(self) -> str:
@@ -77,7 +78,6 @@ class Suite:
                                 controller=ctrl,
                                 trial_index=k,
                                 seed=trial_seed(self.seed, exp.name, obj, k),
-                                duration_s=exp.duration_s,
                             )
                         )
         return out
@@ -104,20 +104,22 @@ def build_suite(
     """
     ctrls = tuple(controllers) if controllers else PAPER_CONTROLLERS
     daily = tuple(DAILY_OBJECTS) + tuple(o for o in extra_objects if o not in DAILY_OBJECTS)
+    experiments: tuple[Experiment, ...]
     if name == "paper":
         experiments = (
-            Experiment("daily", "transport", daily, ctrls, trials, 9.0),
-            Experiment("shaking", "shake", ("box_of_beads",), ctrls, trials, 9.0),
-            Experiment("collision", "collision", ("screwdriver",), ctrls, trials, 9.0),
-            Experiment("egg", "transport", ("peeled_egg",), tuple(c for c in ctrls if c == "letac") or ctrls,
-                       trials, 9.0),
+            Experiment("daily", "transport", daily, ctrls, trials),
+            Experiment("shaking", "shake", ("box_of_beads",), ctrls, trials),
+            Experiment("collision", "collision", ("screwdriver",), ctrls, trials),
+            Experiment(
+                "egg", "transport", ("peeled_egg",), tuple(c for c in ctrls if c == "letac") or ctrls, trials
+            ),
         )
     elif name == "demo":
         n = max(1, min(trials, 2))
         experiments = (
-            Experiment("daily", "transport", daily, ctrls, 1, 9.0),
-            Experiment("shaking", "shake", ("box_of_beads",), ctrls, n, 9.0),
-            Experiment("collision", "collision", ("screwdriver",), ctrls, n, 9.0),
+            Experiment("daily", "transport", daily, ctrls, 1),
+            Experiment("shaking", "shake", ("box_of_beads",), ctrls, n),
+            Experiment("collision", "collision", ("screwdriver",), ctrls, n),
         )
     else:
         raise ConfigError(f"unknown suite {name!r}; use 'paper' or 'demo'")

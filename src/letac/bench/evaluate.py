@@ -1,0 +1,118 @@
+"""``letac evaluate`` and ``letac demo`` as library functions: build the suite, run it, report.
+
+Honesty rules (issue 7): object parameters come from the catalogue, controller parameters are the
+paper's, no per-object or per-experiment special case exists anywhere; a user's ``--objects`` file
+adds held-out objects that run through exactly the same code.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from letac.bench.report import SuiteSummary, write_report
+from letac.bench.runner import RunConfig, run_suite
+from letac.bench.suites import build_suite
+from letac.bench.trial import run_paper_trial
+from letac.errors import ConfigError
+from letac.version import code_version
+
+__all__ = ["EvaluationResult", "default_checkpoint", "evaluate"]
+
+NOTES_MD = (
+    "Simulated rerun of the paper's Sec. V with letac's GelSight simulator and grasp physics. "
+    "Forces are the simulator's true grip force, mean ± std over the trials after the width "
+    "settles (or over the second half of the contact when it never settles). Paper values are "
+    "from real hardware (Xu & She, T-RO 2024) and are shown for comparison only; nothing was tuned "
+    "to match them.\n\nThe LeTac-MPC checkpoint is the one named in the settings above; it was "
+    "trained on simulated release-until-slip data of the four training blocks only."
+)
+
+
+class EvaluationResult:
+    """What an evaluation produced: the summary, its folder, and the wall time."""
+
+    def __init__(self, summary: SuiteSummary, run_dir: Path, wall_s: float, n_trials: int) -> None:
+        self.summary = summary
+        self.run_dir = run_dir
+        self.wall_s = wall_s
+        self.n_trials = n_trials
+
+
+def default_checkpoint() -> Path:
+    """The shipped simulated-data checkpoint (``letac-sim-blocks.pt``)."""
+    from letac.learning.runtime import shipped_checkpoint
+
+    return shipped_checkpoint("letac-sim-blocks")
+
+
+def evaluate(
+    *,
+    suite_name: str,
+    out_dir: Path,
+    trials: int = 10,
+    seed: int = 0,
+    controllers: Sequence[str] | None = None,
+    objects_file: Path | None = None,
+    checkpoint: Path | None = None,
+    workers: int | None = None,
+    ray_address: str | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> EvaluationResult:
+    """Run a suite (resuming a partial run in ``out_dir``) and write its report."""
+    from letac.control.registry import PAPER_CONTROLLERS
+    from letac.runtime.sim_run import load_objects
+
+    ctrls = tuple(controllers) if controllers else PAPER_CONTROLLERS
+    unknown = [c for c in ctrls if c not in PAPER_CONTROLLERS]
+    if unknown:
+        raise ConfigError(f"unknown controller {unknown[0]!r}; choose from {', '.join(PAPER_CONTROLLERS)}")
+    if trials < 1:
+        raise ConfigError(f"--trials must be >= 1, got {trials}")
+    extra: list[str] = []
+    if objects_file is not None:
+        from letac.physics.objects import load_objects_toml
+
+        extra = sorted(load_objects_toml(objects_file))
+    known = load_objects(objects_file)
+    suite = build_suite(suite_name, trials=trials, seed=seed, controllers=ctrls, extra_objects=extra)
+    missing = sorted({s.object_name for s in suite.trials()} - set(known))
+    if missing:
+        raise ConfigError(f"object {missing[0]!r} is not in the catalogue; add it with --objects FILE")
+    ckpt: Path | None = None
+    if "letac" in ctrls:
+        ckpt = Path(checkpoint) if checkpoint is not None else default_checkpoint()
+        if not ckpt.is_file():
+            raise ConfigError(f"checkpoint {ckpt} not found; pass --checkpoint PATH")
+    config = RunConfig(
+        suite=suite_name,
+        trials=trials,
+        seed=seed,
+        controllers=ctrls,
+        checkpoint=str(ckpt.resolve()) if ckpt else None,
+        objects_file=str(Path(objects_file).resolve()) if objects_file else None,
+        code_version=code_version().removesuffix(".dirty"),
+    )
+    t0 = time.perf_counter()
+    results = run_suite(
+        suite,
+        config,
+        out_dir,
+        run_paper_trial,
+        workers=workers,
+        ray_address=ray_address,
+        force=force,
+        progress=progress,
+    )
+    wall = time.perf_counter() - t0
+    meta: dict[str, Any] = asdict(config) | {
+        "controllers": list(ctrls),
+        "notes_md": NOTES_MD,
+        "n_trials": len(results),
+    }
+    summary = write_report(out_dir, results, meta)
+    return EvaluationResult(summary, out_dir, wall, len(results))

@@ -1,0 +1,65 @@
+"""A tiny suite end to end: trials run, resume skips finished ones, the report shows the tables."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from letac.bench.report import write_report
+from letac.bench.runner import RunConfig, run_suite
+from letac.bench.suites import Experiment, Suite
+from letac.bench.trial import run_paper_trial
+from letac.errors import DataError
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    suite = Suite("tiny", 3, (Experiment("daily", "hold", ("cracker",), ("pd", "open-loop"), 1),))
+    config = RunConfig("tiny", 1, 3, ("pd", "open-loop"), None, None, "test")
+    run_dir = tmp_path_factory.mktemp("run")
+    results = run_suite(suite, config, run_dir, run_paper_trial, workers=1, progress=False)
+    return suite, config, run_dir, results
+
+
+def test_trials_produce_metrics_traces_and_strips(tiny_run):
+    _, _, run_dir, results = tiny_run
+    assert [r["spec"]["controller"] for r in results] == ["pd", "open-loop"]
+    for r in results:
+        m = r["metrics"]
+        assert m["failure"] in ("none", "drop", "broken", "force limit", "no grasp")
+        assert m["peak_force_n"] > 0.0  # both controllers close on the cracker
+        trial_id = f"daily__cracker__{r['spec']['controller']}__00"
+        assert (run_dir / "trials" / f"{trial_id}.npz").is_file()
+        assert (run_dir / "strips" / f"{trial_id}.png").is_file()
+
+
+def test_resume_runs_nothing_and_returns_the_same(tiny_run):
+    suite, config, run_dir, results = tiny_run
+
+    def must_not_run(*_args):
+        raise AssertionError("a finished trial was run again")
+
+    again = run_suite(suite, config, run_dir, must_not_run, workers=1, progress=False)
+    assert again == results
+
+
+def test_other_settings_in_the_same_folder_are_refused(tiny_run):
+    suite, config, run_dir, _ = tiny_run
+    other = RunConfig("tiny", 1, 4, config.controllers, None, None, "test")
+    with pytest.raises(DataError, match="different settings"):
+        run_suite(suite, other, run_dir, run_paper_trial, workers=1, progress=False)
+
+
+def test_report_has_tables_paper_values_and_figures(tiny_run):
+    _, config, run_dir, results = tiny_run
+    meta = {"suite": "tiny", "controllers": list(config.controllers), "notes_md": "note"}
+    summary = write_report(run_dir, results, meta)
+    page = (run_dir / "report.html").read_text()
+    assert "grip force after stabilisation" in page
+    assert "paper: 6.88 ± 1.50 N" in page  # PD on the cracker, from the paper's table
+    assert page.count("data:image/png;base64,") >= 3  # trace figure + two strips
+    data = json.loads((run_dir / "results.json").read_text())
+    assert set(data["summary"]["daily"]["cracker"]) == {"pd", "open-loop"}
+    assert summary.cells[("daily", "cracker", "pd")].n_trials == 1
+    assert "| pd |" in (run_dir / "summary.md").read_text()
