@@ -73,7 +73,6 @@ __all__ = [
     "MPCSolution",
     "embedding_scalars",
     "embedding_weight_matrix",
-    "equilibrated_cholesky_solve",
     "horizon_maps",
     "layer_hessian",
     "layer_linear_term",
@@ -235,20 +234,6 @@ def trajectory_from_accels(
     return widths, speeds
 
 
-def equilibrated_cholesky_solve(hessian: FloatArray, rhs: FloatArray) -> FloatArray:
-    """Solve H x = rhs (rhs (N,) or (N, K)) by Cholesky of D H D, D = diag(H)^-1/2 (Jacobi scaling).
-
-    Why: for huge alpha (or Q_v) H is a huge, near rank-(N-1) term plus 2 Q_a I; the plain
-    Cholesky loses the small part to rounding (cond(H) ~ alpha / Q_a), while the scaled matrix has a
-    condition number set by the horizon alone (S_s^T W S_s is block-diagonal with a zero last
-    row/column), so the solve stays accurate from tiny to huge parameter scales.
-    """
-    scale = 1.0 / np.sqrt(np.diag(hessian))
-    factor = scipy.linalg.cho_factor(hessian * scale[:, None] * scale[None, :], lower=True)
-    col = scale if np.ndim(rhs) == 1 else scale[:, None]
-    return np.asarray(col * scipy.linalg.cho_solve(factor, col * rhs))
-
-
 def solve_layer(
     config: LayerMPCConfig,
     a_f: FloatArray,
@@ -266,7 +251,8 @@ def solve_layer(
     alpha, beta, _ = embedding_scalars(a_f, l_f, f, config.eps)
     hessian = layer_hessian(alpha, config.q_v, config.q_a, maps)
     linear = layer_linear_term(alpha, beta, speed_mm_s, config.q_v, maps)
-    accels = -equilibrated_cholesky_solve(hessian, linear.reshape(-1, maps.horizon).T).T.reshape(linear.shape)
+    factor = scipy.linalg.cho_factor(hessian, lower=True)
+    accels = -scipy.linalg.cho_solve(factor, linear.reshape(-1, maps.horizon).T).T.reshape(linear.shape)
     widths, _ = trajectory_from_accels(maps, width_mm, speed_mm_s, accels)
     return widths
 

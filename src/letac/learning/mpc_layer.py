@@ -13,8 +13,8 @@ Q_v, Q_a, P -> ``q_v``, ``q_a``, ``p_terminal``; a* -> accelerations (B, N) mm/s
 Why closed form: v is scalar, so the cost depends on the learned parameters only through alpha
 (shared by the batch) and beta (one number per sample). The (N, N) Hessian
 H = 2 (Q_a I + alpha S_s^T W S_s + Q_v S_v^T W S_v) is SPD for any A_f, L_f (Theorem 1: H >= 2 Q_a I),
-so one Cholesky factorisation (of the Jacobi-equilibrated H, robust to extreme scales) and one
-triangular solve with all B right-hand sides give the exact optimum; autograd differentiates
+so one Cholesky factorisation and one triangular solve with all B right-hand sides give the exact
+optimum (tested from tiny to huge parameter scales); autograd differentiates
 through ``torch.linalg.cholesky`` and ``torch.cholesky_solve``.
 """
 
@@ -138,28 +138,24 @@ class MPCLayer(nn.Module):
         )
         return hessian, linear
 
-    def _solve_scaled(self, f: torch.Tensor, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """y (N, B) and D (N,) with the optimal accelerations a*^T = D y (fused, few-op version of
-        :meth:`qp_terms` + the equilibrated Cholesky solve; per-op overhead dominates at N = 15)."""
+    def _solve_accels_t(self, f: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        """Optimal accelerations, transposed (N, B): the fused, few-op version of :meth:`qp_terms`
+        plus the Cholesky solve (per-op overhead dominates at N = 15)."""
         cfg = self.config
         lower = self.l_f * self.lower_mask
         qf_af = torch.add(lower @ (lower.T @ self.a_f), self.a_f, alpha=cfg.eps)  # Q_f A_f
         alpha = self.a_f @ qf_af
         beta = f @ qf_af  # (B,)
-        hessian = self.hessian_const + alpha * self.travel_gram2
-        scale = torch.rsqrt(torch.diagonal(hessian))
-        factor = torch.linalg.cholesky(hessian * torch.outer(scale, scale))
+        factor = torch.linalg.cholesky(self.hessian_const + alpha * self.travel_gram2)
         coef = torch.stack([self.neg_beta_coef, alpha * self.neg_alpha_speed_coef + self.neg_speed_coef], 1)
-        rhs = (scale[:, None] * coef) @ torch.stack([beta, v])  # D (-g^T), (N, B)
-        return torch.cholesky_solve(rhs, factor), scale
+        return torch.cholesky_solve(coef @ torch.stack([beta, v]), factor)  # H^-1 (-g^T)
 
     def plan(
         self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Optimal trajectory: widths (B, N) mm, speeds (B, N) mm/s, accelerations (B, N) mm/s^2."""
         f, p, v = self._check_inputs(f, p, v)
-        scaled, scale = self._solve_scaled(f, v)
-        accels = (scale[:, None] * scaled).T
+        accels = self._solve_accels_t(f, v).T
         widths = p[:, None] + v[:, None] * self.step_times_s + accels @ self.width_map.T
         speeds = v[:, None] + accels @ self.speed_map.T
         return widths, speeds, accels
@@ -167,9 +163,8 @@ class MPCLayer(nn.Module):
     def forward(self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """Predicted widths p*_{n+1..n+N} (B, N) in mm from f (B, M), p (B,) mm, v (B,) mm/s."""
         f, p, v = self._check_inputs(f, p, v)
-        scaled, scale = self._solve_scaled(f, v)
         free = self.free_map @ torch.stack([p, v])  # p_n + k dt v_n, (N, B)
-        return torch.addmm(free, self.width_map * scale, scaled).T
+        return torch.addmm(free, self.width_map, self._solve_accels_t(f, v)).T
 
     def _check_inputs(
         self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
