@@ -8,14 +8,16 @@ perception (``TactileFeatureStream.update``; not for open loop, which uses no ta
 solver call as the controller's diagnostics report it (``qp_us``). ``ratio_vs_osqp`` comes from
 :mod:`letac.control.perf`, which solves the same QPs with OSQP side by side at equal accuracy.
 
-Run it pinned to one core (``--cpu``); the encoder runs single-threaded.
+Run it pinned to one core (``--cpu``); the encoder runs single-threaded. ``tick_ms_*`` is wall
+time (what a real-time loop lives with, inflated when other processes share the core);
+``tick_cpu_ms_*`` the thread's CPU time over the same span (what the tick itself costs).
 """
 
 from __future__ import annotations
 
-import importlib
 import os
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -55,8 +57,14 @@ def bench_frames(n_frames: int = 200, seed: int = 0) -> tuple[TactileFrame, list
 
 def load_letac_model(checkpoint: str | Path | None, reference_image: NDArray[np.uint8]) -> tuple[Any, str]:
     """(model, description): the checkpoint's RuntimeModel (single-threaded), the shipped default
-    if ``checkpoint`` is None and it exists, or the stand-in (``checkpoint == "standin"`` or no
-    default shipped)."""
+    if ``checkpoint`` is None and it exists, ``"untrained"``: the default learned architecture
+    (compact CNN, TorchScript, seeded random weights, A_f/L_f of the stand-in) to time the real
+    encoder's cost before a checkpoint exists, or the stand-in (``"standin"``, or no default
+    shipped)."""
+    if checkpoint == "untrained":
+        return _untrained_model(
+            reference_image
+        ), "untrained default encoder (compact CNN, TorchScript, 1 thread)"
     if checkpoint == "standin" or (checkpoint is None and not DEFAULT_CHECKPOINT.is_file()):
         from letac.control.standin import standin_model
 
@@ -65,6 +73,23 @@ def load_letac_model(checkpoint: str | Path | None, reference_image: NDArray[np.
 
     path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
     return load_runtime_model(path, num_threads=1), str(path)
+
+
+def _untrained_model(reference_image: NDArray[np.uint8]) -> Any:
+    import torch
+
+    from letac.control.standin import StandInModel, standin_model
+    from letac.learning.model import LeTacModel, ModelConfig
+    from letac.learning.runtime import TorchScriptEncoder, script_embedding_net
+
+    torch.manual_seed(0)
+    torch.set_num_threads(1)
+    config = ModelConfig()
+    encoder = TorchScriptEncoder(
+        script_embedding_net(LeTacModel(config)), config.preprocess, config.encoder.embedding_dim
+    )
+    base = standin_model(reference_image)
+    return StandInModel(encoder=encoder, a_f=base.a_f, l_f=base.l_f, layer_config=base.layer_config)  # type: ignore[arg-type]
 
 
 def _percentiles(values: list[float]) -> tuple[float, float]:
@@ -87,8 +112,10 @@ def _run_controller(
     width = 35.0
     ctrl.reset(GripperState(0.0, width, 0.0, 0.0), seed=0)
     tick_ms: list[float] = []
+    tick_cpu_ms: list[float] = []
     perception_ms: list[float] = []
     qp_us: list[float] = []
+    encode_ms: list[float] = []
     solved = 0
     for k in range(warmup + ticks):
         src = frames[k % len(frames)]
@@ -96,19 +123,26 @@ def _run_controller(
         frame = TactileFrame(src.image, t, k + 1)
         # a grasp in progress: touching (5 N), so the baselines have switched their law on
         state = GripperState(t, width, 0.0, 5.0 + 0.5 * np.sin(k / 7.0))
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         feats: TactileFeatures | None = stream.update(frame.image, t) if uses_tactile else None
         t1 = time.perf_counter()
         cmd = ctrl.step(Observation(t, state, frame, feats))
         t2 = time.perf_counter()
+        c2 = time.thread_time()
         width = float(np.clip(cmd.width_mm, 5.0, 65.0))
         if k < warmup:
             continue
         tick_ms.append((t2 - t0) * 1e3)
+        tick_cpu_ms.append((c2 - c0) * 1e3)
         perception_ms.append((t1 - t0) * 1e3)
         diag = getattr(ctrl, "diagnostics", None)
         if callable(diag):
-            q = diag().get("qp_us")
+            info = diag()
+            e = info.get("encode_ms")
+            if e is not None and np.isfinite(e):
+                encode_ms.append(float(e))
+            q = info.get("qp_us")
             if q is not None and np.isfinite(q):
                 qp_us.append(float(q))
                 solved += 1
@@ -116,14 +150,82 @@ def _run_controller(
     out: dict[str, Any] = {
         "tick_ms_p50": p50,
         "tick_ms_p99": p99,
+        "tick_cpu_ms_p50": _percentiles(tick_cpu_ms)[0],
+        "tick_cpu_ms_p99": _percentiles(tick_cpu_ms)[1],
         "perception_ms_p50": _percentiles(perception_ms)[0] if uses_tactile else 0.0,
         "rate_hz": ctrl.rate_hz,
         "ticks": ticks,
     }
+    if encode_ms:
+        out["encode_ms_p50"], out["encode_ms_p99"] = _percentiles(encode_ms)
     if qp_us:
         q50, q99 = _percentiles(qp_us)
         out.update(qp_us_p50=q50, qp_us_p99=q99, qp_solves=solved)
     return out
+
+
+Captured = tuple[NDArray[np.float64], NDArray[np.float64], list[Any]]
+
+
+def _capture_letac(ctrl: Any) -> Callable[[], Captured]:
+    """Record the inputs of every DeployedLeTacMPC.solve the controller makes; the returned
+    function turns them into the QPs (perf.QPProblemData) actually solved."""
+    from letac.control.perf import QPProblemData
+
+    mpc = ctrl.mpc
+    inputs: list[tuple[NDArray[np.float64], float, float, float]] = []
+    solve = mpc.solve
+
+    def recording_solve(f: Any, width_mm: float, speed_mm_s: float, marker_signal: float) -> Any:
+        inputs.append(
+            (np.array(f, dtype=np.float64), float(width_mm), float(speed_mm_s), float(marker_signal))
+        )
+        return solve(f, width_mm, speed_mm_s, marker_signal)
+
+    mpc.solve = recording_solve
+    a_max = mpc.config.accel_max_mm_s2
+    n = mpc.maps.horizon
+
+    def problems() -> Captured:
+        mpc.solve = solve
+        out = []
+        for f, w, v, d in inputs:
+            lower, upper, _ = mpc.bounds(w, v)
+            out.append(
+                QPProblemData(
+                    mpc.linear_term(f, v, d),
+                    lower.copy(),
+                    upper.copy(),
+                    np.full(n, -a_max),
+                    np.full(n, a_max),
+                )
+            )
+        return mpc.hessian, mpc.rows, out
+
+    return problems
+
+
+def _capture_model_mpc(ctrl: Any) -> Callable[[], Captured]:
+    """Record the QPs the model MPC builds (its ``problem.qp``) during the run."""
+    from letac.control.perf import QPProblemData
+
+    problem = ctrl.problem
+    build = problem.qp
+    seen: list[Any] = []
+    cond = problem.condensed
+
+    def recording_qp(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
+        g, lower, upper = build(c0_px, d_px, width_mm, speed_mm_s)
+        seen.append(QPProblemData(g.copy(), lower.copy(), upper.copy(), cond.input_lower, cond.input_upper))
+        return g, lower, upper
+
+    problem.qp = recording_qp
+
+    def problems() -> Captured:
+        problem.qp = build
+        return problem.hessian, problem.rows, seen
+
+    return problems
 
 
 def controller_benchmark(
@@ -136,6 +238,8 @@ def controller_benchmark(
 ) -> dict[str, Any]:
     """One JSON-ready object: ``letac``, ``mpc``, ``pd``, ``open-loop`` (tick and QP timings) and
     ``meta`` (encoder used, CPU affinity, frame size, notes)."""
+    from letac.control.perf import compare_qp_solvers
+
     reference, frames = bench_frames(n_frames)
     model, model_desc = load_letac_model(checkpoint, reference.image)
     result: dict[str, Any] = {}
@@ -145,18 +249,23 @@ def controller_benchmark(
         "pd": make_controller("pd"),
         "open-loop": make_controller("open-loop"),
     }
+    capture = {"letac": _capture_letac(controllers["letac"]), "mpc": _capture_model_mpc(controllers["mpc"])}
     for name, ctrl in controllers.items():
         result[name] = _run_controller(ctrl, reference, frames, ticks, warmup)
-    try:
-        perf: Any = importlib.import_module("letac.control.perf")
-    except ImportError:
-        perf = None
-    osqp_note = "letac.control.perf not available; ratio_vs_osqp not measured"
-    if perf is not None and hasattr(perf, "compare_with_osqp"):
-        for name in ("letac", "mpc"):
-            cmp = perf.compare_with_osqp(controllers[name], samples=osqp_samples)
-            result[name].update(cmp)
-        osqp_note = "OSQP side by side on the same QPs (letac.control.perf)"
+    captured: dict[str, Captured] = {name: cap() for name, cap in capture.items()}
+    osqp_note = "OSQP and DAQP side by side on the QPs of the timed ticks (letac.control.perf)"
+    for name in ("letac", "mpc"):
+        hessian, rows, problems = captured[name]
+        if not problems:
+            continue
+        cmp = compare_qp_solvers(hessian, rows, problems[:osqp_samples], rounds=3)
+        result[name]["ratio_vs_osqp"] = cmp["ratio_vs_osqp"]
+        result[name]["osqp_us_p50"] = cmp["osqp_us_p50"]
+        result[name]["qp_us_p50_side_by_side"] = cmp["qp_us_p50"]
+        result[name]["osqp_eps"] = cmp["osqp_eps"]
+        result[name]["osqp_accuracy_ok"] = cmp["accuracy_ok"]
+        result[name]["max_abs_diff_daqp"] = cmp["max_abs_diff_daqp"]
+        result[name]["max_abs_diff_osqp"] = cmp["max_abs_diff_osqp"]
     affinity = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     result["meta"] = {
         "encoder": model_desc,

@@ -1,0 +1,72 @@
+"""`letac run --sim` and `letac bench controller` end to end (short episodes, few ticks)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from letac.cli.main import main
+
+pytest.importorskip("letac.sim.world")
+
+
+def _cli(args: list[str]) -> int:
+    """Run the CLI; the exit status (Typer exits 0 by SystemExit on success)."""
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+def test_letac_run_sim_writes_records_plot_and_video(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "ep"
+    args = ["run", "--sim", "--object", "screwdriver", "--controller", "mpc", "--trajectory", "hold"]
+    args += ["--out", str(out), "--duration", "1.0", "--seed", "3"]
+    assert _cli(args) == 0
+    for name in ("ticks.jsonl", "episode.json", "plot.png", "tactile.mp4"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "episode.json").read_text())
+    assert summary["controller"] == "mpc" and summary["ticks"] == 60 and summary["seed"] == 3
+    assert summary["object"] == "screwdriver" and "final_status" in summary
+    rows = (out / "ticks.jsonl").read_text().splitlines()
+    assert len(rows) == 60 and "slip_mm" in json.loads(rows[-1])["world"]
+    assert "wrote" in capsys.readouterr().out
+    assert _cli(args) == 2  # refuses to overwrite
+    assert _cli([*args[:-4], "--duration", "0.2", "--force", "--no-video"]) == 0
+
+
+def test_letac_run_letac_without_checkpoint_names_the_flag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from letac.runtime.controller_bench import DEFAULT_CHECKPOINT
+
+    if DEFAULT_CHECKPOINT.is_file():
+        pytest.skip("the shipped checkpoint exists")
+    assert (
+        _cli(["run", "--sim", "--object", "egg", "--controller", "letac", "--out", str(tmp_path / "x")]) == 2
+    )
+    assert "--checkpoint" in capsys.readouterr().err
+
+
+def test_letac_run_letac_with_the_stand_in(tmp_path: Path) -> None:
+    out = tmp_path / "ep"
+    args = ["run", "--sim", "--object", "egg", "--controller", "letac", "--checkpoint", "standin"]
+    assert _cli([*args, "--trajectory", "hold", "--duration", "0.8", "--out", str(out), "--no-video"]) == 0
+    assert json.loads((out / "episode.json").read_text())["ticks"] == 20  # 25 Hz
+
+
+def test_controller_benchmark_reports_every_controller() -> None:
+    from letac.runtime.controller_bench import controller_benchmark
+
+    r = controller_benchmark(checkpoint="standin", ticks=30, warmup=5, n_frames=20, osqp_samples=20)
+    for name in ("letac", "mpc", "pd", "open-loop"):
+        assert r[name]["tick_ms_p50"] > 0 and r[name]["tick_ms_p99"] >= r[name]["tick_ms_p50"]
+    for name in ("letac", "mpc"):
+        assert {"qp_us_p50", "qp_us_p99", "ratio_vs_osqp"} <= set(r[name])
+        assert r[name]["max_abs_diff_daqp"] < 1e-8
+    assert "stand-in" in r["meta"]["encoder"]
