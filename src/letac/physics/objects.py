@@ -209,9 +209,7 @@ class ObjectSpec:
             all(b > a for a, b in itertools.pairwise(d)),
             "curve_deformation_mm must be strictly increasing",
         )
-        require(
-            all(b > a for a, b in itertools.pairwise(f)), "curve_force_n must be strictly increasing"
-        )
+        require(all(b > a for a, b in itertools.pairwise(f)), "curve_force_n must be strictly increasing")
         require(d[-1] < self.width_mm, "curve_deformation_mm must stay below width_mm")
 
     def _check_surface(self) -> None:
