@@ -76,14 +76,14 @@ def load_letac_model(checkpoint: str | Path | None, reference_image: NDArray[np.
 
 
 def _untrained_model(reference_image: NDArray[np.uint8]) -> Any:
-    import torch
-
+    """The default learned architecture with random weights (timing only). torch is imported by
+    letac.learning, not here (layering); one intra-op thread via OMP_NUM_THREADS when torch is
+    not loaded yet (the CLI's case)."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     from letac.control.standin import StandInModel, standin_model
     from letac.learning.model import LeTacModel, ModelConfig
     from letac.learning.runtime import TorchScriptEncoder, script_embedding_net
 
-    torch.manual_seed(0)
-    torch.set_num_threads(1)
     config = ModelConfig()
     encoder = TorchScriptEncoder(
         script_embedding_net(LeTacModel(config)), config.preprocess, config.encoder.embedding_dim
