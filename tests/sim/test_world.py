@@ -246,3 +246,34 @@ def test_sensor_renders_lazily_once_per_step() -> None:
     w.advance(0.001)
     f3 = w.sensor.read_frame()
     assert f3.seq == f1.seq + 1 and f3.time_s > f1.time_s
+
+
+@pytest.mark.parametrize("force_n", [5.0, 15.0])
+def test_rendered_truth_soft_wide_shallow_rigid_sharp_deep(force_n: float) -> None:
+    """End to end through the renderer's ground truth: at equal grip force the soft tomato leaves a
+    wider, much shallower dent than the rigid egg (DESIGN.md section 6)."""
+    pytest.importorskip("letac.tactile.render")
+    from letac.tactile.render import GelSightRenderer
+
+    renderer = GelSightRenderer()
+    truths = {}
+    for name in ("egg", "tomato"):
+        obj = CAT[name]
+        probe = GraspWorld(obj, None, hand_over=False, setup=TrialSetup())
+        squeeze = probe.law.squeeze_at(force_n)
+        w = GraspWorld(
+            obj,
+            None,
+            hand_over=False,
+            setup=TrialSetup(),
+            initial_width_mm=obj.width_mm - squeeze,
+            gripper_limits=GripperLimits(force_noise_n=0.0, min_force_n=0.5),
+        )
+        w.advance(0.002)
+        assert w.status.normal_force_n == pytest.approx(force_n, rel=0.05)
+        frame = renderer.render(w.contact_patch(), seq=0, with_truth=True)
+        assert frame.truth is not None
+        truths[name] = frame.truth
+    egg, tomato = truths["egg"], truths["tomato"]
+    assert float(tomato.depth_mm.max()) < 0.5 * float(egg.depth_mm.max())
+    assert int(tomato.contact_mask.sum()) > int(egg.contact_mask.sum())
