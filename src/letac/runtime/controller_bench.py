@@ -64,7 +64,7 @@ def load_letac_model(checkpoint: str | Path | None, reference_image: NDArray[np.
     if checkpoint == "untrained":
         return _untrained_model(
             reference_image
-        ), "untrained default encoder (compact CNN, TorchScript, 1 thread)"
+        ), "untrained default encoder (compact CNN, TorchScript)"
     if checkpoint == "standin" or (checkpoint is None and not DEFAULT_CHECKPOINT.is_file()):
         from letac.control.standin import standin_model
 
