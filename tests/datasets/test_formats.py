@@ -194,3 +194,46 @@ def test_import_roundtrip_equals_authors_reader(tmp_path: Path, rng: np.random.G
         assert np.array_equal(src.image(i), dst.image(j))
     with pytest.raises(DataError, match="--force"):
         import_authors_dataset(tmp_path / "src", tmp_path / "dst", seed=5)
+
+
+def test_hand_written_zarr_bytes_equal_zarrs_own(tmp_path: Path, rng: np.random.Generator) -> None:
+    """The store writes metadata and chunks itself (speed); they must be what zarr writes."""
+    import json
+
+    import zarr
+    from zarr.codecs import ZstdCodec
+
+    from letac.datasets.store import _frames_shard_bytes, frames_array_metadata, table_array_metadata
+
+    frames = (rng.integers(0, 40, (5, 12, 16, 3)) + 90).astype(np.uint8)
+    table = rng.normal(size=(5, 6))
+    g = zarr.open_group(str(tmp_path / "ref"), mode="w")
+    a = g.create_array(
+        "frames",
+        shape=frames.shape,
+        dtype="uint8",
+        chunks=(1, 12, 16, 3),
+        shards=frames.shape,
+        compressors=[ZstdCodec(level=1)],
+    )
+    a[...] = frames
+    t = g.create_array("table", shape=table.shape, dtype="float64", chunks=table.shape, compressors=None)
+    t[...] = table
+    ref_meta = json.loads((tmp_path / "ref" / "frames" / "zarr.json").read_text())
+    assert frames_array_metadata(frames.shape) == ref_meta
+    assert table_array_metadata(table.shape) == json.loads(
+        (tmp_path / "ref" / "table" / "zarr.json").read_text()
+    )
+    assert (
+        _frames_shard_bytes(frames)
+        == (tmp_path / "ref" / "frames" / "c" / "0" / "0" / "0" / "0").read_bytes()
+    )
+    assert table.astype("<f8").tobytes() == (tmp_path / "ref" / "table" / "c" / "0" / "0").read_bytes()
+    # ... and zarr reads what letac wrote.
+    out = tmp_path / "ds"
+    trial = make_trial(0, "gel", "measured", 2.0, 10.0, rng)
+    DatasetWriter(out, {"config": {}}).write(trial)
+    arr = zarr.open_array(str(out / "trials" / "gel-00000" / "frames"), mode="r")
+    assert np.array_equal(arr[...], trial.frames)
+    grp = zarr.open_group(str(out / "trials" / "gel-00000"), mode="r")
+    assert grp.attrs["digest"] == trial.digest()

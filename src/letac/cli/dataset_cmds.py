@@ -117,11 +117,14 @@ def register(groups: CliGroups) -> None:
                 "--objects", help="Comma-separated catalogue names (default: the four training blocks)."
             ),
         ] = "",
-        trials: Annotated[int, typer.Option("--trials", help="Contact trials per object.")] = 20,
+        trials: Annotated[
+            int | None, typer.Option("--trials", help="Contact trials per object (default: config's, 20).")
+        ] = None,
         config: Annotated[Path | None, typer.Option("--config", help="Collection config TOML.")] = None,
         seed: Annotated[
-            int, typer.Option("--seed", help="Master seed (per-trial seeds derive from it).")
-        ] = 0,
+            int | None,
+            typer.Option("--seed", help="Master seed (default: config's, 0); trial seeds derive from it."),
+        ] = None,
         workers: Annotated[int, typer.Option("--workers", help="Processes (0: one per CPU; 1: serial).")] = 0,
         resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted collection.")] = False,
         force: Annotated[bool, typer.Option("--force", help="Replace an existing store.")] = False,

@@ -18,7 +18,7 @@ import os
 import time
 import zlib
 from collections import OrderedDict
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import lru_cache
@@ -467,8 +467,3 @@ def _run_on_ray(
         ready, pending = ray.wait(pending, num_returns=1)
         for ref in ready:
             record(ray.get(ref))
-
-
-def objects_summary(objects: Mapping[str, ObjectSpec]) -> dict[str, str]:
-    """Object name -> description, for logs."""
-    return {k: v.description for k, v in objects.items()}

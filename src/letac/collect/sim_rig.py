@@ -266,7 +266,7 @@ class DualArmSimRig:
         kin = self.obj.kinetic_friction_ratio
         while self.time_s < t_s - 1e-6:
             h = min(_STEP_S, t_s - self.time_s)
-            self.dynamics.step(h, self._reaction)
+            self.dynamics.advance(h, self._reaction)
             self.time_s += h
             force = self.grip_force_n
             capacity = self._mu_total * force

@@ -193,9 +193,6 @@ def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
     Safe to call from many processes at once (each trial id from one writer only). Refuses to
     replace an existing trial.
     """
-    import zarr
-    from zarr.codecs import ZstdCodec
-
     base = Path(root)
     key = _trial_key(trial.trial_id)
     final = base / "trials" / key
@@ -205,48 +202,124 @@ def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
     staging.parent.mkdir(parents=True, exist_ok=True)
     digest = trial.digest()
     try:
-        g = zarr.open_group(str(staging), mode="w")
+        # The group is written without zarr's API: zarr 3 costs ~1.5 ms of CPU per frame in its
+        # sharding pipeline and several ms per metadata file. The bytes are those zarr writes
+        # (metadata and chunks compared with zarr's own in tests), so zarr reads the store.
         n, h, w, _ = trial.frames.shape
-        a = g.create_array(
-            "frames",
-            shape=trial.frames.shape,
-            dtype="uint8",
-            chunks=(1, h, w, 3),
-            shards=trial.frames.shape,
-            compressors=[ZstdCodec(level=1)],
-        )
-        a[...] = trial.frames
+        staging.mkdir()
+        _write_json(staging / "frames" / "zarr.json", frames_array_metadata(trial.frames.shape))
+        _write_chunk(staging / "frames", 4, _frames_shard_bytes(trial.frames))
         table = np.stack([np.asarray(getattr(trial, c), dtype=np.float64) for c in PER_FRAME_COLUMNS], axis=1)
-        t = g.create_array(
-            "per_frame", shape=table.shape, dtype="float64", chunks=table.shape, compressors=None
-        )
-        t[...] = table
+        _write_json(staging / "per_frame" / "zarr.json", table_array_metadata(table.shape))
+        _write_chunk(staging / "per_frame", 2, table.astype("<f8").tobytes())
         truth_names = sorted(trial.truth)
         if truth_names:
             tt = np.stack([np.asarray(trial.truth[c], dtype=np.float64) for c in truth_names], axis=1)
-            ta = g.create_array("truth", shape=tt.shape, dtype="float64", chunks=tt.shape, compressors=None)
-            ta[...] = tt
-        g.attrs.update(
-            {
-                "trial_id": trial.trial_id,
-                "material": trial.material,
-                "object_name": trial.object_name,
-                "label_kind": trial.label_kind,
-                "p_slip_mm": _json_float(trial.p_slip_mm),
-                "load_r_mm": _json_float(trial.load_r_mm),
-                "n_frames": n,
-                "image_shape": [h, w],
-                "digest": digest,
-                "per_frame_columns": list(PER_FRAME_COLUMNS),
-                "truth_columns": truth_names,
-                "extra": to_mapping(dict(trial.extra)),
-            }
-        )
+            _write_json(staging / "truth" / "zarr.json", table_array_metadata(tt.shape))
+            _write_chunk(staging / "truth", 2, tt.astype("<f8").tobytes())
+        attrs = {
+            "trial_id": trial.trial_id,
+            "material": trial.material,
+            "object_name": trial.object_name,
+            "label_kind": trial.label_kind,
+            "p_slip_mm": _json_float(trial.p_slip_mm),
+            "load_r_mm": _json_float(trial.load_r_mm),
+            "n_frames": n,
+            "image_shape": [h, w],
+            "digest": digest,
+            "per_frame_columns": list(PER_FRAME_COLUMNS),
+            "truth_columns": truth_names,
+            "extra": to_mapping(dict(trial.extra)),
+        }
+        _write_json(staging / "zarr.json", {"attributes": attrs, "zarr_format": 3, "node_type": "group"})
         os.rename(staging, final)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return digest
+
+
+FRAME_ZSTD_LEVEL = 1
+
+
+def _frames_shard_bytes(frames: NDArray[np.uint8]) -> bytes:
+    """One zarr v3 shard holding every frame as its own zstd chunk, index at the end.
+
+    Layout (zarr v3 ``sharding_indexed``): the inner chunks' compressed bytes in C order, then the
+    index (T x [offset, nbytes] as little-endian uint64) and its crc32c (4 bytes, little-endian).
+    """
+    import google_crc32c
+    from numcodecs import Zstd
+
+    codec = Zstd(level=FRAME_ZSTD_LEVEL)
+    blobs = [codec.encode(np.ascontiguousarray(f)) for f in frames]
+    index = np.empty((len(blobs), 2), dtype="<u8")
+    offset = 0
+    for k, blob in enumerate(blobs):
+        index[k] = (offset, len(blob))
+        offset += len(blob)
+    index_bytes = index.tobytes()
+    return b"".join([*blobs, index_bytes, google_crc32c.value(index_bytes).to_bytes(4, "little")])
+
+
+def _array_metadata(
+    shape: tuple[int, ...],
+    data_type: str,
+    chunk_shape: tuple[int, ...],
+    codecs: list[dict[str, Any]],
+    fill_value: float | int,
+) -> dict[str, Any]:
+    return {
+        "shape": list(shape),
+        "data_type": data_type,
+        "chunk_grid": {"name": "regular", "configuration": {"chunk_shape": list(chunk_shape)}},
+        "chunk_key_encoding": {"name": "default", "configuration": {"separator": "/"}},
+        "fill_value": fill_value,
+        "codecs": codecs,
+        "attributes": {},
+        "zarr_format": 3,
+        "node_type": "array",
+        "storage_transformers": [],
+    }
+
+
+def frames_array_metadata(shape: tuple[int, ...]) -> dict[str, Any]:
+    """zarr v3 metadata of a trial's frames: one shard, one zstd chunk per frame."""
+    inner = {
+        "chunk_shape": [1, *shape[1:]],
+        "codecs": [
+            {"name": "bytes"},
+            {"name": "zstd", "configuration": {"level": FRAME_ZSTD_LEVEL, "checksum": False}},
+        ],
+        "index_codecs": [{"name": "bytes", "configuration": {"endian": "little"}}, {"name": "crc32c"}],
+        "index_location": "end",
+    }
+    return _array_metadata(
+        tuple(shape), "uint8", tuple(shape), [{"name": "sharding_indexed", "configuration": inner}], 0
+    )
+
+
+def table_array_metadata(shape: tuple[int, ...]) -> dict[str, Any]:
+    """zarr v3 metadata of an uncompressed float64 table held in one chunk."""
+    return _array_metadata(
+        tuple(shape), "float64", tuple(shape), [{"name": "bytes", "configuration": {"endian": "little"}}], 0.0
+    )
+
+
+def _write_json(path: Path, obj: Mapping[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        text = json.dumps(obj, indent=2, allow_nan=False)
+    except ValueError:
+        raise InputError(f"{path}: metadata holds nan or inf; use None for missing numbers") from None
+    path.write_text(text)
+
+
+def _write_chunk(array_dir: Path, ndim: int, data: bytes) -> None:
+    """Write the single chunk (key c/0/.../0) of an array whose grid has one chunk."""
+    path = array_dir.joinpath("c", *(["0"] * ndim))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(data)
 
 
 def _array(group: Any, name: str) -> Any:
