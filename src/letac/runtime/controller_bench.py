@@ -58,7 +58,7 @@ def bench_frames(n_frames: int = 200, seed: int = 0) -> tuple[TactileFrame, list
 def load_letac_model(checkpoint: str | Path | None, reference_image: NDArray[np.uint8]) -> tuple[Any, str]:
     """(model, description): the checkpoint's RuntimeModel (single-threaded), the shipped default
     if ``checkpoint`` is None and it exists, ``"untrained"``: the default learned architecture
-    (compact CNN, TorchScript, seeded random weights, A_f/L_f of the stand-in) to time the real
+    (compact CNN, TorchScript, random weights, A_f/L_f of the stand-in) to time the real
     encoder's cost before a checkpoint exists, or the stand-in (``"standin"``, or no default
     shipped)."""
     if checkpoint == "untrained":
