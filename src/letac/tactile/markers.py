@@ -48,23 +48,23 @@ __all__ = [
 class MarkerConfig:
     """Settings of marker detection and tracking (pixels unless named otherwise).
 
-    ``closing_kernel_px`` must exceed a marker's diameter (odd). ``search_radius_frac`` is the
-    coarse search radius around a marker's last position as a fraction of the smaller grid
-    spacing (so a marker cannot jump onto its neighbour); ``refine_radius_px`` the window of the
-    sub-pixel centroid; ``refine_iterations`` mean-shift steps; the centroid weighs only darkness
-    above ``core_frac`` of the marker's peak (and above ``weight_floor_frac`` of the frame's
-    strongest marker contrast). A tracked marker is valid when
-    its dark mass is at least ``min_mass_ratio`` of its reference mass, its window lies inside
-    the image, and its displacement differs from the median of its grid neighbours' by less
-    than ``outlier_frac`` of the spacing. A frame whose valid fraction falls below
-    ``min_valid_fraction`` has lost tracking.
+    ``closing_kernel_px`` must exceed a marker's diameter (odd). Detection keeps darkness maxima
+    above ``detect_threshold_frac`` of the frame's strongest marker contrast and at least
+    ``min_contrast`` grey levels dark. ``search_radius_frac`` is the coarse search radius around
+    a marker's last position as a fraction of the smaller grid spacing (so a marker cannot jump
+    onto its neighbour); ``refine_radius_px`` the half-size of the sub-pixel centroid window;
+    ``refine_iterations`` mean-shift steps; the centroid weighs only darkness above
+    ``core_frac`` of the marker's peak (and above ``weight_floor_frac`` of the frame's strongest
+    marker contrast). A tracked marker is valid when its dark mass is at least
+    ``min_mass_ratio`` of its reference mass, its window lies inside the image (centre at least
+    ``edge_margin_px`` from the border), and its displacement differs from the median of its
+    grid neighbours' by less than ``outlier_frac`` of the spacing. A frame whose valid fraction
+    falls below ``min_valid_fraction`` has lost tracking.
     """
 
     closing_kernel_px: int = 9
     detect_threshold_frac: float = 0.35
     min_contrast: float = 12.0
-    min_area_px: int = 4
-    max_area_px: int = 200
     search_radius_frac: float = 0.42
     refine_radius_px: int = 5
     refine_iterations: int = 2
@@ -82,7 +82,6 @@ class MarkerConfig:
         )
         require(0.0 < self.detect_threshold_frac < 1.0, "detect_threshold_frac must be in (0, 1)")
         require(self.min_contrast > 0.0, "min_contrast must be > 0")
-        require(1 <= self.min_area_px < self.max_area_px, "need 1 <= min_area_px < max_area_px")
         require(0.05 <= self.search_radius_frac <= 0.5, "search_radius_frac must be in [0.05, 0.5]")
         require(1 <= self.refine_radius_px <= 12, "refine_radius_px must be in [1, 12]")
         require(1 <= self.refine_iterations <= 10, "refine_iterations must be in [1, 10]")
@@ -280,8 +279,10 @@ def detect_markers(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Marker centres (K, 2) px (x, y) and their dark masses (K,) in one frame, without a prior.
 
-    Blobs are connected components of the darkness map above a threshold relative to the frame's
-    strongest markers; their centres are then refined by darkness-weighted centroids. Markers
+    Candidates are local maxima (5 x 5) of the lightly blurred darkness map above
+    ``detect_threshold_frac`` of its 99.5th percentile (a marker touching a contact's dark rim band
+    stays a separate maximum, where connected components would merge it); their centres are then
+    refined by darkness-weighted centroids and near-duplicates merged. Markers
     whose refinement window leaves the image are dropped (only whole markers are kept).
     """
     cfg = config or MarkerConfig()
@@ -531,7 +532,6 @@ class MarkerTracker:
         self._last_px = np.zeros((0, 2))
         self._search_offsets: tuple[NDArray[np.intp], NDArray[np.intp]] = _window_offsets(1)
         self._floor = 0.0
-        self._contrast = 0.0
 
     @property
     def image_shape(self) -> tuple[int, int] | None:
@@ -552,7 +552,6 @@ class MarkerTracker:
         dark, _, _ = darkness_map(img, self._kernel)
         top = float(np.percentile(dark, 99.5))
         self._floor = self.config.weight_floor_frac * top
-        self._contrast = top
         self._shape = (int(img.shape[0]), int(img.shape[1]))
         self.reference_px = pos
         self.reference_mass = mass
