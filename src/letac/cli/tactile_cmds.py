@@ -5,7 +5,8 @@
 and the depth map (with ``--calibration`` or ``--sim-calibration``; else the difference image)
 for image files or folders of them; the first frame (or ``--reference``) is the no-contact
 reference. ``letac tactile calibrate`` fits a depth calibration from ball presses (simulated with
-``--sim``, or your own frames). ``letac bench tactile --json`` prints the latency/accuracy JSON.
+``--sim``, or your own frames). ``letac tactile pictures`` rebuilds the docs pictures.
+``letac bench tactile --json`` prints the latency/accuracy JSON.
 """
 
 from __future__ import annotations
@@ -137,8 +138,29 @@ def _bench_tactile(
             typer.echo(f"{key}: {value}")
 
 
+def _pictures(
+    real_dir: Annotated[
+        Path | None,
+        typer.Option("--real-dir", help="The authors' data (letac-real-dev) for the real picture."),
+    ] = None,
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder for the pictures.")] = Path(
+        "docs/images"
+    ),
+    force: Annotated[bool, typer.Option("--force", help="Overwrite existing pictures.")] = False,
+) -> None:
+    """Rebuild the docs pictures: real_overlays.png (with --real-dir) and real_overlays_sim.png."""
+    from letac.tactile.inspect import real_overlays_picture, simulated_overlays_picture
+
+    if real_dir is not None:
+        path = real_overlays_picture(real_dir, out_dir / "real_overlays.png", force=force)
+        typer.echo(f"{path}: real frames with overlays")
+    path = simulated_overlays_picture(out_dir / "real_overlays_sim.png", force=force)
+    typer.echo(f"{path}: simulated frames with overlays and depth")
+
+
 def register(groups: CliGroups) -> None:
-    """Add ``letac tactile inspect``, ``letac tactile calibrate`` and ``letac bench tactile``."""
+    """Add ``letac tactile inspect``, ``calibrate``, ``pictures`` and ``letac bench tactile``."""
     groups.tactile.command("inspect")(_inspect)
     groups.tactile.command("calibrate")(_calibrate)
+    groups.tactile.command("pictures")(_pictures)
     groups.bench.command("tactile")(_bench_tactile)
