@@ -62,9 +62,7 @@ def load_letac_model(checkpoint: str | Path | None, reference_image: NDArray[np.
     encoder's cost before a checkpoint exists, or the stand-in (``"standin"``, or no default
     shipped)."""
     if checkpoint == "untrained":
-        return _untrained_model(
-            reference_image
-        ), "untrained default encoder (compact CNN, TorchScript)"
+        return _untrained_model(reference_image), "untrained default encoder (compact CNN, TorchScript)"
     if checkpoint == "standin" or (checkpoint is None and not DEFAULT_CHECKPOINT.is_file()):
         from letac.control.standin import standin_model
 
