@@ -67,3 +67,27 @@ def test_dry_run_sends_nothing(grasp_video: Path) -> None:
     assert np.ptp(width) < 0.05  # the gripper never moved
     assert np.max(np.abs(ep.column("sent_width_mm") - 45.0)) > 0.3  # though the controller wanted to move
     assert np.all(ep.column("features_valid")[3:] > 0.5)  # perception ran on the video
+
+
+def test_letac_run_hardware_form_dry_run(grasp_video: Path, tmp_path: Path) -> None:
+    from letac.cli.main import main
+
+    out = tmp_path / "hw"
+    with _server() as srv:
+        host, port = srv.address
+        args = [
+            "run",
+            "--gripper",
+            f"wsg50://{host}:{port}",
+            "--sensor",
+            f"video:{grasp_video}?crop=0&loop=1",
+        ]
+        args += ["--controller", "mpc", "--dry-run", "--duration", "0.5", "--out", str(out), "--no-video"]
+        with pytest.raises(SystemExit) as exc:
+            main(args)
+    assert exc.value.code == 0
+    assert (out / "ticks.jsonl").is_file() and (out / "plot.png").is_file()
+    import json
+
+    summary = json.loads((out / "episode.json").read_text())
+    assert summary["dry_run"] is True and summary["sim"] is False and summary["ticks"] > 10
