@@ -37,11 +37,16 @@ def _inspect(
         typer.Option("--sim-calibration", help="Calibrate depth on the default simulated sensor first."),
     ] = False,
     arrow_gain: Annotated[float, typer.Option("--arrow-gain", help="Arrow length over displacement.")] = 3.0,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="FeatureConfig TOML (thresholds, morphology, markers).")
+    ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite existing PNGs.")] = False,
 ) -> None:
     """Overlay PNGs (markers + arrows, contact mask, depth map) for simulated or real frames."""
+    from letac.config import from_mapping, load_toml
     from letac.errors import DataError, InputError
     from letac.tactile.depth import DepthCalibration
+    from letac.tactile.features import FeatureConfig
     from letac.tactile.inspect import inspect_frames, load_frame_paths, read_rgb, write_png
 
     if calibration is not None and sim_calibration:
@@ -64,8 +69,15 @@ def _inspect(
         for t in targets:
             if t.exists():
                 raise DataError(f"{t} exists; pass --force to overwrite")
+    feature_config = (
+        from_mapping(FeatureConfig, load_toml(config), str(config)) if config is not None else None
+    )
     results = inspect_frames(
-        [(p.name, read_rgb(p)) for p in paths], ref, calibration=calib, arrow_gain=arrow_gain
+        [(p.name, read_rgb(p)) for p in paths],
+        ref,
+        calibration=calib,
+        config=feature_config,
+        arrow_gain=arrow_gain,
     )
     n_invalid = 0
     for target, res in zip(targets, results, strict=True):
