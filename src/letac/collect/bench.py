@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from letac.collect.config import CollectionConfig
-from letac.collect.runner import _default_workers, collect_dataset
+from letac.collect.runner import _default_workers, clear_renderer_cache, collect_dataset
 
 __all__ = ["bench_collect"]
 
@@ -47,6 +47,7 @@ def bench_collect(
         for r in range(repeats):
             for mode, n in (("serial", 1), ("pool", n_workers)):
                 out = Path(tmp) / f"{mode}-{r}"
+                clear_renderer_cache()  # serial starts cold, as every pool worker does
                 report = collect_dataset(config, out, workers=n)
                 frames = report.frames_written
                 wall[mode].append(report.frames_per_s)

@@ -7,7 +7,10 @@ random velocities), so a trial's content depends only on the config and its id -
 order trials run in, on the worker that ran it, or on which trials were already on disk. A
 serial run, a pool run and a killed-and-resumed run therefore write identical trials (equal
 digests). Sensor optics come in ``sensor.variants`` variants drawn from
-``SeedSequence([seed, crc32("sensor"), v])``; each process keeps the renderers it has built.
+``SeedSequence([seed, crc32("sensor"), v])``; each process keeps the renderers it has built, and
+the pool receives the trials in batches grouped by sensor variant, so a worker builds each
+renderer it needs about once (a build costs ~0.15 s, a trial's rendering ~0.1 s). A pool run killed
+mid-way loses at most the trial in flight in each worker.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ __all__ = [
     "CollectionReport",
     "TrialOutcome",
     "TrialSpec",
+    "clear_renderer_cache",
     "collect_dataset",
     "plan_trials",
     "randomised_block",
@@ -166,6 +170,11 @@ def sensor_config(config: CollectionConfig, variant: int) -> RenderConfig:
 _RENDERERS: OrderedDict[RenderConfig, GelSightRenderer] = OrderedDict()
 
 
+def clear_renderer_cache() -> None:
+    """Forget this process's renderers (benchmarks start every run cold)."""
+    _RENDERERS.clear()
+
+
 def _renderer(cfg: RenderConfig) -> GelSightRenderer:
     r = _RENDERERS.get(cfg)
     if r is None:
@@ -219,13 +228,25 @@ class _StepClock:
         self.t_s = max(self.t_s, t_s)
 
 
-def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
-    """Run one trial in simulation and return it ready to write (pure: same inputs, same trial)."""
+def _trial_streams(
+    spec: TrialSpec, config: CollectionConfig
+) -> tuple[np.random.Generator, np.random.Generator, np.random.SeedSequence, int]:
+    """(physics rng, label rng, gripper seed sequence, sensor variant) of a trial."""
     ss = np.random.SeedSequence(_seed_words(config.seed, spec.object_name, spec.index))
     phys_ss, label_ss, grip_ss = ss.spawn(3)
     rng = np.random.default_rng(phys_ss)
-    label_rng = np.random.default_rng(label_ss)
     variant = int(rng.integers(config.sensor.variants))
+    return rng, np.random.default_rng(label_ss), grip_ss, variant
+
+
+def sensor_variant_of(spec: TrialSpec, config: CollectionConfig) -> int:
+    """Which sensor variant trial ``spec`` uses (its first random draw)."""
+    return _trial_streams(spec, config)[3]
+
+
+def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
+    """Run one trial in simulation and return it ready to write (pure: same inputs, same trial)."""
+    rng, label_rng, grip_ss, variant = _trial_streams(spec, config)
     renderer = _renderer(sensor_config(config, variant))
     extra: dict[str, Any] = {
         "seed_words": _seed_words(config.seed, spec.object_name, spec.index),
@@ -347,6 +368,19 @@ def _collect_one(args: tuple[CollectionConfig, TrialSpec, str]) -> TrialOutcome:
     return TrialOutcome(spec.trial_id, trial.n_frames, trial.label_kind, digest, time.process_time() - cpu0)
 
 
+def _collect_batch(args: tuple[CollectionConfig, tuple[TrialSpec, ...], str]) -> list[TrialOutcome]:
+    """Worker entry point for a batch of trials (sharing sensor variants, so renderers are reused)."""
+    config, specs, out = args
+    return [_collect_one((config, spec, out)) for spec in specs]
+
+
+def _batches(todo: list[TrialSpec], config: CollectionConfig, n_workers: int) -> list[tuple[TrialSpec, ...]]:
+    """Trials grouped by sensor variant, cut into batches (>= 4 per worker where possible)."""
+    ordered = sorted(todo, key=lambda s: (sensor_variant_of(s, config), s.object_name, s.index))
+    size = max(1, min(16, math.ceil(len(ordered) / (4 * n_workers))))
+    return [tuple(ordered[i : i + size]) for i in range(0, len(ordered), size)]
+
+
 def store_metadata(config: CollectionConfig) -> dict[str, Any]:
     """Metadata saved in the store: resumes must match ``config`` (everything that shapes a trial)."""
     full = to_mapping(config)
@@ -431,15 +465,18 @@ def _run_on_pool(
 ) -> None:
     import multiprocessing as mp
 
+    config, out = jobs[0][0], jobs[0][2]
+    batches = _batches([spec for _, spec, _ in jobs], config, n_workers)
     # forkserver: children fork from a clean server process, never from this one (whose zarr
-    # I/O threads must not be forked).
+    # I/O threads and progress-bar thread must not be forked).
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(["letac.collect.runner"])
-    pool = ProcessPoolExecutor(max_workers=min(n_workers, len(jobs)), mp_context=ctx)
+    pool = ProcessPoolExecutor(max_workers=min(n_workers, len(batches)), mp_context=ctx)
     try:
-        futures = [pool.submit(_collect_one, job) for job in jobs]
+        futures = [pool.submit(_collect_batch, (config, batch, out)) for batch in batches]
         for fut in as_completed(futures):
-            record(fut.result())
+            for outcome in fut.result():
+                record(outcome)
     except BaseException:
         pool.shutdown(wait=True, cancel_futures=True)
         raise
