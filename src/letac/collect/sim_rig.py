@@ -148,7 +148,8 @@ class DualArmSimRig:
         self.arm = arm or FollowerArm()
         self.contact_centre_mm = contact_centre_mm
         self.with_truth = with_truth
-        self.dynamics = GripperDynamics(GripperLimits(), width_mm=110.0, rng=rng)
+        self._gripper_rng = rng if rng is not None else np.random.default_rng(0)
+        self.dynamics = GripperDynamics(GripperLimits(), width_mm=110.0, rng=self._gripper_rng)
         self._gripper = _RigGripper(self)
         self._sensor = _RigSensor(self)
         self._clock = SimRigClock(self)
@@ -188,9 +189,7 @@ class DualArmSimRig:
         width = (
             self.obj.width_mm - self.law.squeeze_at(force_n) - self.arm.finger_compliance_mm_per_n * force_n
         )
-        self.dynamics = GripperDynamics(
-            self.dynamics.limits, width_mm=max(width, 0.0), rng=self.dynamics._rng
-        )
+        self.dynamics = GripperDynamics(self.dynamics.limits, width_mm=max(width, 0.0), rng=self._gripper_rng)
         self.dynamics.set_force_limit(max(force_n, self.dynamics.limits.min_force_n))
         self.dynamics.set_target(width)
         self.dynamics.step(_STEP_S, self._reaction)

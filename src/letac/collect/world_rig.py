@@ -20,6 +20,7 @@ import math
 
 from letac.collect.sim_rig import FollowerArm
 from letac.errors import DeviceError
+from letac.physics.contact import ContactLaw
 from letac.physics.objects import ObjectSpec
 from letac.sim.world import STEP_S, GraspWorld, SimGripper, SimTactileSensor, TrialSetup
 from letac.tactile.render import GelSightRenderer
@@ -96,17 +97,9 @@ class WorldCollectionRig:
         """Build the world with the follower squeezing the block at ``force_n``, at rest."""
         follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
         setup = TrialSetup(contact_center_mm=self.contact_centre_mm)
-        probe = GraspWorld(
-            follower,
-            None,
-            renderer=self.renderer,
-            seed=self.seed,
-            setup=setup,
-            gravity_m_s2=0.0,
-            hand_over=False,
-            initial_width_mm=self.obj.width_mm,
-        )
-        width = self.obj.width_mm - probe.law.squeeze_at(force_n)
+        # The world's own law (same object, default gel, same contact centre) gives the width.
+        law = ContactLaw(follower, center_mm=setup.contact_center_mm)
+        width = self.obj.width_mm - law.squeeze_at(force_n)
         world = GraspWorld(
             follower,
             None,

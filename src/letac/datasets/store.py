@@ -232,7 +232,14 @@ def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
             "extra": to_mapping(dict(trial.extra)),
         }
         _write_json(staging / "zarr.json", {"attributes": attrs, "zarr_format": 3, "node_type": "group"})
-        os.rename(staging, final)
+        try:
+            os.rename(staging, final)
+        except OSError:
+            if final.exists():
+                raise DataError(
+                    f"{final}: another writer stored this trial first; run one collection per store"
+                ) from None
+            raise
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
