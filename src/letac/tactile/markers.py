@@ -69,7 +69,7 @@ class MarkerConfig:
     refine_radius_px: int = 5
     refine_iterations: int = 2
     weight_floor_frac: float = 0.2
-    core_frac: float = 0.5
+    core_frac: float = 0.0
     min_mass_ratio: float = 0.3
     outlier_frac: float = 0.3
     min_valid_fraction: float = 0.5
