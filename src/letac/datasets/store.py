@@ -76,13 +76,10 @@ PER_FRAME_COLUMNS: tuple[str, ...] = (*_VECTOR_FIELDS, "in_contact")
 
 
 def code_version() -> str:
-    """Installed letac version (``importlib.metadata``), for dataset metadata."""
-    from importlib.metadata import PackageNotFoundError, version
+    """letac's version plus git commit (``letac.version.code_version``), for dataset metadata."""
+    from letac.version import code_version as _code_version
 
-    try:
-        return version("letac")
-    except PackageNotFoundError:
-        return "unknown"
+    return _code_version()
 
 
 def _trial_key(trial_id: str) -> str:
