@@ -80,7 +80,8 @@ def plot_dataset(dataset: GraspDataset, out_path: str | os.PathLike[str], *, tit
     for j, (name, start) in enumerate(samples):
         tid = recs[start].trial_id
         idx = [i for i in range(start, min(start + 400, len(recs))) if recs[i].trial_id == tid]
-        pick = idx[len(idx) // 2]
+        touching = [i for i in idx if recs[i].in_contact] or idx
+        pick = touching[len(touching) // 2]
         sub = fig.add_axes((0.03 + j * 0.94 / len(samples), 0.03, 0.9 / len(samples), 0.28))
         sub.imshow(dataset.image(pick))
         r = recs[pick]
