@@ -9,8 +9,8 @@ serial run, a pool run and a killed-and-resumed run therefore write identical tr
 digests). Sensor optics come in ``sensor.variants`` variants drawn from
 ``SeedSequence([seed, crc32("sensor"), v])``; each process keeps the renderers it has built, and
 the pool receives the trials in batches grouped by sensor variant, so a worker builds each
-renderer it needs about once (a build costs ~0.15 s, a trial's rendering ~0.1 s). A pool run killed
-mid-way loses at most the trial in flight in each worker.
+renderer it needs about once (a build costs ~0.08-0.15 s of CPU, a trial's rendering ~0.1 s).
+A pool run killed mid-way loses at most the trial in flight in each worker.
 """
 
 from __future__ import annotations
@@ -49,9 +49,12 @@ __all__ = [
     "TrialSpec",
     "clear_renderer_cache",
     "collect_dataset",
+    "default_workers",
     "plan_trials",
     "randomised_block",
+    "resolve_objects",
     "sensor_config",
+    "sensor_variant_of",
     "simulate_trial",
 ]
 
@@ -393,7 +396,8 @@ def store_metadata(config: CollectionConfig) -> dict[str, Any]:
     }
 
 
-def _default_workers() -> int:
+def default_workers() -> int:
+    """Processes a pool uses by default: the CPUs this process may run on."""
     try:
         return max(len(os.sched_getaffinity(0)), 1)
     except AttributeError:  # not on Linux
@@ -423,7 +427,7 @@ def collect_dataset(
     plan = plan_trials(config)
     done_ids = writer.completed_trial_ids()
     todo = [s for s in plan if s.trial_id not in done_ids]
-    n_workers = workers if workers > 0 else _default_workers()
+    n_workers = workers if workers > 0 else default_workers()
     jobs = [(config, spec, str(Path(out))) for spec in todo]
     t0 = time.perf_counter()
     frames = 0
