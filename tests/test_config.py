@@ -58,3 +58,17 @@ def test_bad_toml_is_one_line_error(tmp_path):
         load_toml(path)
     with pytest.raises(ConfigError, match="no such file"):
         load_toml(tmp_path / "missing.toml")
+
+
+def test_atomic_write_gives_the_usual_file_mode(tmp_path):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = tmp_path / "x.txt"
+        atomic_write_text(path, "hello")
+        assert path.read_text() == "hello"
+        assert (path.stat().st_mode & 0o777) == 0o644
+        assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+    finally:
+        os.umask(umask)
