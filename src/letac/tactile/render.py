@@ -58,7 +58,7 @@ from letac.tactile.render_optics import (
     marker_stamp_table,
     shading_lut,
 )
-from letac.tactile.render_shapes import footprint_half_extent_mm, sample_texture_mm, surface_height_mm
+from letac.tactile.render_shapes import footprint_half_extent_mm, surface_height_mm, texture_patch_mm
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec, TactileFrame, TactileTruth
 
 __all__ = [
@@ -284,10 +284,12 @@ class GelSightRenderer:
         self._work_y_mm = wy.astype(np.float32)
         self._centre_px = (centre_x, centre_y)
         # Marker-field grid: the optics grid decimated by 2 (about 0.25 mm at the defaults).
-        self._field_h = max(self._work_h // 2, 1)
-        self._field_w = max(self._work_w // 2, 1)
+        self._field_h = (self._work_h + 1) // 2
+        self._field_w = (self._work_w + 1) // 2
 
-        self._lut = shading_lut(cfg.light_gain, cfg.light_rotation_deg)
+        # 4-channel table: OpenCV's vectorised remap path is about twice as fast as for 3 channels
+        lut3 = shading_lut(cfg.light_gain, cfg.light_rotation_deg)
+        self._lut = np.ascontiguousarray(np.concatenate([lut3, np.zeros_like(lut3[..., :1])], axis=2))
         self._lut_centre = (LUT_SIZE - 1) / 2.0
         self._lut_scale = self._lut_centre / LUT_SLOPE_RANGE
 
@@ -319,6 +321,11 @@ class GelSightRenderer:
         #: (K, 2) reference marker centres (x, y) in output pixels.
         self.marker_ref_px: NDArray[np.float32] = ref_out
         self._zero_disp = np.zeros_like(self._marker_ref_int)
+        # marker centres on the marker-field grid (cell j = optics pixel 2 j), as remap maps
+        work_x = (self._marker_ref_int[:, 0] - (ds - 1) / 2.0) / ds
+        work_y = (self._marker_ref_int[:, 1] - (ds - 1) / 2.0) / ds
+        self._marker_field_x = np.ascontiguousarray((work_x / 2.0).reshape(1, -1), dtype=np.float32)
+        self._marker_field_y = np.ascontiguousarray((work_y / 2.0).reshape(1, -1), dtype=np.float32)
 
         background = background_image(
             self._padded_h,
@@ -509,7 +516,7 @@ class GelSightRenderer:
         theta = math.radians(surface.axis_deg)
         cos_t, sin_t = math.cos(theta), math.sin(theta)
         textured = surface.texture_amplitude_mm > 0.0
-        if surface.kind is SurfaceKind.SPHERE and not textured:
+        if surface.kind is SurfaceKind.SPHERE:
             u: NDArray[np.float32] = xs[None, :]
             v: NDArray[np.float32] = ys[:, None]
         else:
@@ -518,8 +525,8 @@ class GelSightRenderer:
         height = surface_height_mm(surface, u, v)
         if textured:
             sx, sy = patch.slip_mm
-            shift = (sx * cos_t + sy * sin_t, sy * cos_t - sx * sin_t)
-            height = height + sample_texture_mm(surface, u, v, shift)
+            origin = (float(xs[0]) - sx, float(ys[0]) - sy)
+            height = height + texture_patch_mm(surface, self._work_pitch_mm, origin, (ys.size, xs.size))
         approach = max(patch.squeeze_mm, patch.gel_depth_mm)
         share = np.float32(patch.gel_depth_mm / approach)
         signed = np.ascontiguousarray(np.float32(approach) - height, dtype=np.float32)
@@ -571,7 +578,8 @@ class GelSightRenderer:
         k = -self._lut_scale / (2.0 * self._work_pitch_mm)
         map_x = cv2.Sobel(depth_w, cv2.CV_32F, 1, 0, ksize=1, scale=k, delta=self._lut_centre)
         map_y = cv2.Sobel(depth_w, cv2.CV_32F, 0, 1, ksize=1, scale=k, delta=self._lut_centre)
-        delta_rgb = cv2.remap(self._lut, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        delta_rgbx = cv2.remap(self._lut, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        delta_rgb = cv2.cvtColor(delta_rgbx, cv2.COLOR_RGBA2RGB)
         ds = self._ds
         if ds > 1:
             bh, bw = depth_w.shape
@@ -600,37 +608,54 @@ class GelSightRenderer:
     def _marker_displacement_px(
         self, patch: ContactPatch, box: _Box, depth_w: NDArray[np.float32], signed_w: NDArray[np.float32]
     ) -> NDArray[np.float32]:
-        """Marker displacement (K, 2) in internal pixels from shear (with partial slip) and bulge."""
+        """Marker displacement (K, 2) in internal pixels from shear (with partial slip) and bulge.
+
+        The fields live on the marker-field grid: every second optics-grid pixel (cell j at
+        optics pixel 2 j), filled from the contact box by strided sampling.
+        """
         cfg = self.config
         fh, fw = self._field_h, self._field_w
-        # marker centres in marker-field-grid coordinates
-        fx = (self._marker_ref_int[:, 0] + 0.5) * fw / self._width - 0.5
-        fy = (self._marker_ref_int[:, 1] + 0.5) * fh / self._height - 0.5
-        pitch_fx = self._width * self._pitch_mm / fw
-        pitch_fy = self._height * self._pitch_mm / fh
-        disp_mm = np.zeros((fx.size, 2), dtype=np.float32)
-
+        pitch_f = 2.0 * self._work_pitch_mm
+        ex0, ey0 = box.x0 + (box.x0 % 2), box.y0 + (box.y0 % 2)
+        sub_signed = signed_w[ey0 - box.y0 :: 2, ex0 - box.x0 :: 2]
+        sub_depth = depth_w[ey0 - box.y0 :: 2, ex0 - box.x0 :: 2]
+        jy, jx = ey0 // 2, ex0 // 2
+        sh, sw = sub_signed.shape
+        fields: list[NDArray[Any]] = []
         shear = np.asarray(patch.shear_mm, dtype=np.float32)
-        if float(np.abs(shear).max()) > 0.0:
-            signed_full = np.full((self._work_h, self._work_w), -1.0, dtype=np.float32)
-            signed_full[box.y0 : box.y1, box.x0 : box.x1] = signed_w
-            small = cv2.resize(signed_full, (fw, fh), interpolation=cv2.INTER_AREA)
-            mask = (small > 0.0).astype(np.uint8)
-            if mask.any():
-                factor = self._shear_factor_field(mask, patch.stick_ratio, 0.5 * (pitch_fx + pitch_fy))
-                sampled = self._sample(factor, fx, fy)
-                disp_mm += sampled[:, None] * shear[None, :]
-
-        if cfg.bulge_gain_mm > 0.0:
-            depth_full = np.zeros((self._work_h, self._work_w), dtype=np.float32)
-            depth_full[box.y0 : box.y1, box.x0 : box.x1] = depth_w
-            small = cv2.resize(depth_full, (fw, fh), interpolation=cv2.INTER_AREA)
-            small = self._blur(small, cfg.bulge_sigma_mm / pitch_fx)
-            gx = cv2.Sobel(small, cv2.CV_32F, 1, 0, ksize=1, scale=-cfg.bulge_gain_mm / (2.0 * pitch_fx))
-            gy = cv2.Sobel(small, cv2.CV_32F, 0, 1, ksize=1, scale=-cfg.bulge_gain_mm / (2.0 * pitch_fy))
-            disp_mm[:, 0] += self._sample(gx, fx, fy)
-            disp_mm[:, 1] += self._sample(gy, fx, fy)
-        return disp_mm / np.float32(self._pitch_mm)
+        has_shear = float(np.abs(shear).max()) > 0.0
+        if has_shear:
+            mask = np.zeros((fh, fw), dtype=np.uint8)
+            inside = sub_signed > 0.0
+            mask[jy : jy + sh, jx : jx + sw] = inside
+            has_shear = bool(inside.any())
+            if has_shear:
+                fields.append(self._shear_factor_field(mask, patch.stick_ratio, pitch_f))
+        has_bulge = cfg.bulge_gain_mm > 0.0
+        if has_bulge:
+            depth_f = np.zeros((fh, fw), dtype=np.float32)
+            depth_f[jy : jy + sh, jx : jx + sw] = sub_depth
+            sigma = cfg.bulge_sigma_mm / pitch_f
+            smooth = cv2.GaussianBlur(depth_f, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+            scale = -cfg.bulge_gain_mm / (2.0 * pitch_f)
+            fields.append(cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1, scale=scale))
+            fields.append(cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1, scale=scale))
+        if not fields:
+            return self._zero_disp
+        stacked = fields[0] if len(fields) == 1 else cv2.merge(fields)
+        samples = cv2.remap(
+            stacked,
+            self._marker_field_x,
+            self._marker_field_y,
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        ).reshape(self._marker_field_x.shape[1], -1)
+        disp_mm = np.zeros((samples.shape[0], 2), dtype=np.float32)
+        if has_shear:
+            disp_mm += samples[:, :1] * shear[None, :]
+        if has_bulge:
+            disp_mm += samples[:, -2:]
+        return disp_mm * np.float32(1.0 / self._pitch_mm)
 
     def _shear_factor_field(
         self, mask: NDArray[np.uint8], stick_ratio: float, pitch_mm: float
@@ -656,14 +681,6 @@ class GelSightRenderer:
         else:
             out = np.where(mask > 0, np.float32(1.0), field)
         return np.ascontiguousarray(out, dtype=np.float32)
-
-    @staticmethod
-    def _sample(field: NDArray[Any], x: NDArray[Any], y: NDArray[Any]) -> NDArray[np.float32]:
-        """Bilinear samples of a 2-D field at float pixel coordinates (edges replicated)."""
-        mx = np.ascontiguousarray(x, dtype=np.float32).reshape(1, -1)
-        my = np.ascontiguousarray(y, dtype=np.float32).reshape(1, -1)
-        out = cv2.remap(field, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return np.asarray(out, dtype=np.float32).reshape(-1)
 
     # ------------------------------------------------------------------ truth
     def _truth_maps(

@@ -39,6 +39,7 @@ __all__ = [
     "footprint_half_extent_mm",
     "sample_texture_mm",
     "surface_height_mm",
+    "texture_patch_mm",
     "texture_tile",
 ]
 
@@ -50,6 +51,7 @@ TEXTURE_PX_PER_WAVELENGTH = 8.0
 _WALL_SLOPE = 8.0
 
 _TEXTURE_CACHE: dict[int, NDArray[np.float32]] = {}
+_PLANE_CACHE: dict[tuple[int, float, float, int, int], NDArray[np.float32]] = {}
 
 
 def texture_tile(seed: int) -> NDArray[np.float32]:
@@ -159,6 +161,64 @@ def footprint_half_extent_mm(spec: SurfaceSpec, approach_mm: float) -> tuple[flo
     c = abs(math.cos(math.radians(spec.axis_deg)))
     s = abs(math.sin(math.radians(spec.axis_deg)))
     return c * a_u + s * a_v, s * a_u + c * a_v
+
+
+def _plane_period_px(wavelength_mm: float, pitch_mm: float) -> int:
+    """Period (px) of a texture plane: 16 wavelengths, within [32, 1024] px."""
+    return int(min(max(round(16.0 * wavelength_mm / pitch_mm), 32), 1024))
+
+
+def _texture_plane(seed: int, wavelength_mm: float, pitch_mm: float, min_size_px: int) -> NDArray[np.float32]:
+    """A periodic band-limited height field (unit RMS) sampled at ``pitch_mm``, tiled to cover
+    ``min_size_px`` plus one period in both directions; cached per (seed, wavelength, pitch)."""
+    px_per_wavelength = wavelength_mm / pitch_mm
+    period = _plane_period_px(wavelength_mm, pitch_mm)
+    reps = -(-(min_size_px + 2) // period) + 1
+    key = (seed, round(wavelength_mm, 9), round(pitch_mm, 9), period, reps)
+    cached = _PLANE_CACHE.get(key)
+    if cached is not None:
+        return cached
+    rng = np.random.default_rng(seed)
+    white = rng.standard_normal((period, period))
+    freq = np.fft.fftfreq(period)
+    radial = np.hypot(freq[:, None], freq[None, :]) * px_per_wavelength
+    band = np.exp(-0.5 * ((radial - 1.0) / 0.35) ** 2)
+    field = np.real(np.fft.ifft2(np.fft.fft2(white) * band))
+    field -= field.mean()
+    field /= max(float(field.std()), 1e-12)
+    plane = np.ascontiguousarray(np.tile(field, (reps, reps)), dtype=np.float32)
+    plane.setflags(write=False)
+    if len(_PLANE_CACHE) > 64:
+        _PLANE_CACHE.clear()
+    _PLANE_CACHE[key] = plane
+    return plane
+
+
+def texture_patch_mm(
+    spec: SurfaceSpec, pitch_mm: float, origin_mm: tuple[float, float], shape: tuple[int, int]
+) -> NDArray[np.float32]:
+    """Texture height (mm) on a pixel grid: pixel (i, j) at ``origin_mm + (j, i) * pitch_mm``.
+
+    ``origin_mm`` is the position of the grid's first pixel in the object's texture frame (the
+    sensor axes, moved with the object's slip). The texture is statistically isotropic, so it is
+    laid out in sensor axes (it follows the object's translation, not its in-plane rotation);
+    bilinear interpolation of a cached periodic plane keeps sub-pixel motion smooth.
+    """
+    h, w = shape
+    plane = _texture_plane(spec.texture_seed, spec.texture_wavelength_mm, pitch_mm, max(h, w))
+    n = _plane_period_px(spec.texture_wavelength_mm, pitch_mm)
+    ox = math.fmod(origin_mm[0] / pitch_mm, n)
+    oy = math.fmod(origin_mm[1] / pitch_mm, n)
+    ox += n if ox < 0 else 0.0
+    oy += n if oy < 0 else 0.0
+    ix, iy = int(ox), int(oy)
+    fx, fy = np.float32(ox - ix), np.float32(oy - iy)
+    sub = plane[iy : iy + h + 1, ix : ix + w + 1]
+    top = sub[:-1, :-1] + fx * (sub[:-1, 1:] - sub[:-1, :-1])
+    bottom = sub[1:, :-1] + fx * (sub[1:, 1:] - sub[1:, :-1])
+    out = top + fy * (bottom - top)
+    out *= np.float32(spec.texture_amplitude_mm)
+    return np.asarray(out, dtype=np.float32)
 
 
 def sample_texture_mm(
