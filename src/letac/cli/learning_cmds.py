@@ -22,7 +22,8 @@ __all__ = ["register"]
 
 
 def _code_version() -> str:
-    from letac.datasets.store import code_version
+    """Package version plus the git commit of the checkout (``letac.version.code_version``)."""
+    from letac.version import code_version
 
     return code_version()
 
@@ -176,7 +177,14 @@ def export_cmd(
                 "--kind shipped needs --reproduce 'letac train ...' (the command for the manifest)"
             )
         evaluation = json.loads(eval_json.read_text()) if eval_json is not None else None
-        ship_checkpoint(checkpoint, out, reproduce_command=reproduce, evaluation=evaluation, notes=notes)
+        ship_checkpoint(
+            checkpoint,
+            out,
+            reproduce_command=reproduce,
+            evaluation=evaluation,
+            notes=notes,
+            shipped_code_version=_code_version(),
+        )
     else:
         raise InputError(f"--kind must be torchscript, slim or shipped, got {kind!r}")
     print(str(out))

@@ -74,6 +74,7 @@ def ship_checkpoint(
     reproduce_command: str,
     evaluation: dict[str, Any] | None = None,
     notes: str = "",
+    shipped_code_version: str = "",
 ) -> Path:
     """Slim copy of ``checkpoint`` at ``out`` plus its manifest ``out.json``.
 
@@ -89,6 +90,7 @@ def ship_checkpoint(
             "command": reproduce_command,
             "training_command": ckpt.info.get("command", ""),
             "code_version": ckpt.info.get("code_version", ""),
+            "shipped_with_code_version": shipped_code_version,
             "data_fingerprint": ckpt.info.get("data_fingerprint", ""),
             "epoch": ckpt.info.get("epoch"),
             "seed": ckpt.info.get("seed"),
@@ -100,6 +102,8 @@ def ship_checkpoint(
             "notes": notes,
         },
     )
+    for path in (Path(out), Path(out).with_suffix(".json")):
+        path.chmod(0o644)  # package data: world-readable (the atomic writer creates 0600 files)
     return Path(out)
 
 
