@@ -237,3 +237,37 @@ def test_hand_written_zarr_bytes_equal_zarrs_own(tmp_path: Path, rng: np.random.
     assert np.array_equal(arr[...], trial.frames)
     grp = zarr.open_group(str(out / "trials" / "gel-00000"), mode="r")
     assert grp.attrs["digest"] == trial.digest()
+
+
+def test_reader_fast_path_and_zarr_fallback_agree(tmp_path: Path, rng: np.random.Generator) -> None:
+    import shutil
+
+    import zarr
+
+    out = tmp_path / "ds"
+    trials = [make_trial(i, "gel", "measured", 2.0 + i, 10.0 - 0.1 * i, rng) for i in range(3)]
+    w = DatasetWriter(out, {"config": {}})
+    for t in trials:
+        w.write(t)
+    # Rewrite one trial's frames and table with zarr's own defaults (other chunking, compression).
+    tdir = out / "trials" / "gel-00001"
+    for name, arr in (("frames", trials[1].frames), ("per_frame", None)):
+        old = zarr.open_array(str(tdir / name), mode="r")[...] if arr is None else arr
+        shutil.rmtree(tdir / name)
+        z = zarr.create_array(str(tdir / name), shape=old.shape, dtype=old.dtype, chunks=(2, *old.shape[1:]))
+        z[...] = old
+    ds = open_dataset(out)
+    k = 0
+    for t in trials:
+        for j in range(t.n_frames):
+            assert np.array_equal(ds.image(k), t.frames[j])
+            assert ds.records[k].width_mm == t.width_mm[j]
+            k += 1
+    assert np.array_equal(ds.trial_frames("gel-00002"), trials[2].frames)
+    # A damaged shard index is reported, not silently misread.
+    shard = out / "trials" / "gel-00000" / "frames" / "c" / "0" / "0" / "0" / "0"
+    data = bytearray(shard.read_bytes())
+    data[-10] ^= 0xFF
+    shard.write_bytes(bytes(data))
+    with pytest.raises(DataError, match="checksum"):
+        open_dataset(out).image(0)

@@ -326,13 +326,78 @@ def _write_chunk(array_dir: Path, ndim: int, data: bytes) -> None:
     path.write_bytes(data)
 
 
-def _array(group: Any, name: str) -> Any:
+def _read_attrs(group_dir: Path) -> dict[str, Any]:
+    """Attributes of a zarr v3 group (its zarr.json), without zarr's machinery."""
+    meta = json.loads((group_dir / "zarr.json").read_text())
+    if meta.get("node_type") != "group":
+        raise DataError(f"{group_dir}: not a zarr group")
+    attrs: dict[str, Any] = meta.get("attributes", {})
+    return attrs
+
+
+def _read_table(array_dir: Path) -> NDArray[np.float64]:
+    """A float64 table: read directly when it has the layout letac writes, else through zarr."""
+    meta = json.loads((array_dir / "zarr.json").read_text())
+    shape = tuple(int(x) for x in meta.get("shape", ()))
+    chunk = array_dir.joinpath("c", *(["0"] * len(shape)))
+    if meta == table_array_metadata(shape) and chunk.is_file():
+        data = np.frombuffer(chunk.read_bytes(), dtype="<f8")
+        if data.size == int(np.prod(shape)):
+            return data.reshape(shape).astype(np.float64)
     import zarr
 
-    arr = group[name]
-    if not isinstance(arr, zarr.Array):
-        raise DataError(f"{group.store_path}: {name!r} is not an array; the trial is damaged")
-    return arr
+    return np.asarray(zarr.open_array(str(array_dir), mode="r")[...], dtype=np.float64)
+
+
+class _ShardFrames:
+    """Random access to the frames of one trial stored as letac writes them (one zstd shard).
+
+    Reads the shard index once (checking its crc32c) and then each frame's compressed bytes
+    alone: ~10x faster than zarr's generic path for single frames.
+    """
+
+    def __init__(self, shard: Path, shape: tuple[int, ...]) -> None:
+        import google_crc32c
+
+        self.shard = shard
+        self.shape = shape
+        n = shape[0]
+        nbytes_index = 16 * n + 4
+        with shard.open("rb") as fh:
+            fh.seek(-nbytes_index, os.SEEK_END)
+            tail = fh.read(nbytes_index)
+        index_bytes, crc = tail[:-4], tail[-4:]
+        if google_crc32c.value(index_bytes).to_bytes(4, "little") != crc:
+            raise DataError(f"{shard}: shard index checksum mismatch; the trial is damaged")
+        self.index = np.frombuffer(index_bytes, dtype="<u8").reshape(n, 2)
+
+    def __getitem__(self, k: Any) -> NDArray[np.uint8]:
+        from numcodecs import Zstd
+
+        if isinstance(k, int | np.integer):
+            offset, length = (int(v) for v in self.index[int(k)])
+            if offset == 2**64 - 1:  # chunk never written: the fill value
+                return np.zeros(self.shape[1:], dtype=np.uint8)
+            with self.shard.open("rb") as fh:
+                fh.seek(offset)
+                blob = fh.read(length)
+            raw = Zstd().decode(blob)
+            return np.frombuffer(raw, dtype=np.uint8).reshape(self.shape[1:])
+        if k is Ellipsis:
+            return np.stack([self[i] for i in range(self.shape[0])])
+        raise TypeError(f"frames index must be an int or ..., got {k!r}")
+
+
+def _open_frames(array_dir: Path) -> Any:
+    """Frames of a trial: the fast shard reader for letac's own layout, zarr for anything else."""
+    meta = json.loads((array_dir / "zarr.json").read_text())
+    shape = tuple(int(x) for x in meta.get("shape", ()))
+    shard = array_dir.joinpath("c", *(["0"] * len(shape)))
+    if len(shape) == 4 and meta == frames_array_metadata(shape) and shard.is_file():
+        return _ShardFrames(shard, shape)
+    import zarr
+
+    return zarr.open_array(str(array_dir), mode="r")
 
 
 def _stored_kind(value: Any, path: Path) -> StoredLabelKind:
@@ -463,8 +528,6 @@ class ZarrGraspDataset:
     """
 
     def __init__(self, root: str | os.PathLike[str], options: StoreLabelOptions | None = None) -> None:
-        import zarr
-
         self.root = Path(root)
         if not is_letac_store(self.root):
             raise DataError(f"{self.root}: not a letac dataset (no zarr.json with format {FORMAT_NAME!r})")
@@ -473,11 +536,12 @@ class ZarrGraspDataset:
         index: list[_TrialIndex] = []
         for trial_id, path in _list_trials(self.root):
             try:
-                g = zarr.open_group(str(path), mode="r")
-                attrs = dict(g.attrs)
-                table = np.asarray(_array(g, "per_frame")[...])
-                columns = [str(c) for c in attrs["per_frame_columns"]]  # type: ignore[union-attr]
-                vectors = {name: table[:, columns.index(name)] for name in PER_FRAME_COLUMNS}
+                attrs = _read_attrs(path)
+                table = _read_table(path / "per_frame")
+                columns = [str(c) for c in attrs["per_frame_columns"]]
+                vectors: dict[str, NDArray[Any]] = {
+                    name: table[:, columns.index(name)] for name in PER_FRAME_COLUMNS
+                }
                 vectors["in_contact"] = vectors["in_contact"] > 0.5
             except Exception as exc:  # zarr raises several types for damaged groups
                 raise DataError(
@@ -566,11 +630,9 @@ class ZarrGraspDataset:
         self.image_shape: tuple[int, int] = (int(first.shape[0]), int(first.shape[1]))
 
     def _frames_array(self, ti: int) -> Any:
-        import zarr
-
         arr = self._arrays.get(ti)
         if arr is None:
-            arr = zarr.open_array(str(self._index[ti].path / "frames"), mode="r")
+            arr = _open_frames(self._index[ti].path / "frames")
             self._arrays[ti] = arr
             if len(self._arrays) > 256:
                 self._arrays.popitem(last=False)
@@ -594,20 +656,17 @@ class ZarrGraspDataset:
 
     def truth(self, trial_id: str) -> dict[str, NDArray[np.float64]]:
         """Per-frame ground truth arrays of a trial (empty dict when the store has none)."""
-        import zarr
 
-        g = zarr.open_group(str(self.trial_paths[trial_id]), mode="r")
-        names = [str(c) for c in g.attrs.get("truth_columns", [])]  # type: ignore[union-attr]
+        path = self.trial_paths[trial_id]
+        names = [str(c) for c in _read_attrs(path).get("truth_columns", [])]
         if not names:
             return {}
-        table = np.asarray(_array(g, "truth")[...], dtype=np.float64)
+        table = _read_table(path / "truth")
         return {name: table[:, i].copy() for i, name in enumerate(names)}
 
     def trial_attrs(self, trial_id: str) -> dict[str, Any]:
         """The stored attributes (label kind, digest, extra metadata) of a trial."""
-        import zarr
-
-        return dict(zarr.open_group(str(self.trial_paths[trial_id]), mode="r").attrs)
+        return _read_attrs(self.trial_paths[trial_id])
 
     def trial_ids(self) -> list[str]:
         """Trial ids present in the records, sorted."""
