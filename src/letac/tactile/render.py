@@ -535,14 +535,19 @@ class GelSightRenderer:
         sigma_px = sigma_mm / self._work_pitch_mm
         cfg = self.config
         if sigma_px > 0.05:
-            skirt = self._blur(depth, sigma_px)
+            wide: NDArray[np.float32] | None = None
+            if cfg.pileup_gain > 0.0 and sigma_px > 3.0:
+                skirt, wide = self._blur_pair(depth, sigma_px, sigma_px * cfg.pileup_sigma_ratio)
+            else:
+                skirt = self._blur(depth, sigma_px)
+                if cfg.pileup_gain > 0.0:
+                    wide = self._blur(depth, sigma_px * cfg.pileup_sigma_ratio)
             kappa = np.float32(min(max(patch.conformity, 0.0), 1.0))
             draped = np.maximum(depth, skirt)
             if kappa > 0.0:
                 draped += kappa * (skirt - draped)
-            if cfg.pileup_gain > 0.0:
+            if wide is not None:
                 # incompressible gel: displaced volume rises in a low ridge around the dent
-                wide = self._blur(depth, sigma_px * cfg.pileup_sigma_ratio)
                 ridge = np.maximum(wide - draped, np.float32(0.0))
                 draped -= np.float32(cfg.pileup_gain) * ridge
             depth = draped
@@ -561,6 +566,29 @@ class GelSightRenderer:
         sy = sigma_px * small_h / h
         small = cv2.GaussianBlur(small, (0, 0), sigmaX=sx, sigmaY=sy, borderType=cv2.BORDER_REPLICATE)
         return np.asarray(cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR))
+
+    @staticmethod
+    def _blur_pair(
+        img: NDArray[Any], sigma_px: float, wide_sigma_px: float
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Two Gaussian blurs (sigma_px > 3) from one decimated copy."""
+        factor = int(sigma_px // 1.5)
+        h, w = img.shape
+        small_w, small_h = max(w // factor, 1), max(h // factor, 1)
+        small = cv2.resize(img, (small_w, small_h), interpolation=cv2.INTER_AREA)
+        out = []
+        for sigma in (sigma_px, wide_sigma_px):
+            blurred = cv2.GaussianBlur(
+                small,
+                (0, 0),
+                sigmaX=sigma * small_w / w,
+                sigmaY=sigma * small_h / h,
+                borderType=cv2.BORDER_REPLICATE,
+            )
+            out.append(
+                np.asarray(cv2.resize(blurred, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float32)
+            )
+        return out[0], out[1]
 
     # ------------------------------------------------------------------ optics
     def _shade(

@@ -102,7 +102,7 @@ def real_vs_sim_picture(
     out_path: str | Path,
     *,
     force_n: float = 15.0,
-    centre_mm: tuple[float, float] = (0.0, -11.0),
+    centre_mm: tuple[float, float] = (0.0, -3.0),
     scale: float = 1.5,
     config: RenderConfig | None = None,
     force: bool = False,

@@ -27,57 +27,21 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 from letac.types import SurfaceKind, SurfaceSpec
 
 __all__ = [
-    "TEXTURE_PX_PER_WAVELENGTH",
-    "TEXTURE_TILE_PX",
     "footprint_half_extent_mm",
-    "sample_texture_mm",
     "surface_height_mm",
     "texture_patch_mm",
-    "texture_tile",
 ]
 
-#: Side of the square, tileable texture height map, in tile pixels.
-TEXTURE_TILE_PX = 128
-#: Tile pixels per texture wavelength.
-TEXTURE_PX_PER_WAVELENGTH = 8.0
 #: Slope (mm/mm) of the wall beyond a box edge or the end of a cylinder: effectively vertical.
 _WALL_SLOPE = 8.0
 
-_TEXTURE_CACHE: dict[int, NDArray[np.float32]] = {}
 _PLANE_CACHE: dict[tuple[int, float, float, int, int], NDArray[np.float32]] = {}
-
-
-def texture_tile(seed: int) -> NDArray[np.float32]:
-    """A tileable random height field (TEXTURE_TILE_PX square, zero mean, unit RMS) for ``seed``.
-
-    Band-limited around one wavelength per :data:`TEXTURE_PX_PER_WAVELENGTH` tile pixels, so a
-    surface texture looks like grains of a chosen size; cached per seed (read-only array).
-    """
-    cached = _TEXTURE_CACHE.get(seed)
-    if cached is not None:
-        return cached
-    n = TEXTURE_TILE_PX
-    rng = np.random.default_rng(seed)
-    white = rng.standard_normal((n, n))
-    freq = np.fft.fftfreq(n)
-    radial = np.hypot(freq[:, None], freq[None, :]) * TEXTURE_PX_PER_WAVELENGTH
-    band = np.exp(-0.5 * ((radial - 1.0) / 0.35) ** 2)
-    field = np.real(np.fft.ifft2(np.fft.fft2(white) * band))
-    field -= field.mean()
-    field /= max(float(field.std()), 1e-12)
-    tile = field.astype(np.float32)
-    tile.setflags(write=False)
-    if len(_TEXTURE_CACHE) > 64:
-        _TEXTURE_CACHE.clear()
-    _TEXTURE_CACHE[seed] = tile
-    return tile
 
 
 def _fillet_profile_mm(excess_mm: NDArray[Any], fillet_mm: float) -> NDArray[np.float32]:
@@ -219,25 +183,3 @@ def texture_patch_mm(
     out = top + fy * (bottom - top)
     out *= np.float32(spec.texture_amplitude_mm)
     return np.asarray(out, dtype=np.float32)
-
-
-def sample_texture_mm(
-    spec: SurfaceSpec,
-    u_mm: NDArray[np.float32],
-    v_mm: NDArray[np.float32],
-    shift_mm: tuple[float, float] = (0.0, 0.0),
-) -> NDArray[np.float32]:
-    """Texture height (mm) at 2-D coordinate arrays ``u_mm``, ``v_mm`` (same shape, float32).
-
-    ``shift_mm`` moves the texture along (u, v) (the object's gross slip); it is reduced modulo
-    the tile period so the look-up coordinates stay small.
-    """
-    tile = texture_tile(spec.texture_seed)
-    scale = TEXTURE_PX_PER_WAVELENGTH / max(spec.texture_wavelength_mm, 1e-6)
-    n = float(TEXTURE_TILE_PX)
-    off_u = np.float32(math.fmod(-shift_mm[0] * scale, n) + n)
-    off_v = np.float32(math.fmod(-shift_mm[1] * scale, n) + n)
-    map_u = np.ascontiguousarray(u_mm * np.float32(scale) + off_u, dtype=np.float32)
-    map_v = np.ascontiguousarray(v_mm * np.float32(scale) + off_v, dtype=np.float32)
-    sampled = cv2.remap(tile, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
-    return np.asarray(sampled, dtype=np.float32) * np.float32(spec.texture_amplitude_mm)
