@@ -357,6 +357,7 @@ class GelSightRenderer:
             self._draw_markers(marked[k].reshape(-1), self._marker_ref_int)
         plain.setflags(write=False)
         marked.setflags(write=False)
+        self._bank_plain_frames = plain
         self._bank_plain = plain.reshape(cfg.noise_bank_size, -1)
         self._bank_marked = marked
 
@@ -437,26 +438,36 @@ class GelSightRenderer:
         forces); without it, the frame is a little faster to make.
         """
         bank_index = seq % self.config.noise_bank_size
-        canvas = self._bank_marked[bank_index].copy()
-        flat = canvas.reshape(-1)
         depth_full: NDArray[np.float32] | None = None
         mask_full: NDArray[np.bool_] | None = None
         disp = self._zero_disp
+        optics = None
         if patch is not None and patch.gel_depth_mm > 0.0 and patch.squeeze_mm > 0.0:
             optics = self._contact_optics(patch)
-            if optics is not None:
-                box, depth_w, signed_w = optics
-                disp = self._marker_displacement_px(patch, box, depth_w, signed_w)
-                x0, x1, y0, y1 = self._canvas_region(box)
-                redraw = self._markers_to_redraw(disp, x0, x1, y0, y1)
+        if optics is None or patch is None:
+            canvas = self._bank_marked[bank_index].copy()
+        else:
+            box, depth_w, signed_w = optics
+            disp = self._marker_displacement_px(patch, box, depth_w, signed_w)
+            x0, x1, y0, y1 = self._canvas_region(box)
+            redraw = self._markers_to_redraw(disp, x0, x1, y0, y1)
+            if 2 * int(redraw.sum()) > redraw.size:
+                # most markers move: start from the marker-free frame and draw them all
+                canvas = self._bank_plain_frames[bank_index].copy()
+                self._shade(canvas, box, depth_w, x0, x1, y0, y1)
+                self._draw_markers(canvas.reshape(-1), self._marker_ref_int + disp)
+            else:
+                # a few markers move: erase their reference dots, shade, draw them anew
+                canvas = self._bank_marked[bank_index].copy()
+                flat = canvas.reshape(-1)
                 if redraw.any() and self._draw_enabled:
                     restore = self._ref_index3[redraw].reshape(-1)
                     flat[restore] = self._bank_plain[bank_index].take(restore)
                 self._shade(canvas, box, depth_w, x0, x1, y0, y1)
                 if redraw.any():
                     self._draw_markers(flat, self._marker_ref_int[redraw] + disp[redraw])
-                if with_truth:
-                    depth_full, mask_full = self._truth_maps(depth_w, signed_w, x0, x1, y0, y1)
+            if with_truth:
+                depth_full, mask_full = self._truth_maps(depth_w, signed_w, x0, x1, y0, y1)
         pad = self._pad
         view = canvas[pad : pad + self._height, pad : pad + self._width]
         if self._resize_output:
