@@ -114,7 +114,58 @@ def demo_cmd(
     )
 
 
+#: The benchmarks ``letac bench all`` runs, one after the other so they do not compete for cores.
+ALL_BENCHES: tuple[str, ...] = (
+    "sim",
+    "tactile",
+    "mpc-layer",
+    "qp",
+    "controller",
+    "encoder",
+    "collect",
+    "wsg50",
+)
+
+
+def bench_all_cmd(
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always on).")] = True,
+    only: Annotated[list[str] | None, typer.Option("--only", help="Run only these benchmarks.")] = None,
+    timeout_s: Annotated[float, typer.Option("--timeout-s", help="Limit per benchmark.")] = 900.0,
+) -> None:
+    """Every benchmark in its own process, sequentially; one JSON object keyed by benchmark."""
+    import json
+    import subprocess
+    import sys
+
+    del json_out
+    names = tuple(only) if only else ALL_BENCHES
+    unknown = [n for n in names if n not in ALL_BENCHES]
+    if unknown:
+        from letac.errors import ConfigError
+
+        raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(ALL_BENCHES)}")
+    results: dict[str, Any] = {}
+    for name in names:
+        cmd = [sys.executable, "-m", "letac.cli.main", "bench", name, "--json"]
+        try:
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            results[name] = {"error": f"timed out after {timeout_s:.0f} s"}
+            continue
+        if done.returncode != 0:
+            tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
+            results[name] = {"error": tail}
+            continue
+        text = done.stdout
+        try:
+            results[name] = json.loads(text[text.index("{") :])
+        except ValueError:
+            results[name] = {"error": "no JSON object in the output"}
+    print(json.dumps(results, indent=2, sort_keys=True))
+
+
 def register(groups: CliGroups) -> None:
-    """Add ``evaluate`` and ``demo``."""
+    """Add ``evaluate``, ``demo`` and ``bench all``."""
     groups.root.command("evaluate")(evaluate_cmd)
     groups.root.command("demo")(demo_cmd)
+    groups.bench.command("all")(bench_all_cmd)
