@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 import pytest
 from numpy.typing import NDArray
@@ -97,7 +98,9 @@ def test_image_changes_only_where_the_gel_is_dented(renderer: GelSightRenderer) 
     assert truth is not None
     diff = np.abs(frame.image.astype(np.int16) - ref.image.astype(np.int16)).max(axis=2)
     near = _near_markers(diff.shape, [truth.marker_ref_px, truth.marker_px], radius_px=6.0)
-    flat_far = (np.abs(truth.depth_mm) < 1e-4) & ~near
+    # undented: no indentation (nor ridge) anywhere within 3 px
+    nearby_depth = cv2.dilate(np.abs(truth.depth_mm), np.ones((7, 7), np.uint8))
+    flat_far = (nearby_depth < 1e-4) & ~near
     assert flat_far.sum() > 20000
     assert int(diff[flat_far].max()) <= 1  # same noise frame: identical outside the dent
     gy, gx = np.gradient(truth.depth_mm, renderer.config.mm_per_px)
@@ -225,7 +228,7 @@ def test_224_frames() -> None:
         ("light_gain", float("nan")),
         ("marker_darkness", 1.5),
         ("noise_bank_size", 0),
-        ("optics_downsample", 3),
+        ("optics_downsample", 4),
         ("background_rgb", (300.0, 0.0, 0.0)),
     ],
 )
@@ -272,9 +275,9 @@ def test_textured_surface_moves_with_slip(renderer: GelSightRenderer) -> None:
     )
     patch = ContactPatch(surface=spec, gel_depth_mm=0.3, squeeze_mm=0.3, conformity=0.0)
     a = renderer.render(patch, seq=0).truth
-    b = renderer.render(dataclasses.replace(patch, slip_mm=(0.63, 0.0)), seq=0).truth
+    b = renderer.render(dataclasses.replace(patch, slip_mm=(0.756, 0.0)), seq=0).truth
     assert a is not None and b is not None
-    shift_px = 10  # 0.63 mm / 0.063 mm per px
+    shift_px = 12  # 0.756 mm / 0.063 mm per px (a whole number of optics-grid pixels)
     np.testing.assert_allclose(
         b.depth_mm[40:200, 60 + shift_px : 260 + shift_px], a.depth_mm[40:200, 60:260], atol=2e-3
     )

@@ -101,7 +101,8 @@ class RenderConfig:
     conformity, relative), ``pileup_gain`` and ``pileup_sigma_ratio`` (the ridge of displaced gel
     around a dent, as a fraction of the wide blur of the indentation beyond the skirt, and that
     blur's width over the skirt's), ``shear_decay_mm``, ``slip_rim_fraction``, ``bulge_gain_mm``,
-    ``bulge_sigma_mm``. ``optics_downsample`` is the coarsening of the shading grid (1 or 2).
+    ``bulge_sigma_mm``. ``optics_downsample`` is the coarsening of the shading grid (1, 2 or 3;
+    3 at the defaults, about 0.19 mm).
     """
 
     height_px: int = 240
@@ -139,7 +140,7 @@ class RenderConfig:
     slip_rim_fraction: float = 0.35
     bulge_gain_mm: float = 0.7
     bulge_sigma_mm: float = 0.9
-    optics_downsample: int = 2
+    optics_downsample: int = 3
 
     def __post_init__(self) -> None:
         """Check ranges; a bad value raises ConfigError naming the field."""
@@ -217,8 +218,8 @@ class RenderConfig:
             f"RenderConfig.noise_bank_size must be in [1, 256], got {self.noise_bank_size}",
         )
         require(
-            self.optics_downsample in (1, 2),
-            f"RenderConfig.optics_downsample must be 1 or 2, got {self.optics_downsample}",
+            self.optics_downsample in (1, 2, 3),
+            f"RenderConfig.optics_downsample must be 1, 2 or 3, got {self.optics_downsample}",
         )
 
     @property
@@ -283,7 +284,7 @@ class GelSightRenderer:
         self._work_x_mm = wx.astype(np.float32)
         self._work_y_mm = wy.astype(np.float32)
         self._centre_px = (centre_x, centre_y)
-        # Marker-field grid: the optics grid decimated by 2 (about 0.25 mm at the defaults).
+        # Marker-field grid: the optics grid decimated by 2 (about 0.38 mm at the defaults).
         self._field_h = (self._work_h + 1) // 2
         self._field_w = (self._work_w + 1) // 2
 
