@@ -417,12 +417,14 @@ class GelSightRenderer:
         if not self._draw_enabled or centres_px.shape[0] == 0:
             return
         anchor, px, py = self._stamp_anchor(centres_px)
-        index = (anchor[:, None] * 3 + self._stamp_index3[None, :]).reshape(-1)
-        weights = self._stamps3[py, px].reshape(-1)
+        index = anchor[:, None] * 3 + self._stamp_index3[None, :]  # (K, S*3)
+        weights = self._stamps3[py, px]  # (K, S*3)
         old = flat_canvas.take(index).astype(np.float32)
-        marker = np.broadcast_to(self._marker_rgb3, (centres_px.shape[0], self._marker_rgb3.size)).reshape(-1)
-        new = old + weights * (marker - old)
-        flat_canvas[index] = (new + np.float32(0.5)).astype(np.uint8)
+        new = self._marker_rgb3 - old  # broadcast over markers, no copy of the colours
+        new *= weights
+        new += old
+        new += np.float32(0.5)
+        flat_canvas[index] = new.astype(np.uint8)
 
     # ------------------------------------------------------------------ public API
     def reference_frame(self) -> TactileFrame:
