@@ -629,7 +629,7 @@ class GelSightRenderer:
             delta_rgb = delta_rgb[: y1 - y0, : x1 - x0]
         pad = self._pad
         region = canvas[pad + y0 : pad + y1, pad + x0 : pad + x1]
-        canvas[pad + y0 : pad + y1, pad + x0 : pad + x1] = cv2.add(region, delta_rgb, dtype=cv2.CV_8U)
+        cv2.add(region, delta_rgb, dst=region, dtype=cv2.CV_8U)  # in place, into the canvas view
 
     # ------------------------------------------------------------------ markers
     def _markers_to_redraw(
