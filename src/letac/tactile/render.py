@@ -70,6 +70,8 @@ __all__ = [
 
 _RGB = tuple[float, float, float]
 _MARKER_PHASES = 8
+#: Target pitch of the marker-field grid (shear, partial slip, bulge), mm.
+_FIELD_PITCH_MM = 0.25
 
 
 def _finite(value: float) -> bool:
@@ -102,7 +104,8 @@ class RenderConfig:
     around a dent, as a fraction of the wide blur of the indentation beyond the skirt, and that
     blur's width over the skirt's), ``shear_decay_mm``, ``slip_rim_fraction``, ``bulge_gain_mm``,
     ``bulge_sigma_mm``. ``optics_downsample`` is the coarsening of the shading grid (1, 2 or 3;
-    3 at the defaults, about 0.19 mm).
+    2 at the defaults, about 0.13 mm; 3 is about 15 % faster and looks the same, but shifts the
+    contact-area features the closed-loop controller tests were tuned on).
     """
 
     height_px: int = 240
@@ -140,7 +143,7 @@ class RenderConfig:
     slip_rim_fraction: float = 0.35
     bulge_gain_mm: float = 0.7
     bulge_sigma_mm: float = 0.9
-    optics_downsample: int = 3
+    optics_downsample: int = 2
 
     def __post_init__(self) -> None:
         """Check ranges; a bad value raises ConfigError naming the field."""
@@ -284,9 +287,11 @@ class GelSightRenderer:
         self._work_x_mm = wx.astype(np.float32)
         self._work_y_mm = wy.astype(np.float32)
         self._centre_px = (centre_x, centre_y)
-        # Marker-field grid: the optics grid decimated by 2 (about 0.38 mm at the defaults).
-        self._field_h = (self._work_h + 1) // 2
-        self._field_w = (self._work_w + 1) // 2
+        # Marker-field grid: the optics grid decimated to about _FIELD_PITCH_MM.
+        self._field_stride = max(round(_FIELD_PITCH_MM / self._work_pitch_mm), 1)
+        st = self._field_stride
+        self._field_h = -(-self._work_h // st)
+        self._field_w = -(-self._work_w // st)
 
         # 4-channel table: OpenCV's vectorised remap path is about twice as fast as for 3 channels
         lut3 = shading_lut(cfg.light_gain, cfg.light_rotation_deg)
@@ -322,11 +327,11 @@ class GelSightRenderer:
         #: (K, 2) reference marker centres (x, y) in output pixels.
         self.marker_ref_px: NDArray[np.float32] = ref_out
         self._zero_disp = np.zeros_like(self._marker_ref_int)
-        # marker centres on the marker-field grid (cell j = optics pixel 2 j), as remap maps
+        # marker centres on the marker-field grid (cell j = optics pixel stride x j), as remap maps
         work_x = (self._marker_ref_int[:, 0] - (ds - 1) / 2.0) / ds
         work_y = (self._marker_ref_int[:, 1] - (ds - 1) / 2.0) / ds
-        self._marker_field_x = np.ascontiguousarray((work_x / 2.0).reshape(1, -1), dtype=np.float32)
-        self._marker_field_y = np.ascontiguousarray((work_y / 2.0).reshape(1, -1), dtype=np.float32)
+        self._marker_field_x = np.ascontiguousarray((work_x / st).reshape(1, -1), dtype=np.float32)
+        self._marker_field_y = np.ascontiguousarray((work_y / st).reshape(1, -1), dtype=np.float32)
 
         background = background_image(
             self._padded_h,
@@ -652,16 +657,17 @@ class GelSightRenderer:
     ) -> NDArray[np.float32]:
         """Marker displacement (K, 2) in internal pixels from shear (with partial slip) and bulge.
 
-        The fields live on the marker-field grid: every second optics-grid pixel (cell j at
-        optics pixel 2 j), filled from the contact box by strided sampling.
+        The fields live on the marker-field grid: every ``stride``-th optics-grid pixel (cell j at
+        optics pixel stride x j, about 0.25 mm), filled from the contact box by strided sampling.
         """
         cfg = self.config
         fh, fw = self._field_h, self._field_w
-        pitch_f = 2.0 * self._work_pitch_mm
-        ex0, ey0 = box.x0 + (box.x0 % 2), box.y0 + (box.y0 % 2)
-        sub_signed = signed_w[ey0 - box.y0 :: 2, ex0 - box.x0 :: 2]
-        sub_depth = depth_w[ey0 - box.y0 :: 2, ex0 - box.x0 :: 2]
-        jy, jx = ey0 // 2, ex0 // 2
+        st = self._field_stride
+        pitch_f = st * self._work_pitch_mm
+        ex0, ey0 = -(-box.x0 // st) * st, -(-box.y0 // st) * st
+        sub_signed = signed_w[ey0 - box.y0 :: st, ex0 - box.x0 :: st]
+        sub_depth = depth_w[ey0 - box.y0 :: st, ex0 - box.x0 :: st]
+        jy, jx = ey0 // st, ex0 // st
         sh, sw = sub_signed.shape
         fields: list[NDArray[Any]] = []
         shear = np.asarray(patch.shear_mm, dtype=np.float32)
