@@ -12,7 +12,7 @@ from letac.sim import ENV_ID, register_envs  # noqa: E402
 
 
 def test_make_by_module_prefix_and_spaces() -> None:
-    env = gymnasium.make(f"letac.sim:{ENV_ID}", object_name="egg")
+    env = gymnasium.make(f"letac.sim.env:{ENV_ID}", object_name="egg")
     obs, info = env.reset(seed=1)
     assert env.observation_space.contains(obs)
     assert obs["tactile"].shape == (240, 320, 3) and obs["tactile"].dtype == np.uint8

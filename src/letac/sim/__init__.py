@@ -6,8 +6,9 @@ Physics + tactile rendering behind the device interfaces (:mod:`.world`), script
 
 The environment id ``letac/TactileGrasp-v0`` is registered with Gymnasium by
 :func:`register_envs`, which this package calls on import only when Gymnasium is already imported
-(so ``import letac.sim`` stays light). ``gymnasium.make("letac.sim:letac/TactileGrasp-v0")``
-imports this package first and therefore always works; otherwise call :func:`register_envs`.
+(so ``import letac.sim`` stays light). ``gymnasium.make("letac.sim.env:letac/TactileGrasp-v0")``
+imports the defining module, which registers the id, so it always works; otherwise call
+:func:`register_envs`.
 """
 
 from __future__ import annotations

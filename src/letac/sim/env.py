@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from letac.errors import ConfigError
 from letac.physics import trajectories
 from letac.physics.objects import ObjectSpec, load_catalogue
+from letac.sim import register_envs
 from letac.sim.world import GraspWorld
 from letac.types import WidthCommand
 
@@ -160,3 +161,8 @@ class TactileGraspEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
     def _info(self) -> dict[str, Any]:
         assert self.world is not None
         return dataclasses.asdict(self.world.status)
+
+
+# Importing the module that defines the environment registers it, so
+# ``gymnasium.make("letac.sim.env:letac/TactileGrasp-v0")`` works whatever was imported before.
+register_envs()
