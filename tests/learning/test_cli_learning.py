@@ -103,7 +103,17 @@ def test_export_shipped_writes_a_manifest(trained_run: tuple[Path, Path], tmp_pa
     _, run = trained_run
     out = tmp_path / "shipped.pt"
     code = run_cli(
-        ["export", "--checkpoint", str(run / "best.pt"), "--out", str(out), "--kind", "shipped", "--reproduce", "x"]
+        [
+            "export",
+            "--checkpoint",
+            str(run / "best.pt"),
+            "--out",
+            str(out),
+            "--kind",
+            "shipped",
+            "--reproduce",
+            "x",
+        ]
     )
     assert code == 0
     manifest = json.loads(out.with_suffix(".json").read_text())

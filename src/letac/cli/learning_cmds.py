@@ -199,6 +199,9 @@ def bench_encoder_cmd(
     height_px: Annotated[int, typer.Option("--height", help="Raw frame height.")] = 224,
     width_px: Annotated[int, typer.Option("--width", help="Raw frame width.")] = 224,
     threads: Annotated[int, typer.Option("--threads", help="torch CPU threads.")] = 1,
+    train_steps: Annotated[
+        int, typer.Option("--train-steps", help="Also time this many training steps (batch 64); 0: skip.")
+    ] = 20,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = True,
 ) -> None:
     """Single-image CPU latency of the runtime encoder (TorchScript vs eager), one JSON object."""
@@ -206,7 +209,9 @@ def bench_encoder_cmd(
     from letac.learning.runtime import shipped_checkpoint
 
     path = checkpoint if checkpoint is not None else shipped_checkpoint("letac-real-dev")
-    result = benchmark_encoder(path, repeats=repeats, frame_shape=(height_px, width_px), num_threads=threads)
+    result = benchmark_encoder(
+        path, repeats=repeats, frame_shape=(height_px, width_px), num_threads=threads, train_steps=train_steps
+    )
     del as_json
     _print_json(result)
 

@@ -4,7 +4,7 @@ Symbols: f -> embedding, shape (B, M), unitless; M -> ``embedding_dim``.
 
 - ``compact`` (default, what we ship and deploy): a small CNN trained from scratch, four
   stride-2 conv-BN-ReLU stages then a 3x3 average pool and a two-layer MLP. About 0.25 M
-  parameters, ~1 ms per 112x112 image on one CPU core.
+  parameters, ~0.9 ms per 96x96 image on one CPU core (resize included).
 - ``resnet18 .. resnet152`` (the paper uses ResNet-152): torchvision backbones with the classifier
   replaced by the paper's MLP head (authors' code: 2048-128-128-M with BatchNorm, dropout 0.15).
   torchvision is an optional extra (``pip install 'letac[vision]'``), imported only when such an

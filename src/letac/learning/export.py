@@ -20,7 +20,7 @@ import torch
 
 from letac.config import atomic_write_bytes
 from letac.learning.checkpoint import load_checkpoint, save_checkpoint, write_manifest
-from letac.learning.model import LeTacModel
+from letac.learning.model import LeTacModel, ModelConfig
 from letac.learning.preprocessing import resize_image
 from letac.learning.runtime import (
     RUNTIME_FORMAT,
@@ -31,7 +31,13 @@ from letac.learning.runtime import (
     script_embedding_net,
 )
 
-__all__ = ["benchmark_encoder", "export_runtime", "export_slim_checkpoint", "ship_checkpoint"]
+__all__ = [
+    "benchmark_encoder",
+    "benchmark_training_step",
+    "export_runtime",
+    "export_slim_checkpoint",
+    "ship_checkpoint",
+]
 
 
 def export_runtime(checkpoint: str | os.PathLike[str], out: str | os.PathLike[str]) -> Path:
@@ -107,6 +113,50 @@ def ship_checkpoint(
     return Path(out)
 
 
+def benchmark_training_step(
+    model_config: ModelConfig, *, steps: int = 30, batch_size: int = 64, seed: int = 0
+) -> dict[str, Any]:
+    """Training throughput (samples/s) of ``model_config``: augmentation + forward + backward + AdamW.
+
+    Random uint8 frames at the model resolution; the median over ``steps`` timed steps (after 3
+    warm-up steps) is reported, with the step time's p90.
+    """
+    from letac.learning.loss import LossConfig, letac_loss
+    from letac.learning.preprocessing import augment_batch, uint8_batch_to_float
+
+    torch.manual_seed(seed)
+    generator = torch.Generator().manual_seed(seed)
+    model = LeTacModel(model_config).train()
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
+    pre = model_config.preprocess
+    images = torch.randint(
+        0, 256, (batch_size, pre.height_px, pre.width_px, 3), dtype=torch.uint8, generator=generator
+    )
+    p_mm = torch.full((batch_size,), 20.0)
+    v_mm_s = torch.zeros(batch_size)
+    target = torch.full((batch_size,), 20.5)
+    times = []
+    for k in range(steps + 3):
+        t0 = time.perf_counter()
+        x = augment_batch(uint8_batch_to_float(images), pre.augment, generator)
+        loss = letac_loss(model(x, p_mm, v_mm_s), target, LossConfig())
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        model.layer.project_parameters()
+        if k >= 3:
+            times.append(time.perf_counter() - t0)
+    step_s = float(np.median(times))
+    return {
+        "batch_size": batch_size,
+        "steps": steps,
+        "step_median_ms": 1e3 * step_s,
+        "step_p90_ms": 1e3 * float(np.percentile(times, 90)),
+        "samples_per_s": batch_size / step_s,
+        "augmentation": pre.augment.enabled,
+    }
+
+
 def _timings_ms(fn: Any, repeats: int) -> dict[str, float]:
     for _ in range(max(5, repeats // 10)):
         fn()
@@ -130,11 +180,14 @@ def benchmark_encoder(
     frame_shape: tuple[int, int] = (224, 224),
     num_threads: int = 1,
     seed: int = 0,
+    train_steps: int = 0,
 ) -> dict[str, Any]:
     """Single-frame CPU latency of ``encode`` (resize + TorchScript net), beside the eager model.
 
     Both variants run in the same process on the same seeded random frame; ``ratio_eager_vs_runtime``
     is eager median / runtime median. ``max_abs_diff`` is the largest difference of their embeddings.
+    ``train_steps`` > 0 adds the training throughput of the same model config
+    (:func:`benchmark_training_step`).
     """
     torch.set_num_threads(num_threads)
     runtime = load_runtime_model(path)
@@ -169,6 +222,8 @@ def benchmark_encoder(
         "resize_only": resize_t,
         "n_parameters": int(sum(p.numel() for p in model.encoder.parameters())),
     }
+    if train_steps > 0:
+        result["training"] = benchmark_training_step(runtime.model_config, steps=train_steps, seed=seed)
     if eager_available:
         eager_t = _timings_ms(eager_encode, repeats)
         result["eager_encode"] = eager_t

@@ -82,8 +82,8 @@ class PreprocessConfig:
     scaling to [0, 1].
     """
 
-    height_px: int = 112
-    width_px: int = 112
+    height_px: int = 96
+    width_px: int = 96
     crop: Literal["none", "center_square"] = "none"
     mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
     std: tuple[float, float, float] = (0.2, 0.2, 0.2)

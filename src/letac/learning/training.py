@@ -60,15 +60,15 @@ class TrainConfig:
 
     model: ModelConfig = field(default_factory=ModelConfig)
     loss: LossConfig = field(default_factory=LossConfig)
-    epochs: int = 40
+    epochs: int = 24
     batch_size: int = 64
     lr: float = 2e-3
-    weight_decay: float = 1e-4
+    weight_decay: float = 0.01
     warmup_epochs: float = 1.0
     schedule: Literal["cosine", "constant"] = "cosine"
     min_lr_ratio: float = 0.02
     grad_clip_norm: float = 10.0
-    patience_epochs: int = 10
+    patience_epochs: int = 8
     val_fraction: float = 0.2
     seed: int = 0
     label_kinds: tuple[str, ...] = ("measured", "pseudo", "empty")
