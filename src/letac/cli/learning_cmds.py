@@ -1,7 +1,7 @@
 """CLI of the learned model: ``letac train``, ``eval-offline``, ``export`` and ``bench encoder``.
 
 Each command parses its options, loads configs and calls one library function in
-:mod:`letac.learning`; torch is imported inside the command functions only.
+:mod:`letac.learning`; torch is never imported here (only through letac.learning, inside the commands).
 """
 
 from __future__ import annotations
@@ -52,11 +52,9 @@ def train_cmd(
     """Train the LeTac-MPC model end to end (runs under torchrun for data parallelism)."""
     import dataclasses
 
-    import torch
-
     from letac.config import from_mapping, load_toml
     from letac.datasets import open_dataset
-    from letac.learning.training import TrainConfig, train
+    from letac.learning.training import TrainConfig, init_distributed_from_env, shutdown_distributed, train
 
     cfg = from_mapping(TrainConfig, load_toml(config), str(config)) if config is not None else TrainConfig()
     overrides: dict[str, Any] = {}
@@ -68,10 +66,7 @@ def train_cmd(
         overrides["num_threads"] = threads
     if overrides:
         cfg = dataclasses.replace(cfg, **overrides)
-    distributed = int(os.environ.get("WORLD_SIZE", "1")) > 1
-    if distributed:
-        backend = "nccl" if torch.cuda.is_available() else "gloo"
-        torch.distributed.init_process_group(backend=backend)
+    distributed = init_distributed_from_env()
     try:
         dataset = open_dataset(data, seed=cfg.seed)
         result = train(
@@ -87,7 +82,7 @@ def train_cmd(
         )
     finally:
         if distributed:
-            torch.distributed.destroy_process_group()
+            shutdown_distributed()
     if not distributed or int(os.environ.get("RANK", "0")) == 0:
         best_val = result.best_metrics.get("val", {})
         _print_json(

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -45,7 +46,7 @@ from letac.learning.loss import LossConfig, letac_loss
 from letac.learning.model import LeTacModel, ModelConfig
 from letac.learning.preprocessing import augment_batch, uint8_batch_to_float
 
-__all__ = ["TrainConfig", "TrainResult", "train"]
+__all__ = ["TrainConfig", "TrainResult", "init_distributed_from_env", "shutdown_distributed", "train"]
 
 
 @dataclass(frozen=True)
@@ -142,6 +143,25 @@ def _lr_factor(config: TrainConfig, step: int, steps_per_epoch: int) -> float:
 
 def _epoch_seed(seed: int, epoch: int) -> int:
     return (seed * 1_000_003 + epoch * 7919 + 17) % (2**62)
+
+
+def init_distributed_from_env() -> bool:
+    """Join the process group torchrun describes (WORLD_SIZE > 1); gloo on CPU, nccl with CUDA.
+
+    Returns True when this process is part of a multi-process run (then call
+    :func:`shutdown_distributed` at the end), False for a plain single-process run.
+    """
+    if int(os.environ.get("WORLD_SIZE", "1")) <= 1:
+        return False
+    backend = "nccl" if torch.cuda.is_available() else "gloo"
+    torch.distributed.init_process_group(backend=backend)
+    return True
+
+
+def shutdown_distributed() -> None:
+    """Leave the process group, if one was joined."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        torch.distributed.destroy_process_group()
 
 
 def _dist_info() -> tuple[int, int]:
