@@ -10,10 +10,20 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "letac"
 
 LAYER = {
-    "types": 0, "errors": 0, "interfaces": 0, "config": 0, "version": 0,
-    "physics": 1, "tactile": 1, "datasets": 1,
-    "sim": 2, "control": 2,
-    "learning": 3, "hardware": 3, "runtime": 3, "collect": 3,
+    "types": 0,
+    "errors": 0,
+    "interfaces": 0,
+    "config": 0,
+    "version": 0,
+    "physics": 1,
+    "tactile": 1,
+    "datasets": 1,
+    "sim": 2,
+    "control": 2,
+    "learning": 3,
+    "hardware": 3,
+    "runtime": 3,
+    "collect": 3,
     "bench": 4,
     "cli": 5,
 }

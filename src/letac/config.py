@@ -24,7 +24,15 @@ import tomli_w
 
 from letac.errors import ConfigError
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "dump_toml", "from_mapping", "load_toml", "require", "to_mapping"]
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "dump_toml",
+    "from_mapping",
+    "load_toml",
+    "require",
+    "to_mapping",
+]
 
 T = TypeVar("T")
 
@@ -84,7 +92,9 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
             return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+        return tuple(
+            _convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
+        )
     if origin in (list, typing.Sequence):
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{where}: expected an array, got {type(value).__name__}")
@@ -121,9 +131,7 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "config") -
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ConfigError(
-            f"{where}: unknown key {unknown[0]!r}; valid keys are {', '.join(sorted(fields))}"
-        )
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys are {', '.join(sorted(fields))}")
     kwargs: dict[str, Any] = {}
     for name, f in fields.items():
         if name in data:

@@ -9,7 +9,7 @@ the pad centre with the same axes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +52,7 @@ class WidthCommand:
     speed_mm_s: float | None = None
 
 
-class SurfaceKind(str, Enum):
+class SurfaceKind(StrEnum):
     """Local geometry of an object's surface where it touches the gel."""
 
     SPHERE = "sphere"

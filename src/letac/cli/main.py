@@ -45,14 +45,19 @@ class CliGroups:
 
 def build_app() -> typer.Typer:
     """Create the Typer application with every registered command."""
-    settings = {"no_args_is_help": True, "pretty_exceptions_enable": False, "add_completion": False}
-    root = typer.Typer(help="Tactile-reactive grasping with a learned MPC (LeTac-MPC).", **settings)
+
+    def group(help_text: str) -> typer.Typer:
+        return typer.Typer(
+            help=help_text, no_args_is_help=True, pretty_exceptions_enable=False, add_completion=False
+        )
+
+    root = group("Tactile-reactive grasping with a learned MPC (LeTac-MPC).")
     groups = CliGroups(
         root=root,
-        sim=typer.Typer(help="The built-in GelSight and grasp simulator.", **settings),
-        bench=typer.Typer(help="Benchmarks; each prints one JSON object.", **settings),
-        tactile=typer.Typer(help="Tactile perception on simulated or real frames.", **settings),
-        dataset=typer.Typer(help="Grasp data sets: inspect, plot, import.", **settings),
+        sim=group("The built-in GelSight and grasp simulator."),
+        bench=group("Benchmarks; each prints one JSON object."),
+        tactile=group("Tactile perception on simulated or real frames."),
+        dataset=group("Grasp data sets: inspect, plot, import."),
     )
     root.add_typer(groups.sim, name="sim")
     root.add_typer(groups.bench, name="bench")
