@@ -9,22 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from letac.physics.objects import DAILY_OBJECTS
+
 __all__ = ["DAILY_OBJECTS", "PAPER_CONTROLLERS", "PAPER_DAILY_FORCE", "PAPER_SUCCESS", "PaperCell"]
 
 PAPER_CONTROLLERS: tuple[str, ...] = ("letac", "mpc", "pd", "open-loop")
-
-DAILY_OBJECTS: tuple[str, ...] = (
-    "avocado",
-    "bagel",
-    "box_of_beads",
-    "cracker",
-    "onion_ring",
-    "oreo",
-    "egg",
-    "mushroom",
-    "tomato",
-    "banana",
-)
 
 
 @dataclass(frozen=True, slots=True)
