@@ -14,7 +14,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade "pip>=24,<27"
 	# torch first, from the local CPU build; the package's range accepts it.
 	$(BIN)/python -m pip install -q "torch==$(TORCH_VERSION)"
-	$(BIN)/python -m pip install -q -e ".[learn,dev]"
+	$(BIN)/python -m pip install -q -e ".[learn,dev,bench]"
+	# qpth (the authors' layer, the baseline of `letac bench mpc-layer`) pins numpy<2 in its
+	# metadata but runs with numpy 2: install it without its dependencies.
+	$(BIN)/python -m pip install -q --no-deps "qpth==0.0.18"
 	@touch $(STAMP)
 
 demo: $(STAMP)
@@ -27,8 +30,6 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
 bench: $(STAMP)
-	$(BIN)/python -m pip install -q -e ".[bench]"
-	$(BIN)/python -m pip install -q --no-deps "qpth==0.0.18"
 	$(BIN)/letac bench all --json
 
 lint: $(STAMP)
