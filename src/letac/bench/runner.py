@@ -20,6 +20,7 @@ from typing import Any
 from letac.bench.suites import Suite, TrialSpec
 from letac.config import atomic_write_text
 from letac.errors import ConfigError, DataError
+from letac.ray_cluster import connect_ray
 
 __all__ = ["RunConfig", "load_finished", "run_suite"]
 
@@ -143,11 +144,7 @@ def _run_ray(
     bar: Any,
     task: Any,
 ) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError("--ray-address needs Ray: pip install 'letac[ray]'") from None
-    ray.init(address=address, ignore_reinit_error=True)
+    ray = connect_ray(address)
     remote = ray.remote(_run_one)
     refs = {remote.remote(trial_fn, s, config, run_dir): s for s in todo}
     while refs:

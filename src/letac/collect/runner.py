@@ -39,6 +39,7 @@ from letac.datasets.labels import contact_velocities_mm_s, empty_frame_labels
 from letac.datasets.store import DatasetWriter, StoredLabelKind, TrialData, code_version, write_trial
 from letac.errors import ConfigError
 from letac.physics.objects import ObjectSpec, load_catalogue, load_objects_toml
+from letac.ray_cluster import connect_ray
 from letac.tactile.render import GelSightRenderer, RenderConfig
 from letac.types import TactileFrame
 
@@ -422,7 +423,7 @@ def collect_dataset(
     """
     resolve_objects(config)
     if ray_address is not None:
-        _import_ray()
+        connect_ray(ray_address)  # fail before anything is written
     writer = DatasetWriter(out, store_metadata(config), force=force, resume=resume)
     plan = plan_trials(config)
     done_ids = writer.completed_trial_ids()
@@ -487,21 +488,10 @@ def _run_on_pool(
     pool.shutdown(wait=True)
 
 
-def _import_ray() -> Any:
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError(
-            "--ray-address needs Ray, which is not installed: pip install 'letac[ray]'"
-        ) from None
-    return ray
-
-
 def _run_on_ray(
     jobs: list[tuple[CollectionConfig, TrialSpec, str]], address: str, record: Callable[[TrialOutcome], None]
 ) -> None:
-    ray = _import_ray()
-    ray.init(address=address, ignore_reinit_error=True)
+    ray = connect_ray(address)
     remote = ray.remote(_collect_one)
     pending = [remote.remote(job) for job in jobs]
     while pending:
