@@ -125,8 +125,6 @@ class QPSolver:
         self._upper = np.full(n_simple + self.n_rows, INFINITY)
         self._lower = np.full(n_simple + self.n_rows, -INFINITY)
         self._linear = np.zeros(n)
-        self._lower_rows = self._lower[n_simple:]  # views: the general-row part of the bounds
-        self._upper_rows = self._upper[n_simple:]
         self._daqp = daqp
         self._settings = {"primal_tol": primal_tol}
         self._model = self._new_model()
@@ -157,14 +155,7 @@ class QPSolver:
         var_upper: FloatArray | None = None,
     ) -> QPResult:
         """Solve with linear term ``linear`` (n,) and bounds (unscaled; +-inf or |b| >= 1e30: none)."""
-        n_s = self._n_simple
-        if n_s:
-            if var_lower is None or var_upper is None:
-                raise InputError("QPSolver was built with simple_bounds=True; pass var_lower and var_upper")
-            self._lower[:n_s] = var_lower
-            self._upper[:n_s] = var_upper
-        np.multiply(row_lower, self._row_scale, out=self._lower_rows)
-        np.multiply(row_upper, self._row_scale, out=self._upper_rows)
+        self._fill_bounds(self._lower, self._upper, row_lower, row_upper, var_lower, var_upper)
         return self.solve_prepared(linear, self._lower, self._upper)
 
     @property
@@ -181,17 +172,29 @@ class QPSolver:
     ) -> tuple[FloatArray, FloatArray]:
         """Full solver-side bounds (simple bounds first, then the scaled rows), new arrays, for
         :meth:`solve_prepared` (callers that build bounds every tick can build these directly)."""
+        lower = np.empty(self._n_simple + self.n_rows)
+        upper = np.empty(self._n_simple + self.n_rows)
+        self._fill_bounds(lower, upper, row_lower, row_upper, var_lower, var_upper)
+        return lower, upper
+
+    def _fill_bounds(
+        self,
+        lower: FloatArray,
+        upper: FloatArray,
+        row_lower: FloatArray,
+        row_upper: FloatArray,
+        var_lower: FloatArray | None,
+        var_upper: FloatArray | None,
+    ) -> None:
+        """Write solver-side bounds in place: simple bounds first, then the rows scaled to unit norm."""
         n_s = self._n_simple
-        lower = np.empty(n_s + self.n_rows)
-        upper = np.empty(n_s + self.n_rows)
         if n_s:
             if var_lower is None or var_upper is None:
                 raise InputError("QPSolver was built with simple_bounds=True; pass var_lower and var_upper")
             lower[:n_s] = var_lower
             upper[:n_s] = var_upper
-        lower[n_s:] = row_lower * self._row_scale
-        upper[n_s:] = row_upper * self._row_scale
-        return lower, upper
+        np.multiply(row_lower, self._row_scale, out=lower[n_s:])
+        np.multiply(row_upper, self._row_scale, out=upper[n_s:])
 
     def solve_prepared(self, linear: FloatArray, lower: FloatArray, upper: FloatArray) -> QPResult:
         """Solve with bounds already in solver form (:meth:`prepare_bounds`): the bare DAQP call
@@ -235,14 +238,7 @@ class QPSolver:
         var_upper: FloatArray | None = None,
     ) -> QPResult:
         """The same problem solved by quadprog only (the cross-check; scaled rows as well)."""
-        n_s = self._n_simple
-        if n_s:
-            if var_lower is None or var_upper is None:
-                raise InputError("QPSolver was built with simple_bounds=True; pass var_lower and var_upper")
-            self._lower[:n_s] = var_lower
-            self._upper[:n_s] = var_upper
-        np.multiply(row_lower, self._row_scale, out=self._lower[n_s:])
-        np.multiply(row_upper, self._row_scale, out=self._upper[n_s:])
+        self._fill_bounds(self._lower, self._upper, row_lower, row_upper, var_lower, var_upper)
         self._linear[:] = linear
         start = self._timer()
         result = self._solve_quadprog()
