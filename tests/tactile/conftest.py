@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from letac.tactile.perf import CALIBRATION_BALL_MM, CALIBRATION_PRESSES, simulated_calibration
+from letac.tactile.perf import ball_press_patch as ball_patch
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 MM_PER_PX = 0.063
@@ -17,32 +19,6 @@ def renderer() -> Any:
     """The default simulated GelSight (240 x 320); skips if the renderer is not importable."""
     render = pytest.importorskip("letac.tactile.render")
     return render.GelSightRenderer()
-
-
-def ball_patch(
-    radius_mm: float, depth_mm: float, center_mm: tuple[float, float] = (0.0, 0.0)
-) -> ContactPatch:
-    """A rigid ball pressed ``depth_mm`` into the gel (conformity 0: the gel takes its shape)."""
-    return ContactPatch(
-        surface=SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=radius_mm),
-        gel_depth_mm=depth_mm,
-        squeeze_mm=depth_mm,
-        conformity=0.0,
-        center_mm=center_mm,
-    )
-
-
-#: (centre mm, depth mm) of the calibration presses of a 4 mm ball; all well inside the view.
-CALIBRATION_PRESSES = (
-    ((0.0, 0.0), 0.3),
-    ((-3.0, -1.5), 0.5),
-    ((3.0, 1.5), 0.4),
-    ((2.0, -2.0), 0.25),
-    ((-2.0, 2.0), 0.6),
-    ((4.0, -1.0), 0.45),
-    ((-4.0, 1.0), 0.35),
-)
-CALIBRATION_BALL_MM = 4.0
 
 
 def rigid_patches(n: int, seed: int, shear_std_mm: float = 0.2) -> list[ContactPatch]:
@@ -99,14 +75,4 @@ def sim() -> SimHelpers:
 @pytest.fixture(scope="module")
 def calibration(renderer: Any) -> Any:
     """A depth calibration from simulated 4 mm ball presses, contact circles located in the images."""
-    from letac.tactile.depth import calibrate_from_ball_presses, locate_ball_press
-
-    ref = renderer.reference_frame().image
-    presses = [
-        locate_ball_press(
-            renderer.render(ball_patch(CALIBRATION_BALL_MM, d, c), seq=i + 1).image, ref, CALIBRATION_BALL_MM
-        )
-        for i, (c, d) in enumerate(CALIBRATION_PRESSES)
-    ]
-    flat = renderer.render(None, seq=9).image
-    return calibrate_from_ball_presses(ref, presses, renderer.config.mm_per_px, flat_frames=[flat])
+    return simulated_calibration(renderer)

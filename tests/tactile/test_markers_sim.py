@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from letac.tactile.markers import MarkerTracker, detect_markers, fit_grid, marker_signal_px
+from letac.tactile.perf import press_ramp
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 
@@ -16,25 +17,6 @@ def _match(tracker: MarkerTracker, truth_ref_px: np.ndarray) -> np.ndarray:
     d = np.hypot(*(tracker.reference_px[:, None, :] - truth_ref_px[None, :, :]).transpose(2, 0, 1))
     assert float(d.min(axis=1).max()) < 0.5
     return np.asarray(d.argmin(axis=1))
-
-
-def _ramp(patch: ContactPatch, n: int) -> list[ContactPatch]:
-    """A press that deepens and shears linearly over ``n`` frames (a grasp tightening under load)."""
-    out = []
-    for k in range(1, n + 1):
-        s = k / n
-        out.append(
-            ContactPatch(
-                surface=patch.surface,
-                gel_depth_mm=patch.gel_depth_mm * s,
-                squeeze_mm=patch.squeeze_mm * s,
-                conformity=patch.conformity,
-                center_mm=patch.center_mm,
-                shear_mm=(patch.shear_mm[0] * s, patch.shear_mm[1] * s),
-                stick_ratio=patch.stick_ratio,
-            )
-        )
-    return out
 
 
 def _errors_and_recall(
@@ -48,7 +30,7 @@ def _errors_and_recall(
         ref = renderer.reference_frame()
         tracker.reset(ref.image)
         j = _match(tracker, ref.truth.marker_ref_px)
-        for p in _ramp(patch, frames_per_press):
+        for p in press_ramp(patch, frames_per_press):
             frame = renderer.render(p, seq=seq)
             seq += 1
             result = tracker.track(frame.image)
@@ -118,7 +100,7 @@ def test_marker_signal_matches_truth(renderer: Any, sim: Any) -> None:
     ref = renderer.reference_frame()
     tracker.reset(ref.image)
     j = _match(tracker, ref.truth.marker_ref_px)
-    for p in _ramp(patch, 4):
+    for p in press_ramp(patch, 4):
         frame = renderer.render(p, seq=3)
         result = tracker.track(frame.image)
     true_disp = frame.truth.marker_disp_px[j]
@@ -160,7 +142,7 @@ def test_markers_leaving_the_view_are_invalid_not_wrong(renderer: Any) -> None:
     ref = renderer.reference_frame()
     tracker.reset(ref.image)
     j = _match(tracker, ref.truth.marker_ref_px)
-    for p in _ramp(patch, 6):
+    for p in press_ramp(patch, 6):
         frame = renderer.render(p, seq=2)
         result = tracker.track(frame.image)
         assert result.ok

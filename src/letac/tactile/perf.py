@@ -38,9 +38,17 @@ from letac.tactile.features import FeatureConfig, TactileFeatureStream
 from letac.tactile.markers import MarkerTracker, detect_markers
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
-__all__ = ["benchmark_tactile", "simulated_calibration"]
+__all__ = [
+    "CALIBRATION_BALL_MM",
+    "CALIBRATION_PRESSES",
+    "ball_press_patch",
+    "benchmark_tactile",
+    "press_ramp",
+    "simulated_calibration",
+]
 
-_CAL_PRESSES = (
+#: (centre mm, depth mm) of the calibration presses of a ball; all well inside the view.
+CALIBRATION_PRESSES = (
     ((0.0, 0.0), 0.3),
     ((-3.0, -1.5), 0.5),
     ((3.0, 1.5), 0.4),
@@ -51,7 +59,14 @@ _CAL_PRESSES = (
 )
 
 
-def _ball(radius_mm: float, depth_mm: float, center_mm: tuple[float, float]) -> ContactPatch:
+#: Radius of the calibration ball, mm.
+CALIBRATION_BALL_MM = 4.0
+
+
+def ball_press_patch(
+    radius_mm: float, depth_mm: float, center_mm: tuple[float, float] = (0.0, 0.0)
+) -> ContactPatch:
+    """A rigid ball pressed ``depth_mm`` into the gel (conformity 0: the gel takes its shape)."""
     return ContactPatch(
         surface=SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=radius_mm),
         gel_depth_mm=depth_mm,
@@ -61,19 +76,22 @@ def _ball(radius_mm: float, depth_mm: float, center_mm: tuple[float, float]) -> 
     )
 
 
-def simulated_calibration(renderer: Any, ball_radius_mm: float = 4.0) -> DepthCalibration:
+def simulated_calibration(renderer: Any, ball_radius_mm: float = CALIBRATION_BALL_MM) -> DepthCalibration:
     """Calibrate the simulated sensor as a user would a real one: seven presses of a ball of
     ``ball_radius_mm`` at known depth, contact circles located in the images."""
     ref = renderer.reference_frame().image
     presses = [
-        locate_ball_press(renderer.render(_ball(ball_radius_mm, d, c), seq=i + 1).image, ref, ball_radius_mm)
-        for i, (c, d) in enumerate(_CAL_PRESSES)
+        locate_ball_press(
+            renderer.render(ball_press_patch(ball_radius_mm, d, c), seq=i + 1).image, ref, ball_radius_mm
+        )
+        for i, (c, d) in enumerate(CALIBRATION_PRESSES)
     ]
-    flat = renderer.render(None, seq=len(_CAL_PRESSES) + 2).image
+    flat = renderer.render(None, seq=len(CALIBRATION_PRESSES) + 2).image
     return calibrate_from_ball_presses(ref, presses, renderer.config.mm_per_px, flat_frames=[flat])
 
 
-def _ramp(patch: ContactPatch, n: int) -> list[ContactPatch]:
+def press_ramp(patch: ContactPatch, n: int) -> list[ContactPatch]:
+    """A press that deepens and shears linearly over ``n`` frames (a grasp tightening under load)."""
     out = []
     for k in range(1, n + 1):
         s = k / n
@@ -141,7 +159,7 @@ def _accuracy(renderer: Any, calibration: DepthCalibration, patches: list[Contac
             *(tracker.reference_px[:, None, :] - ref.truth.marker_ref_px[None, :, :]).transpose(2, 0, 1)
         )
         j = d.argmin(axis=1)
-        for p in _ramp(patch, 5):
+        for p in press_ramp(patch, 5):
             frame = renderer.render(p, seq=seq)
             seq += 1
             res = tracker.track(frame.image)
@@ -153,9 +171,9 @@ def _accuracy(renderer: Any, calibration: DepthCalibration, patches: list[Contac
     recon = DepthReconstructor(calibration, ref.image)
     ious_depth, ious_diff, rmse_frac = [], [], []
     presses = [
-        _ball(6.0, 0.5, (1.0, 0.5)),
-        _ball(10.0, 0.4, (-1.0, 0.0)),
-        _ball(3.0, 0.35, (-1.0, 0.5)),
+        ball_press_patch(6.0, 0.5, (1.0, 0.5)),
+        ball_press_patch(10.0, 0.4, (-1.0, 0.0)),
+        ball_press_patch(3.0, 0.35, (-1.0, 0.5)),
         ContactPatch(
             surface=SurfaceSpec(kind=SurfaceKind.CYLINDER, radius_mm=5.0, size_mm=(8.0, 8.0), axis_deg=30.0),
             gel_depth_mm=0.5,
@@ -211,7 +229,7 @@ def benchmark_tactile(
     patches = list(benchmark_patches(n_contacts))
     frames = [
         renderer.render(p, seq=i, with_truth=False).image
-        for i, p in enumerate(q for patch in patches for q in _ramp(patch, frames_per_contact))
+        for i, p in enumerate(q for patch in patches for q in press_ramp(patch, frames_per_contact))
     ]
     calibration = simulated_calibration(renderer)
 
