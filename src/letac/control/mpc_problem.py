@@ -393,20 +393,31 @@ class DeployedLeTacMPC:
         self._shift = np.empty(2 * n)
         self._features = np.empty(3)
         self._timer = timer
-        # Solver-side bounds (accelerations first, then the rows scaled to unit norm), built in
-        # place each tick: rows = base - [v_n, p_n] @ shift, all pre-multiplied by the row scale.
+        # The tick writes straight into the solver's buffers (no copies): g = feats @ coef, and the
+        # full solver-side bounds (accelerations first, then the rows scaled to unit norm) as
+        # base - [v_n, p_n] @ shift, with zero shift on the acceleration part, in one matvec.
         scale = self.qp.row_scale
-        self._solver_lower, self._solver_upper = self.qp.prepare_bounds(
-            self._row_lower_base, self._row_upper_base, self._accel_lower, self._accel_upper
-        )
+        self._row_scale = scale
+        self._solver_linear = self.qp.linear_buffer
+        self._solver_lower = self.qp.lower_buffer
+        self._solver_upper = self.qp.upper_buffer
         self._solver_lower_rows = self._solver_lower[n:]
         self._solver_upper_rows = self._solver_upper[n:]
-        self._scaled_lower_base = self._row_lower_base * scale
-        self._scaled_upper_base = self._row_upper_base * scale
-        self._scaled_shift = np.stack([self._shift_v * scale, self._shift_p * scale])  # (2, 2N)
-        self._row_scale = scale
+        self._scaled_lower_base = np.concatenate([self._accel_lower, self._row_lower_base * scale])
+        self._scaled_upper_base = np.concatenate([self._accel_upper, self._row_upper_base * scale])
+        self._scaled_shift = np.stack(
+            [
+                np.concatenate([np.zeros(n), self._shift_v * scale]),
+                np.concatenate([np.zeros(n), self._shift_p * scale]),
+            ]
+        )  # (2, N + 2N)
+        self._bound_shift = np.empty(3 * n)
         self._state = np.empty(2)
         self._free_widths = np.stack([np.ones(n), maps.dt_s * maps.steps])  # [p_n, v_n] -> p_k free
+
+    def reset(self) -> None:
+        """Cold-start the solver (forget the working set): a new episode plans as a fresh controller."""
+        self.qp.reset()
 
     def linear_term(self, f: FloatArray, speed_mm_s: float, marker_signal: float) -> FloatArray:
         """g (N,) of the deployed QP (same formula as :func:`layer_linear_term` with v_ref = K_d d)."""
@@ -476,20 +487,23 @@ class DeployedLeTacMPC:
         feats[0] = beta
         feats[1] = v_n
         feats[2] = v_n - self.config.k_d * d_n
-        linear = feats @ self._linear_coef
+        np.dot(feats, self._linear_coef, out=self._solver_linear)
         relaxed = not self._state_is_safe(p_n, v_n)
         if relaxed:
             row_lower, row_upper, _ = self.bounds(p_n, v_n)
+            n = self.maps.horizon
+            self._solver_lower[:n] = self._accel_lower
+            self._solver_upper[:n] = self._accel_upper
             np.multiply(row_lower, self._row_scale, out=self._solver_lower_rows)
             np.multiply(row_upper, self._row_scale, out=self._solver_upper_rows)
         else:
             state = self._state
             state[0] = v_n
             state[1] = p_n
-            shift = state @ self._scaled_shift
-            np.subtract(self._scaled_lower_base, shift, out=self._solver_lower_rows)
-            np.subtract(self._scaled_upper_base, shift, out=self._solver_upper_rows)
-        result = self.qp.solve_prepared(linear, self._solver_lower, self._solver_upper)
+            shift = np.dot(state, self._scaled_shift, out=self._bound_shift)
+            np.subtract(self._scaled_lower_base, shift, out=self._solver_lower)
+            np.subtract(self._scaled_upper_base, shift, out=self._solver_upper)
+        result = self.qp.solve_buffers()
         accels = result.x
         status = result.status
         if status != "optimal":

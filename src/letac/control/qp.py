@@ -12,9 +12,20 @@ active-set tolerances are absolute, so unscaled rows are enforced ~1e3 times loo
 solutions lose digits. Every general row is divided by its Euclidean norm once (the bounds are
 scaled by the same factor every solve), which changes no solution.
 
-Warm start: :class:`QPSolver` keeps one ``daqp.Model`` and only ``update``s the linear term and the
-bounds, so DAQP starts each solve from the previous tick's working set (the API reuses it when no
-``sense`` is passed). After a failure the model is set up afresh (cold start).
+Warm start: :class:`QPSolver` keeps one DAQP workspace and only updates the linear term and the
+bounds, so DAQP starts each solve from the previous tick's working set. After a failure (and on
+:meth:`QPSolver.reset`) the workspace is set up afresh (cold start).
+
+How DAQP is called (``backend``): DAQP's Python ``Model`` wraps two C calls per solve
+(``daqp_update_ldp`` and ``daqp_solve``) in ~3 us of Python work (keyword parsing, buffer checks,
+a result dict and array copies), about as long as the C solve itself on these 15-variable QPs.
+``backend="c"`` calls those same two C functions of the installed extension directly through
+:mod:`ctypes`, on preallocated buffers the caller fills in place (``linear_buffer`` etc.). It is
+used only for the daqp release whose struct layouts it was written against (:data:`DAQP_C_VERSION`,
+read from that wheel's debug information), and only after a self-check at construction (workspace
+sizes, every default setting compared with ``daqp.Model().settings``, one solve compared with
+``daqp.Model``); otherwise ``"auto"`` falls back to the ``Model`` path (``backend="model"``). Both
+run the identical C algorithm on identical data: tests check they agree bit for bit.
 
 Also here: :func:`condense_linear_mpc`, the generic condensing of a linear state-space MPC into this
 QP form (used by the model-based MPC baseline).
@@ -27,7 +38,11 @@ X = Phi x_0 + Gamma U the stacked prediction x_{1..N}.
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import importlib.metadata
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple
@@ -39,23 +54,243 @@ from numpy.typing import NDArray
 from letac.errors import InputError
 
 __all__ = [
+    "DAQP_C_VERSION",
     "INFINITY",
     "CondensedMPC",
     "QPResult",
     "QPSolver",
     "QPStatus",
     "condense_linear_mpc",
+    "daqp_c_available",
     "solve_box_qp",
 ]
 
 FloatArray = NDArray[np.float64]
 QPStatus = Literal["optimal", "infeasible", "iteration_limit", "failed"]
 SolverName = Literal["daqp", "quadprog"]
+Backend = Literal["auto", "c", "model"]
 
 #: Bounds beyond this magnitude are "no bound" (DAQP's own infinity is 1e30).
 INFINITY = 1e30
 
+#: The daqp release whose C struct layouts :class:`_DaqpC` mirrors (other versions use ``Model``).
+DAQP_C_VERSION = "0.11.0"
+
 _DAQP_STATUS: dict[int, QPStatus] = {1: "optimal", 2: "optimal", -1: "infeasible", -4: "iteration_limit"}
+
+# DAQP's update mask bits (daqp_update_ldp): 4 = linear term (v), 8 = bounds (d).
+_UPDATE_LINEAR_AND_BOUNDS = 4 | 8
+
+
+class _Problem(ctypes.Structure):
+    """DAQPProblem of daqp 0.11.0 (80 bytes): sizes and pointers to the caller's arrays."""
+
+    _fields_ = [
+        ("n", ctypes.c_int),
+        ("m", ctypes.c_int),
+        ("ms", ctypes.c_int),
+        ("H", ctypes.c_void_p),
+        ("f", ctypes.c_void_p),
+        ("A", ctypes.c_void_p),
+        ("bupper", ctypes.c_void_p),
+        ("blower", ctypes.c_void_p),
+        ("sense", ctypes.c_void_p),
+        ("break_points", ctypes.c_void_p),
+        ("nh", ctypes.c_int),
+        ("problem_type", ctypes.c_int),
+    ]
+
+
+class _Result(ctypes.Structure):
+    """DAQPResult of daqp 0.11.0 (64 bytes): DAQP writes x and lam into the arrays pointed to."""
+
+    _fields_ = [
+        ("x", ctypes.c_void_p),
+        ("lam", ctypes.c_void_p),
+        ("fval", ctypes.c_double),
+        ("soft_slack", ctypes.c_double),
+        ("exitflag", ctypes.c_int),
+        ("iter", ctypes.c_int),
+        ("nodes", ctypes.c_int),
+        ("solve_time", ctypes.c_double),
+        ("setup_time", ctypes.c_double),
+    ]
+
+
+class _Settings(ctypes.Structure):
+    """DAQPSettings of daqp 0.11.0 (136 bytes); field names as in ``daqp.Model().settings``."""
+
+    _fields_ = [
+        ("primal_tol", ctypes.c_double),
+        ("dual_tol", ctypes.c_double),
+        ("zero_tol", ctypes.c_double),
+        ("pivot_tol", ctypes.c_double),
+        ("progress_tol", ctypes.c_double),
+        ("cycle_tol", ctypes.c_int),
+        ("iter_limit", ctypes.c_int),
+        ("fval_bound", ctypes.c_double),
+        ("eps_prox", ctypes.c_double),
+        ("eta_prox", ctypes.c_double),
+        ("rho_soft", ctypes.c_double),
+        ("rel_subopt", ctypes.c_double),
+        ("abs_subopt", ctypes.c_double),
+        ("sing_tol", ctypes.c_double),
+        ("refactor_tol", ctypes.c_double),
+        ("time_limit", ctypes.c_double),
+        ("w_soft", ctypes.c_double),
+        ("eq_reduction", ctypes.c_int),
+        ("presolve", ctypes.c_int),
+    ]
+
+
+# DAQPWorkspace of daqp 0.11.0 is 328 bytes; the fields read here, by byte offset.
+_WORKSPACE_BYTES = 328
+_WS_N, _WS_M, _WS_MS, _WS_SETTINGS = 8, 12, 16, 224
+
+_SIZES_OK = ctypes.sizeof(_Problem) == 80 and ctypes.sizeof(_Result) == 64 and ctypes.sizeof(_Settings) == 136
+
+
+@functools.cache
+def _daqp_c_library() -> Any:
+    """The daqp extension module opened as a C library (ctypes.CDLL), or None when the installed
+    daqp is not :data:`DAQP_C_VERSION`, lacks a symbol, or the structs do not have the sizes of
+    that release on this platform."""
+    try:
+        if importlib.metadata.version("daqp") != DAQP_C_VERSION or not _SIZES_OK:
+            return None
+        import daqp
+
+        lib = ctypes.CDLL(daqp.__file__)
+        for name in ("setup_daqp", "daqp_update_ldp", "daqp_solve", "free_daqp_workspace", "free_daqp_ldp"):
+            getattr(lib, name)
+    except (ImportError, OSError, AttributeError, importlib.metadata.PackageNotFoundError):
+        return None
+    # No argtypes: every argument is passed as a ctypes object (byref / c_int), the cheapest call.
+    lib.setup_daqp.restype = ctypes.c_int
+    lib.daqp_update_ldp.restype = ctypes.c_int
+    lib.daqp_solve.restype = None
+    lib.free_daqp_workspace.restype = None
+    lib.free_daqp_ldp.restype = None
+    return lib
+
+
+def daqp_c_available() -> bool:
+    """Whether the direct C path (``QPSolver(backend="c")``) can be used with the installed daqp."""
+    return _daqp_c_library() is not None
+
+
+def _free_workspace(lib: Any, work: Any, state: list[bool]) -> None:
+    """Release DAQP's own allocations inside ``work`` (once; a finalizer and reset both call it)."""
+    if state[0]:
+        lib.free_daqp_workspace(ctypes.byref(work))
+        lib.free_daqp_ldp(ctypes.byref(work))
+        state[0] = False
+
+
+class _DaqpC:
+    """One DAQP workspace driven through the C API (daqp 0.11.0): setup once, then per solve
+    ``daqp_update_ldp`` (linear term and bounds) + ``daqp_solve``, DAQP's own warm start.
+
+    The problem struct points at arrays owned here (``hessian``, ``rows``, ``linear``, ``upper``,
+    ``lower``); callers write ``linear``/``upper``/``lower`` in place before :meth:`solve`. DAQP
+    writes the minimiser into ``x``. Raises RuntimeError when setup or the layout self-check fails
+    (:class:`QPSolver` then uses ``daqp.Model``).
+    """
+
+    def __init__(
+        self,
+        lib: Any,
+        hessian: FloatArray,
+        rows: FloatArray,
+        n_simple: int,
+        linear: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+        settings: dict[str, float],
+    ) -> None:
+        n = hessian.shape[0]
+        m = lower.shape[0]
+        self._lib = lib
+        self.hessian = hessian
+        self.rows = rows
+        self.linear, self.lower, self.upper = linear, lower, upper
+        self.x = np.zeros(n)
+        self._lam = np.zeros(max(m, 1))
+        self._sense = np.zeros(max(m, 1), dtype=np.intc)
+        self._settings = settings
+        has_bounds, has_rows = m > 0, rows.shape[0] > 0  # NULL pointers for empty parts, as daqp does
+        self._problem = _Problem(
+            n,
+            m,
+            n_simple,
+            hessian.ctypes.data,
+            linear.ctypes.data,
+            rows.ctypes.data if has_rows else None,
+            upper.ctypes.data if has_bounds else None,
+            lower.ctypes.data if has_bounds else None,
+            self._sense.ctypes.data if has_bounds else None,
+            None,
+            0,
+            0,
+        )
+        self._result = _Result(self.x.ctypes.data, self._lam.ctypes.data if has_bounds else None)
+        self._work = (ctypes.c_double * (_WORKSPACE_BYTES // 8))()  # zeroed, 8-byte aligned
+        self._live = [False]
+        self._finalizer = weakref.finalize(self, _free_workspace, lib, self._work, self._live)
+        # prebuilt call arguments (the per-solve path allocates nothing)
+        self._update = lib.daqp_update_ldp
+        self._solve = lib.daqp_solve
+        self._mask = ctypes.c_int(_UPDATE_LINEAR_AND_BOUNDS)
+        self._work_ref = ctypes.byref(self._work)
+        self._problem_ref = ctypes.byref(self._problem)
+        self._result_ref = ctypes.byref(self._result)
+        self.setup()
+
+    def setup(self) -> None:
+        """(Re)build the workspace: a cold start. Set up on neutral data (g = 0, no bounds), so a
+        tick with inconsistent bounds cannot make the setup itself fail; :meth:`solve` then
+        loads the buffers as on every tick."""
+        _free_workspace(self._lib, self._work, self._live)
+        ctypes.memset(self._work, 0, _WORKSPACE_BYTES)
+        self._sense[:] = 0
+        saved = (self.linear.copy(), self.lower.copy(), self.upper.copy())
+        self.linear[:] = 0.0
+        self.lower[:] = -INFINITY
+        self.upper[:] = INFINITY
+        try:
+            flag = self._lib.setup_daqp(self._problem_ref, self._work_ref, None)
+        finally:
+            self.linear[:], self.lower[:], self.upper[:] = saved
+        if flag < 0:
+            raise RuntimeError(f"setup_daqp exit flag {flag}")
+        self._live[0] = True
+        base = ctypes.addressof(self._work)
+        sizes = [ctypes.c_int.from_address(base + off).value for off in (_WS_N, _WS_M, _WS_MS)]
+        if sizes != [self._problem.n, self._problem.m, self._problem.ms]:
+            raise RuntimeError(f"workspace sizes {sizes} do not match the problem: layout differs")
+        address = ctypes.c_void_p.from_address(base + _WS_SETTINGS).value
+        if not address:
+            raise RuntimeError("DAQP allocated no settings: layout differs")
+        settings = _Settings.from_address(address)
+        for name, value in self._settings.items():
+            setattr(settings, name, value)
+
+    def settings(self) -> dict[str, float]:
+        """The workspace's current settings (for the layout self-check and tests)."""
+        address = ctypes.c_void_p.from_address(ctypes.addressof(self._work) + _WS_SETTINGS).value
+        if not address:
+            raise RuntimeError("the DAQP workspace has no settings")
+        settings = _Settings.from_address(address)
+        return {field[0]: getattr(settings, field[0]) for field in _Settings._fields_}
+
+    def solve(self) -> tuple[int, int, float]:
+        """Update the linear term and bounds from the buffers and solve: (exitflag, iterations, fval)."""
+        flag = self._update(self._mask, self._work_ref, self._problem_ref)
+        if flag < 0:
+            return flag, 0, float("nan")
+        self._solve(self._result_ref, self._work_ref)
+        result = self._result
+        return result.exitflag, result.iter, result.fval
 
 
 class QPResult(NamedTuple):
@@ -86,7 +321,17 @@ class QPSolver:
         warm_start: keep DAQP's working set between solves (False: cold start every solve).
         fallback: on a DAQP failure, retry with quadprog before reporting failure.
         primal_tol: DAQP's primal feasibility tolerance on the (scaled) rows.
+        iter_limit: DAQP's iteration limit (None: DAQP's default).
+        backend: ``"c"`` DAQP's C functions through ctypes (raises InputError when unavailable),
+            ``"model"`` the ``daqp.Model`` Python API, ``"auto"`` the C path when
+            :func:`daqp_c_available` and its self-check pass, else ``"model"``. The chosen one is
+            in :attr:`backend`.
         timer: nanosecond clock for ``solve_us`` (injectable for tests).
+
+    Solver-side data lives in three buffers, ``linear_buffer`` (n,), ``lower_buffer`` and
+    ``upper_buffer`` (n_simple + m,: simple bounds first, then the rows already multiplied by
+    :attr:`row_scale`). :meth:`solve`, :meth:`solve_prepared` and :meth:`solve_quadprog` overwrite
+    them; real-time callers may fill them in place and call :meth:`solve_buffers`.
     """
 
     def __init__(
@@ -99,6 +344,8 @@ class QPSolver:
         warm_start: bool = True,
         fallback: bool = True,
         primal_tol: float = 1e-9,
+        iter_limit: int | None = None,
+        backend: Backend = "auto",
         timer: Callable[[], int] = time.perf_counter_ns,
     ) -> None:
         import daqp  # the C solver; imported here so importing this module stays cheap
@@ -111,6 +358,8 @@ class QPSolver:
         norms = np.linalg.norm(r, axis=1)
         if np.any(norms == 0.0):
             raise InputError("QPSolver: a constraint row is all zeros; drop it before building the solver")
+        if backend not in ("auto", "c", "model"):
+            raise InputError(f"QPSolver backend must be 'auto', 'c' or 'model', got {backend!r}")
         self.n_vars = n
         self.n_rows = r.shape[0]
         self.simple_bounds = simple_bounds
@@ -126,8 +375,19 @@ class QPSolver:
         self._lower = np.full(n_simple + self.n_rows, -INFINITY)
         self._linear = np.zeros(n)
         self._daqp = daqp
-        self._settings = {"primal_tol": primal_tol}
-        self._model = self._new_model()
+        self._settings: dict[str, float] = {"primal_tol": primal_tol}
+        if iter_limit is not None:
+            self._settings["iter_limit"] = int(iter_limit)
+        self._c: _DaqpC | None = None
+        if backend != "model":
+            self._c = self._new_c_solver()
+            if self._c is None and backend == "c":
+                raise InputError(
+                    f"QPSolver backend 'c' needs daqp {DAQP_C_VERSION} (its C layout self-check failed or "
+                    "another version is installed); use backend='auto'"
+                )
+        self.backend: Literal["c", "model"] = "c" if self._c is not None else "model"
+        self._model: Any = self._new_model() if self._c is None else None
         # quadprog form: C^T x >= b with C = [I, -I, R_s^T, -R_s^T] (simple parts only if used).
         blocks = ([np.eye(n), -np.eye(n)] if simple_bounds else []) + [
             self._rows_scaled.T,
@@ -136,15 +396,85 @@ class QPSolver:
         self._qp_constraints = np.ascontiguousarray(np.hstack(blocks)) if blocks else np.zeros((n, 0))
         self.last_status: QPStatus = "optimal"
 
-    def _new_model(self) -> Any:
+    def _new_model(self, *, default_settings: bool = False) -> Any:
+        """A daqp.Model set up on neutral data (g = 0, no bounds; like :meth:`_DaqpC.setup`): every
+        solve then loads the buffers with ``update``. Our settings unless ``default_settings``."""
         model = self._daqp.Model()
-        exitflag, _ = model.setup(self._hessian, self._linear, self._rows_scaled, self._upper, self._lower)
+        exitflag, _ = model.setup(
+            self._hessian,
+            np.zeros(self.n_vars),
+            self._rows_scaled,
+            np.full(self._upper.size, INFINITY),
+            np.full(self._lower.size, -INFINITY),
+        )
         if exitflag < 0:
             raise InputError(
                 f"DAQP refused the QP (setup exit flag {exitflag}); check that H is positive definite"
             )
-        model.settings = self._settings
+        if not default_settings:
+            model.settings = self._settings
         return model
+
+    def _new_c_solver(self) -> _DaqpC | None:
+        """The direct C path, if the library is the expected release and passes the self-check:
+        every default setting equals daqp.Model's, and an unconstrained probe solve equals the
+        Model's answer exactly. None otherwise (the Model path is used)."""
+        lib = _daqp_c_library()
+        if lib is None:
+            return None
+        try:
+            c_solver = _DaqpC(
+                lib,
+                self._hessian,
+                self._rows_scaled,
+                self._n_simple,
+                self._linear,
+                self._lower,
+                self._upper,
+                {},
+            )
+            defaults = self._daqp.Model().settings
+            ours = c_solver.settings()
+            if set(defaults) != set(ours) or any(ours[k] != defaults[k] for k in defaults):
+                return None
+            # probe: both set up with g = 0, then updated to g = ones (no bounds) and solved: the
+            # same C calls on the same data, so the minimisers must be identical
+            model = self._new_model(default_settings=True)
+            self._linear[:] = 1.0
+            flag, _, _ = c_solver.solve()
+            model.update(f=self._linear, bupper=self._upper, blower=self._lower)
+            x_model, _, flag_model, _ = model.solve()
+            ok = flag == flag_model == 1 and np.array_equal(c_solver.x, x_model)
+            self._linear[:] = 0.0
+            if not ok:
+                return None
+            c_solver._settings = self._settings
+            c_solver.setup()
+        except (RuntimeError, ValueError, InputError):
+            return None
+        return c_solver
+
+    def reset(self) -> None:
+        """Forget the working set (the next solve is a cold start, as after construction)."""
+        if self._c is not None:
+            self._c.setup()
+        else:
+            self._model = self._new_model()
+
+    @property
+    def linear_buffer(self) -> FloatArray:
+        """The solver's linear term g (n,), to fill in place before :meth:`solve_buffers`."""
+        return self._linear
+
+    @property
+    def lower_buffer(self) -> FloatArray:
+        """Solver-side lower bounds (simple bounds, then rows times :attr:`row_scale`), in place."""
+        return self._lower
+
+    @property
+    def upper_buffer(self) -> FloatArray:
+        """Solver-side upper bounds (simple bounds, then rows times :attr:`row_scale`), in place."""
+        return self._upper
 
     def solve(
         self,
@@ -155,8 +485,10 @@ class QPSolver:
         var_upper: FloatArray | None = None,
     ) -> QPResult:
         """Solve with linear term ``linear`` (n,) and bounds (unscaled; +-inf or |b| >= 1e30: none)."""
+        start = self._timer()
         self._fill_bounds(self._lower, self._upper, row_lower, row_upper, var_lower, var_upper)
-        return self.solve_prepared(linear, self._lower, self._upper)
+        self._linear[:] = linear
+        return self._solve_buffers(start)
 
     @property
     def row_scale(self) -> FloatArray:
@@ -197,28 +529,50 @@ class QPSolver:
         np.multiply(row_upper, self._row_scale, out=upper[n_s:])
 
     def solve_prepared(self, linear: FloatArray, lower: FloatArray, upper: FloatArray) -> QPResult:
-        """Solve with bounds already in solver form (:meth:`prepare_bounds`): the bare DAQP call
-        (warm-started update + solve) with the quadprog fallback, no copying."""
+        """Solve with bounds already in solver form (:meth:`prepare_bounds`): the data copied into
+        the solver's buffers (skipped for the buffers themselves), then :meth:`solve_buffers`;
+        ``solve_us`` covers the copy and the solve."""
         start = self._timer()
-        if not self._warm_start:
+        if linear is not self._linear:
             self._linear[:] = linear
-            self._lower[:] = lower
-            self._upper[:] = upper
-            self._model = self._new_model()
-        else:
-            self._model.update(f=linear, bupper=upper, blower=lower)
-        x, objective, exitflag, info = self._model.solve()
-        elapsed_ns = self._timer() - start
-        if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); DAQP's x is finite then
-            self.last_status = "optimal"
-            return QPResult(x, "optimal", "daqp", elapsed_ns * 1e-3, info["iterations"], objective)
-        status = _DAQP_STATUS.get(int(exitflag), "failed")
-        self._linear[:] = linear
         if lower is not self._lower:
             self._lower[:] = lower
+        if upper is not self._upper:
             self._upper[:] = upper
+        return self._solve_buffers(start)
+
+    def solve_buffers(self) -> QPResult:
+        """Solve with the data now in ``linear_buffer``, ``lower_buffer``, ``upper_buffer``:
+        DAQP's warm-started update + solve, the quadprog fallback on failure."""
+        return self._solve_buffers(self._timer())
+
+    def _solve_buffers(self, start: int) -> QPResult:
+        c_solver = self._c
+        if c_solver is not None:
+            if not self._warm_start:
+                c_solver.setup()
+            exitflag, iterations, objective = c_solver.solve()
+            if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); x is finite then
+                x = c_solver.x.copy()
+                elapsed_ns = self._timer() - start
+                self.last_status = "optimal"
+                return QPResult(x, "optimal", "daqp", elapsed_ns * 1e-3, iterations, objective)
+        else:
+            if not self._warm_start:
+                self._model = self._new_model()
+            # update refuses inconsistent bounds (lower > upper) with a negative flag and keeps the
+            # previous data: that tick has failed (solving on would answer the previous tick's QP)
+            exitflag = self._model.update(f=self._linear, bupper=self._upper, blower=self._lower)
+            if exitflag >= 0:
+                x, objective, exitflag, info = self._model.solve()
+            if exitflag == 1 or exitflag == 2:
+                elapsed_ns = self._timer() - start
+                self.last_status = "optimal"
+                return QPResult(x, "optimal", "daqp", elapsed_ns * 1e-3, info["iterations"], objective)
+        elapsed_ns = self._timer() - start
+        status = _DAQP_STATUS.get(int(exitflag), "failed")
         # DAQP failed: cold-start DAQP next time and try quadprog now.
-        self._model = self._new_model()
+        self.reset()
         if self._fallback:
             start = self._timer()
             result = self._solve_quadprog()
