@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -211,3 +212,32 @@ def test_cli_info_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     with pytest.raises(SystemExit):
         main(["dataset", "plot", str(out), "--out", str(png)])
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_objects_file_adds_procedural_objects_to_the_blocks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from letac.cli.main import main
+    from letac.collect.cli_support import build_collection_config
+    from letac.physics.objects import TRAINING_BLOCKS
+
+    objects = tmp_path / "objects.toml"
+    with pytest.raises(SystemExit) as done:
+        main(["sim", "objects", "--procedural", "3", "--seed", "2", "--out", str(objects)])
+    assert done.value.code == 0
+    assert "wrote 3 procedural objects" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:  # never overwritten without --force
+        main(["sim", "objects", "--procedural", "3", "--out", str(objects)])
+    assert exc.value.code == 2
+    assert "--force" in capsys.readouterr().err
+    config = build_collection_config(None, "", 1, 0, objects)
+    assert config.objects == (*TRAINING_BLOCKS, "proc_000", "proc_001", "proc_002")
+    assert config.objects_file == str(objects.resolve())
+    only = build_collection_config(None, "proc_001,rigid_block", 1, 0, objects)
+    assert only.objects == ("proc_001", "rigid_block")
+    small = replace(only, frame_height_px=48, frame_width_px=64)
+    report = collect_dataset(small, tmp_path / "ds", workers=1)
+    ds = ZarrGraspDataset(tmp_path / "ds")
+    assert report.trials_written == len(ds.trial_ids())
+    materials = {ds.trial_attrs(t).get("material") for t in ds.trial_ids()}
+    assert {"proc_001", "rigid_block"} <= materials

@@ -126,3 +126,27 @@ def test_curve_objects_follow_their_curve_at_small_compression() -> None:
     # the curve says 2 mm at 7 N; densification d_max (1 - exp(-d / d_max)) shaves a little
     d_max = box.width_mm
     assert p.object_compression_mm == pytest.approx(d_max * (1 - math.exp(-2.0 / d_max)), rel=5e-3)
+
+
+@pytest.mark.parametrize("name", ["cracker", "egg", "bagel", "rigid_block"])
+def test_structural_compliance_adds_in_series_and_leaves_the_sensor_side_alone(name: str) -> None:
+    obj = load_catalogue()[name]
+    bare = ContactLaw(obj)
+    c_s = 0.25
+    soft = ContactLaw(obj, structural_compliance_mm_per_n=c_s)
+    for force_n in (0.5, 2.0, 8.0, 30.0):
+        # springs in series: the approaches add, the fingers' part is c_s F
+        assert soft.squeeze_at(force_n) == pytest.approx(bare.squeeze_at(force_n) + c_s * force_n, rel=1e-6)
+        p_bare, p_soft = bare.point_at_force(force_n), soft.point_at_force(force_n)
+        assert p_soft.sensor_squeeze_mm == pytest.approx(p_bare.sensor_squeeze_mm, rel=1e-9)
+        assert p_soft.gel_depth_mm == pytest.approx(p_bare.gel_depth_mm, rel=1e-9)
+        assert p_soft.contact_radius_mm == pytest.approx(p_bare.contact_radius_mm, rel=1e-9)
+    # the series stiffness never exceeds the structure's own 1 / c_s
+    squeeze = np.linspace(0.01, 10.0, 200)
+    force = np.array([soft.force_at(float(s)) for s in squeeze])
+    assert np.all(np.diff(force) / np.diff(squeeze) <= 1.0 / c_s + 1e-6)
+
+
+def test_structural_compliance_must_be_non_negative() -> None:
+    with pytest.raises(ValueError, match="structural_compliance_mm_per_n"):
+        ContactLaw(load_catalogue()["egg"], structural_compliance_mm_per_n=-0.1)

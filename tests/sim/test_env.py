@@ -30,7 +30,7 @@ def test_same_seed_same_rollout_and_breakage_terminates() -> None:
         env.reset(seed=seed)
         out = []
         for _ in range(40):
-            obs, reward, terminated, _truncated, info = env.step(np.array([38.0], dtype=np.float32))
+            obs, reward, terminated, _truncated, info = env.step(np.array([32.0], dtype=np.float32))
             out.append(float(obs["gripper"][2]))
             if terminated:
                 assert info["broken"] and reward < 0
@@ -40,7 +40,7 @@ def test_same_seed_same_rollout_and_breakage_terminates() -> None:
 
     a, b = rollout(5), rollout(5)
     assert a == b
-    assert len(a) < 40  # squeezing an egg 6 mm cracks it: the episode terminated
+    assert len(a) < 40  # squeezing an egg 12 mm (fingers included) cracks it: terminated
 
 
 def test_env_checker_passes() -> None:

@@ -117,6 +117,13 @@ def register(groups: CliGroups) -> None:
                 "--objects", help="Comma-separated catalogue names (default: the four training blocks)."
             ),
         ] = "",
+        objects_file: Annotated[
+            Path | None,
+            typer.Option(
+                "--objects-file",
+                help="Objects TOML (e.g. from `letac sim objects`); without --objects: blocks + all of it.",
+            ),
+        ] = None,
         trials: Annotated[
             int | None, typer.Option("--trials", help="Contact trials per object (default: config's, 20).")
         ] = None,
@@ -148,6 +155,7 @@ def register(groups: CliGroups) -> None:
             force=force,
             ray_address=ray_address,
             quiet=quiet,
+            objects_file=objects_file,
         )
 
     @groups.bench.command("collect")

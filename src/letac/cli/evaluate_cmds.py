@@ -62,7 +62,11 @@ def evaluate_cmd(
     suite: Annotated[str, typer.Option("--suite", help="paper | demo")] = "paper",
     trials: Annotated[int, typer.Option("--trials", help="Trials per object and controller.")] = 10,
     controllers: Annotated[
-        list[str] | None, typer.Option("--controllers", help="Subset of letac, mpc, pd, open-loop.")
+        list[str] | None,
+        typer.Option(
+            "--controllers",
+            help="Subset of letac, mpc, pd, open-loop (repeat the option or separate by commas).",
+        ),
     ] = None,
     objects: Annotated[Path | None, typer.Option("--objects", help="TOML file of extra objects.")] = None,
     checkpoint: Annotated[Path | None, typer.Option("--checkpoint", help="LeTac-MPC checkpoint.")] = None,
@@ -76,6 +80,8 @@ def evaluate_cmd(
     """Run the paper's experiments in simulation and write results.json, summary.md, report.html."""
     from letac.bench.evaluate import evaluate
 
+    if controllers is not None:
+        controllers = [c.strip() for item in controllers for c in item.split(",") if c.strip()]
     result = evaluate(
         suite_name=suite,
         out_dir=out,

@@ -21,6 +21,7 @@ __all__ = ["COMMAND_MODULES", "CliGroups", "build_app", "main"]
 
 COMMAND_MODULES: tuple[str, ...] = (
     "letac.cli.sim_render",
+    "letac.cli.sim_objects",
     "letac.cli.sim_episode",
     "letac.cli.tactile_cmds",
     "letac.cli.dataset_cmds",

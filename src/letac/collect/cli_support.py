@@ -12,12 +12,29 @@ __all__ = ["build_collection_config", "run_collect_command"]
 
 
 def build_collection_config(
-    config_path: Path | None, objects: str, trials: int | None, seed: int | None
+    config_path: Path | None,
+    objects: str,
+    trials: int | None,
+    seed: int | None,
+    objects_file: Path | None = None,
 ) -> CollectionConfig:
-    """The config file (or defaults) with the command-line overrides applied."""
+    """The config file (or defaults) with the command-line overrides applied.
+
+    ``objects_file`` (an objects TOML, e.g. from ``letac sim objects``) adds its objects to the
+    catalogue; without ``objects`` the collection then runs the four training blocks plus every
+    object of the file.
+    """
     config = load_collection_config(config_path) if config_path is not None else CollectionConfig()
     changes: dict[str, object] = {}
     names = tuple(o.strip() for o in objects.split(",") if o.strip())
+    if objects_file is not None:
+        from letac.physics.objects import TRAINING_BLOCKS, load_objects_toml
+
+        path = objects_file.resolve()
+        extra = load_objects_toml(path)
+        changes["objects_file"] = str(path)
+        if not names:
+            names = TRAINING_BLOCKS + tuple(n for n in extra if n not in TRAINING_BLOCKS)
     if names:
         changes["objects"] = names
     if trials is not None:
@@ -39,11 +56,12 @@ def run_collect_command(
     force: bool,
     ray_address: str | None,
     quiet: bool,
+    objects_file: Path | None = None,
 ) -> CollectionReport:
     """Run ``letac collect``: a rich progress bar unless ``quiet``; prints a one-line summary."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    config = build_collection_config(config_path, objects, trials, seed)
+    config = build_collection_config(config_path, objects, trials, seed, objects_file)
     with Progress(
         TextColumn("collecting"),
         BarColumn(),

@@ -22,6 +22,7 @@ from typing import Literal
 
 from letac.config import from_mapping, load_toml, require
 from letac.datasets.labels import EmptyFrameRule
+from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N
 from letac.physics.objects import TRAINING_BLOCKS
 
 __all__ = [
@@ -138,8 +139,7 @@ class RigConfig:
     ``backend``: "dual_arm" (:mod:`letac.collect.sim_rig`: gripper dynamics + contact law +
     impedance follower, with the fingers' structural compliance ``finger_compliance_mm_per_n``
     in series) or "world" (:mod:`letac.collect.world_rig`: the same protocol on the physics
-    helper's ``GraspWorld``, which has no finger compliance, so the follower lets go within a
-    tenth of a millimetre for stiff blocks and p_slip barely depends on the load).
+    helper's ``GraspWorld`` with the same finger compliance).
     ``contact_centre_x_mm``/``contact_centre_y_mm``: where the block's face centre lands on the
     pad, drawn per trial. The impedance stiffness is the protocol's.
     """
@@ -147,7 +147,7 @@ class RigConfig:
     backend: Literal["dual_arm", "world"] = "dual_arm"
     follower_mass_kg: float = 2.0
     damping_ratio: float = 0.7
-    finger_compliance_mm_per_n: float = 0.25
+    finger_compliance_mm_per_n: float = FINGER_COMPLIANCE_MM_PER_N
     contact_centre_x_mm: Range = (-1.5, 1.5)
     contact_centre_y_mm: Range = (-1.5, 1.5)
 

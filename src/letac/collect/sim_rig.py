@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from letac.config import require
-from letac.physics.contact import ContactLaw, mindlin_gel_shear
+from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, mindlin_gel_shear
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.tactile.render import GelSightRenderer
@@ -59,7 +59,7 @@ class FollowerArm:
     stiffness_n_per_mm: float = 12.0 / math.hypot(35.0, 21.0)
     follower_mass_kg: float = 2.0
     damping_ratio: float = 0.7
-    finger_compliance_mm_per_n: float = 0.25
+    finger_compliance_mm_per_n: float = FINGER_COMPLIANCE_MM_PER_N
 
     def __post_init__(self) -> None:
         require(self.stiffness_n_per_mm > 0, "stiffness_n_per_mm must be > 0")

@@ -98,7 +98,11 @@ class WorldCollectionRig:
         follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
         setup = TrialSetup(contact_center_mm=self.contact_centre_mm)
         # The world's own law (same object, default gel, same contact centre) gives the width.
-        law = ContactLaw(follower, center_mm=setup.contact_center_mm)
+        law = ContactLaw(
+            follower,
+            center_mm=setup.contact_center_mm,
+            structural_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
+        )
         width = self.obj.width_mm - law.squeeze_at(force_n)
         world = GraspWorld(
             follower,
@@ -109,6 +113,7 @@ class WorldCollectionRig:
             gravity_m_s2=0.0,
             hand_over=False,
             initial_width_mm=width,
+            finger_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
         )
         world.gripper.set_force_limit(max(force_n, world.gripper_dynamics.limits.min_force_n))
         world.gripper_dynamics.set_target(width)

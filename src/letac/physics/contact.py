@@ -38,6 +38,13 @@ Symbols (paper / DESIGN.md section 6 -> code name -> unit):
     h        gel.thickness_mm     gel layer thickness                            mm
     T        load_n               tangential load on the object (pad plane)      N
     mu       mu_gel, mu_dummy     static friction coefficients                   -
+    c_s      structural_compliance_mm_per_n  fingers + mount + drive, in series  mm/N
+
+Structural compliance: the gripper's width reading is the drive's position; the fingers, the
+sensor mount and the drive train deflect under the grip force, so the fingers' approach into the
+object is the width change minus c_s F. :data:`FINGER_COMPLIANCE_MM_PER_N` is the value fitted to
+the authors' data (see its comment); the same value is used by the data-collection rig and the
+evaluation world, so a model trained on collected data meets the same gripper when it is tested.
 """
 
 from __future__ import annotations
@@ -52,7 +59,14 @@ from letac.config import require
 from letac.physics.objects import ObjectSpec
 from letac.types import SurfaceKind
 
-__all__ = ["ContactLaw", "ContactPoint", "GelSpec", "mindlin_gel_shear"]
+__all__ = ["FINGER_COMPLIANCE_MM_PER_N", "ContactLaw", "ContactPoint", "GelSpec", "mindlin_gel_shear"]
+
+#: Structural compliance of the WSG 50 fingers with the sensor mount, in series with the contact,
+#: mm/N (estimate). In the authors' data p_slip falls by ~0.3-0.9 mm per N of tangential load;
+#: dividing by 1 / (mu_g + mu_d) newton of grip per newton of load leaves ~0.25-0.75 mm of width
+#: per newton of grip, far more than the gel and a rigid 3D-printed block can give (~0.01 mm/N), so
+#: the rest is the fingers and drive. The low end of that range is used.
+FINGER_COMPLIANCE_MM_PER_N = 0.25
 
 
 @dataclass(frozen=True)
@@ -128,7 +142,9 @@ class ContactLaw:
     ``force_at(squeeze_mm)`` (elastic, instantaneous) and ``point_at_force(force_n)`` are pure
     Python interpolations (microseconds), so they can run every 1 ms step and inside the
     gripper's force-limit search. The table is built with numpy once, from the closed-form laws
-    in the module docstring.
+    in the module docstring. ``structural_compliance_mm_per_n`` (c_s, mm/N, default 0: the bare
+    contact) adds the fingers' and drive's deflection c_s F to the total squeeze only; the sensor's
+    squeeze, the gel depth and the contact radius at a given force are unchanged by it.
     """
 
     _N_GRID = 500
@@ -136,10 +152,21 @@ class ContactLaw:
     _F_MAX_N = 2000.0
 
     def __init__(
-        self, obj: ObjectSpec, gel: GelSpec | None = None, center_mm: tuple[float, float] = (0.0, 0.0)
+        self,
+        obj: ObjectSpec,
+        gel: GelSpec | None = None,
+        center_mm: tuple[float, float] = (0.0, 0.0),
+        *,
+        structural_compliance_mm_per_n: float = 0.0,
     ) -> None:
+        require(
+            math.isfinite(structural_compliance_mm_per_n) and structural_compliance_mm_per_n >= 0.0,
+            f"structural_compliance_mm_per_n must be >= 0, got {structural_compliance_mm_per_n}",
+        )
         self.obj = obj
         self.gel = gel if gel is not None else GelSpec()
+        #: c_s, mm/N: added to the total squeeze (the fingers' approach), not to the sensor's.
+        self.structural_compliance_mm_per_n = float(structural_compliance_mm_per_n)
         g = self.gel
         e_g = g.reduced_modulus_mpa
         e_o = obj.elastic_modulus_mpa / (1.0 - obj.poisson_ratio**2)
@@ -212,7 +239,7 @@ class ContactLaw:
             share = np.where(sensor_obj + dummy_obj > 0, sensor_obj / (sensor_obj + dummy_obj), 0.5)
         sensor_obj_eff = obj_eff * share
         sensor_total = gel_depth + sensor_obj_eff
-        total = gel_depth + obj_eff
+        total = gel_depth + obj_eff + self.structural_compliance_mm_per_n * force
         if math.isinf(r_eq):
             radius = np.full_like(force, math.sqrt(area / math.pi))
         elif kind is SurfaceKind.CYLINDER:

@@ -15,7 +15,9 @@ Per 1 ms step:
 
 1. the gripper moves (``GripperDynamics.step``) against the object's reaction
    F(w) = (1 - r_f) F_el(delta) + M + c_n d delta / dt, delta = W0 + t_w u_z - w, where F_el is the
-   tabulated series law of :class:`~letac.physics.contact.ContactLaw` and M a Maxwell branch
+   tabulated series law of :class:`~letac.physics.contact.ContactLaw` (gel, object and the
+   fingers' structural compliance ``finger_compliance_mm_per_n``, by default the value fitted to
+   the authors' data that the collection rig uses too) and M a Maxwell branch
    (stress relaxation, exact exponential update) - both dissipative;
 2. loose contents (beads) move inside the shell: a mass in a clearance, hitting the walls through
    a damped spring set from the restitution coefficient (semi-implicit Euler);
@@ -43,7 +45,7 @@ import numpy as np
 
 from letac.config import require
 from letac.errors import DeviceError
-from letac.physics.contact import ContactLaw, GelSpec, mindlin_gel_shear
+from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, GelSpec, mindlin_gel_shear
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.physics.trajectories import ArmTrajectory
@@ -176,6 +178,7 @@ class GraspWorld:
         gravity_m_s2: float = GRAVITY_M_S2,
         hand_over: bool = True,
         frame_rate_hz: float | None = None,
+        finger_compliance_mm_per_n: float = FINGER_COMPLIANCE_MM_PER_N,
     ) -> None:
         seeds = np.random.SeedSequence(seed).spawn(2)
         self.seed = seed
@@ -183,7 +186,12 @@ class GraspWorld:
         self.trajectory = trajectory
         self.setup = setup if setup is not None else TrialSetup.sample(np.random.default_rng(seeds[0]))
         self.gel = gel if gel is not None else GelSpec()
-        self.law = ContactLaw(obj, self.gel, center_mm=self.setup.contact_center_mm)
+        self.law = ContactLaw(
+            obj,
+            self.gel,
+            center_mm=self.setup.contact_center_mm,
+            structural_compliance_mm_per_n=finger_compliance_mm_per_n,
+        )
         limits = (
             gripper_limits if gripper_limits is not None else GripperLimits(force_noise_n=PAPER_FORCE_NOISE_N)
         )
