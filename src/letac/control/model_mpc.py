@@ -235,7 +235,8 @@ class ModelMPCController(HoldingController):
         t0 = time.perf_counter()
         g, lower, upper = self.problem.qp(c0_px, d_px, width_mm, speed_mm_s)
         cond = self.problem.condensed
-        result = self.qp_solver.solve(g, lower, upper, cond.input_lower, cond.input_upper)
+        self.qp_solver.load(g, lower, upper, cond.input_lower, cond.input_upper)
+        result = self.qp_solver.solve_buffers()  # result.solve_us: the solver call alone
         solve_us = (time.perf_counter() - t0) * 1e6
         if result.status != "optimal":
             raise SolverError(f"model MPC QP {result.status}; the controller holds")

@@ -1,13 +1,15 @@
 """QP benchmarks for the MPC controllers: DAQP (our :class:`~letac.control.qp.QPSolver`) vs OSQP.
 
-Both solvers get the identical sequence of QPs (same H, rows, linear terms and bounds, rows scaled
-to unit norm for both), are timed around the same work (update the data + solve, from Python), in
-interleaved rounds so machine load hits both alike, and are checked against quadprog: equal
-accuracy means OSQP runs with tight tolerances and solution polishing (``eps_abs = eps_rel``,
-``polishing=True``), with the loosest eps at which every OSQP solution agrees with quadprog within
-``tolerance`` (1e-5 by default, in the units of the decision variable: mm/s^2 for the LeTac QP,
-i.e. 1e-7 relative to the 100 mm/s^2 limit; on these ticks OSQP misses 1e-6 now and then even at
-eps 1e-10, while DAQP lands within ~1e-11). The report says how far each solver got.
+Both solvers get the identical sequence of QPs, are timed from Python around the per-tick work each
+needs (DAQP: warm-started update + solve on its buffers; OSQP: ``update`` + ``solve``), in
+interleaved rounds so machine load hits both alike, and are checked against quadprog. Equal
+accuracy: every OSQP solution must agree with quadprog within ``tolerance`` (1e-5 by default, in
+the units of the decision variable: mm/s^2, i.e. 1e-7 relative to the 100 mm/s^2 limit; DAQP lands
+within ~1e-10). OSQP is given its best shot at that: warm-started and polished, two formulations
+(rows scaled to unit norm as DAQP gets them, or the Cholesky change of variables that DAQP makes
+internally, which OSQP needs on the model MPC's ill-conditioned H), polish refinement and
+termination-check intervals varied, the loosest eps reaching the tolerance, and the fastest such
+configuration timed. The report lists every configuration tried.
 
 :func:`benchmark_deployed_qp` produces a seeded sequence of realistic LeTac-MPC ticks (a closed loop
 of the deployed controller on a synthetic grasp: closing from open, contact, load changes, marker
@@ -34,7 +36,12 @@ from letac.control.qp import QPSolver
 from letac.errors import ConfigError, SolverError
 
 __all__ = [
+    "OSQP_CHECK_TERMINATION",
     "OSQP_EPS_CANDIDATES",
+    "OSQP_FORMULATIONS",
+    "OSQP_POLISH_REFINE",
+    "OSQPConfig",
+    "OSQPTickSolver",
     "QPProblemData",
     "benchmark_deployed_qp",
     "compare_qp_solvers",
@@ -76,7 +83,158 @@ def _percentile(samples: Sequence[float], q: float) -> float:
     return float(np.percentile(np.asarray(samples, dtype=np.float64), q))
 
 
-OSQP_EPS_CANDIDATES: tuple[float, ...] = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+#: OSQP tolerances tried (eps_abs = eps_rel), loosest first: with polishing, loose eps can already
+#: be exact on ticks where the polish step finds the active set.
+OSQP_EPS_CANDIDATES: tuple[float, ...] = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+#: How the QP is handed to OSQP: ``scaled`` in x with rows scaled to unit norm (as DAQP gets it);
+#: ``cholesky`` in z = L^T x (H = L L^T: P = I, the constraint rows [I; R] L^{-T} scaled to unit
+#: norm), the change of variables DAQP makes internally, which cures ADMM's slow convergence on
+#: ill-conditioned H (the model MPC's: cond ~7e6).
+OSQP_FORMULATIONS: tuple[str, ...] = ("scaled", "cholesky")
+#: polish_refine_iter (OSQP default 3) and check_termination (default 25) values tried.
+OSQP_POLISH_REFINE: tuple[int, ...] = (3, 20)
+OSQP_CHECK_TERMINATION: tuple[int, ...] = (25, 5)
+
+
+@dataclass(frozen=True)
+class OSQPConfig:
+    """One OSQP configuration of the search in :func:`compare_qp_solvers` (always warm-started and
+    polished; ``max_iter`` large so the tolerance, not the iteration cap, ends each solve)."""
+
+    formulation: str
+    eps: float
+    polish_refine_iter: int
+    check_termination: int
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {
+            "formulation": self.formulation,
+            "eps": self.eps,
+            "polish_refine_iter": self.polish_refine_iter,
+            "check_termination": self.check_termination,
+        }
+
+
+class _OSQPProblem:
+    """The QP sequence in one OSQP formulation: P, A, the per-tick (q, l, u) and the map back to x.
+
+    Per-tick data are prepared before any timing (as DAQP's are); mapping z back to x happens after
+    the timer stops, so the ``cholesky`` formulation costs OSQP nothing extra per tick.
+    """
+
+    def __init__(
+        self, formulation: str, hessian: FloatArray, rows: FloatArray, problems: Sequence[Any]
+    ) -> None:
+        import scipy.linalg
+        import scipy.sparse as sparse
+
+        n = hessian.shape[0]
+        full = np.vstack([np.eye(n), rows])  # simple bounds first, as in QPSolver
+        if formulation == "scaled":
+            self.to_x: FloatArray | None = None
+            p_matrix = hessian
+            a_matrix = full
+            linear_map = None
+        elif formulation == "cholesky":
+            factor = np.linalg.cholesky(hessian)  # H = L L^T
+            self.to_x = scipy.linalg.solve_triangular(factor, np.eye(n), lower=True).T  # L^{-T}
+            p_matrix = np.eye(n)
+            a_matrix = full @ self.to_x
+            linear_map = self.to_x.T  # q = L^{-1} g
+        else:
+            raise ConfigError(f"unknown OSQP formulation {formulation!r}; use one of {OSQP_FORMULATIONS}")
+        self._norms = np.linalg.norm(a_matrix, axis=1)
+        self._linear_map = linear_map
+        self.p = sparse.triu(sparse.csc_matrix(p_matrix), format="csc")
+        self.a = sparse.csc_matrix(a_matrix / self._norms[:, None])
+        self.data = [self.tick_data(pr) for pr in problems]
+        self.n = n
+
+    def tick_data(self, pr: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """OSQP's (q, l, u) for one tick (a :class:`QPProblemData`) in this formulation."""
+        q = pr.linear if self._linear_map is None else self._linear_map @ pr.linear
+        lower = (np.concatenate([pr.var_lower, pr.row_lower]) / self._norms).clip(-1e30, 1e30)
+        upper = (np.concatenate([pr.var_upper, pr.row_upper]) / self._norms).clip(-1e30, 1e30)
+        return np.ascontiguousarray(q, dtype=np.float64), lower, upper
+
+    def new_solver(self, config: OSQPConfig | None, index: int = 0) -> Any:
+        """A set-up OSQP (``config`` None: OSQP's own defaults) holding tick ``index``'s data."""
+        import osqp
+
+        solver = osqp.OSQP()
+        q, lo, hi = self.data[index]
+        if config is None:
+            solver.setup(self.p, q, self.a, lo, hi, verbose=False)
+        else:
+            solver.setup(
+                self.p, q, self.a, lo, hi,
+                eps_abs=config.eps, eps_rel=config.eps, polishing=True, warm_starting=True,
+                polish_refine_iter=config.polish_refine_iter, check_termination=config.check_termination,
+                max_iter=200000, verbose=False,
+            )  # fmt: skip
+        return solver
+
+    def x_of(self, out: Any) -> FloatArray:
+        """The solution in x (NaN when OSQP returned none)."""
+        if out.x is None:
+            return np.full(self.n, np.nan)
+        z = np.asarray(out.x, dtype=np.float64)
+        return z if self.to_x is None else self.to_x @ z
+
+
+class OSQPTickSolver:
+    """OSQP in a given configuration for a live sequence of ticks (``letac bench controller`` runs it
+    inside the control loop, beside the controller's own DAQP solve): warm-started from its
+    previous tick; :meth:`solve` converts the tick's data untimed, times ``update`` + ``solve``.
+
+    ``first`` is any tick of the sequence (OSQP needs data at setup).
+    """
+
+    def __init__(
+        self, hessian: FloatArray, rows: FloatArray, config: OSQPConfig, first: QPProblemData
+    ) -> None:
+        self.config = config
+        self._form = _OSQPProblem(config.formulation, hessian, rows, [first])
+        self._solver = self._form.new_solver(config)
+
+    def solve(self, problem: QPProblemData) -> tuple[FloatArray, float]:
+        """(x, microseconds of update + solve) for one tick; x is NaN-filled if OSQP found none."""
+        q, lo, hi = self._form.tick_data(problem)
+        with _stdout_silenced():
+            start = time.perf_counter_ns()
+            self._solver.update(q=q, l=lo, u=hi)
+            out = self._solver.solve(raise_error=False)
+            elapsed_us = (time.perf_counter_ns() - start) * 1e-3
+        return self._form.x_of(out), elapsed_us
+
+
+def _osqp_pass(
+    form: _OSQPProblem,
+    solver: Any,
+    reference: Sequence[FloatArray],
+    times_us: list[float],
+    run_times_us: list[float] | None = None,
+    *,
+    abort_us: float = float("inf"),
+) -> tuple[float, bool]:
+    """Solve every tick with ``solver`` (update + solve timed, from Python); (worst deviation from
+    ``reference``, whether the pass was cut short because the median passed ``abort_us``)."""
+    worst = 0.0
+    start_count = len(times_us)
+    with _stdout_silenced():
+        for k, ((q, lo, hi), ref) in enumerate(zip(form.data, reference, strict=True)):
+            start = time.perf_counter_ns()
+            solver.update(q=q, l=lo, u=hi)
+            out = solver.solve(raise_error=False)
+            times_us.append((time.perf_counter_ns() - start) * 1e-3)
+            if run_times_us is not None:
+                run_times_us.append(float(out.info.run_time) * 1e6)
+            diff = float(np.abs(form.x_of(out) - ref).max())
+            worst = max(worst, diff if np.isfinite(diff) else np.inf)
+            if k == 19 and statistics.median(times_us[start_count:]) > abort_us:
+                return worst, True
+    return worst, False
 
 
 def compare_qp_solvers(
@@ -88,52 +246,41 @@ def compare_qp_solvers(
     osqp_eps: float | None = None,
     tolerance: float = 1e-5,
     setup_per_tick_ticks: int = 200,
+    osqp_give_up_us: float = 1000.0,
 ) -> dict[str, Any]:
-    """Time DAQP (warm-started QPSolver) and OSQP (warm-started, polished) on ``problems``.
+    """Time DAQP (our warm-started QPSolver) and OSQP (warm-started, polished, tuned) on ``problems``.
 
-    Both are timed around the same work: the solver's data update plus its solve, called from
-    Python, with the per-tick data (scaled bounds, linear term) prepared before the timer starts.
+    Both are timed from Python around what each needs per tick once the tick's data (scaled
+    bounds, linear term) exist: DAQP's warm-started update + solve on its buffers, OSQP's
+    ``update`` + ``solve``; in interleaved rounds (DAQP passes, OSQP pass, ...), so load on the
+    machine hits both alike. Both run hot here (tick after tick); inside the control loop every
+    solver is slower by a cache-cold penalty (see ``letac bench controller``).
 
-    Equal accuracy: ``osqp_eps=None`` picks the loosest OSQP tolerance (eps_abs = eps_rel, from
-    :data:`OSQP_EPS_CANDIDATES`) whose solutions all agree with quadprog within ``tolerance``
-    (DAQP's deviation is reported too). Returns ``qp_us_p50``, ``qp_us_p99``
-    (DAQP), ``osqp_us_p50``, ``osqp_us_p99``, ``ratio_vs_osqp`` (OSQP p50 / DAQP p50), and
-    ``osqp_setup_per_tick_us_p50`` with ``ratio_vs_osqp_setup_per_tick`` (OSQP set up afresh every
-    tick, as simple MPC scripts use it, on the first ``setup_per_tick_ticks`` ticks),
-    ``quadprog_us_p50``, the deviations ``max_abs_diff_daqp``/``max_abs_diff_osqp`` from quadprog,
-    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound) and the settings used. When no
-    eps meets the tolerance (ill-conditioned QPs such as the model MPC's), OSQP runs at the most
-    accurate eps tried and ``accuracy_ok`` is False; ``osqp_eps_errors`` lists the error per eps and
-    ``osqp_default_us_p50``/``max_abs_diff_osqp_default`` give OSQP at its default settings.
+    Equal accuracy, OSQP at its best: every configuration in the grid :data:`OSQP_FORMULATIONS` x
+    :data:`OSQP_POLISH_REFINE` x :data:`OSQP_CHECK_TERMINATION` is tried at the eps of
+    :data:`OSQP_EPS_CANDIDATES` (or only ``osqp_eps``), loosest first, until all its solutions agree
+    with quadprog within ``tolerance``; of the configurations that get there, the fastest (in its
+    search pass) is timed. A pass whose median passes ``osqp_give_up_us`` (or 3x the fastest
+    accurate one) is cut short: tighter eps only get slower. If no configuration reaches the
+    tolerance, the most accurate one is timed and ``accuracy_ok`` is False.
+
+    Returns ``qp_us_p50``/``_p99`` (DAQP as the controllers call it: the tick's data already in the
+    solver's buffers, :meth:`QPSolver.solve_buffers`; OSQP has no such API, its ``update`` copies
+    the data in and is timed), ``qp_copy_in_us_p50`` (:meth:`QPSolver.solve_prepared`: the copy
+    into the buffers timed too), ``qp_adapter_us_p50`` (:meth:`QPSolver.solve`, unscaled bounds
+    scaled inside), ``osqp_us_p50``/``_p99``,
+    ``osqp_run_time_us_p50`` (OSQP's own C timer: no Python), ``ratio_vs_osqp`` (OSQP p50 / DAQP
+    p50), ``osqp_config`` (the one timed) and ``osqp_search`` (every pass: config, max deviation,
+    median us, cut short), ``osqp_setup_per_tick_us_p50`` with ``ratio_vs_osqp_setup_per_tick``
+    (OSQP set up afresh every tick, as simple MPC scripts use it, on the first
+    ``setup_per_tick_ticks`` ticks), ``osqp_default_us_p50``/``max_abs_diff_osqp_default`` (OSQP's
+    own defaults), ``quadprog_us_p50``, ``max_abs_diff_daqp``/``max_abs_diff_osqp`` from quadprog,
+    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound), ``daqp_backend``.
     """
-    import osqp
-    import scipy.sparse as sparse
-
     if not problems or rounds < 1:
         raise ConfigError("compare_qp_solvers needs at least one problem and rounds >= 1")
-    n = hessian.shape[0]
     daqp = QPSolver(hessian, rows, simple_bounds=True, warm_start=True)
     reference = QPSolver(hessian, rows, simple_bounds=True)
-    norms = np.linalg.norm(rows, axis=1)
-    a_osqp = sparse.csc_matrix(np.vstack([np.eye(n), rows / norms[:, None]]))
-    p_osqp = sparse.triu(sparse.csc_matrix(hessian), format="csc")
-
-    def osqp_bounds(pr: QPProblemData) -> tuple[FloatArray, FloatArray]:
-        lower = np.concatenate([pr.var_lower, pr.row_lower / norms]).clip(-1e30, 1e30)
-        upper = np.concatenate([pr.var_upper, pr.row_upper / norms]).clip(-1e30, 1e30)
-        return lower, upper
-
-    osqp_data = [(pr.linear, *osqp_bounds(pr)) for pr in problems]
-
-    def new_osqp(eps: float, index: int = 0) -> Any:
-        solver = osqp.OSQP()
-        q, lo, hi = osqp_data[index]
-        solver.setup(
-            p_osqp, q, a_osqp, lo, hi,
-            eps_abs=eps, eps_rel=eps, polishing=True, verbose=False, max_iter=200000, warm_starting=True,
-        )  # fmt: skip
-        return solver
-
     ref_x = []
     quadprog_us = []
     for pr in problems:
@@ -144,35 +291,46 @@ def compare_qp_solvers(
             raise SolverError("compare_qp_solvers: quadprog found a tick infeasible; pass feasible problems")
         ref_x.append(res.x)
 
-    def osqp_pass(solver: Any, times: list[float] | None) -> float:
-        worst = 0.0
-        with _stdout_silenced():
-            for (q, lo, hi), ref in zip(osqp_data, ref_x, strict=True):
-                start = time.perf_counter_ns()
-                solver.update(q=q, l=lo, u=hi)
-                out = solver.solve(raise_error=False)
-                if times is not None:
-                    times.append((time.perf_counter_ns() - start) * 1e-3)
-                x = out.x if out.x is not None else np.full(n, np.nan)
-                diff = float(np.abs(x - ref).max())
-                worst = max(worst, diff if np.isfinite(diff) else np.inf)
-        return worst
-
+    forms = {name: _OSQPProblem(name, hessian, rows, problems) for name in OSQP_FORMULATIONS}
     candidates = OSQP_EPS_CANDIDATES if osqp_eps is None else (osqp_eps,)
-    errors: dict[float, float] = {}
-    for eps in candidates:
-        errors[eps] = osqp_pass(new_osqp(eps), None)
-        if errors[eps] <= tolerance:
-            break
-    # the loosest eps meeting the tolerance; if none does, the most accurate one tried
-    meeting = [eps for eps, err in errors.items() if err <= tolerance]
-    chosen = meeting[0] if meeting else min(errors, key=lambda eps: errors[eps])
-    default_us: list[float] = []
-    default_solver = osqp.OSQP()
-    q0, lo0, hi0 = osqp_data[0]
-    default_solver.setup(p_osqp, q0, a_osqp, lo0, hi0, verbose=False)  # OSQP's own defaults
+    search: list[dict[str, Any]] = []
+    accurate: list[tuple[float, OSQPConfig]] = []  # (search-pass median us, config)
+    tried: list[tuple[float, OSQPConfig]] = []  # (max deviation, config)
+    for name, form in forms.items():
+        for refine in OSQP_POLISH_REFINE:
+            for check in OSQP_CHECK_TERMINATION:
+                for eps in candidates:
+                    config = OSQPConfig(name, eps, refine, check)
+                    best_us = min((us for us, _ in accurate), default=float("inf"))
+                    times: list[float] = []
+                    err, cut = _osqp_pass(
+                        form,
+                        form.new_solver(config),
+                        ref_x,
+                        times,
+                        abort_us=min(osqp_give_up_us, 3 * best_us),
+                    )
+                    us = statistics.median(times)
+                    search.append({**config.as_dict(), "max_abs_diff": err, "us_p50": us, "cut_short": cut})
+                    if cut:
+                        break
+                    tried.append((err, config))
+                    if err <= tolerance:
+                        accurate.append((us, config))
+                        break
+    if accurate:
+        chosen = min(accurate, key=lambda item: item[0])[1]
+    elif tried:
+        chosen = min(tried, key=lambda item: item[0])[1]
+    else:  # every pass cut short: time the loosest configuration anyway
+        chosen = OSQPConfig(
+            OSQP_FORMULATIONS[0], candidates[0], OSQP_POLISH_REFINE[0], OSQP_CHECK_TERMINATION[0]
+        )
+    form = forms[chosen.formulation]
+
     daqp_us: list[float] = []
     osqp_us: list[float] = []
+    osqp_run_us: list[float] = []
     max_daqp = max_osqp = 0.0
     iterations: list[int] = []
     daqp_data = [
@@ -180,13 +338,24 @@ def compare_qp_solvers(
         for pr in problems
     ]
     adapter_us: list[float] = []
+    copy_in_us: list[float] = []
+    lin_buf, lo_buf, hi_buf = daqp.linear_buffer, daqp.lower_buffer, daqp.upper_buffer
     for _ in range(rounds):
-        # timed like OSQP below: data prepared beforehand, the warm-started update + solve timed
+        # as the controllers use it: the tick's data written into the solver's buffers (untimed;
+        # DeployedLeTacMPC computes g and the bounds straight into them), the warm-started solve timed
         for (q, lo, hi), ref in zip(daqp_data, ref_x, strict=True):
+            lin_buf[:] = q
+            lo_buf[:] = lo
+            hi_buf[:] = hi
             start = time.perf_counter_ns()
-            res = daqp.solve_prepared(q, lo, hi)
+            res = daqp.solve_buffers()
             daqp_us.append((time.perf_counter_ns() - start) * 1e-3)
             iterations.append(res.iterations)
+            max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
+        for (q, lo, hi), ref in zip(daqp_data, ref_x, strict=True):  # the copy-in timed as well
+            start = time.perf_counter_ns()
+            res = daqp.solve_prepared(q, lo, hi)
+            copy_in_us.append((time.perf_counter_ns() - start) * 1e-3)
             max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
         for pr, ref in zip(problems, ref_x, strict=True):  # the convenience path, bounds scaled inside
             start = time.perf_counter_ns()
@@ -194,22 +363,16 @@ def compare_qp_solvers(
             adapter_us.append((time.perf_counter_ns() - start) * 1e-3)
             max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
         # a fresh OSQP each round (set up untimed): every round repeats the accuracy-checked pass
-        max_osqp = max(max_osqp, osqp_pass(new_osqp(chosen), osqp_us))
-    max_default = 0.0
-    with _stdout_silenced():
-        for (q, lo, hi), ref in zip(osqp_data, ref_x, strict=True):
-            start = time.perf_counter_ns()
-            default_solver.update(q=q, l=lo, u=hi)
-            out = default_solver.solve(raise_error=False)
-            default_us.append((time.perf_counter_ns() - start) * 1e-3)
-            x = out.x if out.x is not None else np.full(n, np.nan)
-            diff = float(np.abs(x - ref).max())
-            max_default = max(max_default, diff if np.isfinite(diff) else np.inf)
+        err, _ = _osqp_pass(form, form.new_solver(chosen), ref_x, osqp_us, osqp_run_us)
+        max_osqp = max(max_osqp, err)
+    default_us: list[float] = []
+    scaled = forms["scaled"]
+    max_default, _ = _osqp_pass(scaled, scaled.new_solver(None), ref_x, default_us)
     setup_us: list[float] = []
     with _stdout_silenced():
         for index in range(min(setup_per_tick_ticks, len(problems))):
             start = time.perf_counter_ns()
-            new_osqp(chosen, index).solve(raise_error=False)
+            form.new_solver(chosen, index).solve(raise_error=False)
             setup_us.append((time.perf_counter_ns() - start) * 1e-3)
     active = 0
     for pr, x in zip(problems, ref_x, strict=True):
@@ -228,9 +391,12 @@ def compare_qp_solvers(
     return {
         "qp_us_p50": qp_p50,
         "qp_us_p99": _percentile(daqp_us, 99),
+        "qp_copy_in_us_p50": statistics.median(copy_in_us),
         "qp_adapter_us_p50": statistics.median(adapter_us),
+        "daqp_backend": daqp.backend,
         "osqp_us_p50": osqp_p50,
         "osqp_us_p99": _percentile(osqp_us, 99),
+        "osqp_run_time_us_p50": statistics.median(osqp_run_us),
         "ratio_vs_osqp": osqp_p50 / qp_p50,
         "osqp_setup_per_tick_us_p50": setup_p50,
         "ratio_vs_osqp_setup_per_tick": setup_p50 / qp_p50,
@@ -239,8 +405,9 @@ def compare_qp_solvers(
         "max_abs_diff_osqp": max_osqp,
         "tolerance": tolerance,
         "accuracy_ok": bool(max_daqp <= tolerance and max_osqp <= tolerance),
-        "osqp_eps": chosen,
-        "osqp_eps_errors": {f"{eps:.0e}": err for eps, err in errors.items()},
+        "osqp_eps": chosen.eps,
+        "osqp_config": chosen.as_dict(),
+        "osqp_search": search,
         "osqp_default_us_p50": statistics.median(default_us),
         "max_abs_diff_osqp_default": max_default,
         "daqp_iterations_mean": float(np.mean(iterations)),

@@ -233,7 +233,7 @@ class _DaqpC:
             0,
             0,
         )
-        self._result = _Result(self.x.ctypes.data, self._lam.ctypes.data if has_bounds else None)
+        self.result = _Result(self.x.ctypes.data, self._lam.ctypes.data if has_bounds else None)
         self._work = (ctypes.c_double * (_WORKSPACE_BYTES // 8))()  # zeroed, 8-byte aligned
         self._live = [False]
         self._finalizer = weakref.finalize(self, _free_workspace, lib, self._work, self._live)
@@ -243,7 +243,7 @@ class _DaqpC:
         self._mask = ctypes.c_int(_UPDATE_LINEAR_AND_BOUNDS)
         self._work_ref = ctypes.byref(self._work)
         self._problem_ref = ctypes.byref(self._problem)
-        self._result_ref = ctypes.byref(self._result)
+        self._result_ref = ctypes.byref(self.result)
         self.setup()
 
     def setup(self) -> None:
@@ -283,14 +283,15 @@ class _DaqpC:
         settings = _Settings.from_address(address)
         return {field[0]: getattr(settings, field[0]) for field in _Settings._fields_}
 
-    def solve(self) -> tuple[int, int, float]:
-        """Update the linear term and bounds from the buffers and solve: (exitflag, iterations, fval)."""
-        flag = self._update(self._mask, self._work_ref, self._problem_ref)
+    def solve(self) -> int:
+        """Update the linear term and bounds from the buffers and solve; DAQP's exit flag (the
+        iterations and objective are then in :attr:`result`, the minimiser in :attr:`x`)."""
+        flag: int = self._update(self._mask, self._work_ref, self._problem_ref)
         if flag < 0:
-            return flag, 0, float("nan")
+            return flag
         self._solve(self._result_ref, self._work_ref)
-        result = self._result
-        return result.exitflag, result.iter, result.fval
+        exitflag: int = self.result.exitflag
+        return exitflag
 
 
 class QPResult(NamedTuple):
@@ -308,6 +309,14 @@ class QPResult(NamedTuple):
     solve_us: float
     iterations: int
     objective: float
+
+
+def _new_result(
+    x: FloatArray, status: QPStatus, solver: SolverName, solve_us: float, iterations: int, objective: float
+) -> QPResult:
+    """QPResult(...) without the named tuple's Python-level ``__new__`` (~0.15 us of the ~3 us hot
+    solve): the tuple is built directly, fields in declaration order."""
+    return tuple.__new__(QPResult, (x, status, solver, solve_us, iterations, objective))
 
 
 class QPSolver:
@@ -441,7 +450,7 @@ class QPSolver:
             # same C calls on the same data, so the minimisers must be identical
             model = self._new_model(default_settings=True)
             self._linear[:] = 1.0
-            flag, _, _ = c_solver.solve()
+            flag = c_solver.solve()
             model.update(f=self._linear, bupper=self._upper, blower=self._lower)
             x_model, _, flag_model, _ = model.solve()
             ok = flag == flag_model == 1 and np.array_equal(c_solver.x, x_model)
@@ -484,11 +493,23 @@ class QPSolver:
         var_lower: FloatArray | None = None,
         var_upper: FloatArray | None = None,
     ) -> QPResult:
-        """Solve with linear term ``linear`` (n,) and bounds (unscaled; +-inf or |b| >= 1e30: none)."""
+        """Solve with linear term ``linear`` (n,) and bounds (unscaled; +-inf or |b| >= 1e30: none);
+        :meth:`load` + :meth:`solve_buffers`, ``solve_us`` covering both."""
         start = self._timer()
+        self.load(linear, row_lower, row_upper, var_lower, var_upper)
+        return self._solve_buffers(start)
+
+    def load(
+        self,
+        linear: FloatArray,
+        row_lower: FloatArray,
+        row_upper: FloatArray,
+        var_lower: FloatArray | None = None,
+        var_upper: FloatArray | None = None,
+    ) -> None:
+        """Write one tick's data into the solver's buffers (rows scaled) without solving."""
         self._fill_bounds(self._lower, self._upper, row_lower, row_upper, var_lower, var_upper)
         self._linear[:] = linear
-        return self._solve_buffers(start)
 
     @property
     def row_scale(self) -> FloatArray:
@@ -551,12 +572,13 @@ class QPSolver:
         if c_solver is not None:
             if not self._warm_start:
                 c_solver.setup()
-            exitflag, iterations, objective = c_solver.solve()
+            exitflag = c_solver.solve()
             if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); x is finite then
                 x = c_solver.x.copy()
+                info_c = c_solver.result
                 elapsed_ns = self._timer() - start
                 self.last_status = "optimal"
-                return QPResult(x, "optimal", "daqp", elapsed_ns * 1e-3, iterations, objective)
+                return _new_result(x, "optimal", "daqp", elapsed_ns * 1e-3, info_c.iter, info_c.fval)
         else:
             if not self._warm_start:
                 self._model = self._new_model()
@@ -592,8 +614,7 @@ class QPSolver:
         var_upper: FloatArray | None = None,
     ) -> QPResult:
         """The same problem solved by quadprog only (the cross-check; scaled rows as well)."""
-        self._fill_bounds(self._lower, self._upper, row_lower, row_upper, var_lower, var_upper)
-        self._linear[:] = linear
+        self.load(linear, row_lower, row_upper, var_lower, var_upper)
         start = self._timer()
         result = self._solve_quadprog()
         elapsed_us = (self._timer() - start) * 1e-3

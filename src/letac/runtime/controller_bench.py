@@ -226,6 +226,79 @@ def _capture_model_mpc(ctrl: Any) -> Callable[[], Captured]:
     return problems
 
 
+class _InLoopOSQP:
+    """OSQP solving every QP the controller solves, right after it, inside the running loop (so under
+    the same cache-cold conditions as the controller's own DAQP call): update + solve timed."""
+
+    def __init__(self, solver: Any) -> None:
+        self.solver = solver
+        self.osqp_us: list[float] = []
+        self.max_abs_diff = 0.0
+
+    def check(self, problem: Any, accels: NDArray[np.float64]) -> None:
+        x, us = self.solver.solve(problem)
+        self.osqp_us.append(us)
+        diff = float(np.abs(x - accels).max())
+        self.max_abs_diff = max(self.max_abs_diff, diff if np.isfinite(diff) else float("inf"))
+
+
+def _attach_osqp(name: str, ctrl: Any, shadow: _InLoopOSQP) -> Callable[[], None]:
+    """Wrap the controller's MPC solve so every tick's QP is also solved by ``shadow``; returns the
+    function that undoes the wrapping."""
+    from letac.control.perf import QPProblemData
+
+    if name == "letac":
+        mpc = ctrl.mpc
+        solve = mpc.solve
+        a_max, n = mpc.config.accel_max_mm_s2, mpc.maps.horizon
+        var_lower, var_upper = np.full(n, -a_max), np.full(n, a_max)
+
+        def letac_solve(f: Any, width_mm: float, speed_mm_s: float, marker_signal: float) -> Any:
+            sol = solve(f, width_mm, speed_mm_s, marker_signal)
+            if sol.status == "optimal":
+                lower, upper, _ = mpc.bounds(float(width_mm), float(speed_mm_s))
+                problem = QPProblemData(
+                    mpc.linear_term(f, float(speed_mm_s), float(marker_signal)),
+                    lower.copy(),
+                    upper.copy(),
+                    var_lower,
+                    var_upper,
+                )
+                shadow.check(problem, sol.accels_mm_s2)
+            return sol
+
+        mpc.solve = letac_solve
+
+        def undo_letac() -> None:
+            mpc.solve = solve
+
+        return undo_letac
+    problem_builder = ctrl.problem
+    build = problem_builder.qp
+    cond = problem_builder.condensed
+    last: list[Any] = []
+    model_solve = ctrl.solve
+
+    def recording_qp(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
+        g, lower, upper = build(c0_px, d_px, width_mm, speed_mm_s)
+        last[:] = [QPProblemData(g.copy(), lower.copy(), upper.copy(), cond.input_lower, cond.input_upper)]
+        return g, lower, upper
+
+    def mpc_solve(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
+        sol = model_solve(c0_px, d_px, width_mm, speed_mm_s)
+        shadow.check(last[0], sol.accels_mm_s2)
+        return sol
+
+    problem_builder.qp = recording_qp
+    ctrl.solve = mpc_solve
+
+    def undo_mpc() -> None:
+        problem_builder.qp = build
+        del ctrl.solve  # back to the class's method
+
+    return undo_mpc
+
+
 def controller_benchmark(
     *,
     checkpoint: str | Path | None = None,
@@ -233,10 +306,12 @@ def controller_benchmark(
     warmup: int = 100,
     n_frames: int = 200,
     osqp_samples: int = 300,
+    in_loop_osqp: bool = True,
 ) -> dict[str, Any]:
     """One JSON-ready object: ``letac``, ``mpc``, ``pd``, ``open-loop`` (tick and QP timings) and
-    ``meta`` (encoder used, CPU affinity, frame size, notes)."""
-    from letac.control.perf import compare_qp_solvers
+    ``meta`` (encoder used, CPU affinity, frame size, notes). ``in_loop_osqp`` reruns the two MPC
+    loops with OSQP beside DAQP on every tick (``ratio_vs_osqp_in_loop``)."""
+    from letac.control.perf import OSQPConfig, OSQPTickSolver, compare_qp_solvers
 
     reference, frames = bench_frames(n_frames)
     model, model_desc = load_letac_model(checkpoint, reference.image)
@@ -251,19 +326,49 @@ def controller_benchmark(
     for name, ctrl in controllers.items():
         result[name] = _run_controller(ctrl, reference, frames, ticks, warmup)
     captured: dict[str, Captured] = {name: cap() for name, cap in capture.items()}
-    osqp_note = "OSQP and DAQP side by side on the QPs of the timed ticks (letac.control.perf)"
     for name in ("letac", "mpc"):
         hessian, rows, problems = captured[name]
         if not problems:
             continue
         cmp = compare_qp_solvers(hessian, rows, problems[:osqp_samples], rounds=3)
-        result[name]["ratio_vs_osqp"] = cmp["ratio_vs_osqp"]
-        result[name]["osqp_us_p50"] = cmp["osqp_us_p50"]
-        result[name]["qp_us_p50_side_by_side"] = cmp["qp_us_p50"]
-        result[name]["osqp_eps"] = cmp["osqp_eps"]
-        result[name]["osqp_accuracy_ok"] = cmp["accuracy_ok"]
-        result[name]["max_abs_diff_daqp"] = cmp["max_abs_diff_daqp"]
-        result[name]["max_abs_diff_osqp"] = cmp["max_abs_diff_osqp"]
+        row = result[name]
+        row["qp_backend"] = cmp["daqp_backend"]
+        row["ratio_vs_osqp"] = cmp["ratio_vs_osqp"]
+        row["osqp_us_p50"] = cmp["osqp_us_p50"]
+        row["osqp_run_time_us_p50"] = cmp["osqp_run_time_us_p50"]
+        row["qp_us_p50_side_by_side"] = cmp["qp_us_p50"]
+        row["qp_us_p99_side_by_side"] = cmp["qp_us_p99"]
+        row["osqp_eps"] = cmp["osqp_eps"]
+        row["osqp_config"] = cmp["osqp_config"]
+        row["osqp_accuracy_ok"] = cmp["accuracy_ok"]
+        row["max_abs_diff_daqp"] = cmp["max_abs_diff_daqp"]
+        row["max_abs_diff_osqp"] = cmp["max_abs_diff_osqp"]
+        row["active_fraction"] = cmp["active_fraction"]
+        if in_loop_osqp:
+            # the same loop again, OSQP (the configuration just chosen) solving each tick's QP
+            # right after the controller's DAQP call: both paying the in-loop cache-cold cost
+            shadow = _InLoopOSQP(OSQPTickSolver(hessian, rows, OSQPConfig(**cmp["osqp_config"]), problems[0]))
+            undo = _attach_osqp(name, controllers[name], shadow)
+            try:
+                rerun = _run_controller(controllers[name], reference, frames, ticks, warmup)
+            finally:
+                undo()
+            osqp_us = shadow.osqp_us[-rerun.get("qp_solves", 0) :] if rerun.get("qp_solves") else []
+            if osqp_us and "qp_us_p50" in rerun:
+                o50, o99 = _percentiles(osqp_us)
+                row["in_loop_qp_us_p50"] = rerun["qp_us_p50"]
+                row["in_loop_osqp_us_p50"] = o50
+                row["in_loop_osqp_us_p99"] = o99
+                row["ratio_vs_osqp_in_loop"] = o50 / rerun["qp_us_p50"]
+                row["in_loop_max_abs_diff_osqp"] = shadow.max_abs_diff
+    osqp_note = (
+        "ratio_vs_osqp: OSQP and DAQP side by side on the QPs of the timed ticks, both hot (tick after "
+        "tick; letac.control.perf.compare_qp_solvers: OSQP warm-started, polished, best of a "
+        "formulation/eps/refinement grid at equal accuracy, osqp_config). qp_us_* is the solver "
+        "call inside the loop, slower than side by side because perception and the encoder evict "
+        "the solver's code and data from the caches between ticks; ratio_vs_osqp_in_loop reruns the "
+        "loop with OSQP solving each tick's QP right after the controller's DAQP call"
+    )
     affinity = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     result["meta"] = {
         "encoder": model_desc,
