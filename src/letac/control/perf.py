@@ -262,7 +262,8 @@ def compare_qp_solvers(
     with quadprog within ``tolerance``; of the configurations that get there, the fastest (in its
     search pass) is timed. A pass whose median passes ``osqp_give_up_us`` (or 3x the fastest
     accurate one) is cut short: tighter eps only get slower. If no configuration reaches the
-    tolerance, the most accurate one is timed and ``accuracy_ok`` is False.
+    tolerance, the most accurate one is timed and ``accuracy_ok`` is False. (The four fastest
+    accurate configurations get a second search pass; the better of their two medians ranks them.)
 
     Returns ``qp_us_p50``/``_p99`` (DAQP as the controllers call it: the tick's data already in the
     solver's buffers, :meth:`QPSolver.solve_buffers`; OSQP has no such API, its ``update`` copies
@@ -319,7 +320,15 @@ def compare_qp_solvers(
                         accurate.append((us, config))
                         break
     if accurate:
-        chosen = min(accurate, key=lambda item: item[0])[1]
+        # one pass is a noisy clock: the four fastest accurate configurations get a second pass
+        # each, and the best of both passes decides (never to OSQP's disadvantage)
+        finalists = sorted(accurate, key=lambda item: item[0])[:4]
+        rescored = []
+        for us, config in finalists:
+            times = []
+            _osqp_pass(forms[config.formulation], forms[config.formulation].new_solver(config), ref_x, times)
+            rescored.append((min(us, statistics.median(times)), config))
+        chosen = min(rescored, key=lambda item: item[0])[1]
     elif tried:
         chosen = min(tried, key=lambda item: item[0])[1]
     else:  # every pass cut short: time the loosest configuration anyway
