@@ -283,6 +283,21 @@ class _DaqpC:
         settings = _Settings.from_address(address)
         return {field[0]: getattr(settings, field[0]) for field in _Settings._fields_}
 
+    def prebound(self) -> tuple[Any, ...]:
+        """(update, mask, work, problem, solve, result ref, result, x): what one warm-started solve
+        needs, for :meth:`QPSolver.solve_buffers` to call without attribute lookups. Valid for
+        this object's life (:meth:`setup` reuses the same memory)."""
+        return (
+            self._update,
+            self._mask,
+            self._work_ref,
+            self._problem_ref,
+            self._solve,
+            self._result_ref,
+            self.result,
+            self.x,
+        )
+
     def solve(self) -> int:
         """Update the linear term and bounds from the buffers and solve; DAQP's exit flag (the
         iterations and objective are then in :attr:`result`, the minimiser in :attr:`x`)."""
@@ -396,6 +411,7 @@ class QPSolver:
                     "another version is installed); use backend='auto'"
                 )
         self.backend: Literal["c", "model"] = "c" if self._c is not None else "model"
+        self._c_hot = self._c.prebound() if self._c is not None and warm_start else None
         self._model: Any = self._new_model() if self._c is None else None
         # quadprog form: C^T x >= b with C = [I, -I, R_s^T, -R_s^T] (simple parts only if used).
         blocks = ([np.eye(n), -np.eye(n)] if simple_bounds else []) + [
@@ -568,17 +584,28 @@ class QPSolver:
         return self._solve_buffers(self._timer())
 
     def _solve_buffers(self, start: int) -> QPResult:
-        c_solver = self._c
-        if c_solver is not None:
-            if not self._warm_start:
-                c_solver.setup()
-            exitflag = c_solver.solve()
-            if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); x is finite then
-                x = c_solver.x.copy()
-                info_c = c_solver.result
+        hot = self._c_hot
+        if hot is not None:  # the per-tick path: two C calls, everything prebound (~1 us of Python)
+            update, mask, work, problem, solve, result_ref, result, x_buffer = hot
+            exitflag = update(mask, work, problem)
+            if exitflag >= 0:
+                solve(result_ref, work)
+                exitflag = result.exitflag
+                if exitflag == 1 or exitflag == 2:  # optimal (2: soft optimal); x is finite then
+                    x = x_buffer.copy()
+                    elapsed_ns = self._timer() - start
+                    self.last_status = "optimal"
+                    return _new_result(x, "optimal", "daqp", elapsed_ns * 1e-3, result.iter, result.fval)
+        elif self._c is not None:  # C path, cold start every solve
+            self._c.setup()
+            exitflag = self._c.solve()
+            if exitflag == 1 or exitflag == 2:
+                x = self._c.x.copy()
                 elapsed_ns = self._timer() - start
                 self.last_status = "optimal"
-                return _new_result(x, "optimal", "daqp", elapsed_ns * 1e-3, info_c.iter, info_c.fval)
+                return _new_result(
+                    x, "optimal", "daqp", elapsed_ns * 1e-3, self._c.result.iter, self._c.result.fval
+                )
         else:
             if not self._warm_start:
                 self._model = self._new_model()
