@@ -59,6 +59,13 @@ class ProtocolConfig:
     build up before the gripper opens; ``max_open_s`` ends a trial that never slips.
     ``empty_trial_fraction`` adds that many no-contact trials (relative to the contact trials)
     of ``empty_frames`` frames each, labelled by ``empty``.
+    ``visible_contact_dn`` > 0 marks a frame ``in_contact`` only when the camera shows the
+    contact: more than ``visible_contact_fraction`` of the 4x area-reduced frame differs from the
+    sensor's no-contact frame by over ``visible_contact_dn`` grey levels
+    (:func:`letac.tactile.contact.contact_visible_fraction`). A soft object can touch without a
+    visible imprint; taught as contact, such frames carry opening labels on images that look
+    empty. 0 (the default, as the shipped letac-sim-blocks data was collected) keeps the
+    physical flag.
     """
 
     max_offset_x_mm: float = 35.0
@@ -72,6 +79,8 @@ class ProtocolConfig:
     settle_s: float = 0.3
     max_open_s: float = 4.0
     contact_velocity_max_mm_s: float = 1.0
+    visible_contact_dn: float = 0.0
+    visible_contact_fraction: float = 0.002
     empty_trial_fraction: float = 0.2
     empty_frames: int = 10
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
@@ -86,6 +95,8 @@ class ProtocolConfig:
         _check_range("grasp_force_n", self.grasp_force_n, 0.0)
         require(self.settle_s >= 0 and self.max_open_s > 0, "settle_s >= 0 and max_open_s > 0 required")
         require(self.contact_velocity_max_mm_s >= 0, "contact_velocity_max_mm_s must be >= 0")
+        require(self.visible_contact_dn >= 0, "visible_contact_dn must be >= 0 (0: off)")
+        require(0 <= self.visible_contact_fraction < 1, "visible_contact_fraction must be in [0, 1)")
         require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
         require(self.empty_frames >= 1, "empty_frames must be >= 1")
 
@@ -98,9 +109,13 @@ class SensorRandomisation:
     (building a renderer costs ~50-100 ms, a trial ~50 ms of rendering, so sensors are shared by
     trials rather than rebuilt per trial). Gains multiply the renderer's defaults; the background
     colour moves by up to ``background_rgb_jitter`` per channel; marker grid offsets are in px.
+    ``include_nominal`` makes variant 0 the nominal sensor (the renderer's defaults, which the
+    simulated experiments grasp with), as the paper collects its data with the GelSight it then
+    grasps with; the other variants stay randomised around it.
     """
 
     variants: int = 8
+    include_nominal: bool = False
     light_gain: Range = (0.85, 1.15)
     light_rotation_deg: Range = (-6.0, 6.0)
     background_gain: Range = (0.92, 1.08)

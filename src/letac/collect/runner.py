@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from letac.collect.config import CollectionConfig
+from letac.collect.config import CollectionConfig, ProtocolConfig
 from letac.collect.protocol import TrialRecording, run_empty_trial, run_release_trial
 from letac.collect.sim_rig import DualArmSimRig, FollowerArm
 from letac.collect.world_rig import WorldCollectionRig
@@ -150,6 +150,14 @@ def sensor_config(config: CollectionConfig, variant: int) -> RenderConfig:
     base = RenderConfig()
     h, w = config.frame_height_px, config.frame_width_px
     field_h_mm, field_w_mm = base.field_mm
+    if s.include_nominal and variant == 0:
+        return dataclasses.replace(
+            base,
+            height_px=h,
+            width_px=w,
+            mm_per_px=field_w_mm / w,
+            mm_per_px_y=None if math.isclose(field_h_mm / h, field_w_mm / w) else field_h_mm / h,
+        )
     bg = tuple(
         float(np.clip(c + rng.uniform(-s.background_rgb_jitter, s.background_rgb_jitter), 0, 255))
         for c in base.background_rgb
@@ -295,6 +303,8 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 with_truth=config.image_truth,
             )
         rec = run_release_trial(rig, config.protocol, rng)
+        if config.protocol.visible_contact_dn > 0.0:
+            rec.in_contact = visible_contact_flags(rec, renderer.reference_frame().image, config.protocol)
         n = len(rec.frames)
         velocities = contact_velocities_mm_s(n, config.protocol.contact_velocity_max_mm_s, label_rng)
         kind = "measured" if rec.slipped else "no_slip"
@@ -320,6 +330,19 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
             },
         )
     return _trial_data(spec, kind, material, rec, labels, velocities, load, load_r, p_slip, extra, config)
+
+
+def visible_contact_flags(rec: TrialRecording, reference: np.ndarray, protocol: ProtocolConfig) -> list[bool]:
+    """``in_contact`` of each frame, kept only where the camera shows the contact (see
+    :class:`letac.collect.config.ProtocolConfig`, ``visible_contact_dn``)."""
+    from letac.tactile.contact import contact_visible_fraction
+
+    return [
+        bool(touching)
+        and contact_visible_fraction(frame, reference, protocol.visible_contact_dn)
+        > protocol.visible_contact_fraction
+        for frame, touching in zip(rec.frames, rec.in_contact, strict=True)
+    ]
 
 
 def _none_if_nan(x: float) -> float | None:

@@ -49,9 +49,19 @@ def frame_group(record: FrameRecord) -> str:
 
 
 def select_frames(
-    records: Sequence[FrameRecord], indices: Sequence[int], label_kinds: Sequence[str]
+    records: Sequence[FrameRecord],
+    indices: Sequence[int],
+    label_kinds: Sequence[str],
+    *,
+    contact_frames_only: bool = False,
 ) -> list[int]:
-    """Indices (a subset of ``indices``) with a finite label of one of ``label_kinds``."""
+    """Indices (a subset of ``indices``) with a finite label of one of ``label_kinds``.
+
+    ``contact_frames_only`` also drops the frames of contact trials (label kind other than
+    ``empty``) whose record says the frame shows no contact (``in_contact`` False): frames after
+    the fingers let go, and, in collections with ``visible_contact_dn``, touches the camera does
+    not see. The empty-trial frames stay: they teach what no contact looks like.
+    """
     kinds = set(label_kinds)
     return [
         int(i)
@@ -60,6 +70,7 @@ def select_frames(
         and math.isfinite(records[int(i)].p_slip_mm)
         and math.isfinite(records[int(i)].width_mm)
         and math.isfinite(records[int(i)].velocity_mm_s)
+        and (not contact_frames_only or records[int(i)].in_contact or records[int(i)].label_kind == "empty")
     ]
 
 

@@ -56,7 +56,9 @@ class TrainConfig:
     ``lr`` is the peak learning rate (after ``warmup_epochs``), decayed by a cosine to
     ``lr * min_lr_ratio`` at ``epochs``; ``patience_epochs`` 0 disables early stopping;
     ``label_kinds`` selects the training frames (the offline metrics always use measured contact
-    frames); ``num_threads`` 0 keeps torch's default.
+    frames); ``contact_frames_only`` also drops contact-trial frames that show no contact
+    (:func:`letac.learning.data.select_frames`; training and validation alike); ``num_threads`` 0
+    keeps torch's default.
     """
 
     model: ModelConfig = field(default_factory=ModelConfig)
@@ -73,6 +75,7 @@ class TrainConfig:
     val_fraction: float = 0.2
     seed: int = 0
     label_kinds: tuple[str, ...] = ("measured", "pseudo", "empty")
+    contact_frames_only: bool = False
     eval_batch_size: int = 256
     num_threads: int = 0
 
@@ -274,8 +277,9 @@ def train(
         split if split is not None else _split_indices(dataset, config.val_fraction, config.seed)
     )
     records = dataset.records
-    train_idx = select_frames(records, train_all, config.label_kinds)
-    val_idx = select_frames(records, val_all, ("measured", "pseudo", "empty"))
+    only = config.contact_frames_only
+    train_idx = select_frames(records, train_all, config.label_kinds, contact_frames_only=only)
+    val_idx = select_frames(records, val_all, ("measured", "pseudo", "empty"), contact_frames_only=only)
     if not train_idx or not val_idx:
         raise DataError(
             f"the split left {len(train_idx)} training and {len(val_idx)} validation frames with labels; "

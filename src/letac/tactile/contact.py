@@ -18,6 +18,10 @@ Symbols (paper -> code -> unit):
     c                  -> ``contact_area_px``               px (count of mask pixels)
     depth threshold    -> ``ContactConfig.depth_threshold_mm``  mm (paper: 0.05)
     difference thresh. -> ``ContactConfig.difference_threshold`` grey levels (0-255)
+
+Also here: :func:`contact_visible_fraction`, whether a frame shows any contact at all (the
+collection uses it so that frames where the object touches but the camera sees nothing - a soft
+object far softer than the gel, a flat face larger than the pad - are not taught as contact).
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ __all__ = [
     "channel_mean_difference",
     "contact_mask_from_depth",
     "contact_mask_from_difference",
+    "contact_visible_fraction",
     "difference_image",
     "difference_threshold",
     "fill_holes",
@@ -273,3 +278,27 @@ def contact_mask_from_depth(
     if not np.all(np.isfinite(depth)):
         raise InputError("depth map holds NaN or inf; reconstruct it again from a valid frame")
     return apply_morphology(depth > cfg.depth_threshold_mm, cfg.depth_morphology)
+
+
+def contact_visible_fraction(
+    image: NDArray[np.uint8], reference: NDArray[np.uint8], threshold_dn: float, downsample: int = 4
+) -> float:
+    """Fraction of the frame where the contact shows: pixels of the ``downsample``-times
+    area-reduced frame whose largest channel difference from the no-contact ``reference``
+    exceeds ``threshold_dn`` grey levels.
+
+    Area reduction averages the sensor noise down (a 4x4 block divides its std by 4), so a
+    threshold of a few grey levels separates a faint imprint from noise without a marker
+    removal step; markers at rest cancel in the difference. Both images are (H, W, 3) uint8.
+    """
+    img, ref = np.asarray(image), np.asarray(reference)
+    if img.shape != ref.shape or img.ndim != 3 or img.shape[2] != 3:
+        raise InputError(f"frame {img.shape} and reference {ref.shape} must be the same (H, W, 3) shape")
+    require(downsample >= 1, f"downsample must be >= 1, got {downsample}")
+    require(threshold_dn > 0.0, f"threshold_dn must be > 0, got {threshold_dn}")
+    h, w = img.shape[0] // downsample, img.shape[1] // downsample
+    if downsample > 1:
+        img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        ref = cv2.resize(ref, (w, h), interpolation=cv2.INTER_AREA)
+    diff = cv2.absdiff(img, ref).max(axis=2)
+    return float(np.count_nonzero(diff > threshold_dn)) / float(diff.size)
