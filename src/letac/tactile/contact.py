@@ -298,7 +298,7 @@ def contact_visible_fraction(
     require(threshold_dn > 0.0, f"threshold_dn must be > 0, got {threshold_dn}")
     h, w = img.shape[0] // downsample, img.shape[1] // downsample
     if downsample > 1:
-        img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
-        ref = cv2.resize(ref, (w, h), interpolation=cv2.INTER_AREA)
+        img = np.asarray(cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA), dtype=np.uint8)
+        ref = np.asarray(cv2.resize(ref, (w, h), interpolation=cv2.INTER_AREA), dtype=np.uint8)
     diff = cv2.absdiff(img, ref).max(axis=2)
     return float(np.count_nonzero(diff > threshold_dn)) / float(diff.size)
