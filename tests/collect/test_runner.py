@@ -10,6 +10,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from letac.collect.config import CollectionConfig, load_collection_config
@@ -241,3 +242,36 @@ def test_objects_file_adds_procedural_objects_to_the_blocks(
     assert report.trials_written == len(ds.trial_ids())
     materials = {ds.trial_attrs(t).get("material") for t in ds.trial_ids()}
     assert {"proc_001", "rigid_block"} <= materials
+
+
+def test_visible_contact_flags_only_narrow_the_physical_ones() -> None:
+    from letac.collect.config import ProtocolConfig, SensorRandomisation
+    from letac.collect.runner import TrialSpec, sensor_config, simulate_trial
+    from letac.tactile.render import RenderConfig
+
+    base = replace(TINY, objects=("rigid_block", "soft_rubber"), trials_per_object=1)
+    seen = replace(base, protocol=replace(base.protocol, visible_contact_dn=4.0))
+    for name in base.objects:
+        plain = simulate_trial(TrialSpec(name, 0), base)
+        vis = simulate_trial(TrialSpec(name, 0), seen)
+        assert np.array_equal(plain.frames, vis.frames) and np.array_equal(plain.label_mm, vis.label_mm)
+        assert not np.any(vis.in_contact & ~plain.in_contact)  # never more contact than physics
+        assert vis.in_contact.sum() > 0.5 * plain.in_contact.sum()  # presses of a block do show
+    with pytest.raises(ConfigError, match="visible_contact_dn"):
+        ProtocolConfig(visible_contact_dn=-1.0)
+    nominal = replace(base, sensor=SensorRandomisation(include_nominal=True))
+    nominal_0, default = sensor_config(nominal, 0), RenderConfig()
+    for field in (
+        "light_gain",
+        "light_rotation_deg",
+        "background_gain",
+        "background_rgb",
+        "noise_std",
+        "noise_seed",
+        "marker_seed",
+        "marker_offset_px",
+    ):
+        assert getattr(nominal_0, field) == getattr(default, field), field
+    assert (nominal_0.height_px, nominal_0.width_px) == (48, 64)
+    assert sensor_config(nominal, 1) != sensor_config(nominal, 0)
+    assert sensor_config(base, 0) != sensor_config(nominal, 0)
