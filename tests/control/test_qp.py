@@ -373,3 +373,17 @@ def test_osqp_search_is_at_equal_accuracy_on_the_ill_conditioned_model_mpc() -> 
         x, _ = tight.solve(pr)
         ref = reference.solve_quadprog(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper).x
         np.testing.assert_allclose(x, ref, atol=1e-5)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_problems_without_rows_or_without_any_bounds(backend: str) -> None:
+    """m = 0 (no rows, no simple bounds) and rows-free box QPs: closed-form minimisers."""
+    hessian = np.diag([2.0, 4.0])
+    linear = np.array([2.0, -4.0])
+    free = QPSolver(hessian, np.zeros((0, 2)), simple_bounds=False, backend=backend)  # type: ignore[arg-type]
+    result = free.solve(linear, np.zeros(0), np.zeros(0))
+    assert result.status == "optimal"
+    np.testing.assert_allclose(result.x, -linear / np.diag(hessian), atol=1e-12)
+    box = QPSolver(hessian, np.zeros((0, 2)), simple_bounds=True, backend=backend)  # type: ignore[arg-type]
+    result = box.solve(linear, np.zeros(0), np.zeros(0), np.full(2, -0.5), np.full(2, 0.5))
+    np.testing.assert_allclose(result.x, [-0.5, 0.5], atol=1e-12)

@@ -467,7 +467,7 @@ class QPSolver:
             model = self._new_model(default_settings=True)
             self._linear[:] = 1.0
             flag = c_solver.solve()
-            model.update(f=self._linear, bupper=self._upper, blower=self._lower)
+            self._model_update(model)
             x_model, _, flag_model, _ = model.solve()
             ok = flag == flag_model == 1 and np.array_equal(c_solver.x, x_model)
             self._linear[:] = 0.0
@@ -478,6 +478,15 @@ class QPSolver:
         except (RuntimeError, ValueError, InputError):
             return None
         return c_solver
+
+    def _model_update(self, model: Any) -> int:
+        """daqp.Model.update from the buffers (the linear term alone when there are no bounds:
+        daqp's wrapper cannot take empty bound arrays)."""
+        if self._lower.size:
+            flag: int = model.update(f=self._linear, bupper=self._upper, blower=self._lower)
+        else:
+            flag = model.update(f=self._linear)
+        return flag
 
     def reset(self) -> None:
         """Forget the working set (the next solve is a cold start, as after construction)."""
@@ -611,7 +620,7 @@ class QPSolver:
                 self._model = self._new_model()
             # update refuses inconsistent bounds (lower > upper) with a negative flag and keeps the
             # previous data: that tick has failed (solving on would answer the previous tick's QP)
-            exitflag = self._model.update(f=self._linear, bupper=self._upper, blower=self._lower)
+            exitflag = self._model_update(self._model)
             if exitflag >= 0:
                 x, objective, exitflag, info = self._model.solve()
             if exitflag == 1 or exitflag == 2:
