@@ -86,9 +86,11 @@ def test_closes_on_an_empty_gripper(name: str) -> None:
     [("letac", "screwdriver"), ("mpc", "screwdriver"), ("open-loop", "screwdriver"), ("pd", "avocado")],
 )
 def test_converges_on_a_held_object(name: str, obj: str) -> None:
-    world, ep = _episode(name, obj, 5.0)
-    w = _window(ep, "width_mm", 4.0, 5.0)
-    f = _window(ep, "world.normal_force_n", 4.0, 5.0)
+    # 9 s: the stand-in model's slow approach through the fingers' compliance (0.25 mm/N) settles
+    # after ~7 s; the baselines settle within 2 s
+    world, ep = _episode(name, obj, 9.0)
+    w = _window(ep, "width_mm", 8.0, 9.0)
+    f = _window(ep, "world.normal_force_n", 8.0, 9.0)
     # settled; PD with the paper's gains keeps a period-2 limit cycle of ~0.2 mm here (K_D times
     # the contact-area slope at touch is far above 1), so it gets a band instead of a point
     assert np.ptp(w) < (0.3 if name == "pd" else 0.1)
