@@ -30,6 +30,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "letac.cli.run_cmds",
     "letac.cli.hardware_cmds",
     "letac.cli.evaluate_cmds",
+    "letac.cli.response_cmds",
 )
 
 
