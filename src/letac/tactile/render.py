@@ -44,7 +44,7 @@ import math
 import statistics
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
@@ -61,6 +61,9 @@ from letac.tactile.render_optics import (
 from letac.tactile.render_shapes import footprint_half_extent_mm, surface_height_mm, texture_patch_mm
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec, TactileFrame, TactileTruth
 
+if TYPE_CHECKING:
+    from letac.tactile.render_stream import GelSightStream
+
 __all__ = [
     "GelSightRenderer",
     "RenderConfig",
@@ -69,9 +72,14 @@ __all__ = [
 ]
 
 _RGB = tuple[float, float, float]
-_MARKER_PHASES = 8
+_MARKER_PHASE_BITS = 3
+_MARKER_PHASES = 1 << _MARKER_PHASE_BITS
 #: Target pitch of the marker-field grid (shear, partial slip, bulge), mm.
 _FIELD_PITCH_MM = 0.25
+#: Resolution of the approach (relative, log steps: +-0.25 %) and of the conformity: patches
+#: closer than that render the same gel geometry, so a held grasp reuses it frame after frame.
+_APPROACH_STEP = 0.005
+_CONFORMITY_STEP = 1e-3
 
 
 def _finite(value: float) -> bool:
@@ -251,6 +259,59 @@ class _Box:
     y1: int
 
 
+#: (inside, exp(-outside distance / L_t), inside distance, largest inside distance) at the
+#: marker corner cells of the marker-field grid.
+_ShearData = tuple[NDArray[np.bool_], NDArray[np.float32], NDArray[np.float32], float]
+
+
+_MISSING: Any = object()
+
+
+@dataclass(eq=False)
+class _Geometry:
+    """The gel's response to one contact pose, optics box and resolved approach, at unit depth
+    share: ``phi`` (mm) on the optics ``box`` (canvas ``region``), the depth being share x phi;
+    the surface ``height`` (mm) on the box and on the marker-field cells it covers (from
+    ``cells_origin``); ``bulge_unit`` the markers' bulge displacement at unit share (mm, (K, 2)).
+    ``sobel_max``: the largest central differences of phi along x and y (mm), when known."""
+
+    box: _Box
+    region: tuple[int, int, int, int]
+    approach_mm: float
+    phi: NDArray[np.float32]
+    height: NDArray[np.float32]
+    height_cells: NDArray[np.float32]
+    cells_origin: tuple[int, int]
+    bulge_unit: NDArray[np.float32] | None
+    sobel_max: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class _Contact:
+    """One frame's contact: its ``geometry``, the exact ``approach_mm``, the gel's depth
+    ``share`` (depth = share x phi) and the contact mask at the markers (``shear_data``)."""
+
+    geometry: _Geometry
+    approach_mm: float
+    share: float
+    shear_data: _ShearData | None
+
+
+@dataclass
+class _Canvases:
+    """A frame under construction: the shaded clean gel, the same with the dots, where the dots
+    are drawn (anchor, phase and stamp pixel rows per marker; arrays that are not writeable are
+    shared and copied before a change) and the canvas box (x0, x1, y0, y1, unpadded) that is
+    shaded (None: plain gel everywhere)."""
+
+    shaded: NDArray[np.uint8]
+    marked: NDArray[np.uint8]
+    anchor: NDArray[np.int64]
+    phase: NDArray[np.int64]
+    rows: NDArray[np.int64]
+    region: tuple[int, int, int, int] | None
+
+
 class GelSightRenderer:
     """Renders GelSight-type RGB frames with ground truth from :class:`letac.types.ContactPatch`.
 
@@ -306,6 +367,10 @@ class GelSightRenderer:
         self._pad = half + 1
         self._padded_w = self._width + 2 * self._pad
         self._padded_h = self._height + 2 * self._pad
+        self._anchor_lo = np.full(2, half, dtype=np.float32)
+        self._anchor_hi = np.array(
+            [self._padded_w - half - 1.0, self._padded_h - half - 1.0], dtype=np.float32
+        )
         # Only the pixels some phase of the stamp darkens (a disc, not the whole square).
         support = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1).max(axis=(0, 1)) > 0.0
         pixel_offsets = (offsets[:, None] * self._padded_w + offsets[None, :]).reshape(-1)[support]
@@ -317,9 +382,10 @@ class GelSightRenderer:
         self._draw_enabled = cfg.marker_darkness > 0.0 and cfg.marker_radius_mm > 0.0
 
         self._marker_ref_int = self._marker_grid_px()
-        ref_ix, _, _ = self._stamp_anchor(self._marker_ref_int)
-        self._ref_index3 = self._patch_index3(self._marker_ref_int)
-        self._ref_anchor = ref_ix
+        self._ref_anchor, self._ref_phase = self._quantise(self._marker_ref_int)
+        self._ref_rows = self._stamp_rows(self._ref_anchor)
+        for table in (self._ref_anchor, self._ref_phase, self._ref_rows):
+            table.setflags(write=False)
         ref_out = self._marker_ref_int.copy()
         ref_out[:, 0] = (ref_out[:, 0] + 0.5) * self._out_scale_x - 0.5
         ref_out[:, 1] = (ref_out[:, 1] + 0.5) * self._out_scale_y - 0.5
@@ -332,6 +398,25 @@ class GelSightRenderer:
         work_y = (self._marker_ref_int[:, 1] - (ds - 1) / 2.0) / ds
         self._marker_field_x = np.ascontiguousarray((work_x / st).reshape(1, -1), dtype=np.float32)
         self._marker_field_y = np.ascontiguousarray((work_y / st).reshape(1, -1), dtype=np.float32)
+        self._init_marker_sampling()
+        half_stamp = self._stamp_half + 1
+        ref = self._marker_ref_int
+        self._ref_reach = (
+            ref[:, 0] + half_stamp,
+            ref[:, 0] - half_stamp,
+            ref[:, 1] + half_stamp,
+            ref[:, 1] - half_stamp,
+        )
+        self._stamps3_by_phase = self._stamps3.reshape(_MARKER_PHASES * _MARKER_PHASES, -1)
+        self._overlap_key: tuple[int, int, int, int] | None = None
+        self._overlap_mask = np.zeros(ref.shape[0], dtype=np.bool_)
+        # (surface, centre, slip, box) -> surface height on the box; a grasp keeps its pose for
+        # many frames, so the height is computed once per pose (exact: a pure function of the key)
+        self._height_cache: dict[tuple[Any, ...], NDArray[np.float32]] = {}
+        # (pose, resolved approach and conformity) -> gel geometry (None: outside the view)
+        self._geometry_cache: dict[tuple[Any, ...], _Geometry] = {}
+        # contact mask on the marker-field grid -> what the shear field needs of it
+        self._mask_cache: dict[bytes, _ShearData | None] = {}
 
         background = background_image(
             self._padded_h,
@@ -351,23 +436,79 @@ class GelSightRenderer:
             )
             blotch *= np.float32(cfg.background_texture_dn) / max(float(blotch.std()), 1e-6)
             background = background + blotch
-        shape = (cfg.noise_bank_size, self._padded_h, self._padded_w, 3)
-        plain = np.empty(shape, dtype=np.uint8)
-        marked = np.empty(shape, dtype=np.uint8)
-        for k in range(cfg.noise_bank_size):
-            noisy = background + rng.standard_normal(background.shape, dtype=np.float32) * np.float32(
-                cfg.noise_std
+        # Noise-free canvases: the gel (background) and the gel with the markers at rest. A frame
+        # is composed on these and the sensor noise is added last, as in the camera.
+        clean_base = np.clip(np.rint(background), 0, 255).astype(np.uint8)
+        clean_base.setflags(write=False)
+        self._clean_base = clean_base
+        self._clean_base_flat = clean_base.reshape(-1)
+        clean_rest = clean_base.copy()
+        if self._draw_enabled:
+            self._draw_markers_at(
+                clean_rest.reshape(-1), self._clean_base_flat, self._ref_rows, self._ref_phase
             )
-            plain[k] = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-            marked[k] = plain[k]
-            self._draw_markers(marked[k].reshape(-1), self._marker_ref_int)
-        plain.setflags(write=False)
-        marked.setflags(write=False)
-        self._bank_plain_frames = plain
-        self._bank_plain = plain.reshape(cfg.noise_bank_size, -1)
-        self._bank_marked = marked
+        clean_rest.setflags(write=False)
+        self._clean_rest = clean_rest
+        # Noise bank (whole DN, over the visible canvas), split into its positive and negative
+        # parts so that adding it is two saturating uint8 passes.
+        pad = self._pad
+        shape = (cfg.noise_bank_size, self._height, self._width, 3)
+        noise_up = np.empty(shape, dtype=np.uint8)
+        noise_down = np.empty(shape, dtype=np.uint8)
+        for k in range(cfg.noise_bank_size):
+            draw = rng.standard_normal(background.shape, dtype=np.float32) * np.float32(cfg.noise_std)
+            whole = np.clip(np.rint(draw[pad : pad + self._height, pad : pad + self._width]), -255, 255)
+            noise_up[k] = np.maximum(whole, 0).astype(np.uint8)
+            noise_down[k] = np.maximum(-whole, 0).astype(np.uint8)
+        noise_up.setflags(write=False)
+        noise_down.setflags(write=False)
+        self._noise_up = noise_up
+        self._noise_down = noise_down
 
     # ------------------------------------------------------------------ static helpers
+    def _init_marker_sampling(self) -> None:
+        """Bilinear sampling of the marker-field grid at the reference marker centres.
+
+        The same arithmetic as ``cv2.remap`` (INTER_LINEAR, BORDER_REPLICATE, exact float
+        weights in OpenCV 5): four corner cells clamped to the grid. For every corner also its x
+        and y neighbours with OpenCV's default reflect-101 border, so that a central-difference
+        derivative (``cv2.Sobel`` ksize 1) can be evaluated at the corners only. Fields are then
+        evaluated at 4 K cells instead of the whole grid.
+        """
+        fh, fw = self._field_h, self._field_w
+        fx = self._marker_field_x[0]
+        fy = self._marker_field_y[0]
+        x0 = np.floor(fx).astype(np.int64)
+        y0 = np.floor(fy).astype(np.int64)
+        ax = (fx - np.floor(fx)).astype(np.float32)
+        ay = (fy - np.floor(fy)).astype(np.float32)
+        cx = np.stack([x0, x0 + 1, x0, x0 + 1], axis=1).clip(0, fw - 1)  # (K, 4)
+        cy = np.stack([y0, y0, y0 + 1, y0 + 1], axis=1).clip(0, fh - 1)
+        one = np.float32(1.0)
+        self._corner_weights = np.stack(
+            [(one - ay) * (one - ax), (one - ay) * ax, ay * (one - ax), ay * ax], axis=1
+        ).astype(np.float32)
+        self._corner_index = cy * fw + cx
+
+        def reflect101(i: NDArray[np.int64], n: int) -> NDArray[np.int64]:
+            if n == 1:
+                return np.zeros_like(i)
+            i = np.abs(i)
+            return np.where(i >= n, 2 * n - 2 - i, i)
+
+        self._corner_grad_index = np.stack(
+            [
+                cy * fw + reflect101(cx + 1, fw),
+                cy * fw + reflect101(cx - 1, fw),
+                reflect101(cy + 1, fh) * fw + cx,
+                reflect101(cy - 1, fh) * fw + cx,
+            ],
+            axis=1,
+        )  # (K, 4 neighbours, 4 corners)
+        self._field_pitch_mm = self._field_stride * self._work_pitch_mm
+        self._bulge_sigma_cells = self.config.bulge_sigma_mm / self._field_pitch_mm
+        self._bulge_scale = np.float32(-self.config.bulge_gain_mm / (2.0 * self._field_pitch_mm))
+
     def _marker_grid_px(self) -> NDArray[np.float32]:
         """Reference marker centres on the internal canvas (x, y) px, float32 (K, 2)."""
         cfg = self.config
@@ -387,49 +528,41 @@ class GelSightRenderer:
         px[:, 1] += self._centre_px[1] + cfg.marker_offset_px[1] / self._out_scale_y
         return px.astype(np.float32)
 
-    def _stamp_anchor(
-        self, centres_px: NDArray[np.float32]
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-        """Integer anchor pixel (flat index into the padded canvas) and sub-pixel phases.
+    def _quantise(self, centres_px: NDArray[np.float32]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Stamp anchor (flat pixel index into the padded canvas) and sub-pixel phase of each dot.
 
-        Centres are clamped to the padded canvas so a marker pushed far outside the view is
-        drawn (invisibly) in the padding instead of out of bounds.
+        Centres are rounded to 1/8 px: anchor = whole part, phase = py x 8 + px the eighths (a
+        rounding carry moves the anchor). They are clamped to the padded canvas so that a marker
+        pushed far outside the view is drawn (invisibly) in the padding, not out of bounds.
         """
-        half = self._stamp_half
-        x = np.clip(centres_px[:, 0] + self._pad, half, self._padded_w - half - 1.0)
-        y = np.clip(centres_px[:, 1] + self._pad, half, self._padded_h - half - 1.0)
-        ix = np.floor(x)
-        iy = np.floor(y)
-        px = np.rint((x - ix) * _MARKER_PHASES).astype(np.int64)
-        py = np.rint((y - iy) * _MARKER_PHASES).astype(np.int64)
-        ix_i = ix.astype(np.int64)
-        iy_i = iy.astype(np.int64)
-        carry_x = px >= _MARKER_PHASES
-        carry_y = py >= _MARKER_PHASES
-        ix_i = np.minimum(ix_i + carry_x, self._padded_w - half - 1)
-        iy_i = np.minimum(iy_i + carry_y, self._padded_h - half - 1)
-        px[carry_x] = 0
-        py[carry_y] = 0
-        return iy_i * self._padded_w + ix_i, px, py
+        clamped = np.clip(centres_px + np.float32(self._pad), self._anchor_lo, self._anchor_hi)
+        eighths = np.rint(clamped * np.float32(_MARKER_PHASES)).astype(np.int64)
+        whole = eighths >> _MARKER_PHASE_BITS
+        frac = eighths & (_MARKER_PHASES - 1)
+        return whole[:, 1] * self._padded_w + whole[:, 0], frac[:, 1] * _MARKER_PHASES + frac[:, 0]
 
-    def _patch_index3(self, centres_px: NDArray[np.float32]) -> NDArray[np.int64]:
-        """Flat (pixel x 3 + channel) indices of each marker's stamp patch, (K, S*S*3)."""
-        anchor, _, _ = self._stamp_anchor(centres_px)
-        return anchor[:, None] * 3 + self._stamp_index3[None, :]
+    def _stamp_rows(self, anchor: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Flat (pixel x 3 + channel) indices of the stamp pixels of dots at ``anchor``, (K, S*3)."""
+        return (anchor * 3)[:, None] + self._stamp_index3
 
-    def _draw_markers(self, flat_canvas: NDArray[np.uint8], centres_px: NDArray[np.float32]) -> None:
-        """Blend marker dots into the flattened padded canvas at their (sub-pixel) centres."""
-        if not self._draw_enabled or centres_px.shape[0] == 0:
+    def _draw_markers_at(
+        self,
+        dst_flat: NDArray[np.uint8],
+        src_flat: NDArray[np.uint8],
+        rows: NDArray[np.int64],
+        phase: NDArray[np.int64],
+    ) -> None:
+        """Blend dots (stamp pixel ``rows``, sub-pixel ``phase``) over ``src`` into ``dst``
+        (flattened padded canvases)."""
+        if rows.shape[0] == 0:
             return
-        anchor, px, py = self._stamp_anchor(centres_px)
-        index = anchor[:, None] * 3 + self._stamp_index3[None, :]  # (K, S*3)
-        weights = self._stamps3[py, px]  # (K, S*3)
-        old = flat_canvas.take(index).astype(np.float32)
+        weights = self._stamps3_by_phase[phase]  # (K, S*3)
+        old = src_flat.take(rows).astype(np.float32)
         new = self._marker_rgb3 - old  # broadcast over markers, no copy of the colours
         new *= weights
         new += old
         new += np.float32(0.5)
-        flat_canvas[index] = new.astype(np.uint8)
+        dst_flat[rows] = new.astype(np.uint8)
 
     # ------------------------------------------------------------------ public API
     def reference_frame(self) -> TactileFrame:
@@ -443,56 +576,151 @@ class GelSightRenderer:
 
         With ``with_truth`` the frame carries :class:`letac.types.TactileTruth` (contact mask,
         depth in mm, marker reference and current positions in output pixels, visibility,
-        forces); without it, the frame is a little faster to make.
+        forces); without it, the frame is a little faster to make. Stateless: the same patch and
+        ``seq`` give the same image bit for bit (see :meth:`stream` for sequences).
         """
-        bank_index = seq % self.config.noise_bank_size
-        depth_full: NDArray[np.float32] | None = None
-        mask_full: NDArray[np.bool_] | None = None
-        disp = self._zero_disp
-        optics = None
-        if patch is not None and patch.gel_depth_mm > 0.0 and patch.squeeze_mm > 0.0:
-            optics = self._contact_optics(patch)
-        if optics is None or patch is None:
-            canvas = self._bank_marked[bank_index].copy()
-        else:
-            box, depth_w, signed_w = optics
-            disp = self._marker_displacement_px(patch, box, depth_w, signed_w)
-            x0, x1, y0, y1 = self._canvas_region(box)
-            redraw = self._markers_to_redraw(disp, x0, x1, y0, y1)
-            if 2 * int(redraw.sum()) > redraw.size:
-                # most markers move: start from the marker-free frame and draw them all
-                canvas = self._bank_plain_frames[bank_index].copy()
-                self._shade(canvas, box, depth_w, x0, x1, y0, y1)
-                self._draw_markers(canvas.reshape(-1), self._marker_ref_int + disp)
-            else:
-                # a few markers move: erase their reference dots, shade, draw them anew
-                canvas = self._bank_marked[bank_index].copy()
-                flat = canvas.reshape(-1)
-                if redraw.any() and self._draw_enabled:
-                    restore = self._ref_index3[redraw].reshape(-1)
-                    flat[restore] = self._bank_plain[bank_index].take(restore)
-                self._shade(canvas, box, depth_w, x0, x1, y0, y1)
-                if redraw.any():
-                    self._draw_markers(flat, self._marker_ref_int[redraw] + disp[redraw])
-            if with_truth:
-                depth_full, mask_full = self._truth_maps(depth_w, signed_w, x0, x1, y0, y1)
+        contact = self._touching_contact(patch)
+        if contact is None or patch is None:
+            return self._finish(self._clean_rest, patch, seq, time_s, self._zero_disp, None, with_truth)
+        disp = self._marker_displacement_px(patch, contact)
+        canvases = _Canvases(
+            shaded=self._clean_base.copy(),
+            marked=self._clean_rest.copy(),
+            anchor=self._ref_anchor,
+            phase=self._ref_phase,
+            rows=self._ref_rows,
+            region=None,
+        )
+        geometry = contact.geometry
+        maps = self._slope_maps(geometry, contact.share)
+        touched = self._shade_into(canvases, geometry, maps)
+        self._place_markers(canvases, disp, geometry.region, touched)
+        return self._finish(canvases.marked, patch, seq, time_s, disp, contact, with_truth)
+
+    def stream(self, shading_tolerance_dn: float = 0.5) -> GelSightStream:
+        """An incremental renderer of a frame sequence sharing this renderer's precomputed tables.
+
+        See :class:`letac.tactile.render_stream.GelSightStream`: each frame equals
+        :meth:`render` of the same patch and ``seq`` to within one grey level.
+        """
+        from letac.tactile.render_stream import GelSightStream
+
+        return GelSightStream.from_renderer(self, shading_tolerance_dn=shading_tolerance_dn)
+
+    # ------------------------------------------------------------------ frame assembly
+    def _touching_contact(self, patch: ContactPatch | None) -> _Contact | None:
+        """The contact of a patch that dents the gel inside the view, else None."""
+        if patch is None or patch.gel_depth_mm <= 0.0 or patch.squeeze_mm <= 0.0:
+            return None
+        return self._contact(patch)
+
+    def _finish(
+        self,
+        canvas: NDArray[np.uint8],
+        patch: ContactPatch | None,
+        seq: int,
+        time_s: float,
+        disp: NDArray[np.float32],
+        contact: _Contact | None,
+        with_truth: bool,
+    ) -> TactileFrame:
+        """Add bank noise ``seq % N`` to the visible part of a clean canvas; attach the truth."""
+        k = seq % self.config.noise_bank_size
         pad = self._pad
         view = canvas[pad : pad + self._height, pad : pad + self._width]
+        image = cv2.add(view, self._noise_up[k])
+        cv2.subtract(image, self._noise_down[k], dst=image)
         if self._resize_output:
             image = cv2.resize(
-                view, (self.config.width_px, self.config.height_px), interpolation=cv2.INTER_AREA
+                image, (self.config.width_px, self.config.height_px), interpolation=cv2.INTER_AREA
             )
-        else:
-            image = np.ascontiguousarray(view)
         truth: TactileTruth | None = None
         if with_truth:
+            depth_full: NDArray[np.float32] | None = None
+            mask_full: NDArray[np.bool_] | None = None
+            if contact is not None:
+                geometry = contact.geometry
+                depth_w = geometry.phi * np.float32(contact.share)
+                signed = np.float32(contact.approach_mm) - geometry.height
+                depth_full, mask_full = self._truth_maps(depth_w, signed, *geometry.region)
             truth = self._make_truth(patch, self._marker_ref_int + disp, depth_full, mask_full)
-        return TactileFrame(image=image, time_s=time_s, seq=seq, truth=truth)
+        return TactileFrame(image=np.asarray(image, dtype=np.uint8), time_s=time_s, seq=seq, truth=truth)
+
+    def _place_markers(
+        self,
+        canvases: _Canvases,
+        disp: NDArray[np.float32],
+        region: tuple[int, int, int, int],
+        touched: tuple[int, int, int, int] | None,
+    ) -> None:
+        """Bring the dots of ``canvases.marked`` to their positions for displacement ``disp``.
+
+        A dot is drawn displaced when it moved by more than 1/16 px or overlaps the contact's
+        shaded ``region``, else at rest; when most dots are displaced, all are. Redrawn: dots
+        whose quantised position changed and dots overlapping ``touched`` (canvas pixels just
+        replaced by the shaded gel). A dot whose anchor pixel stays is simply drawn over: every
+        phase of the stamp covers the same pixels.
+        """
+        if not self._draw_enabled:
+            return
+        displaced = np.abs(disp).max(axis=1) > np.float32(1.0 / 16.0)
+        displaced |= self._overlapping(region)
+        if 2 * int(np.count_nonzero(displaced)) > displaced.size:
+            anchor, phase = self._quantise(self._marker_ref_int + disp)
+        else:
+            anchor = self._ref_anchor.copy()
+            phase = self._ref_phase.copy()
+            if displaced.any():
+                anchor[displaced], phase[displaced] = self._quantise(
+                    self._marker_ref_int[displaced] + disp[displaced]
+                )
+        new_anchor = anchor != canvases.anchor
+        redraw = new_anchor | (phase != canvases.phase)
+        if touched is not None:
+            # dots drawn where the canvas was just replaced by the shaded gel
+            tx0, tx1, ty0, ty1 = touched
+            ax = canvases.anchor % self._padded_w - self._pad
+            ay = canvases.anchor // self._padded_w - self._pad
+            half = self._stamp_half + 1
+            redraw |= (ax + half >= tx0) & (ax - half < tx1) & (ay + half >= ty0) & (ay - half < ty1)
+        count = int(np.count_nonzero(redraw))
+        if count == 0:
+            return
+        shaded_flat = canvases.shaded.reshape(-1)
+        marked_flat = canvases.marked.reshape(-1)
+        rows = canvases.rows
+        moved_rows = bool(new_anchor.any())
+        if 2 * count > redraw.size:
+            # most dots change: start from the shaded canvas and draw them all
+            np.copyto(canvases.marked, canvases.shaded)
+            if moved_rows:
+                rows = rows.copy() if not rows.flags.writeable else rows
+                rows[new_anchor] = self._stamp_rows(anchor[new_anchor])
+            self._draw_markers_at(marked_flat, shaded_flat, rows, phase)
+        else:
+            if moved_rows:
+                old_rows = rows[new_anchor]
+                marked_flat[old_rows] = shaded_flat.take(old_rows)  # erase where they were
+                rows = rows.copy() if not rows.flags.writeable else rows
+                rows[new_anchor] = self._stamp_rows(anchor[new_anchor])
+            self._draw_markers_at(marked_flat, shaded_flat, rows[redraw], phase[redraw])
+        canvases.anchor = anchor
+        canvases.phase = phase
+        canvases.rows = rows
+
+    def _overlapping(self, region: tuple[int, int, int, int]) -> NDArray[np.bool_]:
+        """Markers whose dot at rest overlaps a canvas region (x0, x1, y0, y1); cached."""
+        if region != self._overlap_key:
+            x0, x1, y0, y1 = region
+            right, left, bottom, top = self._ref_reach
+            self._overlap_mask = (right >= x0) & (left < x1) & (bottom >= y0) & (top < y1)
+            self._overlap_key = region
+        return self._overlap_mask
 
     # ------------------------------------------------------------------ contact geometry
-    def _contact_box(self, patch: ContactPatch, sigma_mm: float) -> _Box | None:
+    def _contact_box(self, patch: ContactPatch, approach_mm: float, sigma_mm: float) -> _Box | None:
         """Optics-grid box covering the contact and its skirt, clipped to the image; None if outside."""
-        ext_x, ext_y = footprint_half_extent_mm(patch.surface, max(patch.squeeze_mm, patch.gel_depth_mm))
+        ext_x, ext_y = footprint_half_extent_mm(patch.surface, approach_mm)
         margin = 3.0 * sigma_mm + 2.0 * self._work_pitch_mm
         cx, cy = patch.center_mm
         wp = self._work_pitch_mm
@@ -513,28 +741,20 @@ class GelSightRenderer:
         ds = self._ds
         return box.x0 * ds, min(box.x1 * ds, self._width), box.y0 * ds, min(box.y1 * ds, self._height)
 
-    def _skirt_sigma_mm(self, patch: ContactPatch) -> float:
-        kappa = min(max(patch.conformity, 0.0), 1.0)
-        return self.config.skirt_sigma_mm * (1.0 + self.config.skirt_conformity_gain * kappa)
-
-    def _contact_optics(
-        self, patch: ContactPatch
-    ) -> tuple[_Box, NDArray[np.float32], NDArray[np.float32]] | None:
-        """Gel surface depth (with skirt) and signed contact clearance on the optics-grid box.
-
-        Returns (box, depth_mm, signed_mm) where signed_mm = delta - h > 0 inside the contact.
-        """
-        sigma_mm = self._skirt_sigma_mm(patch)
-        box = self._contact_box(patch, sigma_mm)
-        if box is None:
-            return None
+    def _surface_height(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
+        """Object surface height h (mm, texture included) on the optics-grid box, cached per pose."""
         surface = patch.surface
         cx, cy = patch.center_mm
+        textured = surface.texture_amplitude_mm > 0.0
+        slip = patch.slip_mm if textured else None
+        key = (surface, cx, cy, slip, box.x0, box.x1, box.y0, box.y1)
+        cached = self._height_cache.get(key)
+        if cached is not None:
+            return cached
         xs = self._work_x_mm[box.x0 : box.x1] - np.float32(cx)
         ys = self._work_y_mm[box.y0 : box.y1] - np.float32(cy)
         theta = math.radians(surface.axis_deg)
         cos_t, sin_t = math.cos(theta), math.sin(theta)
-        textured = surface.texture_amplitude_mm > 0.0
         if surface.kind is SurfaceKind.SPHERE:
             u: NDArray[np.float32] = xs[None, :]
             v: NDArray[np.float32] = ys[:, None]
@@ -546,13 +766,83 @@ class GelSightRenderer:
             sx, sy = patch.slip_mm
             origin = (float(xs[0]) - sx, float(ys[0]) - sy)
             height = height + texture_patch_mm(surface, self._work_pitch_mm, origin, (ys.size, xs.size))
-        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
-        share = np.float32(patch.gel_depth_mm / approach)
-        signed = np.ascontiguousarray(np.float32(approach) - height, dtype=np.float32)
-        depth = np.maximum(signed, np.float32(0.0))
-        depth *= share
-        sigma_px = sigma_mm / self._work_pitch_mm
+        height = np.ascontiguousarray(height, dtype=np.float32)
+        height.setflags(write=False)
+        if len(self._height_cache) >= 8:
+            self._height_cache.clear()
+        self._height_cache[key] = height
+        return height
+
+    def _contact(self, patch: ContactPatch) -> _Contact | None:
+        """The patch's contact on the gel this frame, None when it misses the view.
+
+        The contact mask (and so the shear field and the truth mask) uses the exact approach;
+        the draped depth shape phi is cached per pose, optics box and approach resolved to
+        ``_APPROACH_STEP`` (relative) and conformity to ``_CONFORMITY_STEP``, so a held grasp
+        reuses it frame after frame; the depth is share x phi with the exact gel depth.
+        """
         cfg = self.config
+        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
+        level = round(math.log(approach) / _APPROACH_STEP)
+        kappa_level = round(min(max(patch.conformity, 0.0), 1.0) / _CONFORMITY_STEP)
+        kappa = kappa_level * _CONFORMITY_STEP
+        sigma_mm = cfg.skirt_sigma_mm * (1.0 + cfg.skirt_conformity_gain * kappa)
+        box = self._contact_box(patch, approach, sigma_mm)
+        if box is None:
+            return None
+        surface = patch.surface
+        cx, cy = patch.center_mm
+        slip = patch.slip_mm if surface.texture_amplitude_mm > 0.0 else None
+        key = (surface, cx, cy, slip, box, level, kappa_level)
+        geometry = self._geometry_cache.get(key)
+        if geometry is None:
+            geometry = self._geometry(patch, box, math.exp(level * _APPROACH_STEP), sigma_mm, kappa)
+            if len(self._geometry_cache) >= 8:
+                self._geometry_cache.clear()
+            self._geometry_cache[key] = geometry
+        inside = geometry.height_cells < np.float32(approach)
+        mask_key = inside.tobytes()
+        shear_data = self._mask_cache.get(mask_key, _MISSING)
+        if shear_data is _MISSING:
+            shear_data = self._mask_distances(inside, geometry.cells_origin)
+            if len(self._mask_cache) >= 32:
+                self._mask_cache.clear()
+            self._mask_cache[mask_key] = shear_data
+        return _Contact(
+            geometry=geometry,
+            approach_mm=approach,
+            share=patch.gel_depth_mm / geometry.approach_mm,
+            shear_data=shear_data,
+        )
+
+    def _geometry(
+        self, patch: ContactPatch, box: _Box, approach_mm: float, sigma_mm: float, kappa: float
+    ) -> _Geometry:
+        """Draped gel depth per unit share for a pose, box and (resolved) approach."""
+        height = self._surface_height(patch, box)
+        dent = np.maximum(np.float32(approach_mm) - height, np.float32(0.0))
+        phi = self._drape(dent, sigma_mm / self._work_pitch_mm, kappa)
+        phi.setflags(write=False)
+        st = self._field_stride
+        ex0, ey0 = -(-box.x0 // st) * st, -(-box.y0 // st) * st
+        cells = (slice(ey0 - box.y0, None, st), slice(ex0 - box.x0, None, st))
+        origin = (ey0 // st, ex0 // st)
+        return _Geometry(
+            box=box,
+            region=self._canvas_region(box),
+            approach_mm=approach_mm,
+            phi=phi,
+            height=height,
+            height_cells=np.ascontiguousarray(height[cells]),
+            cells_origin=origin,
+            bulge_unit=self._bulge_at_markers(phi[cells], origin),
+        )
+
+    def _drape(self, dent: NDArray[np.float32], sigma_px: float, kappa: float) -> NDArray[np.float32]:
+        """Gel surface from the object's imprint ``dent`` (mm, on the optics box): the skirt
+        (low-pass, contact re-imposed, rim blended by the conformity) and the pile-up ridge."""
+        cfg = self.config
+        depth = dent
         if sigma_px > 0.05:
             wide: NDArray[np.float32] | None = None
             if cfg.pileup_gain > 0.0 and sigma_px > 3.0:
@@ -561,16 +851,16 @@ class GelSightRenderer:
                 skirt = self._blur(depth, sigma_px)
                 if cfg.pileup_gain > 0.0:
                     wide = self._blur(depth, sigma_px * cfg.pileup_sigma_ratio)
-            kappa = np.float32(min(max(patch.conformity, 0.0), 1.0))
+            kappa32 = np.float32(kappa)
             draped = np.maximum(depth, skirt)
             if kappa > 0.0:
-                draped += kappa * (skirt - draped)
+                draped += kappa32 * (skirt - draped)
             if wide is not None:
                 # incompressible gel: displaced volume rises in a low ridge around the dent
                 ridge = np.maximum(wide - draped, np.float32(0.0))
                 draped -= np.float32(cfg.pileup_gain) * ridge
             depth = draped
-        return box, np.ascontiguousarray(depth, dtype=np.float32), signed
+        return np.ascontiguousarray(depth, dtype=np.float32)
 
     @staticmethod
     def _blur(img: NDArray[Any], sigma_px: float) -> NDArray[np.float32]:
@@ -610,125 +900,132 @@ class GelSightRenderer:
         return out[0], out[1]
 
     # ------------------------------------------------------------------ optics
-    def _shade(
+    def _slope_maps(
+        self, geometry: _Geometry, share: float
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Shading-table coordinates (x, y) of the gel surface slopes for depth share x phi.
+
+        Slope of z = -d: -(d[x+1] - d[x-1]) / (2 p), mapped into table coordinates c + s x slope.
+        """
+        k = -self._lut_scale * share / (2.0 * self._work_pitch_mm)
+        phi = geometry.phi
+        map_x = cv2.Sobel(phi, cv2.CV_32F, 1, 0, ksize=1, scale=k, delta=self._lut_centre)
+        map_y = cv2.Sobel(phi, cv2.CV_32F, 0, 1, ksize=1, scale=k, delta=self._lut_centre)
+        return np.asarray(map_x, dtype=np.float32), np.asarray(map_y, dtype=np.float32)
+
+    def _shade_into(
         self,
-        canvas: NDArray[np.uint8],
-        box: _Box,
-        depth_w: NDArray[np.float32],
-        x0: int,
-        x1: int,
-        y0: int,
-        y1: int,
-    ) -> None:
-        """Add the three-light colour change of the dented gel to ``canvas`` inside the region."""
-        # slope of z = -d: -(d[x+1] - d[x-1]) / (2 p); into LUT coordinates c + s * slope.
-        k = -self._lut_scale / (2.0 * self._work_pitch_mm)
-        map_x = cv2.Sobel(depth_w, cv2.CV_32F, 1, 0, ksize=1, scale=k, delta=self._lut_centre)
-        map_y = cv2.Sobel(depth_w, cv2.CV_32F, 0, 1, ksize=1, scale=k, delta=self._lut_centre)
-        delta_rgbx = cv2.remap(self._lut, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        canvases: _Canvases,
+        geometry: _Geometry,
+        maps: tuple[NDArray[np.float32], NDArray[np.float32]],
+    ) -> tuple[int, int, int, int]:
+        """Shade ``region`` of both canvases from the slope maps (the previous region reverts to
+        the plain gel); returns the canvas box the change covers (markers there need redrawing)."""
+        region = geometry.region
+        x0, x1, y0, y1 = region
+        pad = self._pad
+        base = self._clean_base
+        shaded, marked = canvases.shaded, canvases.marked
+        old = canvases.region
+        if old is not None:
+            ox0, ox1, oy0, oy1 = old
+            was = (slice(pad + oy0, pad + oy1), slice(pad + ox0, pad + ox1))
+            shaded[was] = base[was]
+            marked[was] = base[was]
+        delta_rgbx = cv2.remap(self._lut, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         delta_rgb = cv2.cvtColor(delta_rgbx, cv2.COLOR_RGBA2RGB)
         ds = self._ds
         if ds > 1:
-            bh, bw = depth_w.shape
+            bh, bw = geometry.phi.shape
             delta_rgb = cv2.resize(delta_rgb, (bw * ds, bh * ds), interpolation=cv2.INTER_LINEAR)
             delta_rgb = delta_rgb[: y1 - y0, : x1 - x0]
-        pad = self._pad
-        region = canvas[pad + y0 : pad + y1, pad + x0 : pad + x1]
-        cv2.add(region, delta_rgb, dst=region, dtype=cv2.CV_8U)  # in place, into the canvas view
+        view = (slice(pad + y0, pad + y1), slice(pad + x0, pad + x1))
+        cv2.add(base[view], delta_rgb, dst=shaded[view], dtype=cv2.CV_8U)
+        marked[view] = shaded[view]
+        canvases.region = region
+        if old is None:
+            return region
+        return min(x0, old[0]), max(x1, old[1]), min(y0, old[2]), max(y1, old[3])
 
     # ------------------------------------------------------------------ markers
-    def _markers_to_redraw(
-        self, disp: NDArray[np.float32], x0: int, x1: int, y0: int, y1: int
-    ) -> NDArray[np.bool_]:
-        """Markers that moved by more than 1/16 px or whose dot overlaps the shaded region."""
-        moved = np.abs(disp).max(axis=1) > 1.0 / 16.0
-        half = self._stamp_half + 1
-        ref = self._marker_ref_int
-        overlaps = (
-            (ref[:, 0] + half >= x0)
-            & (ref[:, 0] - half < x1)
-            & (ref[:, 1] + half >= y0)
-            & (ref[:, 1] - half < y1)
-        )
-        return np.asarray(moved | overlaps, dtype=np.bool_)
+    def _bulge_at_markers(
+        self, phi_cells: NDArray[np.float32], origin: tuple[int, int]
+    ) -> NDArray[np.float32] | None:
+        """Bulge displacement (K, 2) in mm at unit depth share: u_b = -beta grad(G * d) on the
+        marker-field grid (``phi_cells``: the depth on its cells from ``origin``), at the markers."""
+        if self.config.bulge_gain_mm <= 0.0:
+            return None
+        jy, jx = origin
+        sh, sw = phi_cells.shape
+        depth_f = np.zeros((self._field_h, self._field_w), dtype=np.float32)
+        depth_f[jy : jy + sh, jx : jx + sw] = phi_cells
+        smooth = cv2.GaussianBlur(depth_f, (0, 0), self._bulge_sigma_cells, borderType=cv2.BORDER_REPLICATE)
+        # central differences at the corner cells: [x+1, x-1, y+1, y-1] x 4 corners
+        near = smooth.take(self._corner_grad_index)  # (K, 4, 4)
+        grad = np.empty((near.shape[0], 2, 4), dtype=np.float32)
+        np.subtract(near[:, 0], near[:, 1], out=grad[:, 0])
+        np.subtract(near[:, 2], near[:, 3], out=grad[:, 1])
+        grad *= self._bulge_scale
+        grad *= self._corner_weights[:, None, :]
+        bulge = np.ascontiguousarray(grad.sum(axis=2), dtype=np.float32)
+        bulge.setflags(write=False)
+        return bulge
 
-    def _marker_displacement_px(
-        self, patch: ContactPatch, box: _Box, depth_w: NDArray[np.float32], signed_w: NDArray[np.float32]
-    ) -> NDArray[np.float32]:
-        """Marker displacement (K, 2) in internal pixels from shear (with partial slip) and bulge.
-
-        The fields live on the marker-field grid: every ``stride``-th optics-grid pixel (cell j at
-        optics pixel stride x j, about 0.25 mm), filled from the contact box by strided sampling.
-        """
-        cfg = self.config
-        fh, fw = self._field_h, self._field_w
-        st = self._field_stride
-        pitch_f = st * self._work_pitch_mm
-        ex0, ey0 = -(-box.x0 // st) * st, -(-box.y0 // st) * st
-        sub_signed = signed_w[ey0 - box.y0 :: st, ex0 - box.x0 :: st]
-        sub_depth = depth_w[ey0 - box.y0 :: st, ex0 - box.x0 :: st]
-        jy, jx = ey0 // st, ex0 // st
-        sh, sw = sub_signed.shape
-        fields: list[NDArray[Any]] = []
-        shear = np.asarray(patch.shear_mm, dtype=np.float32)
-        has_shear = float(np.abs(shear).max()) > 0.0
-        if has_shear:
-            mask = np.zeros((fh, fw), dtype=np.uint8)
-            inside = sub_signed > 0.0
-            mask[jy : jy + sh, jx : jx + sw] = inside
-            has_shear = bool(inside.any())
-            if has_shear:
-                fields.append(self._shear_factor_field(mask, patch.stick_ratio, pitch_f))
-        has_bulge = cfg.bulge_gain_mm > 0.0
-        if has_bulge:
-            depth_f = np.zeros((fh, fw), dtype=np.float32)
-            depth_f[jy : jy + sh, jx : jx + sw] = sub_depth
-            sigma = cfg.bulge_sigma_mm / pitch_f
-            smooth = cv2.GaussianBlur(depth_f, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
-            scale = -cfg.bulge_gain_mm / (2.0 * pitch_f)
-            fields.append(cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1, scale=scale))
-            fields.append(cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1, scale=scale))
-        if not fields:
+    def _marker_displacement_px(self, patch: ContactPatch, contact: _Contact) -> NDArray[np.float32]:
+        """Marker displacement (K, 2) in internal pixels: shear (with partial slip) and bulge."""
+        sx, sy = patch.shear_mm
+        disp_mm: NDArray[np.float32] | None = None
+        if (sx != 0.0 or sy != 0.0) and contact.shear_data is not None:
+            factor = self._shear_factor_at_markers(contact.shear_data, patch.stick_ratio)
+            disp_mm = factor[:, None] * np.array([sx, sy], dtype=np.float32)
+        bulge_unit = contact.geometry.bulge_unit
+        if bulge_unit is not None:
+            bulge = bulge_unit * np.float32(contact.share)
+            disp_mm = bulge if disp_mm is None else disp_mm + bulge
+        if disp_mm is None:
             return self._zero_disp
-        stacked = fields[0] if len(fields) == 1 else cv2.merge(fields)
-        samples = cv2.remap(
-            stacked,
-            self._marker_field_x,
-            self._marker_field_y,
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
-        ).reshape(self._marker_field_x.shape[1], -1)
-        disp_mm = np.zeros((samples.shape[0], 2), dtype=np.float32)
-        if has_shear:
-            disp_mm += samples[:, :1] * shear[None, :]
-        if has_bulge:
-            disp_mm += samples[:, -2:]
-        return disp_mm * np.float32(1.0 / self._pitch_mm)
+        disp_mm *= np.float32(1.0 / self._pitch_mm)
+        return disp_mm
 
-    def _shear_factor_field(
-        self, mask: NDArray[np.uint8], stick_ratio: float, pitch_mm: float
-    ) -> NDArray[np.float32]:
-        """Fraction of the stick-zone shear displacement carried by each gel point.
+    def _shear_factor_at_markers(self, shear_data: _ShearData, stick_ratio: float) -> NDArray[np.float32]:
+        """Fraction (K,) of the stick-zone shear displacement the gel carries at each marker.
 
         Stick zone (distance from the rim >= (1 - c/a) x the largest such distance): 1. Slip
         annulus: rises smoothly from the rim value q' = 1 - (1 - q) sqrt(1 - c/a) to 1. Outside:
-        q' exp(-distance / L_t).
+        q' exp(-distance / L_t). Evaluated at the four cells around each marker and combined
+        bilinearly.
         """
+        inside, outside_decay, d_in, d_in_max = shear_data
         cfg = self.config
         stick = min(max(stick_ratio, 0.0), 1.0)
-        d_out = cv2.distanceTransform(1 - mask, cv2.DIST_L2, 3)
         rim = 1.0 - (1.0 - cfg.slip_rim_fraction) * math.sqrt(1.0 - stick)
-        decay = np.float32(-pitch_mm / cfg.shear_decay_mm)
-        field = np.exp(np.maximum(d_out - np.float32(0.5), np.float32(0.0)) * decay) * np.float32(rim)
+        field = outside_decay * np.float32(rim)
         if stick < 1.0:
-            d_in = cv2.distanceTransform(mask, cv2.DIST_L2, 3)
-            threshold = (1.0 - stick) * float(d_in.max())
-            t = np.clip(d_in * np.float32(1.0 / max(threshold, 1e-6)), 0.0, 1.0)
+            threshold = (1.0 - stick) * d_in_max
+            t = np.minimum(d_in * np.float32(1.0 / max(threshold, 1e-6)), np.float32(1.0))
             ramp = np.float32(rim) + np.float32(1.0 - rim) * (t * t * (3.0 - 2.0 * t))
-            out = np.where(mask > 0, ramp, field)
+            np.copyto(field, ramp, where=inside)
         else:
-            out = np.where(mask > 0, np.float32(1.0), field)
-        return np.ascontiguousarray(out, dtype=np.float32)
+            field[inside] = np.float32(1.0)
+        field *= self._corner_weights
+        return np.asarray(field.sum(axis=1), dtype=np.float32)
+
+    def _mask_distances(self, inside_cells: NDArray[np.bool_], origin: tuple[int, int]) -> _ShearData | None:
+        """Contact mask on the marker-field grid (``inside_cells`` from ``origin``) reduced to
+        what the shear field needs at the marker corners: inside or not, exp(-outside distance /
+        L_t) and the inside distance (cells); plus the largest inside distance. None if empty."""
+        if not inside_cells.any():
+            return None
+        jy, jx = origin
+        sh, sw = inside_cells.shape
+        mask = np.zeros((self._field_h, self._field_w), dtype=np.uint8)
+        mask[jy : jy + sh, jx : jx + sw] = inside_cells
+        d_out = cv2.distanceTransform(1 - mask, cv2.DIST_L2, 3)
+        d_in = cv2.distanceTransform(mask, cv2.DIST_L2, 3)
+        index = self._corner_index
+        decay = np.float32(-self._field_pitch_mm / self.config.shear_decay_mm)
+        outside = np.exp(np.maximum(d_out.take(index) - np.float32(0.5), np.float32(0.0)) * decay)
+        return mask.take(index) > 0, outside.astype(np.float32), d_in.take(index), float(d_in.max())
 
     # ------------------------------------------------------------------ truth
     def _truth_maps(
