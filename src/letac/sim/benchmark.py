@@ -2,11 +2,16 @@
 
 ``render_fps_240x320``: median frames per second of the GelSight renderer at 240 x 320 over the
 contact patches the physics produces for every catalogue object at several forces (one frame in
-eight without contact), ground truth included, in the calling thread. ``episode_realtime_factor``:
-simulated seconds per wall second of a 60 Hz episode (hand-over, transport, settle) with the
-scripted hold grasp and a frame rendered every control step. Side by side, in the same process:
-the same episode without rendering (physics alone) and with the camera at 25 fps, and the mean
-cost of one 1 kHz physics step. Pin the process to one core for one-core numbers.
+eight without contact), ground truth included, each frame rendered from scratch
+(``GelSightRenderer.render``), in the calling thread. ``episode_realtime_factor``: simulated
+seconds per wall second of a 60 Hz episode (hand-over, transport, settle) of the tomato with the
+scripted hold grasp and a frame rendered every control step, the way the simulator's sensor
+renders (an incremental ``GelSightRenderer.stream()`` per episode, no ground truth: the
+controllers never see it, ``letac.runtime.sim_run`` and the Gymnasium environment switch it off).
+Side by side, in the same process: the same episode with every frame rendered from scratch,
+with ground truth, with the camera at 25 fps and without rendering (physics alone), the render
+cost per control step that follows, and the mean cost of one 1 kHz physics step. Pin the process
+to one core for one-core numbers.
 """
 
 from __future__ import annotations
@@ -51,8 +56,14 @@ def episode_realtime_factor(
     camera_fps: float | None = None,
     repeats: int = 3,
     seed: int = 0,
+    incremental: bool = True,
+    with_truth: bool = False,
 ) -> tuple[float, float]:
-    """(median simulated-s per wall-s, simulated seconds per episode) of the scripted hold episode."""
+    """(median simulated-s per wall-s, simulated seconds per episode) of the scripted hold episode.
+
+    ``incremental``: the sensor renders with a fresh ``renderer.stream()`` per episode (else
+    every frame from scratch); ``with_truth``: frames carry ground truth.
+    """
     from letac.tactile.render import GelSightRenderer
 
     obj = load_catalogue()[object_name]
@@ -61,7 +72,9 @@ def episode_realtime_factor(
     sim_s = 0.0
     for r in range(max(1, repeats)):
         traj = trajectories.transport()
-        world = GraspWorld(obj, traj, renderer=renderer, seed=seed + r, frame_rate_hz=camera_fps)
+        sensor_renderer = renderer.stream() if renderer is not None and incremental else renderer
+        world = GraspWorld(obj, traj, renderer=sensor_renderer, seed=seed + r, frame_rate_hz=camera_fps)
+        world.sensor.with_truth = with_truth
         controller = ScriptedGraspController()
         controller.reset(world.gripper.read_state())
         period = 1.0 / rate_hz
@@ -103,17 +116,28 @@ def run_sim_benchmark(repeats: int = 5) -> dict[str, Any]:
 
     fps = render_fps(repeats=repeats)
     rt_render, sim_s = episode_realtime_factor(render=True)
+    rt_full, _ = episode_realtime_factor(render=True, incremental=False)
+    rt_truth, _ = episode_realtime_factor(render=True, with_truth=True)
     rt_camera, _ = episode_realtime_factor(render=True, camera_fps=25.0)
     rt_physics, _ = episode_realtime_factor(render=False)
+    step_ms = 1e3 / 60.0
+
+    def render_ms(factor: float) -> float:
+        return step_ms / factor - step_ms / rt_physics
+
     return {
         "render_fps_240x320": round(fps, 1),
         "render_fps_240x320_renderer_patches": round(benchmark_render_fps(repeats=repeats), 1),
         "episode_realtime_factor": round(rt_render, 2),
+        "episode_realtime_factor_full_render": round(rt_full, 2),
+        "episode_realtime_factor_with_truth": round(rt_truth, 2),
         "episode_realtime_factor_camera_25fps": round(rt_camera, 2),
         "episode_realtime_factor_physics_only": round(rt_physics, 2),
+        "episode_render_ms_per_step": round(render_ms(rt_render), 3),
+        "episode_render_ms_per_step_full_render": round(render_ms(rt_full), 3),
         "physics_step_us": round(physics_step_us(), 2),
         "episode_sim_s": round(sim_s, 3),
-        "episode": "tomato, transport, scripted hold grasp, 60 Hz control",
+        "episode": "tomato, transport, scripted hold grasp, 60 Hz control, incremental sensor, no truth",
         "render_bound_realtime_factor": round(fps / 60.0, 2),
         "python": platform.python_version(),
         "note": "medians; one process, calling thread; pin with taskset -c N for one-core figures",

@@ -8,15 +8,22 @@ Pipeline per frame (all static parts precomputed in :class:`GelSightRenderer`):
    A soft object (high conformity) therefore leaves a wide, shallow dent.
 2. Gel skirt: the gel is a continuum, so around the contact it drapes; d_s = G_sigma * d with the
    contact re-imposed (d_f = max(d, d_s)); for conforming objects the rim itself is softened
-   (d_f blends towards d_s by the conformity) and sigma grows with conformity.
+   (d_f blends towards d_s by the conformity) and sigma grows with conformity. Every step scales
+   with the share, so steps 1-2 are done at unit share (phi) and cached per pose, box and
+   approach resolved to 0.5 % (``_APPROACH_STEP``): d_f = share * phi.
 3. Shading: slopes of z = -d_f through a three-light table (``render_optics.shading_lut``), added
-   to the pre-drawn background. The optics run on a grid ``optics_downsample`` times coarser than
-   the image and are upsampled (the real sensor's optics are blurrier than that).
+   to the clean (noise-free) gel image. The optics run on a grid ``optics_downsample`` times
+   coarser than the image and are upsampled (the real sensor's optics are blurrier than that).
 4. Markers: the gel surface moves tangentially by the shear (uniform in the stick zone, lagging in
    the Cattaneo-Mindlin slip annulus, decaying outside the contact over ``shear_decay_mm``) and
    radially by the bulge of squeezed, incompressible gel (u_b = -beta grad(G * d_f)). Both fields
-   are evaluated at the marker centres only and the markers are stamped as dots.
-5. Noise: a pre-drawn bank of noisy background frames, indexed by ``seq`` (deterministic).
+   are evaluated at the marker centres only and the markers are stamped as dots (1/8 px phases).
+5. Noise: sensor noise from a pre-drawn bank (frame ``seq`` uses entry ``seq % N``) is added
+   last, over the dots too, as in a camera (the real frames show the same temporal noise in the
+   dots as on the gel). Deterministic: the same patch and ``seq`` give the same frame.
+
+:class:`letac.tactile.render_stream.GelSightStream` renders frame sequences incrementally on
+the same tables (within one grey level of :meth:`GelSightRenderer.render`).
 
 Symbol table (paper / DESIGN symbol -> code name -> unit):
 
@@ -35,6 +42,8 @@ q                  ``slip_rim_fraction``        -, rim displacement / stick disp
 beta               ``bulge_gain_mm``            mm
 sigma_b            ``bulge_sigma_mm``           mm
 p                  ``mm_per_px``                mm per output pixel (x; ``mm_per_px_y`` for y)
+d_g / delta        ``share``                    -, the gel's share of the approach
+phi                ``_Geometry.phi``            mm, gel surface depth at unit share
 =================  ===========================  ==========================================
 """
 
@@ -76,8 +85,9 @@ _MARKER_PHASE_BITS = 3
 _MARKER_PHASES = 1 << _MARKER_PHASE_BITS
 #: Target pitch of the marker-field grid (shear, partial slip, bulge), mm.
 _FIELD_PITCH_MM = 0.25
-#: Resolution of the approach (relative, log steps: +-0.25 %) and of the conformity: patches
-#: closer than that render the same gel geometry, so a held grasp reuses it frame after frame.
+#: Resolution of the approach (relative, log steps of 0.5 %: within +-0.25 %) and of the
+#: conformity for the gel geometry: patches closer than that share it (scaled by their own
+#: depth share), so a held, slowly relaxing grasp reuses it frame after frame.
 _APPROACH_STEP = 0.005
 _CONFORMITY_STEP = 1e-3
 
@@ -105,7 +115,8 @@ class RenderConfig:
     gel pattern of RMS ``background_texture_dn`` (drawn from ``noise_seed``), shading
     contrast ``light_gain``; ``light_rotation_deg`` turns the light ring.
 
-    Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``.
+    Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``,
+    added last (over the markers too).
 
     Gel mechanics as seen by the optics: ``skirt_sigma_mm`` (+ ``skirt_conformity_gain`` times
     conformity, relative), ``pileup_gain`` and ``pileup_sigma_ratio`` (the ridge of displaced gel
@@ -264,6 +275,7 @@ class _Box:
 _ShearData = tuple[NDArray[np.bool_], NDArray[np.float32], NDArray[np.float32], float]
 
 
+#: Marks a cache miss where None is a valid cached value.
 _MISSING: Any = object()
 
 
@@ -273,7 +285,7 @@ class _Geometry:
     share: ``phi`` (mm) on the optics ``box`` (canvas ``region``), the depth being share x phi;
     the surface ``height`` (mm) on the box and on the marker-field cells it covers (from
     ``cells_origin``); ``bulge_unit`` the markers' bulge displacement at unit share (mm, (K, 2)).
-    ``sobel_max``: the largest central differences of phi along x and y (mm), when known."""
+    ``sobel_max``: the largest central differences of phi along x and y (mm), once asked for."""
 
     box: _Box
     region: tuple[int, int, int, int]
@@ -300,14 +312,13 @@ class _Contact:
 @dataclass
 class _Canvases:
     """A frame under construction: the shaded clean gel, the same with the dots, where the dots
-    are drawn (anchor, phase and stamp pixel rows per marker; arrays that are not writeable are
-    shared and copied before a change) and the canvas box (x0, x1, y0, y1, unpadded) that is
-    shaded (None: plain gel everywhere)."""
+    are drawn (centres in eighths of a pixel and stamp pixel rows per marker; arrays that are
+    not writeable are shared and copied before a change) and the canvas box (x0, x1, y0, y1,
+    unpadded) that is shaded (None: plain gel everywhere)."""
 
     shaded: NDArray[np.uint8]
     marked: NDArray[np.uint8]
-    anchor: NDArray[np.int64]
-    phase: NDArray[np.int64]
+    eighths: NDArray[np.int64]
     rows: NDArray[np.int64]
     region: tuple[int, int, int, int] | None
 
@@ -315,11 +326,13 @@ class _Canvases:
 class GelSightRenderer:
     """Renders GelSight-type RGB frames with ground truth from :class:`letac.types.ContactPatch`.
 
-    Construction precomputes every static part (coordinate grids, background with vignetting,
-    shading table, marker stamps, a bank of noisy frames with and without the reference marker
-    dots), about 0.1 s; a frame then costs about a millisecond on one core: only the contact's
-    bounding box is shaded and only markers that move or lie in that box are redrawn.
-    Rendering is deterministic: the same patch and ``seq`` give the same image bit for bit.
+    Construction precomputes every static part (coordinate grids, the clean gel image with and
+    without the reference marker dots, shading table, marker stamps, a bank of noise frames),
+    about 0.1-0.2 s; a frame then costs well under a millisecond on one core: only the contact's
+    bounding box is shaded, only markers that move or lie in that box are redrawn, and the gel
+    geometry of a pose is reused while the approach stays within its resolution. Rendering is
+    deterministic: the same patch and ``seq`` give the same image bit for bit. For a frame
+    sequence (a simulated sensor) use :meth:`stream`.
     """
 
     def __init__(self, config: RenderConfig | None = None) -> None:
@@ -377,14 +390,16 @@ class GelSightRenderer:
         self._stamp_index3 = (pixel_offsets[:, None] * 3 + np.arange(3)[None, :]).reshape(-1)
         weights = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1)[:, :, support]
         weights3 = np.repeat(weights, 3, axis=2)
-        self._stamps3 = (weights3 * np.float32(cfg.marker_darkness)).astype(np.float32)
+        stamps3 = (weights3 * np.float32(cfg.marker_darkness)).astype(np.float32)
+        self._stamps3_by_phase = stamps3.reshape(_MARKER_PHASES * _MARKER_PHASES, -1)
         self._marker_rgb3 = np.tile(np.asarray(cfg.marker_rgb, dtype=np.float32), int(support.sum()))
         self._draw_enabled = cfg.marker_darkness > 0.0 and cfg.marker_radius_mm > 0.0
 
         self._marker_ref_int = self._marker_grid_px()
-        self._ref_anchor, self._ref_phase = self._quantise(self._marker_ref_int)
-        self._ref_rows = self._stamp_rows(self._ref_anchor)
-        for table in (self._ref_anchor, self._ref_phase, self._ref_rows):
+        self._ref_eighths = self._eighths(self._marker_ref_int)
+        ref_anchor, self._ref_phase = self._anchor_phase(self._ref_eighths)
+        self._ref_rows = self._stamp_rows(ref_anchor)
+        for table in (self._ref_eighths, self._ref_phase, self._ref_rows):
             table.setflags(write=False)
         ref_out = self._marker_ref_int.copy()
         ref_out[:, 0] = (ref_out[:, 0] + 0.5) * self._out_scale_x - 0.5
@@ -407,15 +422,14 @@ class GelSightRenderer:
             ref[:, 1] + half_stamp,
             ref[:, 1] - half_stamp,
         )
-        self._stamps3_by_phase = self._stamps3.reshape(_MARKER_PHASES * _MARKER_PHASES, -1)
         self._overlap_key: tuple[int, int, int, int] | None = None
         self._overlap_mask = np.zeros(ref.shape[0], dtype=np.bool_)
-        # (surface, centre, slip, box) -> surface height on the box; a grasp keeps its pose for
-        # many frames, so the height is computed once per pose (exact: a pure function of the key)
+        # Caches (pure functions of their keys, so results do not depend on what was rendered
+        # before). A grasp keeps its pose for many frames: pose (surface, centre, slip) and
+        # optics box -> surface height; pose, box, resolved approach and conformity -> gel
+        # geometry; contact mask on the marker-field grid -> what the shear field needs of it.
         self._height_cache: dict[tuple[Any, ...], NDArray[np.float32]] = {}
-        # (pose, resolved approach and conformity) -> gel geometry (None: outside the view)
         self._geometry_cache: dict[tuple[Any, ...], _Geometry] = {}
-        # contact mask on the marker-field grid -> what the shear field needs of it
         self._mask_cache: dict[bytes, _ShearData | None] = {}
 
         background = background_image(
@@ -506,6 +520,7 @@ class GelSightRenderer:
             axis=1,
         )  # (K, 4 neighbours, 4 corners)
         self._field_pitch_mm = self._field_stride * self._work_pitch_mm
+        self._shear_decay_per_cell = np.float32(-self._field_pitch_mm / self.config.shear_decay_mm)
         self._bulge_sigma_cells = self.config.bulge_sigma_mm / self._field_pitch_mm
         self._bulge_scale = np.float32(-self.config.bulge_gain_mm / (2.0 * self._field_pitch_mm))
 
@@ -528,15 +543,18 @@ class GelSightRenderer:
         px[:, 1] += self._centre_px[1] + cfg.marker_offset_px[1] / self._out_scale_y
         return px.astype(np.float32)
 
-    def _quantise(self, centres_px: NDArray[np.float32]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """Stamp anchor (flat pixel index into the padded canvas) and sub-pixel phase of each dot.
+    def _eighths(self, centres_px: NDArray[np.float32]) -> NDArray[np.int64]:
+        """Dot centres on the padded canvas rounded to 1/8 px, (K, 2) integers (x, y) in eighths.
 
-        Centres are rounded to 1/8 px: anchor = whole part, phase = py x 8 + px the eighths (a
-        rounding carry moves the anchor). They are clamped to the padded canvas so that a marker
-        pushed far outside the view is drawn (invisibly) in the padding, not out of bounds.
+        The whole part (>> 3) is the stamp's anchor pixel, the remainder (& 7) its sub-pixel
+        phase. Centres are clamped to the padded canvas so that a marker pushed far outside the
+        view is drawn (invisibly) in the padding, not out of bounds.
         """
         clamped = np.clip(centres_px + np.float32(self._pad), self._anchor_lo, self._anchor_hi)
-        eighths = np.rint(clamped * np.float32(_MARKER_PHASES)).astype(np.int64)
+        return np.rint(clamped * np.float32(_MARKER_PHASES)).astype(np.int64)
+
+    def _anchor_phase(self, eighths: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Flat anchor pixel index into the padded canvas and stamp phase (py x 8 + px)."""
         whole = eighths >> _MARKER_PHASE_BITS
         frac = eighths & (_MARKER_PHASES - 1)
         return whole[:, 1] * self._padded_w + whole[:, 0], frac[:, 1] * _MARKER_PHASES + frac[:, 0]
@@ -586,8 +604,7 @@ class GelSightRenderer:
         canvases = _Canvases(
             shaded=self._clean_base.copy(),
             marked=self._clean_rest.copy(),
-            anchor=self._ref_anchor,
-            phase=self._ref_phase,
+            eighths=self._ref_eighths,
             rows=self._ref_rows,
             region=None,
         )
@@ -663,49 +680,42 @@ class GelSightRenderer:
         """
         if not self._draw_enabled:
             return
-        displaced = np.abs(disp).max(axis=1) > np.float32(1.0 / 16.0)
+        eighths = self._eighths(self._marker_ref_int + disp)
+        displaced = (np.abs(disp) > np.float32(1.0 / 16.0)).any(axis=1)
         displaced |= self._overlapping(region)
-        if 2 * int(np.count_nonzero(displaced)) > displaced.size:
-            anchor, phase = self._quantise(self._marker_ref_int + disp)
-        else:
-            anchor = self._ref_anchor.copy()
-            phase = self._ref_phase.copy()
-            if displaced.any():
-                anchor[displaced], phase[displaced] = self._quantise(
-                    self._marker_ref_int[displaced] + disp[displaced]
-                )
-        new_anchor = anchor != canvases.anchor
-        redraw = new_anchor | (phase != canvases.phase)
+        if 2 * int(np.count_nonzero(displaced)) <= displaced.size:
+            at_rest = ~displaced
+            eighths[at_rest] = self._ref_eighths[at_rest]
+        drawn = canvases.eighths
+        redraw = (eighths != drawn).any(axis=1)
         if touched is not None:
             # dots drawn where the canvas was just replaced by the shaded gel
             tx0, tx1, ty0, ty1 = touched
-            ax = canvases.anchor % self._padded_w - self._pad
-            ay = canvases.anchor // self._padded_w - self._pad
+            corner = (drawn >> _MARKER_PHASE_BITS) - self._pad
             half = self._stamp_half + 1
+            ax, ay = corner[:, 0], corner[:, 1]
             redraw |= (ax + half >= tx0) & (ax - half < tx1) & (ay + half >= ty0) & (ay - half < ty1)
         count = int(np.count_nonzero(redraw))
         if count == 0:
             return
+        new_anchor = ((eighths >> _MARKER_PHASE_BITS) != (drawn >> _MARKER_PHASE_BITS)).any(axis=1)
         shaded_flat = canvases.shaded.reshape(-1)
         marked_flat = canvases.marked.reshape(-1)
         rows = canvases.rows
-        moved_rows = bool(new_anchor.any())
+        if new_anchor.any():
+            if 2 * count <= redraw.size:
+                old_rows = rows[new_anchor]
+                marked_flat[old_rows] = shaded_flat.take(old_rows)  # erase where they were
+            rows = rows.copy() if not rows.flags.writeable else rows
+            rows[new_anchor] = self._stamp_rows(self._anchor_phase(eighths[new_anchor])[0])
         if 2 * count > redraw.size:
             # most dots change: start from the shaded canvas and draw them all
             np.copyto(canvases.marked, canvases.shaded)
-            if moved_rows:
-                rows = rows.copy() if not rows.flags.writeable else rows
-                rows[new_anchor] = self._stamp_rows(anchor[new_anchor])
-            self._draw_markers_at(marked_flat, shaded_flat, rows, phase)
+            self._draw_markers_at(marked_flat, shaded_flat, rows, self._anchor_phase(eighths)[1])
         else:
-            if moved_rows:
-                old_rows = rows[new_anchor]
-                marked_flat[old_rows] = shaded_flat.take(old_rows)  # erase where they were
-                rows = rows.copy() if not rows.flags.writeable else rows
-                rows[new_anchor] = self._stamp_rows(anchor[new_anchor])
-            self._draw_markers_at(marked_flat, shaded_flat, rows[redraw], phase[redraw])
-        canvases.anchor = anchor
-        canvases.phase = phase
+            phase = self._anchor_phase(eighths[redraw])[1]
+            self._draw_markers_at(marked_flat, shaded_flat, rows[redraw], phase)
+        canvases.eighths = eighths
         canvases.rows = rows
 
     def _overlapping(self, region: tuple[int, int, int, int]) -> NDArray[np.bool_]:
@@ -742,15 +752,40 @@ class GelSightRenderer:
         return box.x0 * ds, min(box.x1 * ds, self._width), box.y0 * ds, min(box.y1 * ds, self._height)
 
     def _surface_height(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
-        """Object surface height h (mm, texture included) on the optics-grid box, cached per pose."""
+        """Object surface height h (mm, texture included) on the optics-grid box, cached per pose.
+
+        An untextured pose seen with a second box (a contact growing while the gripper closes)
+        gets its height over the whole optics grid, of which every later box is a slice (the
+        same values: the height is evaluated point by point).
+        """
         surface = patch.surface
         cx, cy = patch.center_mm
-        textured = surface.texture_amplitude_mm > 0.0
-        slip = patch.slip_mm if textured else None
-        key = (surface, cx, cy, slip, box.x0, box.x1, box.y0, box.y1)
+        if surface.texture_amplitude_mm > 0.0:
+            key: tuple[Any, ...] = (surface, cx, cy, patch.slip_mm, box)
+        else:
+            pose = (surface, cx, cy, None)
+            whole = self._height_cache.get(pose)
+            if whole is None and any(k[:3] == pose[:3] and k[3] != box for k in self._height_cache):
+                whole = self._height_on(patch, _Box(0, self._work_w, 0, self._work_h))
+                self._remember_height(pose, whole)
+            if whole is not None:
+                return whole[box.y0 : box.y1, box.x0 : box.x1]
+            key = (surface, cx, cy, box)
         cached = self._height_cache.get(key)
-        if cached is not None:
-            return cached
+        if cached is None:
+            cached = self._height_on(patch, box)
+            self._remember_height(key, cached)
+        return cached
+
+    def _remember_height(self, key: tuple[Any, ...], height: NDArray[np.float32]) -> None:
+        if len(self._height_cache) >= 8:
+            self._height_cache.clear()
+        self._height_cache[key] = height
+
+    def _height_on(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
+        """The surface height (mm) evaluated on an optics-grid box (read-only array)."""
+        surface = patch.surface
+        cx, cy = patch.center_mm
         xs = self._work_x_mm[box.x0 : box.x1] - np.float32(cx)
         ys = self._work_y_mm[box.y0 : box.y1] - np.float32(cy)
         theta = math.radians(surface.axis_deg)
@@ -762,15 +797,12 @@ class GelSightRenderer:
             u = xs[None, :] * np.float32(cos_t) + ys[:, None] * np.float32(sin_t)
             v = ys[:, None] * np.float32(cos_t) - xs[None, :] * np.float32(sin_t)
         height = surface_height_mm(surface, u, v)
-        if textured:
+        if surface.texture_amplitude_mm > 0.0:
             sx, sy = patch.slip_mm
             origin = (float(xs[0]) - sx, float(ys[0]) - sy)
             height = height + texture_patch_mm(surface, self._work_pitch_mm, origin, (ys.size, xs.size))
         height = np.ascontiguousarray(height, dtype=np.float32)
         height.setflags(write=False)
-        if len(self._height_cache) >= 8:
-            self._height_cache.clear()
-        self._height_cache[key] = height
         return height
 
     def _contact(self, patch: ContactPatch) -> _Contact | None:
@@ -996,36 +1028,36 @@ class GelSightRenderer:
         bilinearly.
         """
         inside, outside_decay, d_in, d_in_max = shear_data
-        cfg = self.config
         stick = min(max(stick_ratio, 0.0), 1.0)
-        rim = 1.0 - (1.0 - cfg.slip_rim_fraction) * math.sqrt(1.0 - stick)
+        rim = 1.0 - (1.0 - self.config.slip_rim_fraction) * math.sqrt(1.0 - stick)
         field = outside_decay * np.float32(rim)
         if stick < 1.0:
-            threshold = (1.0 - stick) * d_in_max
-            t = np.minimum(d_in * np.float32(1.0 / max(threshold, 1e-6)), np.float32(1.0))
+            t = d_in * np.float32(1.0 / max((1.0 - stick) * d_in_max, 1e-6))
+            np.minimum(t, np.float32(1.0), out=t)
             ramp = np.float32(rim) + np.float32(1.0 - rim) * (t * t * (3.0 - 2.0 * t))
             np.copyto(field, ramp, where=inside)
         else:
             field[inside] = np.float32(1.0)
-        field *= self._corner_weights
-        return np.asarray(field.sum(axis=1), dtype=np.float32)
+        return np.einsum("kc,kc->k", field, self._corner_weights)
 
     def _mask_distances(self, inside_cells: NDArray[np.bool_], origin: tuple[int, int]) -> _ShearData | None:
         """Contact mask on the marker-field grid (``inside_cells`` from ``origin``) reduced to
         what the shear field needs at the marker corners: inside or not, exp(-outside distance /
         L_t) and the inside distance (cells); plus the largest inside distance. None if empty."""
-        if not inside_cells.any():
-            return None
         jy, jx = origin
         sh, sw = inside_cells.shape
         mask = np.zeros((self._field_h, self._field_w), dtype=np.uint8)
         mask[jy : jy + sh, jx : jx + sw] = inside_cells
-        d_out = cv2.distanceTransform(1 - mask, cv2.DIST_L2, 3)
-        d_in = cv2.distanceTransform(mask, cv2.DIST_L2, 3)
         index = self._corner_index
-        decay = np.float32(-self._field_pitch_mm / self.config.shear_decay_mm)
-        outside = np.exp(np.maximum(d_out.take(index) - np.float32(0.5), np.float32(0.0)) * decay)
-        return mask.take(index) > 0, outside.astype(np.float32), d_in.take(index), float(d_in.max())
+        d_in = cv2.distanceTransform(mask, cv2.DIST_L2, 3)
+        d_in_max = float(d_in.max())
+        if d_in_max <= 0.0:
+            return None
+        d_out = cv2.distanceTransform(1 - mask, cv2.DIST_L2, 3).take(index)
+        d_out -= np.float32(0.5)
+        np.maximum(d_out, np.float32(0.0), out=d_out)
+        d_out *= self._shear_decay_per_cell
+        return mask.take(index) > 0, np.exp(d_out), d_in.take(index), d_in_max
 
     # ------------------------------------------------------------------ truth
     def _truth_maps(

@@ -2,41 +2,43 @@
 
 A grasp changes little from one 60 Hz frame to the next: the object keeps its pose, the grip
 force relaxes by a fraction of a percent, the shear follows the arm. :class:`GelSightStream`
-renders each frame like :meth:`GelSightRenderer.render` but keeps its canvases from the previous
-frame and redoes only what changed:
+renders each frame like :meth:`GelSightRenderer.render`, from the same (cached) gel geometry and
+the same marker displacements, but keeps its canvases from the previous frame and redoes only
+what changed:
 
-* the contact geometry (depth, contact mask) and the marker displacements are computed exactly
-  every frame (cheap after the pose-cached surface height); the truth is exact;
 * the shading (slope look-up, upsampling, adding onto the gel) is redone only when the colour it
-  would add moved by more than ``shading_tolerance_dn`` from the shading on the canvas anywhere,
-  checked with a bound (below) that needs no look-up;
+  would add could differ by more than ``shading_tolerance_dn`` from the shading on the canvas
+  somewhere (bound below);
 * a marker dot is redrawn only when its quantised position (1/8 px) changed or the shading under
   it was redone; the rest of the canvas stays;
-* the sensor noise (bank frame ``seq % N``) is added last, as in :meth:`render`.
+* the sensor noise (bank frame ``seq % N``) is added last, as in :meth:`render`; the truth is
+  the renderer's.
 
 So a frame differs from ``GelSightRenderer.render`` of the same patch and ``seq`` only where the
-kept shading is off by at most ``shading_tolerance_dn`` before rounding: by at most one grey level
-for a tolerance below 1 (the default, 0.5, keeps the kept shading within half a level). The output
-depends on the frames before it only through that tolerance; the same sequence gives the same
-frames bit for bit.
+kept shading is off, by at most ``shading_tolerance_dn`` before rounding: by at most one grey
+level for a tolerance below 1 (default 0.5). The output depends on the frames before it only
+through that tolerance, and the same sequence gives the same frames bit for bit.
 
-Bound used to skip the shading (symbol -> code name -> unit):
+Bound used to keep the shading (symbol -> code name -> unit):
 
 =================  ===========================  ==========================================
 symbol             code name                    unit
 =================  ===========================  ==========================================
-d, d'              ``depth``                    mm, kept and new gel depth on the optics box
-m = c + s g        ``maps``                     table cells, shading-table coordinates
-s                  ``_lut_scale``               cells per unit slope
-p                  ``_work_pitch_mm``           mm, optics-grid pitch
+m = c + k f D phi  ``maps``                     table cells, shading-table coordinates
+f                  ``share``                    -, the gel's depth share (depth = f phi)
+D phi              ``sobel_max``                mm, central difference of phi (largest)
+k                  ``_lut_scale / (2 p)``       cells per mm of depth difference
 L_x, L_y           ``_lut_step_x/y``            DN per table cell (largest neighbour step)
+e                  ``offset_dn``                DN, known error of a reference state
 tau                ``shading_tolerance_dn``     DN
 =================  ===========================  ==========================================
 
-The table is interpolated bilinearly, so the colour moves by at most L_x |dm_x| + L_y |dm_y|;
-central differences give |dm| <= s max|d' - d| / p. The shading is kept when
-(L_x + L_y) s max|d' - d| / p <= tau, or else when L_x max|dm_x| + L_y max|dm_y| <= tau with the
-new slope maps; otherwise it is redone from the new maps.
+The table is interpolated bilinearly, so the colour moves by at most L_x |dm_x| + L_y |dm_y|.
+For the geometry the kept shading was checked against, another share f' moves the maps by
+k |f' - f| D phi: the shading is kept while e + k |f' - f| (L_x D_x phi + L_y D_y phi) <= tau.
+Otherwise (or for another geometry) the new maps are compared with the kept ones: kept if
+L_x max|dm_x| + L_y max|dm_y| <= tau (that state becomes the reference, e the measured value),
+else redone.
 """
 
 from __future__ import annotations
@@ -87,7 +89,7 @@ class GelSightStream(GelSightRenderer):
         """A stream sharing ``renderer``'s precomputed tables (read-only) and caches."""
         stream = cls.__new__(cls)
         stream.__dict__.update(
-            {k: v for k, v in renderer.__dict__.items() if k not in ("_canvases", "_kept", "_tolerance_dn")}
+            {k: v for k, v in renderer.__dict__.items() if k not in ("_canvases", "_kept")}
         )
         stream._init_stream(shading_tolerance_dn)
         return stream
@@ -102,9 +104,6 @@ class GelSightStream(GelSightRenderer):
         lut = self._lut[..., :3]
         self._lut_step_x = float(np.abs(np.diff(lut, axis=1)).max())
         self._lut_step_y = float(np.abs(np.diff(lut, axis=0)).max())
-        # largest depth change that cannot move the colour by more than the tolerance
-        gain = (self._lut_step_x + self._lut_step_y) * self._lut_scale / self._work_pitch_mm
-        self._depth_tolerance_mm = self._tolerance_dn / gain if gain > 0.0 else float("inf")
         self.reset()
 
     @property
@@ -121,8 +120,7 @@ class GelSightStream(GelSightRenderer):
         self._canvases = _Canvases(
             shaded=self._clean_base.copy(),
             marked=self._clean_rest.copy(),
-            anchor=self._ref_anchor,
-            phase=self._ref_phase,
+            eighths=self._ref_eighths,
             rows=self._ref_rows,
             region=None,
         )
@@ -169,7 +167,7 @@ class GelSightStream(GelSightRenderer):
         """New slope maps when the shading must be redone; None when the kept shading is within
         the tolerance of this frame's everywhere (module docstring)."""
         kept = self._kept
-        if kept is None or kept.map_x.shape != geometry.phi.shape or kept.geometry.box != geometry.box:
+        if kept is None or kept.geometry.box != geometry.box:
             return self._slope_maps(geometry, share)
         if kept.geometry is geometry:
             # same gel geometry, another depth share: the maps scale by the share
