@@ -61,8 +61,10 @@ def episode_realtime_factor(
 ) -> tuple[float, float]:
     """(median simulated-s per wall-s, simulated seconds per episode) of the scripted hold episode.
 
-    ``incremental``: the sensor renders with a fresh ``renderer.stream()`` per episode (else
-    every frame from scratch); ``with_truth``: frames carry ground truth.
+    ``incremental``: the world's sensor renders with a fresh ``renderer.stream()`` per episode;
+    else every control step renders the world's contact from scratch (``renderer.render``, the
+    baseline; with ``camera_fps`` set only the incremental sensor follows the camera rate).
+    ``with_truth``: frames carry ground truth.
     """
     from letac.tactile.render import GelSightRenderer
 
@@ -72,16 +74,25 @@ def episode_realtime_factor(
     sim_s = 0.0
     for r in range(max(1, repeats)):
         traj = trajectories.transport()
-        sensor_renderer = renderer.stream() if renderer is not None and incremental else renderer
-        world = GraspWorld(obj, traj, renderer=sensor_renderer, seed=seed + r, frame_rate_hz=camera_fps)
+        # the sensor renders through a stream of its own; the full-render baseline bypasses it
+        stream = renderer.stream() if renderer is not None and incremental else None
+        world = GraspWorld(obj, traj, renderer=stream, seed=seed + r, frame_rate_hz=camera_fps)
         world.sensor.with_truth = with_truth
         controller = ScriptedGraspController()
         controller.reset(world.gripper.read_state())
         period = 1.0 / rate_hz
+        seq = 0
         t0 = time.perf_counter()
         while True:
             state = world.gripper.read_state()
-            frame = world.sensor.read_frame() if render else None
+            frame = None
+            if stream is not None:
+                frame = world.sensor.read_frame()
+            elif renderer is not None:
+                frame = renderer.render(
+                    world.contact_patch(), time_s=world.time_s, seq=seq, with_truth=with_truth
+                )
+                seq += 1
             world.gripper.command(
                 controller.step(Observation(time_s=world.time_s, gripper=state, frame=frame))
             )

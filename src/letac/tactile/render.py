@@ -423,12 +423,13 @@ class GelSightRenderer:
             ref[:, 1] - half_stamp,
         )
         self._overlap_key: tuple[int, int, int, int] | None = None
-        self._overlap_mask = np.zeros(ref.shape[0], dtype=np.bool_)
+        self._overlap_mask = (np.zeros(ref.shape[0], dtype=np.bool_), False)
         # Caches (pure functions of their keys, so results do not depend on what was rendered
         # before). A grasp keeps its pose for many frames: pose (surface, centre, slip) and
         # optics box -> surface height; pose, box, resolved approach and conformity -> gel
         # geometry; contact mask on the marker-field grid -> what the shear field needs of it.
         self._height_cache: dict[tuple[Any, ...], NDArray[np.float32]] = {}
+        self._height_box: dict[tuple[Any, ...], _Box] = {}  # untextured pose -> box seen first
         self._geometry_cache: dict[tuple[Any, ...], _Geometry] = {}
         self._mask_cache: dict[bytes, _ShearData | None] = {}
 
@@ -601,18 +602,32 @@ class GelSightRenderer:
         if contact is None or patch is None:
             return self._finish(self._clean_rest, patch, seq, time_s, self._zero_disp, None, with_truth)
         disp = self._marker_displacement_px(patch, contact)
-        canvases = _Canvases(
-            shaded=self._clean_base.copy(),
-            marked=self._clean_rest.copy(),
-            eighths=self._ref_eighths,
-            rows=self._ref_rows,
-            region=None,
-        )
         geometry = contact.geometry
-        maps = self._slope_maps(geometry, contact.share)
-        touched = self._shade_into(canvases, geometry, maps)
-        self._place_markers(canvases, disp, geometry.region, touched)
-        return self._finish(canvases.marked, patch, seq, time_s, disp, contact, with_truth)
+        x0, x1, y0, y1 = geometry.region
+        eighths = self._dot_targets(disp, geometry.region)
+        flat_base = self._clean_base_flat
+        if self._draw_enabled:
+            redraw = (eighths != self._ref_eighths).any(axis=1) | self._overlapping(geometry.region)[0]
+            draw_all = 2 * int(np.count_nonzero(redraw)) > redraw.size
+        else:
+            redraw, draw_all = np.zeros(self._ref_eighths.shape[0], dtype=np.bool_), False
+        if draw_all:
+            canvas = self._clean_base.copy()  # all dots are drawn below
+        else:
+            canvas = self._clean_rest.copy()  # the dots at rest, but those that move or get shaded
+            rest_rows = self._ref_rows[redraw]
+            canvas.reshape(-1)[rest_rows] = flat_base.take(rest_rows)
+        pad = self._pad
+        view = (slice(pad + y0, pad + y1), slice(pad + x0, pad + x1))
+        cv2.add(
+            self._clean_base[view], self._shading(geometry, contact.share), dst=canvas[view], dtype=cv2.CV_8U
+        )
+        if self._draw_enabled and (draw_all or redraw.any()):
+            flat = canvas.reshape(-1)
+            chosen = eighths if draw_all else eighths[redraw]
+            anchor, phase = self._anchor_phase(chosen)
+            self._draw_markers_at(flat, flat, self._stamp_rows(anchor), phase)
+        return self._finish(canvas, patch, seq, time_s, disp, contact, with_truth)
 
     def stream(self, shading_tolerance_dn: float = 0.5) -> GelSightStream:
         """An incremental renderer of a frame sequence sharing this renderer's precomputed tables.
@@ -663,6 +678,20 @@ class GelSightRenderer:
             truth = self._make_truth(patch, self._marker_ref_int + disp, depth_full, mask_full)
         return TactileFrame(image=np.asarray(image, dtype=np.uint8), time_s=time_s, seq=seq, truth=truth)
 
+    def _dot_targets(self, disp: NDArray[np.float32], region: tuple[int, int, int, int]) -> NDArray[np.int64]:
+        """Where each dot is drawn (centres in eighths of a pixel, (K, 2)) for displacement
+        ``disp``: displaced when it moved by more than 1/16 px or overlaps the shaded canvas
+        ``region``, else at rest; when most dots are displaced, all are."""
+        eighths = self._eighths(self._marker_ref_int + disp)
+        overlapping, most_overlap = self._overlapping(region)
+        if not most_overlap:
+            displaced = (np.abs(disp) > np.float32(1.0 / 16.0)).any(axis=1)
+            displaced |= overlapping
+            if 2 * int(np.count_nonzero(displaced)) <= displaced.size:
+                at_rest = ~displaced
+                eighths[at_rest] = self._ref_eighths[at_rest]
+        return eighths
+
     def _place_markers(
         self,
         canvases: _Canvases,
@@ -670,22 +699,15 @@ class GelSightRenderer:
         region: tuple[int, int, int, int],
         touched: tuple[int, int, int, int] | None,
     ) -> None:
-        """Bring the dots of ``canvases.marked`` to their positions for displacement ``disp``.
-
-        A dot is drawn displaced when it moved by more than 1/16 px or overlaps the contact's
-        shaded ``region``, else at rest; when most dots are displaced, all are. Redrawn: dots
-        whose quantised position changed and dots overlapping ``touched`` (canvas pixels just
-        replaced by the shaded gel). A dot whose anchor pixel stays is simply drawn over: every
-        phase of the stamp covers the same pixels.
+        """Bring the dots of ``canvases.marked`` to their positions (:meth:`_dot_targets`) for
+        displacement ``disp``. Redrawn: dots whose quantised position changed and dots
+        overlapping ``touched`` (canvas pixels just replaced by the shaded gel). A dot whose
+        anchor pixel stays is simply drawn over (every phase of the stamp covers the same
+        pixels); one whose anchor moves is erased first.
         """
         if not self._draw_enabled:
             return
-        eighths = self._eighths(self._marker_ref_int + disp)
-        displaced = (np.abs(disp) > np.float32(1.0 / 16.0)).any(axis=1)
-        displaced |= self._overlapping(region)
-        if 2 * int(np.count_nonzero(displaced)) <= displaced.size:
-            at_rest = ~displaced
-            eighths[at_rest] = self._ref_eighths[at_rest]
+        eighths = self._dot_targets(disp, region)
         drawn = canvases.eighths
         redraw = (eighths != drawn).any(axis=1)
         if touched is not None:
@@ -698,19 +720,23 @@ class GelSightRenderer:
         count = int(np.count_nonzero(redraw))
         if count == 0:
             return
-        new_anchor = ((eighths >> _MARKER_PHASE_BITS) != (drawn >> _MARKER_PHASE_BITS)).any(axis=1)
         shaded_flat = canvases.shaded.reshape(-1)
         marked_flat = canvases.marked.reshape(-1)
         rows = canvases.rows
-        if new_anchor.any():
-            if 2 * count <= redraw.size:
-                old_rows = rows[new_anchor]
-                marked_flat[old_rows] = shaded_flat.take(old_rows)  # erase where they were
+        new_anchor = ((eighths >> _MARKER_PHASE_BITS) != (drawn >> _MARKER_PHASE_BITS)).any(axis=1)
+        moving = int(np.count_nonzero(new_anchor))
+        if 2 * moving > new_anchor.size:
+            # most dots move to other pixels: start over from the shaded gel and draw them all
+            np.copyto(canvases.marked, canvases.shaded)
+            redraw[:] = True
+            count = redraw.size
+            rows = self._stamp_rows(self._anchor_phase(eighths)[0])
+        elif moving:
+            old_rows = rows[new_anchor]
+            marked_flat[old_rows] = shaded_flat.take(old_rows)  # erase where they were
             rows = rows.copy() if not rows.flags.writeable else rows
             rows[new_anchor] = self._stamp_rows(self._anchor_phase(eighths[new_anchor])[0])
-        if 2 * count > redraw.size:
-            # most dots change: start from the shaded canvas and draw them all
-            np.copyto(canvases.marked, canvases.shaded)
+        if count == redraw.size:
             self._draw_markers_at(marked_flat, shaded_flat, rows, self._anchor_phase(eighths)[1])
         else:
             phase = self._anchor_phase(eighths[redraw])[1]
@@ -718,12 +744,14 @@ class GelSightRenderer:
         canvases.eighths = eighths
         canvases.rows = rows
 
-    def _overlapping(self, region: tuple[int, int, int, int]) -> NDArray[np.bool_]:
-        """Markers whose dot at rest overlaps a canvas region (x0, x1, y0, y1); cached."""
+    def _overlapping(self, region: tuple[int, int, int, int]) -> tuple[NDArray[np.bool_], bool]:
+        """Markers whose dot at rest overlaps a canvas region (x0, x1, y0, y1), and whether that
+        is most of them (then every dot is drawn displaced); cached per region."""
         if region != self._overlap_key:
             x0, x1, y0, y1 = region
             right, left, bottom, top = self._ref_reach
-            self._overlap_mask = (right >= x0) & (left < x1) & (bottom >= y0) & (top < y1)
+            mask = (right >= x0) & (left < x1) & (bottom >= y0) & (top < y1)
+            self._overlap_mask = (mask, 2 * int(np.count_nonzero(mask)) > mask.size)
             self._overlap_key = region
         return self._overlap_mask
 
@@ -765,11 +793,12 @@ class GelSightRenderer:
         else:
             pose = (surface, cx, cy, None)
             whole = self._height_cache.get(pose)
-            if whole is None and any(k[:3] == pose[:3] and k[3] != box for k in self._height_cache):
+            if whole is None and self._height_box.get(pose, box) != box:
                 whole = self._height_on(patch, _Box(0, self._work_w, 0, self._work_h))
                 self._remember_height(pose, whole)
             if whole is not None:
                 return whole[box.y0 : box.y1, box.x0 : box.x1]
+            self._height_box[pose] = box
             key = (surface, cx, cy, box)
         cached = self._height_cache.get(key)
         if cached is None:
@@ -780,6 +809,7 @@ class GelSightRenderer:
     def _remember_height(self, key: tuple[Any, ...], height: NDArray[np.float32]) -> None:
         if len(self._height_cache) >= 8:
             self._height_cache.clear()
+            self._height_box.clear()
         self._height_cache[key] = height
 
     def _height_on(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
@@ -945,14 +975,35 @@ class GelSightRenderer:
         map_y = cv2.Sobel(phi, cv2.CV_32F, 0, 1, ksize=1, scale=k, delta=self._lut_centre)
         return np.asarray(map_x, dtype=np.float32), np.asarray(map_y, dtype=np.float32)
 
+    def _shading(
+        self,
+        geometry: _Geometry,
+        share: float,
+        maps: tuple[NDArray[np.float32], NDArray[np.float32]] | None = None,
+    ) -> NDArray[np.float32]:
+        """Colour change (DN, float, the canvas region's shape x 3) of the dented gel, from the
+        slope maps (computed for ``share`` when not given)."""
+        if maps is None:
+            maps = self._slope_maps(geometry, share)
+        x0, x1, y0, y1 = geometry.region
+        delta_rgbx = cv2.remap(self._lut, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        delta_rgb = cv2.cvtColor(delta_rgbx, cv2.COLOR_RGBA2RGB)
+        ds = self._ds
+        if ds > 1:
+            bh, bw = geometry.phi.shape
+            delta_rgb = cv2.resize(delta_rgb, (bw * ds, bh * ds), interpolation=cv2.INTER_LINEAR)
+            delta_rgb = delta_rgb[: y1 - y0, : x1 - x0]
+        return np.asarray(delta_rgb, dtype=np.float32)
+
     def _shade_into(
         self,
         canvases: _Canvases,
         geometry: _Geometry,
         maps: tuple[NDArray[np.float32], NDArray[np.float32]],
     ) -> tuple[int, int, int, int]:
-        """Shade ``region`` of both canvases from the slope maps (the previous region reverts to
-        the plain gel); returns the canvas box the change covers (markers there need redrawing)."""
+        """Shade the geometry's region of both canvases from the slope maps (the previous region
+        reverts to the plain gel); returns the canvas box the change covers (dots there need
+        redrawing)."""
         region = geometry.region
         x0, x1, y0, y1 = region
         pad = self._pad
@@ -964,15 +1015,8 @@ class GelSightRenderer:
             was = (slice(pad + oy0, pad + oy1), slice(pad + ox0, pad + ox1))
             shaded[was] = base[was]
             marked[was] = base[was]
-        delta_rgbx = cv2.remap(self._lut, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        delta_rgb = cv2.cvtColor(delta_rgbx, cv2.COLOR_RGBA2RGB)
-        ds = self._ds
-        if ds > 1:
-            bh, bw = geometry.phi.shape
-            delta_rgb = cv2.resize(delta_rgb, (bw * ds, bh * ds), interpolation=cv2.INTER_LINEAR)
-            delta_rgb = delta_rgb[: y1 - y0, : x1 - x0]
         view = (slice(pad + y0, pad + y1), slice(pad + x0, pad + x1))
-        cv2.add(base[view], delta_rgb, dst=shaded[view], dtype=cv2.CV_8U)
+        cv2.add(base[view], self._shading(geometry, 0.0, maps), dst=shaded[view], dtype=cv2.CV_8U)
         marked[view] = shaded[view]
         canvases.region = region
         if old is None:
