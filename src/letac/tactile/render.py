@@ -275,38 +275,33 @@ class _Box:
 _ShearData = tuple[NDArray[np.bool_], NDArray[np.float32], NDArray[np.float32], float]
 
 
-#: Marks a cache miss where None is a valid cached value.
-_MISSING: Any = object()
-
-
 @dataclass(eq=False)
 class _Geometry:
     """The gel's response to one contact pose, optics box and resolved approach, at unit depth
     share: ``phi`` (mm) on the optics ``box`` (canvas ``region``), the depth being share x phi;
-    the surface ``height`` (mm) on the box and on the marker-field cells it covers (from
-    ``cells_origin``); ``bulge_unit`` the markers' bulge displacement at unit share (mm, (K, 2)).
-    ``sobel_max``: the largest central differences of phi along x and y (mm), once asked for."""
+    the surface ``height`` (mm) on the box; ``bulge_unit`` the markers' bulge displacement at
+    unit share (mm, (K, 2)); ``shear_data`` the contact mask of the shear field at the markers
+    (None: no contact cell). ``sobel_max``: the largest central differences of phi along x and
+    y (mm), once asked for."""
 
     box: _Box
     region: tuple[int, int, int, int]
     approach_mm: float
     phi: NDArray[np.float32]
     height: NDArray[np.float32]
-    height_cells: NDArray[np.float32]
-    cells_origin: tuple[int, int]
     bulge_unit: NDArray[np.float32] | None
+    shear_data: _ShearData | None
     sobel_max: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class _Contact:
-    """One frame's contact: its ``geometry``, the exact ``approach_mm``, the gel's depth
-    ``share`` (depth = share x phi) and the contact mask at the markers (``shear_data``)."""
+    """One frame's contact: its ``geometry``, the exact ``approach_mm`` and the gel's depth
+    ``share`` (depth = share x phi)."""
 
     geometry: _Geometry
     approach_mm: float
     share: float
-    shear_data: _ShearData | None
 
 
 @dataclass
@@ -427,11 +422,10 @@ class GelSightRenderer:
         # Caches (pure functions of their keys, so results do not depend on what was rendered
         # before). A grasp keeps its pose for many frames: pose (surface, centre, slip) and
         # optics box -> surface height; pose, box, resolved approach and conformity -> gel
-        # geometry; contact mask on the marker-field grid -> what the shear field needs of it.
+        # geometry.
         self._height_cache: dict[tuple[Any, ...], NDArray[np.float32]] = {}
         self._height_box: dict[tuple[Any, ...], _Box] = {}  # untextured pose -> box seen first
         self._geometry_cache: dict[tuple[Any, ...], _Geometry] = {}
-        self._mask_cache: dict[bytes, _ShearData | None] = {}
 
         background = background_image(
             self._padded_h,
@@ -838,10 +832,11 @@ class GelSightRenderer:
     def _contact(self, patch: ContactPatch) -> _Contact | None:
         """The patch's contact on the gel this frame, None when it misses the view.
 
-        The contact mask (and so the shear field and the truth mask) uses the exact approach;
-        the draped depth shape phi is cached per pose, optics box and approach resolved to
+        The gel geometry (draped depth shape phi, the contact mask and distances of the shear
+        field, the marker bulge) is cached per pose, optics box and approach resolved to
         ``_APPROACH_STEP`` (relative) and conformity to ``_CONFORMITY_STEP``, so a held grasp
-        reuses it frame after frame; the depth is share x phi with the exact gel depth.
+        reuses it frame after frame; the depth is share x phi with the exact gel depth, and the
+        truth's contact mask uses the exact approach.
         """
         cfg = self.config
         approach = max(patch.squeeze_mm, patch.gel_depth_mm)
@@ -862,19 +857,8 @@ class GelSightRenderer:
             if len(self._geometry_cache) >= 8:
                 self._geometry_cache.clear()
             self._geometry_cache[key] = geometry
-        inside = geometry.height_cells < np.float32(approach)
-        mask_key = inside.tobytes()
-        shear_data = self._mask_cache.get(mask_key, _MISSING)
-        if shear_data is _MISSING:
-            shear_data = self._mask_distances(inside, geometry.cells_origin)
-            if len(self._mask_cache) >= 32:
-                self._mask_cache.clear()
-            self._mask_cache[mask_key] = shear_data
         return _Contact(
-            geometry=geometry,
-            approach_mm=approach,
-            share=patch.gel_depth_mm / geometry.approach_mm,
-            shear_data=shear_data,
+            geometry=geometry, approach_mm=approach, share=patch.gel_depth_mm / geometry.approach_mm
         )
 
     def _geometry(
@@ -895,9 +879,8 @@ class GelSightRenderer:
             approach_mm=approach_mm,
             phi=phi,
             height=height,
-            height_cells=np.ascontiguousarray(height[cells]),
-            cells_origin=origin,
             bulge_unit=self._bulge_at_markers(phi[cells], origin),
+            shear_data=self._mask_distances(height[cells] < np.float32(approach_mm), origin),
         )
 
     def _drape(self, dent: NDArray[np.float32], sigma_px: float, kappa: float) -> NDArray[np.float32]:
@@ -1051,8 +1034,9 @@ class GelSightRenderer:
         """Marker displacement (K, 2) in internal pixels: shear (with partial slip) and bulge."""
         sx, sy = patch.shear_mm
         disp_mm: NDArray[np.float32] | None = None
-        if (sx != 0.0 or sy != 0.0) and contact.shear_data is not None:
-            factor = self._shear_factor_at_markers(contact.shear_data, patch.stick_ratio)
+        shear_data = contact.geometry.shear_data
+        if (sx != 0.0 or sy != 0.0) and shear_data is not None:
+            factor = self._shear_factor_at_markers(shear_data, patch.stick_ratio)
             disp_mm = factor[:, None] * np.array([sx, sy], dtype=np.float32)
         bulge_unit = contact.geometry.bulge_unit
         if bulge_unit is not None:
