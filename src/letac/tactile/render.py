@@ -386,8 +386,11 @@ class GelSightRenderer:
         weights = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1)[:, :, support]
         weights3 = np.repeat(weights, 3, axis=2)
         stamps3 = (weights3 * np.float32(cfg.marker_darkness)).astype(np.float32)
-        self._stamps3_by_phase = stamps3.reshape(_MARKER_PHASES * _MARKER_PHASES, -1)
-        self._marker_rgb3 = np.tile(np.asarray(cfg.marker_rgb, dtype=np.float32), int(support.sum()))
+        stamps3 = stamps3.reshape(_MARKER_PHASES * _MARKER_PHASES, -1)
+        marker_rgb3 = np.tile(np.asarray(cfg.marker_rgb, dtype=np.float32), int(support.sum()))
+        # a dot blends the gel towards the marker colour: new = old (1 - w) + (w m + 0.5), truncated
+        self._keep_by_phase = np.ascontiguousarray(np.float32(1.0) - stamps3)
+        self._ink_by_phase = np.ascontiguousarray(stamps3 * marker_rgb3 + np.float32(0.5))
         self._draw_enabled = cfg.marker_darkness > 0.0 and cfg.marker_radius_mm > 0.0
 
         self._marker_ref_int = self._marker_grid_px()
@@ -545,8 +548,10 @@ class GelSightRenderer:
         phase. Centres are clamped to the padded canvas so that a marker pushed far outside the
         view is drawn (invisibly) in the padding, not out of bounds.
         """
-        clamped = np.clip(centres_px + np.float32(self._pad), self._anchor_lo, self._anchor_hi)
-        return np.rint(clamped * np.float32(_MARKER_PHASES)).astype(np.int64)
+        padded = centres_px + np.float32(self._pad)
+        np.clip(padded, self._anchor_lo, self._anchor_hi, out=padded)
+        padded *= np.float32(_MARKER_PHASES)
+        return np.rint(padded, out=padded).astype(np.int64)
 
     def _anchor_phase(self, eighths: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Flat anchor pixel index into the padded canvas and stamp phase (py x 8 + px)."""
@@ -569,12 +574,9 @@ class GelSightRenderer:
         (flattened padded canvases)."""
         if rows.shape[0] == 0:
             return
-        weights = self._stamps3_by_phase[phase]  # (K, S*3)
-        old = src_flat.take(rows).astype(np.float32)
-        new = self._marker_rgb3 - old  # broadcast over markers, no copy of the colours
-        new *= weights
-        new += old
-        new += np.float32(0.5)
+        new = src_flat.take(rows).astype(np.float32)
+        new *= self._keep_by_phase[phase]
+        new += self._ink_by_phase[phase]
         dst_flat[rows] = new.astype(np.uint8)
 
     # ------------------------------------------------------------------ public API
