@@ -53,6 +53,7 @@ from letac.types import ContactPatch, GripperState, SurfaceSpec, TactileFrame, W
 
 if TYPE_CHECKING:
     from letac.tactile.render import GelSightRenderer
+    from letac.tactile.render_stream import GelSightStream
 
 __all__ = [
     "PAPER_FORCE_NOISE_N",
@@ -253,6 +254,9 @@ class GraspWorld:
             self._f_inst_n = self.law.force_at(squeeze0)
             self._maxwell_n = self._rf * self._f_inst_n
             self._force_n = self._f_inst_n
+        # the object's surface in the pad frame (rotated by the hand-over pose), fixed per trial
+        s = obj.surface
+        self._contact_surface = s if self.setup.axis_deg == 0.0 else _rotated(s, self.setup.axis_deg)
         self.gripper = SimGripper(self)
         self.sensor = SimTactileSensor(self, renderer=renderer, frame_rate_hz=frame_rate_hz)
 
@@ -551,8 +555,7 @@ class GraspWorld:
             return None
         point = self.law.point_at_force(force)
         stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm)
-        s = self.obj.surface
-        surface = s if self.setup.axis_deg == 0.0 else _rotated(s, self.setup.axis_deg)
+        surface = self._contact_surface
         cx, cy = self.setup.contact_center_mm
         # pad frame: x right (= world x), y down (= -z); the contact moves with the object
         return ContactPatch(
@@ -621,7 +624,9 @@ class SimTactileSensor:
 
     ``read_frame`` renders the world's current contact (lazily: at most once per world step; with
     ``frame_rate_hz`` set, only at the camera's capture instants, returning the last frame in
-    between). The renderer is built on first use when none was given.
+    between) through the sensor's own ``renderer.stream()``: frames within one grey level of
+    ``renderer.render``, redrawing only what changed since the previous frame. The renderer is
+    built on first use when none was given.
     """
 
     def __init__(
@@ -630,6 +635,7 @@ class SimTactileSensor:
         require(frame_rate_hz is None or frame_rate_hz > 0.0, "frame_rate_hz must be > 0")
         self._world = world
         self._renderer = renderer
+        self._stream: GelSightStream | None = None
         self._frame_rate_hz = frame_rate_hz
         self._last: TactileFrame | None = None
         self._last_key: int | None = None
@@ -666,7 +672,9 @@ class SimTactileSensor:
             key = math.floor(w.time_s * self._frame_rate_hz + 1e-9)
         if self._last is not None and key == self._last_key:
             return self._last
-        frame = self.renderer.render(
+        if self._stream is None:
+            self._stream = self.renderer.stream()
+        frame = self._stream.render(
             w.contact_patch(), time_s=w.time_s, seq=self._seq, with_truth=self.with_truth
         )
         self._seq += 1
