@@ -150,24 +150,21 @@ def sensor_config(config: CollectionConfig, variant: int) -> RenderConfig:
     base = RenderConfig()
     h, w = config.frame_height_px, config.frame_width_px
     field_h_mm, field_w_mm = base.field_mm
-    if s.include_nominal and variant == 0:
-        return dataclasses.replace(
-            base,
-            height_px=h,
-            width_px=w,
-            mm_per_px=field_w_mm / w,
-            mm_per_px_y=None if math.isclose(field_h_mm / h, field_w_mm / w) else field_h_mm / h,
-        )
-    bg = tuple(
-        float(np.clip(c + rng.uniform(-s.background_rgb_jitter, s.background_rgb_jitter), 0, 255))
-        for c in base.background_rgb
-    )
-    return dataclasses.replace(
+    sized = dataclasses.replace(
         base,
         height_px=h,
         width_px=w,
         mm_per_px=field_w_mm / w,
         mm_per_px_y=None if math.isclose(field_h_mm / h, field_w_mm / w) else field_h_mm / h,
+    )
+    if s.include_nominal and variant == 0:
+        return sized  # the nominal sensor, at the collection's frame size
+    bg = tuple(
+        float(np.clip(c + rng.uniform(-s.background_rgb_jitter, s.background_rgb_jitter), 0, 255))
+        for c in base.background_rgb
+    )
+    return dataclasses.replace(
+        sized,
         light_gain=float(rng.uniform(*s.light_gain)),
         light_rotation_deg=float(rng.uniform(*s.light_rotation_deg)),
         background_gain=float(rng.uniform(*s.background_gain)),
