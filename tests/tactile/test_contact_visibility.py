@@ -9,10 +9,10 @@ import pytest
 from letac.errors import InputError
 from letac.physics.objects import load_catalogue
 from letac.sim.world import GraspWorld, TrialSetup
-from letac.tactile.contact import contact_visible_fraction
+from letac.tactile.contact import VISIBLE_CONTACT_DN, VISIBLE_CONTACT_FRACTION, contact_visible_fraction
 from letac.tactile.render import GelSightRenderer, RenderConfig
 
-THRESHOLD_DN = 4.0
+THRESHOLD_DN = VISIBLE_CONTACT_DN
 
 
 def _frame_at_force(renderer: GelSightRenderer, name: str, force_n: float) -> np.ndarray:
@@ -39,7 +39,7 @@ def test_sensor_noise_alone_is_not_contact(noise_std: float) -> None:
         contact_visible_fraction(renderer.render(None, seq=s).image, reference, THRESHOLD_DN)
         for s in range(1, 17)
     ]
-    assert max(fractions) < 0.002
+    assert max(fractions) < VISIBLE_CONTACT_FRACTION
 
 
 def test_rigid_presses_show_and_grow_with_force() -> None:
@@ -61,7 +61,7 @@ def test_a_flat_face_larger_than_the_pad_is_invisible() -> None:
     reference = renderer.reference_frame().image
     assert (
         contact_visible_fraction(_frame_at_force(renderer, "box_of_beads", 10.0), reference, THRESHOLD_DN)
-        < 0.002
+        < VISIBLE_CONTACT_FRACTION
     )
 
 

@@ -24,6 +24,7 @@ from letac.config import from_mapping, load_toml, require
 from letac.datasets.labels import EmptyFrameRule
 from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N
 from letac.physics.objects import TRAINING_BLOCKS
+from letac.tactile.contact import VISIBLE_CONTACT_FRACTION
 
 __all__ = [
     "DEFAULT_TRAINING_BLOCKS",
@@ -80,7 +81,7 @@ class ProtocolConfig:
     max_open_s: float = 4.0
     contact_velocity_max_mm_s: float = 1.0
     visible_contact_dn: float = 0.0
-    visible_contact_fraction: float = 0.002
+    visible_contact_fraction: float = VISIBLE_CONTACT_FRACTION
     empty_trial_fraction: float = 0.2
     empty_frames: int = 10
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)

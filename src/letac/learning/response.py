@@ -42,7 +42,7 @@ from letac.control.mpc_problem import solve_layer
 from letac.errors import InputError
 from letac.physics.objects import DAILY_OBJECTS, TRAINING_BLOCKS, ObjectSpec
 from letac.sim.world import GraspWorld, TrialSetup
-from letac.tactile.contact import contact_visible_fraction
+from letac.tactile.contact import VISIBLE_CONTACT_DN, VISIBLE_CONTACT_FRACTION, contact_visible_fraction
 
 if TYPE_CHECKING:
     from letac.tactile.render import GelSightRenderer, RenderConfig
@@ -64,12 +64,10 @@ __all__ = [
 DEFAULT_RESPONSE_OBJECTS: tuple[str, ...] = (*TRAINING_BLOCKS, *DAILY_OBJECTS, "screwdriver")
 #: Default grip forces, N: from a light touch to beyond the paper's open-loop threshold (10 N).
 DEFAULT_FORCES_N: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0, 8.0, 15.0)
-#: A pixel of the 4x area-reduced frame "shows contact" above this many grey levels of difference
-#: from the sensor's no-contact frame (4x4 averaging brings the 2 DN sensor noise to 0.5 DN).
-VISIBLE_THRESHOLD_DN = 4.0
-#: A frame counts as visible when more than this fraction of it shows contact (the data
-#: collection's default ``visible_contact_fraction``, so "visible" means the same in both places).
-VISIBLE_MIN_FRACTION = 0.002
+#: Visibility thresholds (grey levels; fraction of the frame): the tactile module's, which the data
+#: collection's defaults use too, so "visible" means the same in both places.
+VISIBLE_THRESHOLD_DN = VISIBLE_CONTACT_DN
+VISIBLE_MIN_FRACTION = VISIBLE_CONTACT_FRACTION
 #: Time the world is stepped at rest before the frame is taken, s: the tangential load (and the
 #: gel shear it causes) acts from the first step on; five 1 ms steps change the grip force by the
 #: objects' stress relaxation only (well under 1 % for relaxation times of ~1 s).

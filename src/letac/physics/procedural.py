@@ -145,14 +145,14 @@ def _surface(
     smooth = bool(rng.uniform() < ranges.smooth_fraction)
     amplitude = 0.0 if smooth else _uniform(rng, ranges.texture_amplitude_mm)
     wavelength = _uniform(rng, ranges.texture_wavelength_mm)
-    surface = _shape(rng, ranges, kind, axis)
+    smooth_surface, width_mm = _shape(rng, ranges, kind, axis)
     textured = replace(
-        surface[0],
+        smooth_surface,
         texture_amplitude_mm=round(amplitude, 4),
         texture_wavelength_mm=round(wavelength, 3),
         texture_seed=texture_seed,
     )
-    return textured, surface[1]
+    return textured, width_mm
 
 
 def _shape(

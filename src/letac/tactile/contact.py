@@ -39,6 +39,8 @@ from letac.tactile.markers import as_u8, structuring_square
 
 __all__ = [
     "CHANNEL_MEAN",
+    "VISIBLE_CONTACT_DN",
+    "VISIBLE_CONTACT_FRACTION",
     "ContactConfig",
     "MorphologyOptions",
     "apply_morphology",
@@ -55,6 +57,13 @@ __all__ = [
 ]
 
 MarkerRemoval = Literal["closing", "inpaint"]
+
+#: :func:`contact_visible_fraction`'s usual threshold: a pixel of the 4x area-reduced frame shows
+#: contact above this many grey levels of difference from the no-contact frame (4x4 averaging
+#: brings 2 DN of sensor noise to 0.5 DN).
+VISIBLE_CONTACT_DN = 4.0
+#: A frame shows contact when more than this fraction of it does (noise alone stays below 0.04 %).
+VISIBLE_CONTACT_FRACTION = 0.002
 
 #: Weights of the per-pixel channel mean (the lights' colours have similar channel sums, so the
 #: mean responds about equally to slopes in every direction; luma would favour the green light).
