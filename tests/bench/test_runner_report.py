@@ -58,6 +58,7 @@ def test_report_has_tables_paper_values_and_figures(tiny_run):
     page = (run_dir / "report.html").read_text()
     assert "grip force after stabilisation" in page
     assert "paper: 6.88 ± 1.50 N" in page  # PD on the cracker, from the paper's table
+    assert "Where we differ from the paper, and why" in page
     assert page.count("data:image/png;base64,") >= 3  # trace figure + two strips
     data = json.loads((run_dir / "results.json").read_text())
     assert set(data["summary"]["daily"]["cracker"]) == {"pd", "open-loop"}

@@ -109,10 +109,37 @@ def evaluate(
         progress=progress,
     )
     wall = time.perf_counter() - t0
+    from letac.runtime.sim_run import make_trajectory
+
+    suite_objects = {s.object_name for s in suite.trials()}
     meta: dict[str, Any] = asdict(config) | {
         "controllers": list(ctrls),
         "notes_md": NOTES_MD,
         "n_trials": len(results),
+        "response": _letac_response(ckpt, suite, known) if ckpt is not None else None,
     }
-    summary = write_report(out_dir, results, meta)
+    summary = write_report(
+        out_dir,
+        results,
+        meta,
+        objects={name: known[name] for name in suite_objects},
+        trajectories={exp.name: make_trajectory(exp.trajectory) for exp in suite.experiments},
+    )
     return EvaluationResult(summary, out_dir, wall, len(results))
+
+
+def _letac_response(ckpt: Path, suite: Any, known: dict[str, Any]) -> dict[str, Any] | None:
+    """The LeTac-MPC model's response (``letac.learning.response.model_response`` at its default
+    forces, nominal objects) on the objects of the suite's force-table experiments: the evidence
+    the report's differences section quotes. None when the suite has no such experiment."""
+    from letac.bench.report import is_success_experiment
+    from letac.learning.response import DEFAULT_FORCES_N, model_response
+
+    names: dict[str, None] = {}
+    for exp in suite.experiments:
+        if not is_success_experiment(exp.name):
+            names.update(dict.fromkeys(exp.objects))
+    if not names:
+        return None
+    table = model_response(ckpt, {name: known[name] for name in names}, DEFAULT_FORCES_N)
+    return table.to_json_dict()

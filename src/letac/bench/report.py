@@ -15,14 +15,23 @@ import io
 import json
 import math
 from collections import defaultdict
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from letac.bench.differences import (
+    KNOWN_GAPS_MD,
+    Difference,
+    find_differences,
+    lowest_force_tally,
+    paper_lowest_force_tally,
+)
 from letac.bench.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
 from letac.config import atomic_write_bytes, atomic_write_text
+from letac.physics.objects import ObjectSpec
 
 __all__ = ["CellSummary", "SuiteSummary", "is_success_experiment", "summarise", "write_report"]
 
@@ -212,11 +221,31 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
     return figs
 
 
-def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, Any]) -> SuiteSummary:
-    """Write results.json, summary.md and report.html into ``run_dir``; return the summary."""
+def write_report(
+    run_dir: Path,
+    trials: list[dict[str, Any]],
+    meta: dict[str, Any],
+    *,
+    objects: Mapping[str, ObjectSpec] | None = None,
+    trajectories: Mapping[str, Any] | None = None,
+) -> SuiteSummary:
+    """Write results.json, summary.md and report.html into ``run_dir``; return the summary.
+
+    ``objects`` (name -> spec) and ``trajectories`` (experiment -> arm trajectory) and
+    ``meta["response"]`` (the LeTac-MPC model's response table, if measured) feed the evidence
+    of the differences from the paper (:mod:`letac.bench.differences`).
+    """
     controllers = tuple(meta["controllers"])
     summary = summarise(trials, controllers)
-    results = {"meta": meta, "summary": summary.to_json(), "trials": trials}
+    differences = find_differences(
+        summary, trials, objects=objects, trajectories=trajectories, response=meta.get("response")
+    )
+    results = {
+        "meta": meta,
+        "summary": summary.to_json(),
+        "differences": [d.to_json() for d in differences],
+        "trials": trials,
+    }
     atomic_write_text(run_dir / "results.json", json.dumps(results, indent=1, sort_keys=True))
     md = [
         f"# letac evaluation: suite `{meta['suite']}`",
@@ -224,13 +253,15 @@ def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, An
         meta.get("notes_md", ""),
         "",
         markdown_tables(summary),
+        differences_markdown(summary, differences),
     ]
     atomic_write_text(run_dir / "summary.md", "\n".join(md))
 
     figs = trace_figures(run_dir, summary)
     strips = sorted((run_dir / "strips").glob("*.png")) if (run_dir / "strips").is_dir() else []
     body = [f"<h1>letac evaluation: suite <code>{html.escape(meta['suite'])}</code></h1>"]
-    body.append(f"<p>{html.escape(json.dumps({k: v for k, v in meta.items() if k != 'notes_md'}))}</p>")
+    settings = {k: v for k, v in meta.items() if k not in ("notes_md", "response")}
+    body.append(f"<p>{html.escape(json.dumps(settings))}</p>")
     if meta.get("notes_md"):
         body.append(
             "<div class='notes'>"
@@ -238,6 +269,7 @@ def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, An
             + "</div>"
         )
     body.append(_html_tables(summary))
+    body.append(_html_differences(summary, differences))
     body.append("<h2>Gripper width and grip force (trial 0)</h2><div class='grid'>")
     for key, png in figs.items():
         body.append(
@@ -257,12 +289,64 @@ def write_report(run_dir: Path, trials: list[dict[str, Any]], meta: dict[str, An
         "margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;font-size:13px;text-align:center}"
         ".paper{color:#777;font-size:11px}.best{font-weight:bold}.fail{color:#c00}"
         ".grid{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{max-width:560px}"
-        ".notes{background:#f6f6f6;padding:0.5em 1em}</style></head><body>"
+        ".notes{background:#f6f6f6;padding:0.5em 1em}.diff td{text-align:left}</style></head><body>"
         + "\n".join(body)
         + "</body></html>"
     )
     atomic_write_bytes(run_dir / "report.html", page.encode("utf-8"))
     return summary
+
+
+def _tally_sentence(summary: SuiteSummary) -> str | None:
+    if "daily" not in summary.experiments() or "letac" not in summary.controllers:
+        return None
+    ours, n = lowest_force_tally(summary)
+    paper, n_paper = paper_lowest_force_tally()
+    return (
+        f"LeTac-MPC has the lowest mean grip force (among controllers that held every trial) on "
+        f"{ours} of {n} daily objects; in the paper on {paper} of {n_paper}."
+    )
+
+
+def differences_markdown(summary: SuiteSummary, differences: Sequence[Difference]) -> str:
+    """The differences from the paper as a Markdown section (cell, ours, paper, evidence)."""
+    lines = ["### Where we differ from the paper, and why", ""]
+    tally = _tally_sentence(summary)
+    if tally:
+        lines += [tally, ""]
+    if not differences:
+        lines.append("No cell differs in kind from the paper's.")
+    for d in differences:
+        cell = f"{d.experiment} / {d.object_name} / {d.controller}"
+        lines.append(f"- **{cell}**: {d.kind}: ours {d.ours}, paper {d.paper}.")
+        lines += [f"  - {e}" for e in d.evidence]
+    lines += ["", KNOWN_GAPS_MD, ""]
+    return "\n".join(lines)
+
+
+def _html_differences(summary: SuiteSummary, differences: Sequence[Difference]) -> str:
+    out = ["<h2>Where we differ from the paper, and why</h2>"]
+    tally = _tally_sentence(summary)
+    if tally:
+        out.append(f"<p>{html.escape(tally)}</p>")
+    if not differences:
+        out.append("<p>No cell differs in kind from the paper's.</p>")
+    else:
+        out.append(
+            "<table class='diff'><tr><th>experiment</th><th>object</th><th>controller</th>"
+            "<th>difference</th><th>ours</th><th>paper</th><th>measured evidence</th></tr>"
+        )
+        for d in differences:
+            evidence = "".join(f"<li>{html.escape(e)}</li>" for e in d.evidence)
+            out.append(
+                f"<tr><td>{html.escape(d.experiment)}</td><td>{html.escape(d.object_name)}</td>"
+                f"<td>{html.escape(d.controller)}</td><td>{html.escape(d.kind)}</td>"
+                f"<td>{html.escape(d.ours)}</td><td>{html.escape(d.paper)}</td>"
+                f"<td><ul>{evidence}</ul></td></tr>"
+            )
+        out.append("</table>")
+    out.append(f"<p class='notes'>{html.escape(KNOWN_GAPS_MD)}</p>")
+    return "\n".join(out)
 
 
 def _html_tables(summary: SuiteSummary) -> str:

@@ -54,12 +54,17 @@ def episode_realtime_factor(
     rate_hz: float = 60.0,
     render: bool = True,
     camera_fps: float | None = None,
-    repeats: int = 3,
+    repeats: int = 5,
     seed: int = 0,
     incremental: bool = True,
     with_truth: bool = False,
+    warmup: int = 1,
 ) -> tuple[float, float]:
     """(median simulated-s per wall-s, simulated seconds per episode) of the scripted hold episode.
+
+    ``warmup`` episodes run first, untimed (the first episode of a process pays one-time costs:
+    OpenCV's and numpy's first calls, the renderer's lazily made tables), then ``repeats`` timed
+    ones with seeds ``seed``, ``seed + 1``, ...; the median is taken over the timed ones.
 
     ``incremental``: the world's sensor renders with a fresh ``renderer.stream()`` per episode;
     else every control step renders the world's contact from scratch (``renderer.render``, the
@@ -72,11 +77,12 @@ def episode_realtime_factor(
     renderer = GelSightRenderer() if render else None
     factors = []
     sim_s = 0.0
-    for r in range(max(1, repeats)):
+    n_warmup = max(0, warmup)
+    for r in range(-n_warmup, max(1, repeats)):
         traj = trajectories.transport()
         # the sensor renders through a stream of its own; the full-render baseline bypasses it
         stream = renderer.stream() if renderer is not None and incremental else None
-        world = GraspWorld(obj, traj, renderer=stream, seed=seed + r, frame_rate_hz=camera_fps)
+        world = GraspWorld(obj, traj, renderer=stream, seed=seed + abs(r), frame_rate_hz=camera_fps)
         world.sensor.with_truth = with_truth
         controller = ScriptedGraspController()
         controller.reset(world.gripper.read_state())
@@ -105,6 +111,8 @@ def episode_realtime_factor(
             if world.time_s > 30.0:
                 break
         wall = time.perf_counter() - t0
+        if r < 0:
+            continue  # warm-up
         sim_s = world.time_s
         factors.append(sim_s / wall)
     return float(statistics.median(factors)), sim_s

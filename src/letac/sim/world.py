@@ -220,6 +220,10 @@ class GraspWorld:
         self._f_inst_n = 0.0
         self._delta_mm = 0.0
         self._force_n = 0.0
+        # the last (squeeze, elastic force) the reaction evaluated: the step's own update at the
+        # width the gripper ended on usually asks for the same squeeze again
+        self._last_squeeze_mm = -1.0
+        self._last_elastic_n = 0.0
         # contents (m, m/s in the shell frame)
         self._mc_kg = obj.contents_mass_kg if obj.contents_clearance_mm > 0.0 else 0.0
         self._clear_m = obj.contents_clearance_mm * 1e-3
@@ -321,6 +325,7 @@ class GraspWorld:
         if delta <= 0.0:
             return 0.0
         f_el = self.law.force_at(delta)
+        self._last_squeeze_mm, self._last_elastic_n = delta, f_el
         rf = self._rf
         f = (1.0 - rf) * f_el + self._maxwell_n * self._e1 + rf * (f_el - self._f_inst_n) * self._e2
         f += self._c_h * (delta - self._delta_mm)
@@ -340,7 +345,7 @@ class GraspWorld:
             w = grip.width_mm
             delta = obj.width_mm + obj.taper_mm_per_mm * self._u_z - w
             if delta > 0.0:
-                f_el = self.law.force_at(delta)
+                f_el = self._last_elastic_n if delta == self._last_squeeze_mm else self.law.force_at(delta)
                 self._maxwell_n = self._maxwell_n * self._e1 + self._rf * (f_el - self._f_inst_n) * self._e2
                 self._f_inst_n = f_el
             else:

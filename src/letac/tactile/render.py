@@ -280,9 +280,11 @@ class _Geometry:
     """The gel's response to one contact pose, optics box and resolved approach, at unit depth
     share: ``phi`` (mm) on the optics ``box`` (canvas ``region``), the depth being share x phi;
     the surface ``height`` (mm) on the box; ``bulge_unit`` the markers' bulge displacement at
-    unit share (mm, (K, 2)); ``shear_data`` the contact mask of the shear field at the markers
-    (None: no contact cell). ``sobel_max``: the largest central differences of phi along x and
-    y (mm), once asked for."""
+    unit share (mm, (K, 2)); ``shear_origin`` the marker-field cell of the box's first field cell, and
+    the contact mask of the shear field at the markers (None: no contact cell), made once asked
+    for (:meth:`GelSightRenderer._shear_data`: a grasp without shear, like a hand-over, never
+    needs it). ``sobel_max``: the largest central differences of phi along x and y (mm), once
+    asked for."""
 
     box: _Box
     region: tuple[int, int, int, int]
@@ -290,7 +292,9 @@ class _Geometry:
     phi: NDArray[np.float32]
     height: NDArray[np.float32]
     bulge_unit: NDArray[np.float32] | None
-    shear_data: _ShearData | None
+    shear_origin: tuple[int, int]
+    shear_data: _ShearData | None = None
+    shear_done: bool = False
     sobel_max: tuple[float, float] | None = None
 
 
@@ -549,7 +553,9 @@ class GelSightRenderer:
         view is drawn (invisibly) in the padding, not out of bounds.
         """
         padded = centres_px + np.float32(self._pad)
-        np.clip(padded, self._anchor_lo, self._anchor_hi, out=padded)
+        # np.maximum / np.minimum in place: the same as np.clip, without its Python wrapper
+        np.maximum(padded, self._anchor_lo, out=padded)
+        np.minimum(padded, self._anchor_hi, out=padded)
         padded *= np.float32(_MARKER_PHASES)
         return np.rint(padded, out=padded).astype(np.int64)
 
@@ -882,8 +888,20 @@ class GelSightRenderer:
             phi=phi,
             height=height,
             bulge_unit=self._bulge_at_markers(phi[cells], origin),
-            shear_data=self._mask_distances(height[cells] < np.float32(approach_mm), origin),
+            shear_origin=origin,
         )
+
+    def _shear_data(self, geometry: _Geometry) -> _ShearData | None:
+        """The geometry's shear-field contact data (:meth:`_mask_distances`), computed once."""
+        if not geometry.shear_done:
+            st = self._field_stride
+            box = geometry.box
+            ey0, ex0 = geometry.shear_origin[0] * st, geometry.shear_origin[1] * st
+            cells = (slice(ey0 - box.y0, None, st), slice(ex0 - box.x0, None, st))
+            inside = geometry.height[cells] < np.float32(geometry.approach_mm)
+            geometry.shear_data = self._mask_distances(inside, geometry.shear_origin)
+            geometry.shear_done = True
+        return geometry.shear_data
 
     def _drape(self, dent: NDArray[np.float32], sigma_px: float, kappa: float) -> NDArray[np.float32]:
         """Gel surface from the object's imprint ``dent`` (mm, on the optics box): the skirt
@@ -1036,8 +1054,8 @@ class GelSightRenderer:
         """Marker displacement (K, 2) in internal pixels: shear (with partial slip) and bulge."""
         sx, sy = patch.shear_mm
         disp_mm: NDArray[np.float32] | None = None
-        shear_data = contact.geometry.shear_data
-        if (sx != 0.0 or sy != 0.0) and shear_data is not None:
+        shear_data = self._shear_data(contact.geometry) if (sx != 0.0 or sy != 0.0) else None
+        if shear_data is not None:
             factor = self._shear_factor_at_markers(shear_data, patch.stick_ratio)
             disp_mm = factor[:, None] * np.array([sx, sy], dtype=np.float32)
         bulge_unit = contact.geometry.bulge_unit
@@ -1064,7 +1082,13 @@ class GelSightRenderer:
         if stick < 1.0:
             t = d_in * np.float32(1.0 / max((1.0 - stick) * d_in_max, 1e-6))
             np.minimum(t, np.float32(1.0), out=t)
-            ramp = np.float32(rim) + np.float32(1.0 - rim) * (t * t * (3.0 - 2.0 * t))
+            # rim + (1 - rim) t^2 (3 - 2 t), evaluated in place (the same float32 operations)
+            ramp = np.multiply(t, t)
+            cubic = np.multiply(t, np.float32(2.0))
+            np.subtract(np.float32(3.0), cubic, out=cubic)
+            ramp *= cubic
+            ramp *= np.float32(1.0 - rim)
+            ramp += np.float32(rim)
             np.copyto(field, ramp, where=inside)
         else:
             field[inside] = np.float32(1.0)
