@@ -135,9 +135,7 @@ def _trial_evidence(trials: Sequence[Mapping[str, Any]]) -> list[str]:
     return [f"failed trials: median peak grip force {peak:.1f} N, median slip {slip:.2f} mm"]
 
 
-def _object_evidence(
-    obj: ObjectSpec | None, hold_n: float | None, trajectory: Any, cell: Any, failures: Mapping[str, int]
-) -> list[str]:
+def _object_evidence(obj: ObjectSpec | None, hold_n: float | None, trajectory: Any, cell: Any) -> list[str]:
     if obj is None:
         return []
     out = []
@@ -147,7 +145,7 @@ def _object_evidence(
             f"holding it through this arm motion needs F_hold = {hold_n:.2f} N"
             + (" (gravity and arm acceleration; the obstacle's push comes on top)" if pushed else "")
         )
-        if failures.get("drop") and cell.n_success and math.isfinite(cell.force_mean_n):
+        if cell.failures.get("drop") and cell.n_success and math.isfinite(cell.force_mean_n):
             out.append(
                 f"the trials that held settled at {cell.force_mean_n:.2f} N = "
                 f"{cell.force_mean_n / hold_n:.1f} x F_hold"
@@ -239,10 +237,14 @@ def find_differences(
         s = t["spec"]
         by_cell.setdefault((s["experiment"], s["object_name"], s["controller"]), []).append(t)
     out: list[Difference] = []
+    hold_by_object: dict[tuple[str, str], float | None] = {}  # the controllers of a row share it
     for (exp, obj, ctrl), cell in summary.cells.items():
         spec = objects.get(obj) if objects else None
         traj = trajectories.get(exp) if trajectories else None
-        hold_n = hold_force_n(spec, traj) if spec is not None and traj is not None else None
+        if (exp, obj) not in hold_by_object:
+            found_hold = hold_force_n(spec, traj) if spec is not None and traj is not None else None
+            hold_by_object[(exp, obj)] = found_hold
+        hold_n = hold_by_object[(exp, obj)]
         if exp in PAPER_SUCCESS:
             paper_n = PAPER_SUCCESS[exp].get(ctrl)
             if paper_n is None or abs(cell.n_success * 10 / cell.n_trials - paper_n) < success_margin:
@@ -261,7 +263,7 @@ def find_differences(
                 continue
             kind, ours, paper = found, cell.text(), paper_cell.text()
         evidence = _trial_evidence(by_cell.get((exp, obj, ctrl), []))
-        evidence += _object_evidence(spec, hold_n, traj, cell, cell.failures)
+        evidence += _object_evidence(spec, hold_n, traj, cell)
         if ctrl == "letac" and response is not None and exp not in PAPER_SUCCESS:
             evidence += _response_evidence(response, obj, hold_n)
         out.append(Difference(exp, obj, ctrl, ours, paper, kind, tuple(evidence)))

@@ -280,11 +280,11 @@ class _Geometry:
     """The gel's response to one contact pose, optics box and resolved approach, at unit depth
     share: ``phi`` (mm) on the optics ``box`` (canvas ``region``), the depth being share x phi;
     the surface ``height`` (mm) on the box; ``bulge_unit`` the markers' bulge displacement at
-    unit share (mm, (K, 2)); ``shear_origin`` the marker-field cell of the box's first field cell, and
-    the contact mask of the shear field at the markers (None: no contact cell), made once asked
-    for (:meth:`GelSightRenderer._shear_data`: a grasp without shear, like a hand-over, never
-    needs it). ``sobel_max``: the largest central differences of phi along x and y (mm), once
-    asked for."""
+    unit share (mm, (K, 2)); ``inside_cells`` the contact cells of the marker-field grid from
+    ``shear_origin``, and from them the contact data of the shear field at the markers (None: no
+    contact cell), made once asked for (:meth:`GelSightRenderer._shear_data`: a grasp without
+    shear, like a hand-over, never needs it). ``sobel_max``: the largest central differences of
+    phi along x and y (mm), once asked for."""
 
     box: _Box
     region: tuple[int, int, int, int]
@@ -292,6 +292,7 @@ class _Geometry:
     phi: NDArray[np.float32]
     height: NDArray[np.float32]
     bulge_unit: NDArray[np.float32] | None
+    inside_cells: NDArray[np.bool_]
     shear_origin: tuple[int, int]
     shear_data: _ShearData | None = None
     shear_done: bool = False
@@ -888,18 +889,14 @@ class GelSightRenderer:
             phi=phi,
             height=height,
             bulge_unit=self._bulge_at_markers(phi[cells], origin),
+            inside_cells=height[cells] < np.float32(approach_mm),
             shear_origin=origin,
         )
 
     def _shear_data(self, geometry: _Geometry) -> _ShearData | None:
         """The geometry's shear-field contact data (:meth:`_mask_distances`), computed once."""
         if not geometry.shear_done:
-            st = self._field_stride
-            box = geometry.box
-            ey0, ex0 = geometry.shear_origin[0] * st, geometry.shear_origin[1] * st
-            cells = (slice(ey0 - box.y0, None, st), slice(ex0 - box.x0, None, st))
-            inside = geometry.height[cells] < np.float32(geometry.approach_mm)
-            geometry.shear_data = self._mask_distances(inside, geometry.shear_origin)
+            geometry.shear_data = self._mask_distances(geometry.inside_cells, geometry.shear_origin)
             geometry.shear_done = True
         return geometry.shear_data
 
