@@ -60,6 +60,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.config import require
+from letac.tactile.render_dots import DotStamper
 from letac.tactile.render_optics import (
     LUT_SIZE,
     LUT_SLOPE_RANGE,
@@ -116,7 +117,9 @@ class RenderConfig:
     contrast ``light_gain``; ``light_rotation_deg`` turns the light ring.
 
     Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``,
-    added last (over the markers too).
+    added last (over the markers too). The bank's frames are windows of one long draw at shuffled
+    offsets: each pixel sees independent values from frame to frame and each frame is white, but
+    the bank takes about one frame of memory instead of N, so adding it stays in cache.
 
     Gel mechanics as seen by the optics: ``skirt_sigma_mm`` (+ ``skirt_conformity_gain`` times
     conformity, relative), ``pileup_gain`` and ``pileup_sigma_ratio`` (the ridge of displaced gel
@@ -312,15 +315,19 @@ class _Contact:
 @dataclass
 class _Canvases:
     """A frame under construction: the shaded clean gel, the same with the dots, where the dots
-    are drawn (centres in eighths of a pixel and stamp pixel rows per marker; arrays that are
-    not writeable are shared and copied before a change) and the canvas box (x0, x1, y0, y1,
-    unpadded) that is shaded (None: plain gel everywhere)."""
+    are drawn (centres in eighths of a pixel; an array that is not writeable is shared and
+    replaced, never changed) and how far their anchors are from the reference (``shift``, px,
+    :class:`letac.tactile.render_dots.DotStamper`), and the canvas box (x0, x1, y0, y1,
+    unpadded) that is shaded (None: plain gel everywhere). The square window views of the two
+    canvases are made once."""
 
     shaded: NDArray[np.uint8]
     marked: NDArray[np.uint8]
     eighths: NDArray[np.int64]
-    rows: NDArray[np.int64]
+    shift: int
     region: tuple[int, int, int, int] | None
+    shaded_squares: NDArray[np.uint8] | None = None
+    marked_squares: NDArray[np.uint8] | None = None
 
 
 class GelSightRenderer:
@@ -384,26 +391,18 @@ class GelSightRenderer:
         self._anchor_hi = np.array(
             [self._padded_w - half - 1.0, self._padded_h - half - 1.0], dtype=np.float32
         )
-        # Only the pixels some phase of the stamp darkens (a disc, not the whole square).
-        support = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1).max(axis=(0, 1)) > 0.0
-        pixel_offsets = (offsets[:, None] * self._padded_w + offsets[None, :]).reshape(-1)[support]
-        self._stamp_index3 = (pixel_offsets[:, None] * 3 + np.arange(3)[None, :]).reshape(-1)
-        weights = stamps.reshape(_MARKER_PHASES, _MARKER_PHASES, -1)[:, :, support]
-        weights3 = np.repeat(weights, 3, axis=2)
-        stamps3 = (weights3 * np.float32(cfg.marker_darkness)).astype(np.float32)
-        stamps3 = stamps3.reshape(_MARKER_PHASES * _MARKER_PHASES, -1)
-        marker_rgb3 = np.tile(np.asarray(cfg.marker_rgb, dtype=np.float32), int(support.sum()))
-        # a dot blends the gel towards the marker colour: new = old (1 - w) + (w m + 0.5), truncated
-        self._keep_by_phase = np.ascontiguousarray(np.float32(1.0) - stamps3)
-        self._ink_by_phase = np.ascontiguousarray(stamps3 * marker_rgb3 + np.float32(0.5))
         self._draw_enabled = cfg.marker_darkness > 0.0 and cfg.marker_radius_mm > 0.0
 
         self._marker_ref_int = self._marker_grid_px()
         self._ref_eighths = self._eighths(self._marker_ref_int)
-        ref_anchor, self._ref_phase = self._anchor_phase(self._ref_eighths)
-        self._ref_rows = self._stamp_rows(ref_anchor)
-        for table in (self._ref_eighths, self._ref_phase, self._ref_rows):
-            table.setflags(write=False)
+        self._ref_eighths.setflags(write=False)
+        self._dots = DotStamper(
+            stamps,
+            cfg.marker_darkness,
+            cfg.marker_rgb,
+            (self._padded_h, self._padded_w),
+            self._ref_eighths,
+        )
         ref_out = self._marker_ref_int.copy()
         ref_out[:, 0] = (ref_out[:, 0] + 0.5) * self._out_scale_x - 0.5
         ref_out[:, 1] = (ref_out[:, 1] + 0.5) * self._out_scale_y - 0.5
@@ -458,29 +457,32 @@ class GelSightRenderer:
         clean_base = np.clip(np.rint(background), 0, 255).astype(np.uint8)
         clean_base.setflags(write=False)
         self._clean_base = clean_base
-        self._clean_base_flat = clean_base.reshape(-1)
+        # float copy: adding a float shading to a float gel is OpenCV's fast path (same result)
+        clean_base_f32 = clean_base.astype(np.float32)
+        clean_base_f32.setflags(write=False)
+        self._clean_base_f32 = clean_base_f32
         clean_rest = clean_base.copy()
         if self._draw_enabled:
-            self._draw_markers_at(
-                clean_rest.reshape(-1), self._clean_base_flat, self._ref_rows, self._ref_phase
-            )
+            self._dots.draw(clean_rest, clean_base, self._ref_eighths, squares=self._dots.squares_safe(0))
         clean_rest.setflags(write=False)
         self._clean_rest = clean_rest
         # Noise bank (whole DN, over the visible canvas), split into its positive and negative
-        # parts so that adding it is two saturating uint8 passes.
-        pad = self._pad
-        shape = (cfg.noise_bank_size, self._height, self._width, 3)
-        noise_up = np.empty(shape, dtype=np.uint8)
-        noise_down = np.empty(shape, dtype=np.uint8)
-        for k in range(cfg.noise_bank_size):
-            draw = rng.standard_normal(background.shape, dtype=np.float32) * np.float32(cfg.noise_std)
-            whole = np.clip(np.rint(draw[pad : pad + self._height, pad : pad + self._width]), -255, 255)
-            noise_up[k] = np.maximum(whole, 0).astype(np.uint8)
-            noise_down[k] = np.maximum(-whole, 0).astype(np.uint8)
-        noise_up.setflags(write=False)
-        noise_down.setflags(write=False)
-        self._noise_up = noise_up
-        self._noise_down = noise_down
+        # parts so that adding it is two saturating uint8 passes. The N frames are windows of one
+        # long draw at shuffled offsets, a stride of 11 rows and 7 pixels and a channel apart.
+        n_bank = cfg.noise_bank_size
+        frame_len = self._height * self._width * 3
+        stride = 3 * (self._width * 11 + 7) + 1
+        offsets = rng.permutation(n_bank) * stride
+        length = frame_len + (n_bank - 1) * stride
+        draw = rng.standard_normal(length, dtype=np.float32) * np.float32(cfg.noise_std)
+        whole = np.clip(np.rint(draw), -255, 255)
+        up_flat = np.maximum(whole, 0).astype(np.uint8)
+        down_flat = np.maximum(-whole, 0).astype(np.uint8)
+        up_flat.setflags(write=False)
+        down_flat.setflags(write=False)
+        frame_shape = (self._height, self._width, 3)
+        self._noise_up = [up_flat[o : o + frame_len].reshape(frame_shape) for o in offsets]
+        self._noise_down = [down_flat[o : o + frame_len].reshape(frame_shape) for o in offsets]
 
     # ------------------------------------------------------------------ static helpers
     def _init_marker_sampling(self) -> None:
@@ -560,32 +562,6 @@ class GelSightRenderer:
         padded *= np.float32(_MARKER_PHASES)
         return np.rint(padded, out=padded).astype(np.int64)
 
-    def _anchor_phase(self, eighths: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """Flat anchor pixel index into the padded canvas and stamp phase (py x 8 + px)."""
-        whole = eighths >> _MARKER_PHASE_BITS
-        frac = eighths & (_MARKER_PHASES - 1)
-        return whole[:, 1] * self._padded_w + whole[:, 0], frac[:, 1] * _MARKER_PHASES + frac[:, 0]
-
-    def _stamp_rows(self, anchor: NDArray[np.int64]) -> NDArray[np.int64]:
-        """Flat (pixel x 3 + channel) indices of the stamp pixels of dots at ``anchor``, (K, S*3)."""
-        return (anchor * 3)[:, None] + self._stamp_index3
-
-    def _draw_markers_at(
-        self,
-        dst_flat: NDArray[np.uint8],
-        src_flat: NDArray[np.uint8],
-        rows: NDArray[np.int64],
-        phase: NDArray[np.int64],
-    ) -> None:
-        """Blend dots (stamp pixel ``rows``, sub-pixel ``phase``) over ``src`` into ``dst``
-        (flattened padded canvases)."""
-        if rows.shape[0] == 0:
-            return
-        new = src_flat.take(rows).astype(np.float32)
-        new *= self._keep_by_phase[phase]
-        new += self._ink_by_phase[phase]
-        dst_flat[rows] = new.astype(np.uint8)
-
     # ------------------------------------------------------------------ public API
     def reference_frame(self) -> TactileFrame:
         """The no-contact frame (seq 0), as a marker tracker's reference."""
@@ -608,28 +584,29 @@ class GelSightRenderer:
         geometry = contact.geometry
         x0, x1, y0, y1 = geometry.region
         eighths = self._dot_targets(disp, geometry.region)
-        flat_base = self._clean_base_flat
+        dots = self._dots
         if self._draw_enabled:
             redraw = (eighths != self._ref_eighths).any(axis=1) | self._overlapping(geometry.region)[0]
             draw_all = 2 * int(np.count_nonzero(redraw)) > redraw.size
+            squares = dots.squares_safe(dots.shift(eighths))
         else:
             redraw, draw_all = np.zeros(self._ref_eighths.shape[0], dtype=np.bool_), False
+            squares = False
         if draw_all:
             canvas = self._clean_base.copy()  # all dots are drawn below
         else:
             canvas = self._clean_rest.copy()  # the dots at rest, but those that move or get shaded
-            rest_rows = self._ref_rows[redraw]
-            canvas.reshape(-1)[rest_rows] = flat_base.take(rest_rows)
+            dots.erase(canvas, self._clean_base, self._ref_eighths[redraw], squares=squares)
         pad = self._pad
         view = (slice(pad + y0, pad + y1), slice(pad + x0, pad + x1))
         cv2.add(
-            self._clean_base[view], self._shading(geometry, contact.share), dst=canvas[view], dtype=cv2.CV_8U
+            self._clean_base_f32[view],
+            self._shading(geometry, contact.share),
+            dst=canvas[view],
+            dtype=cv2.CV_8U,
         )
         if self._draw_enabled and (draw_all or redraw.any()):
-            flat = canvas.reshape(-1)
-            chosen = eighths if draw_all else eighths[redraw]
-            anchor, phase = self._anchor_phase(chosen)
-            self._draw_markers_at(flat, flat, self._stamp_rows(anchor), phase)
+            dots.draw(canvas, canvas, eighths if draw_all else eighths[redraw], squares=squares)
         return self._finish(canvas, patch, seq, time_s, disp, contact, with_truth)
 
     def stream(self, shading_tolerance_dn: float = 0.5) -> GelSightStream:
@@ -723,29 +700,24 @@ class GelSightRenderer:
         count = int(np.count_nonzero(redraw))
         if count == 0:
             return
-        shaded_flat = canvases.shaded.reshape(-1)
-        marked_flat = canvases.marked.reshape(-1)
-        rows = canvases.rows
+        dots = self._dots
+        shift = dots.shift(eighths)
+        squares = dots.squares_safe(canvases.shift, shift)
+        shaded, marked = canvases.shaded, canvases.marked
+        views = {"dst_squares": canvases.marked_squares, "src_squares": canvases.shaded_squares}
         new_anchor = ((eighths >> _MARKER_PHASE_BITS) != (drawn >> _MARKER_PHASE_BITS)).any(axis=1)
         moving = int(np.count_nonzero(new_anchor))
         if 2 * moving > new_anchor.size:
             # most dots move to other pixels: start over from the shaded gel and draw them all
-            np.copyto(canvases.marked, canvases.shaded)
-            redraw[:] = True
-            count = redraw.size
-            rows = self._stamp_rows(self._anchor_phase(eighths)[0])
-        elif moving:
-            old_rows = rows[new_anchor]
-            marked_flat[old_rows] = shaded_flat.take(old_rows)  # erase where they were
-            rows = rows.copy() if not rows.flags.writeable else rows
-            rows[new_anchor] = self._stamp_rows(self._anchor_phase(eighths[new_anchor])[0])
-        if count == redraw.size:
-            self._draw_markers_at(marked_flat, shaded_flat, rows, self._anchor_phase(eighths)[1])
+            np.copyto(marked, shaded)
+            dots.draw(marked, shaded, eighths, squares=squares, **views)
         else:
-            phase = self._anchor_phase(eighths[redraw])[1]
-            self._draw_markers_at(marked_flat, shaded_flat, rows[redraw], phase)
+            if moving:
+                dots.erase(marked, shaded, drawn[new_anchor], squares=squares, **views)  # where they were
+            chosen = eighths if count == redraw.size else eighths[redraw]
+            dots.draw(marked, shaded, chosen, squares=squares, **views)
         canvases.eighths = eighths
-        canvases.rows = rows
+        canvases.shift = shift
 
     def _overlapping(self, region: tuple[int, int, int, int]) -> tuple[NDArray[np.bool_], bool]:
         """Markers whose dot at rest overlaps a canvas region (x0, x1, y0, y1), and whether that
@@ -1011,12 +983,14 @@ class GelSightRenderer:
         shaded, marked = canvases.shaded, canvases.marked
         old = canvases.region
         if old is not None:
-            ox0, ox1, oy0, oy1 = old
-            was = (slice(pad + oy0, pad + oy1), slice(pad + ox0, pad + ox1))
-            shaded[was] = base[was]
-            marked[was] = base[was]
+            # the part of the old region the new one does not cover reverts to the plain gel
+            for rx0, rx1, ry0, ry1 in _box_minus(old, region):
+                was = (slice(pad + ry0, pad + ry1), slice(pad + rx0, pad + rx1))
+                shaded[was] = base[was]
+                marked[was] = base[was]
         view = (slice(pad + y0, pad + y1), slice(pad + x0, pad + x1))
-        cv2.add(base[view], self._shading(geometry, 0.0, maps), dst=shaded[view], dtype=cv2.CV_8U)
+        shading = self._shading(geometry, 0.0, maps)
+        cv2.add(self._clean_base_f32[view], shading, dst=shaded[view], dtype=cv2.CV_8U)
         marked[view] = shaded[view]
         canvases.region = region
         if old is None:
@@ -1173,6 +1147,28 @@ class GelSightRenderer:
             normal_force_n=float(normal),
             shear_force_n=(float(shear_force[0]), float(shear_force[1])),
         )
+
+
+def _box_minus(
+    box: tuple[int, int, int, int], cut: tuple[int, int, int, int]
+) -> list[tuple[int, int, int, int]]:
+    """Disjoint boxes (x0, x1, y0, y1), half-open, covering ``box`` minus ``cut``: the bands
+    above and below ``cut``, then the parts left and right of it between them."""
+    x0, x1, y0, y1 = box
+    cx0, cx1, cy0, cy1 = cut
+    if cx0 >= x1 or cx1 <= x0 or cy0 >= y1 or cy1 <= y0:
+        return [box] if x0 < x1 and y0 < y1 else []
+    parts = []
+    if y0 < cy0:
+        parts.append((x0, x1, y0, cy0))
+    if cy1 < y1:
+        parts.append((x0, x1, cy1, y1))
+    my0, my1 = max(y0, cy0), min(y1, cy1)
+    if x0 < cx0:
+        parts.append((x0, cx0, my0, my1))
+    if cx1 < x1:
+        parts.append((cx1, x1, my0, my1))
+    return parts
 
 
 def benchmark_patches(n: int = 24, seed: int = 0) -> list[ContactPatch]:

@@ -117,12 +117,15 @@ class GelSightStream(GelSightRenderer):
 
     def reset(self) -> None:
         """Forget the previous frames (the next contact frame is drawn from scratch)."""
+        shaded, marked = self._clean_base.copy(), self._clean_rest.copy()
         self._canvases = _Canvases(
-            shaded=self._clean_base.copy(),
-            marked=self._clean_rest.copy(),
+            shaded=shaded,
+            marked=marked,
             eighths=self._ref_eighths,
-            rows=self._ref_rows,
+            shift=0,
             region=None,
+            shaded_squares=self._dots.squares(shaded),
+            marked_squares=self._dots.squares(marked),
         )
         self._kept: _KeptShading | None = None
 
