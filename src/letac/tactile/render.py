@@ -825,7 +825,7 @@ class GelSightRenderer:
         kappa_level = round(min(max(patch.conformity, 0.0), 1.0) / _CONFORMITY_STEP)
         kappa = kappa_level * _CONFORMITY_STEP
         sigma_mm = cfg.skirt_sigma_mm * (1.0 + cfg.skirt_conformity_gain * kappa)
-        box = self._contact_box(patch, approach, sigma_mm)
+        box = self._contact_box(patch, math.exp(level * _APPROACH_STEP), sigma_mm)
         if box is None:
             return None
         surface = patch.surface
