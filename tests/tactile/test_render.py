@@ -90,6 +90,29 @@ def test_no_contact_equals_reference_up_to_noise(renderer: GelSightRenderer) -> 
     np.testing.assert_array_equal(untouched.image, ref.image)
 
 
+def test_noise_bank_is_white_and_independent_from_frame_to_frame(renderer: GelSightRenderer) -> None:
+    # the bank's frames are windows of one draw: each must still be white noise of noise_std, and
+    # a pixel's values in different frames must be uncorrelated
+    n = renderer.config.noise_bank_size
+    frames = [
+        renderer._noise_up[k].astype(np.float64) - renderer._noise_down[k].astype(np.float64)
+        for k in range(n)
+    ]
+    std = renderer.config.noise_std
+    for noise in frames[:4]:
+        assert abs(float(noise.std()) - std) < 0.05 * std
+        assert abs(float(noise.mean())) < 0.02
+        for axis in (0, 1):  # neighbouring pixels: no spatial correlation
+            a = np.moveaxis(noise, axis, 0)
+            assert abs(float(np.corrcoef(a[1:].ravel(), a[:-1].ravel())[0, 1])) < 0.01
+    stack = np.stack(frames).reshape(n, -1)
+    corr = np.corrcoef(stack)
+    assert float(np.abs(corr[~np.eye(n, dtype=bool)]).max()) < 0.01
+    # the whole bank holds under two frames of memory per sign, not N frames
+    held = {id(f.base) for f in renderer._noise_up}
+    assert len(held) == 1 and renderer._noise_up[0].base.nbytes < 2 * frames[0].size
+
+
 def test_image_changes_only_where_the_gel_is_dented(renderer: GelSightRenderer) -> None:
     patch = _sphere(radius_mm=6.0, depth_mm=0.6)
     frame = renderer.render(patch, seq=3)

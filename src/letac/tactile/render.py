@@ -119,7 +119,7 @@ class RenderConfig:
     Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``,
     added last (over the markers too). The bank's frames are windows of one long draw at shuffled
     offsets: each pixel sees independent values from frame to frame and each frame is white, but
-    the bank takes about one frame of memory instead of N, so adding it stays in cache.
+    the bank takes under two frames of memory instead of N, so adding it stays in cache.
 
     Gel mechanics as seen by the optics: ``skirt_sigma_mm`` (+ ``skirt_conformity_gain`` times
     conformity, relative), ``pileup_gain`` and ``pileup_sigma_ratio`` (the ridge of displaced gel
