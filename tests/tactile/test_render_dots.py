@@ -41,12 +41,12 @@ def test_squares_equal_support_pixels_for_a_safe_layout(renderer: GelSightRender
         gel = _gel(renderer, seed)
         by_squares = gel.copy()
         by_support = gel.copy()
-        dots.draw(by_squares, gel, eighths, squares=True)
-        dots.draw(by_support, gel, eighths, squares=False)
+        dots.stamp(by_squares, gel, eighths, squares=True)
+        dots.stamp(by_support, gel, eighths, squares=False)
         np.testing.assert_array_equal(by_squares, by_support)
         # erasing brings back the gel exactly, either way
-        dots.erase(by_squares, gel, eighths, squares=True)
-        dots.erase(by_support, gel, eighths, squares=False)
+        dots.stamp(by_squares, gel, eighths, erase=True, squares=True)
+        dots.stamp(by_support, gel, eighths, erase=True, squares=False)
         np.testing.assert_array_equal(by_squares, gel)
         np.testing.assert_array_equal(by_support, gel)
 
@@ -61,7 +61,7 @@ def test_a_dot_is_the_blend_formula_pixel_by_pixel(renderer: GelSightRenderer) -
         centre = ((centre >> 3) << 3) + np.array([[px, py]])
         for squares in (True, False):
             out = gel.copy()
-            dots.draw(out, gel, centre, squares=squares)
+            dots.stamp(out, gel, centre, squares=squares)
             ax, ay = (centre[0] >> 3).tolist()
             weight = stamps[py, px]
             for j, dy in enumerate(offsets):

@@ -318,16 +318,16 @@ class _Canvases:
     are drawn (centres in eighths of a pixel; an array that is not writeable is shared and
     replaced, never changed) and how far their anchors are from the reference (``shift``, px,
     :class:`letac.tactile.render_dots.DotStamper`), and the canvas box (x0, x1, y0, y1,
-    unpadded) that is shaded (None: plain gel everywhere). The square window views of the two
-    canvases are made once."""
+    unpadded) that is shaded (None: plain gel everywhere); ``square_views``: the window views
+    (:meth:`letac.tactile.render_dots.DotStamper.squares`) of ``marked`` and ``shaded``, made
+    once."""
 
     shaded: NDArray[np.uint8]
     marked: NDArray[np.uint8]
     eighths: NDArray[np.int64]
     shift: int
     region: tuple[int, int, int, int] | None
-    shaded_squares: NDArray[np.uint8] | None = None
-    marked_squares: NDArray[np.uint8] | None = None
+    square_views: tuple[NDArray[np.uint8], NDArray[np.uint8]] | None = None
 
 
 class GelSightRenderer:
@@ -463,7 +463,7 @@ class GelSightRenderer:
         self._clean_base_f32 = clean_base_f32
         clean_rest = clean_base.copy()
         if self._draw_enabled:
-            self._dots.draw(clean_rest, clean_base, self._ref_eighths, squares=self._dots.squares_safe(0))
+            self._dots.stamp(clean_rest, clean_base, self._ref_eighths, squares=self._dots.squares_safe(0))
         clean_rest.setflags(write=False)
         self._clean_rest = clean_rest
         # Noise bank (whole DN, over the visible canvas), split into its positive and negative
@@ -596,7 +596,7 @@ class GelSightRenderer:
             canvas = self._clean_base.copy()  # all dots are drawn below
         else:
             canvas = self._clean_rest.copy()  # the dots at rest, but those that move or get shaded
-            dots.erase(canvas, self._clean_base, self._ref_eighths[redraw], squares=squares)
+            dots.stamp(canvas, self._clean_base, self._ref_eighths[redraw], erase=True, squares=squares)
         pad = self._pad
         view = (slice(pad + y0, pad + y1), slice(pad + x0, pad + x1))
         cv2.add(
@@ -606,7 +606,7 @@ class GelSightRenderer:
             dtype=cv2.CV_8U,
         )
         if self._draw_enabled and (draw_all or redraw.any()):
-            dots.draw(canvas, canvas, eighths if draw_all else eighths[redraw], squares=squares)
+            dots.stamp(canvas, canvas, eighths if draw_all else eighths[redraw], squares=squares)
         return self._finish(canvas, patch, seq, time_s, disp, contact, with_truth)
 
     def stream(self, shading_tolerance_dn: float = 0.5) -> GelSightStream:
@@ -704,18 +704,18 @@ class GelSightRenderer:
         shift = dots.shift(eighths)
         squares = dots.squares_safe(canvases.shift, shift)
         shaded, marked = canvases.shaded, canvases.marked
-        views = {"dst_squares": canvases.marked_squares, "src_squares": canvases.shaded_squares}
+        views = canvases.square_views
         new_anchor = ((eighths >> _MARKER_PHASE_BITS) != (drawn >> _MARKER_PHASE_BITS)).any(axis=1)
         moving = int(np.count_nonzero(new_anchor))
         if 2 * moving > new_anchor.size:
             # most dots move to other pixels: start over from the shaded gel and draw them all
             np.copyto(marked, shaded)
-            dots.draw(marked, shaded, eighths, squares=squares, **views)
+            dots.stamp(marked, shaded, eighths, squares=squares, views=views)
         else:
-            if moving:
-                dots.erase(marked, shaded, drawn[new_anchor], squares=squares, **views)  # where they were
+            if moving:  # erase them where they were
+                dots.stamp(marked, shaded, drawn[new_anchor], squares=squares, erase=True, views=views)
             chosen = eighths if count == redraw.size else eighths[redraw]
-            dots.draw(marked, shaded, chosen, squares=squares, **views)
+            dots.stamp(marked, shaded, chosen, squares=squares, views=views)
         canvases.eighths = eighths
         canvases.shift = shift
 

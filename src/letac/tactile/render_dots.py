@@ -106,62 +106,47 @@ class DotStamper:
         return np.ndarray((n, self.side, 3 * self.side), dtype=np.uint8, buffer=canvas, strides=(3, row, 1))
 
     # ------------------------------------------------------------------ drawing
-    def draw(
+    def stamp(
         self,
         dst: NDArray[np.uint8],
         src: NDArray[np.uint8],
         eighths: NDArray[np.int64],
         *,
         squares: bool,
-        dst_squares: NDArray[np.uint8] | None = None,
-        src_squares: NDArray[np.uint8] | None = None,
+        erase: bool = False,
+        views: tuple[NDArray[np.uint8], NDArray[np.uint8]] | None = None,
     ) -> None:
-        """Blend the dots at ``eighths`` (n, 2) over ``src`` into ``dst`` (padded canvases; may
-        be the same array). ``squares``: the fast way (only for a safe layout, see
-        :meth:`squares_safe`); the window views may be passed when cached."""
+        """Draw the dots at ``eighths`` (n, 2) over ``src`` into ``dst`` (padded canvases; may
+        be the same array), or with ``erase`` copy ``src`` over them (their pixels then show the
+        gel without those dots). ``squares``: the fast way, only for a safe layout
+        (:meth:`squares_safe`); ``views``: the window views (:meth:`squares`) of ``dst`` and
+        ``src``, when cached."""
         if eighths.shape[0] == 0:
             return
         whole = eighths >> _PHASE_BITS
-        frac = eighths & (_PHASES - 1)
-        phase = frac[:, 1] * _PHASES + frac[:, 0]
+        phase = None
+        if not erase:
+            frac = eighths & (_PHASES - 1)
+            phase = frac[:, 1] * _PHASES + frac[:, 0]
         if squares:
             top = whole[:, 1] * self._width + whole[:, 0] - self._corner
-            src_sq = self.squares(src) if src_squares is None else src_squares
-            dst_sq = self.squares(dst) if dst_squares is None else dst_squares
+            dst_sq, src_sq = views if views is not None else (self.squares(dst), self.squares(src))
+            if phase is None:
+                dst_sq[top] = src_sq[top]
+                return
             new = src_sq[top].astype(np.float32)
             new *= self._keep_sq[phase]
             new += self._ink_sq[phase]
             dst_sq[top] = new.astype(np.uint8)
             return
         rows = self._rows(whole)
+        if phase is None:
+            dst.reshape(-1)[rows] = src.reshape(-1).take(rows)
+            return
         new = src.reshape(-1).take(rows).astype(np.float32)
         new *= self._keep_support[phase]
         new += self._ink_support[phase]
         dst.reshape(-1)[rows] = new.astype(np.uint8)
-
-    def erase(
-        self,
-        dst: NDArray[np.uint8],
-        src: NDArray[np.uint8],
-        eighths: NDArray[np.int64],
-        *,
-        squares: bool,
-        dst_squares: NDArray[np.uint8] | None = None,
-        src_squares: NDArray[np.uint8] | None = None,
-    ) -> None:
-        """Copy ``src`` over the dots at ``eighths`` (n, 2) in ``dst``: the dots' pixels then
-        show what ``src`` shows there (the gel without those dots)."""
-        if eighths.shape[0] == 0:
-            return
-        whole = eighths >> _PHASE_BITS
-        if squares:
-            top = whole[:, 1] * self._width + whole[:, 0] - self._corner
-            src_sq = self.squares(src) if src_squares is None else src_squares
-            dst_sq = self.squares(dst) if dst_squares is None else dst_squares
-            dst_sq[top] = src_sq[top]
-            return
-        rows = self._rows(whole)
-        dst.reshape(-1)[rows] = src.reshape(-1).take(rows)
 
     def _rows(self, whole: NDArray[np.int64]) -> NDArray[np.int64]:
         """Flat (pixel x 3 + channel) indices of the support pixels of dots anchored at

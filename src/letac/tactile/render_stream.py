@@ -124,8 +124,7 @@ class GelSightStream(GelSightRenderer):
             eighths=self._ref_eighths,
             shift=0,
             region=None,
-            shaded_squares=self._dots.squares(shaded),
-            marked_squares=self._dots.squares(marked),
+            square_views=(self._dots.squares(marked), self._dots.squares(shaded)),
         )
         self._kept: _KeptShading | None = None
 
