@@ -130,15 +130,16 @@ def physics_step_us(steps: int = 20000) -> float:
 
 
 def run_sim_benchmark(repeats: int = 5) -> dict[str, Any]:
-    """All simulator figures as one JSON-ready dict."""
+    """All simulator figures as one JSON-ready dict; every timing is the median of ``repeats``
+    runs (episodes: after one untimed warm-up episode)."""
     from letac.tactile.render import benchmark_render_fps
 
     fps = render_fps(repeats=repeats)
-    rt_render, sim_s = episode_realtime_factor(render=True)
-    rt_full, _ = episode_realtime_factor(render=True, incremental=False)
-    rt_truth, _ = episode_realtime_factor(render=True, with_truth=True)
-    rt_camera, _ = episode_realtime_factor(render=True, camera_fps=25.0)
-    rt_physics, _ = episode_realtime_factor(render=False)
+    rt_render, sim_s = episode_realtime_factor(render=True, repeats=repeats)
+    rt_full, _ = episode_realtime_factor(render=True, incremental=False, repeats=repeats)
+    rt_truth, _ = episode_realtime_factor(render=True, with_truth=True, repeats=repeats)
+    rt_camera, _ = episode_realtime_factor(render=True, camera_fps=25.0, repeats=repeats)
+    rt_physics, _ = episode_realtime_factor(render=False, repeats=repeats)
     step_ms = 1e3 / 60.0
 
     def render_ms(factor: float) -> float:
@@ -152,9 +153,12 @@ def run_sim_benchmark(repeats: int = 5) -> dict[str, Any]:
         "episode_realtime_factor_with_truth": round(rt_truth, 2),
         "episode_realtime_factor_camera_25fps": round(rt_camera, 2),
         "episode_realtime_factor_physics_only": round(rt_physics, 2),
+        # the incremental sensor against rendering every frame from scratch, run side by side
+        "episode_speedup_vs_full_render": round(rt_render / rt_full, 2),
         "episode_render_ms_per_step": round(render_ms(rt_render), 3),
         "episode_render_ms_per_step_full_render": round(render_ms(rt_full), 3),
         "physics_step_us": round(physics_step_us(), 2),
+        "repeats": repeats,
         "episode_sim_s": round(sim_s, 3),
         "episode": "tomato, transport, scripted hold grasp, 60 Hz control, incremental sensor, no truth",
         "render_bound_realtime_factor": round(fps / 60.0, 2),
