@@ -20,7 +20,7 @@ def renderer() -> GelSightRenderer:
     return GelSightRenderer()
 
 
-def _layout(stamper: DotStamper, ref: np.ndarray, max_shift_px: int, seed: int) -> np.ndarray:
+def _layout(ref: np.ndarray, max_shift_px: int, seed: int) -> np.ndarray:
     """Reference centres moved by up to ``max_shift_px`` whole pixels and a random phase."""
     rng = np.random.default_rng(seed)
     whole = (ref >> 3) + rng.integers(-max_shift_px, max_shift_px + 1, size=ref.shape)
@@ -36,7 +36,7 @@ def test_squares_equal_support_pixels_for_a_safe_layout(renderer: GelSightRender
     dots = renderer._dots
     assert dots.half_slack >= 2, "the default marker pitch leaves room between the squares"
     for seed in range(4):
-        eighths = _layout(dots, renderer._ref_eighths, dots.half_slack, seed)
+        eighths = _layout(renderer._ref_eighths, dots.half_slack, seed)
         assert dots.squares_safe(dots.shift(eighths))
         gel = _gel(renderer, seed)
         by_squares = gel.copy()
@@ -79,7 +79,7 @@ def test_a_dot_is_the_blend_formula_pixel_by_pixel(renderer: GelSightRenderer) -
 
 def test_squares_are_refused_where_they_could_overlap(renderer: GelSightRenderer) -> None:
     dots = renderer._dots
-    far = _layout(dots, renderer._ref_eighths, dots.half_slack + 3, 1)
+    far = _layout(renderer._ref_eighths, dots.half_slack + 3, 1)
     far[0] = renderer._ref_eighths[0] + (8 * (dots.half_slack + 1), 0)
     assert not dots.squares_safe(dots.shift(far))
     assert not dots.squares_safe(0, dots.half_slack + 1)
