@@ -26,5 +26,10 @@ def test_bench_sim_prints_consistent_json(capsys: pytest.CaptureFixture[str]) ->
         step_ms / figures["episode_realtime_factor"]
         - step_ms / figures["episode_realtime_factor_physics_only"]
     )
-    assert abs(figures["episode_render_ms_per_step"] - expected) < 2e-3
+    # the factors are printed to 2 decimals: their rounding (0.005) moves 1/factor by 0.005/factor^2
+    rounding = sum(
+        step_ms * 0.005 / figures[k] ** 2
+        for k in ("episode_realtime_factor", "episode_realtime_factor_physics_only")
+    )
+    assert abs(figures["episode_render_ms_per_step"] - expected) < 2e-3 + rounding
     assert 5.0 < figures["episode_sim_s"] < 30.0

@@ -11,8 +11,8 @@ import pytest
 from letac.cli.main import main
 from letac.errors import DataError
 from letac.physics.objects import load_catalogue
-from letac.tactile.render_compare import real_vs_sim_picture
-from letac.tactile.render_scene import patch_at_force, patch_at_width
+from letac.tactile.render.compare import real_vs_sim_picture
+from letac.tactile.render.scene import patch_at_force, patch_at_width
 
 
 def _run(args: list[str]) -> int:

@@ -10,9 +10,9 @@ import pytest
 
 from letac.physics.objects import load_catalogue
 from letac.sim.scenarios import physics_patches
-from letac.tactile.render import GelSightRenderer
-from letac.tactile.render_dots import DotStamper
-from letac.tactile.render_optics import marker_stamp_table
+from letac.tactile.render import GelSightRenderer, GelSightStream
+from letac.tactile.render.dots import DotStamper
+from letac.tactile.render.optics import marker_stamp_table
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_a_stream_with_far_displaced_dots_still_matches_the_full_render() -> Non
     renderer = GelSightRenderer()
     patch = next(p for p in physics_patches(load_catalogue()) if p is not None)
     big = replace(patch, shear_mm=(2.5, -1.5), stick_ratio=0.2)
-    stream = renderer.stream()
+    stream = GelSightStream.from_renderer(renderer)
     for seq, p in enumerate([patch, big, patch]):
         got = stream.render(p, seq=seq, with_truth=False).image.astype(int)
         want = renderer.render(p, seq=seq, with_truth=False).image.astype(int)

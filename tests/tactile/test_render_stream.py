@@ -21,7 +21,7 @@ from letac.physics.objects import load_catalogue
 from letac.sim.scenarios import ScriptedGraspController
 from letac.sim.world import GraspWorld
 from letac.tactile.render import GelSightRenderer, RenderConfig
-from letac.tactile.render_stream import GelSightStream
+from letac.tactile.render.stream import GelSightStream
 from letac.types import ContactPatch, Observation, SurfaceKind, SurfaceSpec
 
 Sequence = list[tuple[ContactPatch | None, float]]
@@ -84,7 +84,7 @@ def test_stream_frames_are_within_one_grey_level_of_full_renders(
     sequence = episodes[name]
     contacts = sum(p is not None for p, _ in sequence)
     assert contacts > 150  # the object was held for seconds
-    stream = renderer.stream()
+    stream = GelSightStream.from_renderer(renderer)
     shading_passes = _count_calls(stream, "_shade_into")
     worst = 0
     differing = 0
@@ -102,7 +102,7 @@ def test_stream_frames_are_within_one_grey_level_of_full_renders(
 
 
 def test_stream_truth_is_the_renderers(renderer: GelSightRenderer, episodes: dict[str, Sequence]) -> None:
-    stream = renderer.stream()
+    stream = GelSightStream.from_renderer(renderer)
     for seq, (patch, t) in enumerate(episodes["rigid_block_shaking"][::3]):
         a = stream.render(patch, seq=seq, time_s=t).truth
         b = renderer.render(patch, seq=seq, time_s=t).truth
@@ -116,7 +116,7 @@ def test_stream_truth_is_the_renderers(renderer: GelSightRenderer, episodes: dic
 def test_zero_tolerance_stream_is_bit_identical(
     renderer: GelSightRenderer, episodes: dict[str, Sequence]
 ) -> None:
-    stream = renderer.stream(shading_tolerance_dn=0.0)
+    stream = GelSightStream.from_renderer(renderer, shading_tolerance_dn=0.0)
     for seq, (patch, t) in enumerate(episodes["tomato_transport"][:200]):
         a = stream.render(patch, seq=seq, time_s=t, with_truth=False).image
         np.testing.assert_array_equal(a, renderer.render(patch, seq=seq, with_truth=False).image)
@@ -124,7 +124,7 @@ def test_zero_tolerance_stream_is_bit_identical(
 
 def test_noise_free_stream_equals_full_render_to_one_level(episodes: dict[str, Sequence]) -> None:
     quiet = GelSightRenderer(RenderConfig(noise_std=0.0))
-    stream = quiet.stream()
+    stream = GelSightStream.from_renderer(quiet)
     for seq, (patch, _t) in enumerate(episodes["avocado_transport"][::2]):
         a = stream.render(patch, seq=seq, with_truth=False).image
         assert _max_diff(a, quiet.render(patch, seq=seq, with_truth=False).image) <= 1
@@ -134,7 +134,7 @@ def test_stream_is_deterministic_and_reset_forgets(
     renderer: GelSightRenderer, episodes: dict[str, Sequence]
 ) -> None:
     sequence = episodes["tomato_transport"][::2]
-    first, second = renderer.stream(), GelSightStream(renderer.config)
+    first, second = GelSightStream.from_renderer(renderer), GelSightStream(renderer.config)
     images = []
     for seq, (patch, _t) in enumerate(sequence):
         a = first.render(patch, seq=seq, with_truth=False).image
@@ -148,7 +148,7 @@ def test_stream_is_deterministic_and_reset_forgets(
 def test_streams_are_independent_and_share_the_renderers_look(
     renderer: GelSightRenderer, episodes: dict[str, Sequence]
 ) -> None:
-    stream = renderer.stream()
+    stream = GelSightStream.from_renderer(renderer)
     other = stream.stream()
     patches = [p for p, _ in episodes["rigid_block_shaking"] if p is not None]
     stream.render(patches[40], seq=1)  # puts state into one stream only
@@ -181,7 +181,7 @@ def test_noise_is_added_over_the_markers_too(renderer: GelSightRenderer) -> None
 
 def test_shading_tolerance_must_stay_below_one_level(renderer: GelSightRenderer) -> None:
     with pytest.raises(ConfigError, match="shading_tolerance_dn"):
-        renderer.stream(shading_tolerance_dn=1.0)
+        GelSightStream.from_renderer(renderer, shading_tolerance_dn=1.0)
     with pytest.raises(ConfigError, match="shading_tolerance_dn"):
         GelSightStream(shading_tolerance_dn=-0.1)
 

@@ -55,8 +55,8 @@ def _render(
     from letac.errors import DataError, InputError
     from letac.physics.objects import load_catalogue, load_objects_toml
     from letac.tactile.render import GelSightRenderer, RenderConfig
-    from letac.tactile.render_scene import patch_at_width
-    from letac.tactile.render_truth import save_frame_png, save_truth
+    from letac.tactile.render.scene import patch_at_width
+    from letac.tactile.render.truth import save_frame_png, save_truth
 
     catalogue = load_catalogue()
     if objects is not None:
@@ -114,7 +114,7 @@ def _render_compare(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing picture.")] = False,
 ) -> None:
     """Rebuild the real-vs-simulated picture (four training blocks and no contact)."""
-    from letac.tactile.render_compare import real_vs_sim_picture
+    from letac.tactile.render.compare import real_vs_sim_picture
 
     path = real_vs_sim_picture(real_dir, out, force_n=force_n, force=force)
     typer.echo(f"{path}: real (top) vs simulated (bottom) frames written")

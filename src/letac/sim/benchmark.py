@@ -6,7 +6,7 @@ eight without contact), ground truth included, each frame rendered from scratch
 (``GelSightRenderer.render``), in the calling thread. ``episode_realtime_factor``: simulated
 seconds per wall second of a 60 Hz episode (hand-over, transport, settle) of the tomato with the
 scripted hold grasp and a frame rendered every control step, the way the simulator's sensor
-renders (an incremental ``GelSightRenderer.stream()`` per episode, no ground truth: the
+renders (an incremental ``SimulatedGelSight.stream()`` per episode, no ground truth: the
 controllers never see it, ``letac.runtime.sim_run`` and the Gymnasium environment switch it off).
 Side by side, in the same process: the same episode with every frame rendered from scratch,
 with ground truth, with the camera at 25 fps and without rendering (physics alone), the render
@@ -71,7 +71,7 @@ def episode_realtime_factor(
     baseline; with ``camera_fps`` set only the incremental sensor follows the camera rate).
     ``with_truth``: frames carry ground truth.
     """
-    from letac.tactile.render import GelSightRenderer
+    from letac.tactile.render import GelSightRenderer, SimulatedGelSight
 
     obj = load_catalogue()[object_name]
     renderer = GelSightRenderer() if render else None
@@ -81,7 +81,9 @@ def episode_realtime_factor(
     for r in range(-n_warmup, max(1, repeats)):
         traj = trajectories.transport()
         # the sensor renders through a stream of its own; the full-render baseline bypasses it
-        stream = renderer.stream() if renderer is not None and incremental else None
+        stream = (
+            SimulatedGelSight(renderer=renderer).stream() if renderer is not None and incremental else None
+        )
         world = GraspWorld(obj, traj, renderer=stream, seed=seed + abs(r), frame_rate_hz=camera_fps)
         world.sensor.with_truth = with_truth
         controller = ScriptedGraspController()

@@ -39,12 +39,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from letac.config import require
-from letac.errors import DeviceError
 from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, GelSpec, mindlin_gel_shear
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
@@ -52,8 +51,7 @@ from letac.physics.trajectories import ArmTrajectory
 from letac.types import ContactPatch, GripperState, SurfaceSpec, TactileFrame, WidthCommand
 
 if TYPE_CHECKING:
-    from letac.tactile.render import GelSightRenderer
-    from letac.tactile.render_stream import GelSightStream
+    from letac.tactile.render import GelSightRenderer, SimulatedGelSight
 
 __all__ = [
     "PAPER_FORCE_NOISE_N",
@@ -170,7 +168,7 @@ class GraspWorld:
         obj: ObjectSpec,
         trajectory: ArmTrajectory | None,
         *,
-        renderer: GelSightRenderer | None = None,
+        renderer: SimulatedGelSight | GelSightRenderer | None = None,
         seed: int = 0,
         initial_width_mm: float | None = None,
         setup: TrialSetup | None = None,
@@ -635,12 +633,22 @@ class SimTactileSensor:
     """
 
     def __init__(
-        self, world: GraspWorld, renderer: GelSightRenderer | None = None, frame_rate_hz: float | None = None
+        self,
+        world: GraspWorld,
+        renderer: SimulatedGelSight | GelSightRenderer | None = None,
+        frame_rate_hz: float | None = None,
     ) -> None:
         require(frame_rate_hz is None or frame_rate_hz > 0.0, "frame_rate_hz must be > 0")
         self._world = world
-        self._renderer = renderer
-        self._stream: GelSightStream | None = None
+        self._renderer: SimulatedGelSight | None = None
+        if renderer is not None:
+            from letac.tactile.render import SimulatedGelSight
+
+            # a bare synthetic renderer becomes a sensor on it (its tables shared)
+            self._renderer = (
+                renderer if isinstance(renderer, SimulatedGelSight) else SimulatedGelSight(renderer=renderer)
+            )
+        self._stream: SimulatedGelSight | None = None
         self._frame_rate_hz = frame_rate_hz
         self._last: TactileFrame | None = None
         self._last_key: int | None = None
@@ -648,21 +656,18 @@ class SimTactileSensor:
         self.with_truth = True
 
     @property
-    def renderer(self) -> GelSightRenderer:
-        """The renderer (built with the default configuration on first use)."""
+    def renderer(self) -> SimulatedGelSight:
+        """The simulated sensor (the synthetic default configuration, built on first use)."""
         if self._renderer is None:
-            try:
-                from letac.tactile.render import GelSightRenderer
-            except ImportError as exc:  # pragma: no cover - the renderer ships with letac
-                raise DeviceError(f"tactile renderer unavailable ({exc}); reinstall letac") from None
-            self._renderer = GelSightRenderer()
+            from letac.tactile.render import SimulatedGelSight
+
+            self._renderer = SimulatedGelSight()
         return self._renderer
 
     @property
     def frame_shape(self) -> tuple[int, int]:
         """(height, width) of the frames, px."""
-        cfg: Any = self.renderer.config
-        return int(cfg.height_px), int(cfg.width_px)
+        return self.renderer.frame_shape
 
     def reference_frame(self) -> TactileFrame:
         """The no-contact frame of this sensor."""

@@ -50,7 +50,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.config import require
-from letac.tactile.render import GelSightRenderer, RenderConfig, _Canvases, _Geometry
+from letac.tactile.render.config import RenderConfig
+from letac.tactile.render.renderer import GelSightRenderer, _Canvases, _Geometry
 from letac.types import ContactPatch, TactileFrame
 
 __all__ = ["GelSightStream"]
@@ -71,7 +72,8 @@ class _KeptShading:
 class GelSightStream(GelSightRenderer):
     """A :class:`GelSightRenderer` that renders a sequence of frames incrementally.
 
-    Use one stream per sensor and episode (``renderer.stream()``, or ``GelSightStream(config)``);
+    Use one stream per sensor and episode (``GelSightStream.from_renderer(renderer)``, or
+    ``GelSightStream(config)``);
     :meth:`reset` forgets the previous frames. :meth:`render` has the renderer's signature and
     results within one grey level of it (see the module docstring); :meth:`reference_frame` is
     the renderer's.

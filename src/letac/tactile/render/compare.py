@@ -21,8 +21,9 @@ from numpy.typing import NDArray
 from letac.config import atomic_write_bytes
 from letac.errors import DataError
 from letac.physics.objects import ObjectSpec, load_catalogue
-from letac.tactile.render import GelSightRenderer, RenderConfig
-from letac.tactile.render_scene import patch_at_force
+from letac.tactile.render.config import RenderConfig
+from letac.tactile.render.renderer import GelSightRenderer
+from letac.tactile.render.scene import patch_at_force
 from letac.types import ContactPatch
 
 __all__ = ["MATERIALS", "block_patch", "real_vs_sim_picture", "typical_real_frame"]
@@ -81,7 +82,7 @@ def block_patch(
     """The gel contact of a catalogue object at grip force ``force_n`` with a tangential load.
 
     The load is ``load_fraction`` of the grasp's friction capacity, along +x (partial slip, as
-    during the authors' loading); see :func:`letac.tactile.render_scene.patch_at_force`.
+    during the authors' loading); see :func:`letac.tactile.render.scene.patch_at_force`.
     """
     load = load_fraction * force_n * (obj.mu_gel + obj.mu_dummy)
     grasp = patch_at_force(obj, force_n, tangential_load_n=load, direction_deg=0.0, centre_mm=centre_mm)

@@ -2,7 +2,7 @@
 
 Pipeline per frame (all static parts precomputed in :class:`GelSightRenderer`):
 
-1. Indentation: the object surface height h (``render_shapes``) over a bounding box of the
+1. Indentation: the object surface height h (``shapes``) over a bounding box of the
    contact; gel and object act as springs in series, so the gel takes the share
    ``gel_depth / squeeze`` of the local approach: d = (d_g / delta) * max(delta - h, 0).
    A soft object (high conformity) therefore leaves a wide, shallow dent.
@@ -11,7 +11,7 @@ Pipeline per frame (all static parts precomputed in :class:`GelSightRenderer`):
    (d_f blends towards d_s by the conformity) and sigma grows with conformity. Every step scales
    with the share, so steps 1-2 are done at unit share (phi) and cached per pose, box and
    approach resolved to 0.5 % (``_APPROACH_STEP``): d_f = share * phi.
-3. Shading: slopes of z = -d_f through a three-light table (``render_optics.shading_lut``), added
+3. Shading: slopes of z = -d_f through a three-light table (``optics.shading_lut``), added
    to the clean (noise-free) gel image. The optics run on a grid ``optics_downsample`` times
    coarser than the image and are upsampled (the real sensor's optics are blurrier than that).
 4. Markers: the gel surface moves tangentially by the shear (uniform in the stick zone, lagging in
@@ -22,7 +22,7 @@ Pipeline per frame (all static parts precomputed in :class:`GelSightRenderer`):
    last, over the dots too, as in a camera (the real frames show the same temporal noise in the
    dots as on the gel). Deterministic: the same patch and ``seq`` give the same frame.
 
-:class:`letac.tactile.render_stream.GelSightStream` renders frame sequences incrementally on
+:class:`letac.tactile.render.stream.GelSightStream` renders frame sequences incrementally on
 the same tables (within one grey level of :meth:`GelSightRenderer.render`).
 
 Symbol table (paper / DESIGN symbol -> code name -> unit):
@@ -50,38 +50,27 @@ phi                ``_Geometry.phi``            mm, gel surface depth at unit sh
 from __future__ import annotations
 
 import math
-import statistics
-import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from letac.config import require
-from letac.tactile.render_dots import DotStamper
-from letac.tactile.render_optics import (
+from letac.tactile.render.config import RenderConfig
+from letac.tactile.render.dots import DotStamper
+from letac.tactile.render.optics import (
     LUT_SIZE,
     LUT_SLOPE_RANGE,
     background_image,
     marker_stamp_table,
     shading_lut,
 )
-from letac.tactile.render_shapes import footprint_half_extent_mm, surface_height_mm, texture_patch_mm
-from letac.types import ContactPatch, SurfaceKind, SurfaceSpec, TactileFrame, TactileTruth
+from letac.tactile.render.shapes import footprint_half_extent_mm, surface_height_mm, texture_patch_mm
+from letac.types import ContactPatch, SurfaceKind, TactileFrame, TactileTruth
 
-if TYPE_CHECKING:
-    from letac.tactile.render_stream import GelSightStream
+__all__ = ["GelSightRenderer"]
 
-__all__ = [
-    "GelSightRenderer",
-    "RenderConfig",
-    "benchmark_patches",
-    "benchmark_render_fps",
-]
-
-_RGB = tuple[float, float, float]
 _MARKER_PHASE_BITS = 3
 _MARKER_PHASES = 1 << _MARKER_PHASE_BITS
 #: Target pitch of the marker-field grid (shear, partial slip, bulge), mm.
@@ -91,176 +80,6 @@ _FIELD_PITCH_MM = 0.25
 #: depth share), so a held, slowly relaxing grasp reuses it frame after frame.
 _APPROACH_STEP = 0.005
 _CONFORMITY_STEP = 1e-3
-
-
-def _finite(value: float) -> bool:
-    return math.isfinite(value)
-
-
-@dataclass(frozen=True)
-class RenderConfig:
-    """Everything the simulated GelSight image depends on (all fields can be domain-randomised).
-
-    Geometry: ``height_px`` x ``width_px`` output image at ``mm_per_px`` per pixel along x and
-    ``mm_per_px_y`` along y (``None``: square pixels). The default is a GelSight Mini after its
-    15 % crop: 240 x 320 at 0.063 mm/px. :meth:`letac_dataset_224` gives the authors' 224 x 224
-    portrait frames (the same gel area squeezed to a square).
-
-    Markers: a square grid of pitch ``marker_pitch_mm`` centred on the pad (shifted by
-    ``marker_offset_px``, each dot displaced by a fabrication jitter of RMS ``marker_jitter_mm``
-    drawn from ``marker_seed``), dots of radius ``marker_radius_mm`` blended towards
-    ``marker_rgb`` by ``marker_darkness`` at their core.
-
-    Lighting: ``background_rgb`` times ``background_gain`` at the pad centre, vignetting,
-    coloured tints along the sides (``edge_tints_rgb``: left, top, right, bottom), a fixed blotchy
-    gel pattern of RMS ``background_texture_dn`` (drawn from ``noise_seed``), shading
-    contrast ``light_gain``; ``light_rotation_deg`` turns the light ring.
-
-    Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``,
-    added last (over the markers too). The bank's frames are windows of one long draw at shuffled
-    offsets: each pixel sees independent values from frame to frame and each frame is white, but
-    the bank takes under two frames of memory instead of N, so adding it stays in cache.
-
-    Gel mechanics as seen by the optics: ``skirt_sigma_mm`` (+ ``skirt_conformity_gain`` times
-    conformity, relative), ``pileup_gain`` and ``pileup_sigma_ratio`` (the ridge of displaced gel
-    around a dent, as a fraction of the wide blur of the indentation beyond the skirt, and that
-    blur's width over the skirt's), ``shear_decay_mm``, ``slip_rim_fraction``, ``bulge_gain_mm``,
-    ``bulge_sigma_mm``. ``optics_downsample`` is the coarsening of the shading grid (1, 2 or 3;
-    2 at the defaults, about 0.13 mm; 3 is about 15 % faster and looks the same, but shifts the
-    contact-area features the closed-loop controller tests were tuned on).
-    """
-
-    height_px: int = 240
-    width_px: int = 320
-    mm_per_px: float = 0.063
-    mm_per_px_y: float | None = None
-    marker_pitch_mm: float = 1.42
-    marker_radius_mm: float = 0.19
-    marker_darkness: float = 0.78
-    marker_rgb: _RGB = (34.0, 38.0, 8.0)
-    marker_offset_px: tuple[float, float] = (0.0, 0.0)
-    marker_jitter_mm: float = 0.02
-    marker_seed: int = 0
-    background_rgb: _RGB = (156.0, 164.0, 94.0)
-    background_gain: float = 1.0
-    vignette_strength: float = 0.15
-    edge_tints_rgb: tuple[_RGB, _RGB, _RGB, _RGB] = (
-        (0.0, -12.0, -90.0),
-        (-30.0, -48.0, -18.0),
-        (8.0, -18.0, -7.0),
-        (-33.0, -25.0, -52.0),
-    )
-    edge_tint_width_frac: float = 0.08
-    background_texture_dn: float = 2.5
-    light_gain: float = 1.0
-    light_rotation_deg: float = 0.0
-    noise_std: float = 2.0
-    noise_bank_size: int = 16
-    noise_seed: int = 0
-    skirt_sigma_mm: float = 0.22
-    skirt_conformity_gain: float = 2.5
-    pileup_gain: float = 1.0
-    pileup_sigma_ratio: float = 2.5
-    shear_decay_mm: float = 1.6
-    slip_rim_fraction: float = 0.35
-    bulge_gain_mm: float = 0.7
-    bulge_sigma_mm: float = 0.9
-    optics_downsample: int = 2
-
-    def __post_init__(self) -> None:
-        """Check ranges; a bad value raises ConfigError naming the field."""
-        require(
-            16 <= self.height_px <= 4096,
-            f"RenderConfig.height_px must be in [16, 4096], got {self.height_px}",
-        )
-        require(
-            16 <= self.width_px <= 4096, f"RenderConfig.width_px must be in [16, 4096], got {self.width_px}"
-        )
-        require(
-            _finite(self.mm_per_px) and 0.005 <= self.mm_per_px <= 1.0,
-            f"RenderConfig.mm_per_px must be in [0.005, 1] mm, got {self.mm_per_px}",
-        )
-        if self.mm_per_px_y is not None:
-            require(
-                _finite(self.mm_per_px_y) and 0.005 <= self.mm_per_px_y <= 1.0,
-                f"RenderConfig.mm_per_px_y must be in [0.005, 1] mm or None, got {self.mm_per_px_y}",
-            )
-        require(
-            _finite(self.marker_pitch_mm) and self.marker_pitch_mm > 4.0 * self.marker_radius_mm,
-            f"RenderConfig.marker_pitch_mm must exceed 4 x marker_radius_mm, got {self.marker_pitch_mm}",
-        )
-        require(
-            _finite(self.marker_radius_mm) and self.marker_radius_mm >= 0.0,
-            f"RenderConfig.marker_radius_mm must be >= 0, got {self.marker_radius_mm}",
-        )
-        require(
-            0.0 <= self.marker_darkness <= 1.0,
-            f"RenderConfig.marker_darkness must be in [0, 1], got {self.marker_darkness}",
-        )
-        for name in ("marker_rgb", "background_rgb"):
-            rgb = getattr(self, name)
-            require(
-                len(rgb) == 3 and all(_finite(v) and 0.0 <= v <= 255.0 for v in rgb),
-                f"RenderConfig.{name} must be three values in [0, 255], got {rgb}",
-            )
-        require(
-            len(self.edge_tints_rgb) == 4
-            and all(
-                len(t) == 3 and all(_finite(v) and abs(v) <= 255.0 for v in t) for t in self.edge_tints_rgb
-            ),
-            "RenderConfig.edge_tints_rgb must be four RGB triples (left, top, right, bottom) within +-255",
-        )
-        require(
-            len(self.marker_offset_px) == 2
-            and all(_finite(v) and abs(v) <= 64.0 for v in self.marker_offset_px),
-            f"RenderConfig.marker_offset_px must be two values within +-64 px, got {self.marker_offset_px}",
-        )
-        checks: tuple[tuple[str, float, float, float], ...] = (
-            ("marker_jitter_mm", self.marker_jitter_mm, 0.0, 0.5),
-            ("background_gain", self.background_gain, 0.0, 4.0),
-            ("vignette_strength", self.vignette_strength, 0.0, 1.0),
-            ("edge_tint_width_frac", self.edge_tint_width_frac, 0.001, 1.0),
-            ("background_texture_dn", self.background_texture_dn, 0.0, 50.0),
-            ("light_gain", self.light_gain, 0.0, 10.0),
-            ("light_rotation_deg", self.light_rotation_deg, -360.0, 360.0),
-            ("noise_std", self.noise_std, 0.0, 50.0),
-            ("skirt_sigma_mm", self.skirt_sigma_mm, 0.0, 5.0),
-            ("skirt_conformity_gain", self.skirt_conformity_gain, 0.0, 20.0),
-            ("pileup_gain", self.pileup_gain, 0.0, 5.0),
-            ("pileup_sigma_ratio", self.pileup_sigma_ratio, 1.0, 10.0),
-            ("shear_decay_mm", self.shear_decay_mm, 0.01, 20.0),
-            ("slip_rim_fraction", self.slip_rim_fraction, 0.0, 1.0),
-            ("bulge_gain_mm", self.bulge_gain_mm, 0.0, 10.0),
-            ("bulge_sigma_mm", self.bulge_sigma_mm, 0.05, 10.0),
-        )
-        for name, value, lo, hi in checks:
-            require(
-                _finite(value) and lo <= value <= hi,
-                f"RenderConfig.{name} must be in [{lo}, {hi}], got {value}",
-            )
-        require(
-            1 <= self.noise_bank_size <= 256,
-            f"RenderConfig.noise_bank_size must be in [1, 256], got {self.noise_bank_size}",
-        )
-        require(
-            self.optics_downsample in (1, 2, 3),
-            f"RenderConfig.optics_downsample must be 1, 2 or 3, got {self.optics_downsample}",
-        )
-
-    @property
-    def pitch_y_mm(self) -> float:
-        """Output pixel pitch along y in mm."""
-        return self.mm_per_px if self.mm_per_px_y is None else self.mm_per_px_y
-
-    @property
-    def field_mm(self) -> tuple[float, float]:
-        """Imaged gel area (height, width) in mm."""
-        return self.height_px * self.pitch_y_mm, self.width_px * self.mm_per_px
-
-    @classmethod
-    def letac_dataset_224(cls) -> RenderConfig:
-        """The LeTac-MPC authors' frames: a 240 x 320 (portrait) Mini view resized to 224 x 224."""
-        return cls(height_px=224, width_px=224, mm_per_px=240 * 0.063 / 224, mm_per_px_y=320 * 0.063 / 224)
 
 
 @dataclass(frozen=True)
@@ -317,9 +136,9 @@ class _Canvases:
     """A frame under construction: the shaded clean gel, the same with the dots, where the dots
     are drawn (centres in eighths of a pixel; an array that is not writeable is shared and
     replaced, never changed) and how far their anchors are from the reference (``shift``, px,
-    :class:`letac.tactile.render_dots.DotStamper`), and the canvas box (x0, x1, y0, y1,
+    :class:`letac.tactile.render.dots.DotStamper`), and the canvas box (x0, x1, y0, y1,
     unpadded) that is shaded (None: plain gel everywhere); ``square_views``: the window views
-    (:meth:`letac.tactile.render_dots.DotStamper.squares`) of ``marked`` and ``shaded``, made
+    (:meth:`letac.tactile.render.dots.DotStamper.squares`) of ``marked`` and ``shaded``, made
     once."""
 
     shaded: NDArray[np.uint8]
@@ -538,6 +357,15 @@ class GelSightRenderer:
         n_rows = max(math.floor(field_h_mm / pitch + 1e-9), 1)
         xs_mm = (np.arange(n_cols) - (n_cols - 1) / 2.0) * pitch
         ys_mm = (np.arange(n_rows) - (n_rows - 1) / 2.0) * pitch
+        self._marker_rows, self._marker_cols = n_rows, n_cols
+        x0 = xs_mm[0] / self._pitch_mm + self._centre_px[0] + cfg.marker_offset_px[0] / self._out_scale_x
+        y0 = ys_mm[0] / self._pitch_mm + self._centre_px[1] + cfg.marker_offset_px[1] / self._out_scale_y
+        self._grid_origin_out = (
+            (x0 + 0.5) * self._out_scale_x - 0.5,
+            (y0 + 0.5) * self._out_scale_y - 0.5,
+            pitch / self._pitch_mm * self._out_scale_x,
+            pitch / self._pitch_mm * self._out_scale_y,
+        )
         gx, gy = np.meshgrid(xs_mm, ys_mm)
         pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
         if cfg.marker_jitter_mm > 0.0:
@@ -609,15 +437,52 @@ class GelSightRenderer:
             dots.stamp(canvas, canvas, eighths if draw_all else eighths[redraw], squares=squares)
         return self._finish(canvas, patch, seq, time_s, disp, contact, with_truth)
 
-    def stream(self, shading_tolerance_dn: float = 0.5) -> GelSightStream:
-        """An incremental renderer of a frame sequence sharing this renderer's precomputed tables.
+    def marker_field_px(self, patch: ContactPatch | None) -> NDArray[np.float32]:
+        """The gel surface's tangential displacement at the marker grid, in output pixels,
+        (rows, cols, 2) as (dx, dy): shear with partial slip plus bulge, as the dots move.
 
-        See :class:`letac.tactile.render_stream.GelSightStream`: each frame equals
-        :meth:`render` of the same patch and ``seq`` to within one grey level.
+        The grid is the one :meth:`marker_grid_shape` names (row-major, as the markers are laid
+        out; exact where ``marker_jitter_mm`` is 0). A sensor profile warps its real background
+        by this field (``letac.tactile.render.sensor``); zero without contact.
         """
-        from letac.tactile.render_stream import GelSightStream
+        rows, cols = self.marker_grid_shape
+        contact = self._touching_contact(patch)
+        if contact is None or patch is None:
+            return np.zeros((rows, cols, 2), dtype=np.float32)
+        disp = self._marker_displacement_px(patch, contact).copy()
+        disp[:, 0] *= np.float32(self._out_scale_x)
+        disp[:, 1] *= np.float32(self._out_scale_y)
+        return disp.reshape(rows, cols, 2)
 
-        return GelSightStream.from_renderer(self, shading_tolerance_dn=shading_tolerance_dn)
+    def depth_preview_mm(self, patch: ContactPatch | None, step_px: int = 4) -> NDArray[np.float32]:
+        """The gel's indentation depth (mm), on a grid ``step_px`` times coarser than the internal
+        canvas (shape ``(ceil(h / step), ceil(w / step))``): a cheap, truth-free view of where and
+        how deep the gel is pressed (the sensor profile darkens the pressed coating by it)."""
+        h, w = self._height, self._width
+        out = np.zeros((-(-h // step_px), -(-w // step_px)), dtype=np.float32)
+        contact = self._touching_contact(patch)
+        if contact is None:
+            return out
+        x0, x1, y0, y1 = contact.geometry.region
+        gx0, gy0 = x0 // step_px, y0 // step_px
+        gw, gh = max(-(-(x1 - x0) // step_px), 1), max(-(-(y1 - y0) // step_px), 1)
+        phi_small = cv2.resize(contact.geometry.phi, (gw, gh), interpolation=cv2.INTER_AREA)
+        small = np.asarray(phi_small, dtype=np.float32) * np.float32(contact.share)
+        gw, gh = min(gw, out.shape[1] - gx0), min(gh, out.shape[0] - gy0)
+        if gw > 0 and gh > 0:
+            out[gy0 : gy0 + gh, gx0 : gx0 + gw] = small[:gh, :gw]
+        return out
+
+    @property
+    def marker_grid_shape(self) -> tuple[int, int]:
+        """(rows, cols) of the marker grid."""
+        return self._marker_rows, self._marker_cols
+
+    @property
+    def marker_grid_origin_px(self) -> tuple[float, float, float, float]:
+        """(x0, y0, pitch_x, pitch_y) of the marker grid without jitter, in output pixels: marker
+        (r, c) rests at (x0 + c pitch_x, y0 + r pitch_y)."""
+        return self._grid_origin_out
 
     # ------------------------------------------------------------------ frame assembly
     def _touching_contact(self, patch: ContactPatch | None) -> _Contact | None:
@@ -1169,72 +1034,3 @@ def _box_minus(
     if cx1 < x1:
         parts.append((cx1, x1, my0, my1))
     return parts
-
-
-def benchmark_patches(n: int = 24, seed: int = 0) -> list[ContactPatch]:
-    """A deterministic mix of realistic contacts (spheres, cylinders, boxes, soft and textured
-    objects, shear and partial slip) of the sizes the grasp simulator produces; for benchmarks."""
-    rng = np.random.default_rng(seed)
-    patches: list[ContactPatch] = []
-    kinds = (
-        SurfaceKind.SPHERE,
-        SurfaceKind.CYLINDER,
-        SurfaceKind.BOX,
-        SurfaceKind.ELLIPSOID,
-        SurfaceKind.FLAT,
-    )
-    for i in range(n):
-        kind = kinds[i % len(kinds)]
-        conformity = float(rng.choice([0.0, 0.3, 0.7, 0.9]))
-        gel_depth = float(rng.uniform(0.15, 0.9)) * (1.0 - 0.7 * conformity)
-        squeeze = gel_depth / max(1.0 - conformity, 0.1)
-        spec = SurfaceSpec(
-            kind=kind,
-            radius_mm=float(rng.uniform(4.0, 25.0)),
-            radius2_mm=float(rng.uniform(6.0, 30.0)),
-            size_mm=(float(rng.uniform(6.0, 30.0)), float(rng.uniform(6.0, 30.0))),
-            fillet_mm=float(rng.uniform(0.5, 3.0)),
-            axis_deg=float(rng.uniform(-90.0, 90.0)),
-            texture_amplitude_mm=float(rng.choice([0.0, 0.0, 0.02])),
-            texture_wavelength_mm=float(rng.uniform(0.5, 2.0)),
-            texture_seed=i,
-        )
-        shear = rng.normal(0.0, 0.25, size=2)
-        patches.append(
-            ContactPatch(
-                surface=spec,
-                gel_depth_mm=gel_depth,
-                squeeze_mm=squeeze,
-                conformity=conformity,
-                center_mm=(float(rng.uniform(-3.0, 3.0)), float(rng.uniform(-2.0, 2.0))),
-                shear_mm=(float(shear[0]), float(shear[1])),
-                stick_ratio=float(rng.uniform(0.3, 1.0)),
-                slip_mm=(0.0, 0.0),
-                normal_force_n=float(rng.uniform(2.0, 20.0)),
-                shear_force_n=(float(rng.normal(0.0, 2.0)), float(rng.normal(0.0, 2.0))),
-            )
-        )
-    return patches
-
-
-def benchmark_render_fps(n_frames: int = 300, repeats: int = 5, *, with_truth: bool = True) -> float:
-    """Median frames per second of :class:`GelSightRenderer` at 240 x 320 over realistic patches.
-
-    Each repeat renders ``n_frames`` frames cycling through :func:`benchmark_patches` (one frame
-    in eight without contact, as between grasps), with ground truth unless ``with_truth`` is
-    False. Runs in the calling thread; pin the process to one core for a one-core figure.
-    """
-    renderer = GelSightRenderer(RenderConfig())
-    patches: list[ContactPatch | None] = list(benchmark_patches())
-    patches = [None if i % 8 == 7 else p for i, p in enumerate(patches)]
-    renderer.render(patches[0], seq=0, with_truth=with_truth)  # warm caches (texture tiles)
-    for p in patches:
-        renderer.render(p, seq=1, with_truth=with_truth)
-    rates: list[float] = []
-    for _ in range(max(repeats, 1)):
-        start = time.perf_counter()
-        for i in range(n_frames):
-            renderer.render(patches[i % len(patches)], seq=i, time_s=i / 25.0, with_truth=with_truth)
-        elapsed = time.perf_counter() - start
-        rates.append(n_frames / max(elapsed, 1e-12))
-    return float(statistics.median(rates))

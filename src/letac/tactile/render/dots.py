@@ -1,6 +1,6 @@
 """Marker dots stamped onto the renderer's padded canvases (1/8 px sub-pixel phases).
 
-A dot is a pre-drawn weight patch w (``render_optics.marker_stamp_table``, S x S pixels around
+A dot is a pre-drawn weight patch w (``optics.marker_stamp_table``, S x S pixels around
 its anchor pixel, one patch per sub-pixel phase) that blends the gel towards the marker colour:
 new = old (1 - a w) + (a w m + 0.5), truncated to uint8, with a the darkness and m the marker
 RGB. Two ways to write it, with the same result wherever dots do not overlap:
