@@ -127,6 +127,13 @@ def register(groups: CliGroups) -> None:
         trials: Annotated[
             int | None, typer.Option("--trials", help="Contact trials per object (default: config's, 20).")
         ] = None,
+        sensor_profile: Annotated[
+            str | None,
+            typer.Option(
+                "--sensor-profile",
+                help="Render on a real sensor's profile: a TOML from `letac sensor calibrate`, or 'default'.",
+            ),
+        ] = None,
         config: Annotated[Path | None, typer.Option("--config", help="Collection config TOML.")] = None,
         seed: Annotated[
             int | None,
@@ -156,6 +163,7 @@ def register(groups: CliGroups) -> None:
             ray_address=ray_address,
             quiet=quiet,
             objects_file=objects_file,
+            sensor_profile=sensor_profile,
         )
 
     @groups.bench.command("collect")

@@ -17,12 +17,14 @@ def build_collection_config(
     trials: int | None,
     seed: int | None,
     objects_file: Path | None = None,
+    sensor_profile: str | None = None,
 ) -> CollectionConfig:
     """The config file (or defaults) with the command-line overrides applied.
 
     ``objects_file`` (an objects TOML, e.g. from ``letac sim objects``) adds its objects to the
     catalogue; without ``objects`` the collection then runs the four training blocks plus every
-    object of the file.
+    object of the file. ``sensor_profile`` (a profile TOML, or "default") renders on a real
+    sensor's profile.
     """
     config = load_collection_config(config_path) if config_path is not None else CollectionConfig()
     changes: dict[str, object] = {}
@@ -37,6 +39,10 @@ def build_collection_config(
             names = TRAINING_BLOCKS + tuple(n for n in extra if n not in TRAINING_BLOCKS)
     if names:
         changes["objects"] = names
+    if sensor_profile is not None:
+        changes["sensor_profile"] = (
+            sensor_profile if sensor_profile == "default" else str(Path(sensor_profile).resolve())
+        )
     if trials is not None:
         changes["trials_per_object"] = trials
     if seed is not None:
@@ -57,11 +63,12 @@ def run_collect_command(
     ray_address: str | None,
     quiet: bool,
     objects_file: Path | None = None,
+    sensor_profile: str | None = None,
 ) -> CollectionReport:
     """Run ``letac collect``: a rich progress bar unless ``quiet``; prints a one-line summary."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    config = build_collection_config(config_path, objects, trials, seed, objects_file)
+    config = build_collection_config(config_path, objects, trials, seed, objects_file, sensor_profile)
     with Progress(
         TextColumn("collecting"),
         BarColumn(),

@@ -188,6 +188,10 @@ class CollectionConfig:
     state); ``image_truth`` also renders image truth to record the true contact area and marker
     signal per frame (slower: ~30 % more render time); ``objects_file`` adds objects from a user TOML
     (``letac.physics.objects.load_objects_toml`` schema) to the shipped catalogue.
+    ``sensor_profile`` renders on a real sensor's profile (``letac sensor calibrate``; "default"
+    is the shipped one, the authors' sensor): its frame size replaces ``frame_height_px`` x
+    ``frame_width_px``, each trial draws one of its no-contact recordings, and the sensor
+    variants randomise the lighting of the contact signal around it.
     """
 
     objects: tuple[str, ...] = DEFAULT_TRAINING_BLOCKS
@@ -198,6 +202,7 @@ class CollectionConfig:
     store_truth: bool = True
     image_truth: bool = False
     objects_file: str | None = None
+    sensor_profile: str | None = None
     rig: RigConfig = field(default_factory=RigConfig)
     protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
     sensor: SensorRandomisation = field(default_factory=SensorRandomisation)

@@ -40,7 +40,8 @@ from letac.datasets.store import DatasetWriter, StoredLabelKind, TrialData, code
 from letac.errors import ConfigError
 from letac.physics.objects import ObjectSpec, load_catalogue, load_objects_toml
 from letac.ray_cluster import connect_ray
-from letac.tactile.render import GelSightRenderer, RenderConfig
+from letac.tactile.render import GelSightRenderer, RenderConfig, SimulatedGelSight, load_profile
+from letac.tactile.render.profile import BackgroundBank, SensorProfile
 from letac.types import TactileFrame
 
 __all__ = [
@@ -148,7 +149,12 @@ def sensor_config(config: CollectionConfig, variant: int) -> RenderConfig:
     s = config.sensor
     rng = np.random.default_rng(_seed_words(config.seed, "sensor", variant))
     base = RenderConfig()
-    h, w = config.frame_height_px, config.frame_width_px
+    profile = _profile(config.sensor_profile)
+    h, w = (
+        (profile[0].height_px, profile[0].width_px)
+        if profile
+        else (config.frame_height_px, config.frame_width_px)
+    )
     field_h_mm, field_w_mm = base.field_mm
     sized = dataclasses.replace(
         base,
@@ -184,6 +190,18 @@ def clear_renderer_cache() -> None:
     _RENDERERS.clear()
 
 
+_PROFILES: dict[str, tuple[SensorProfile, BackgroundBank]] = {}
+
+
+def _profile(path: str | None) -> tuple[SensorProfile, BackgroundBank] | None:
+    """The sensor profile named by a collection (read once per process; "default": shipped)."""
+    if path is None:
+        return None
+    if path not in _PROFILES:
+        _PROFILES[path] = load_profile(None if path == "default" else path)
+    return _PROFILES[path]
+
+
 def _renderer(cfg: RenderConfig) -> GelSightRenderer:
     r = _RENDERERS.get(cfg)
     if r is None:
@@ -192,6 +210,19 @@ def _renderer(cfg: RenderConfig) -> GelSightRenderer:
         if len(_RENDERERS) > 16:
             _RENDERERS.popitem(last=False)
     return r
+
+
+def trial_sensor(config: CollectionConfig, variant: int, recording: int) -> SimulatedGelSight:
+    """The simulated sensor of a trial: variant ``variant``'s optics, on the profile's
+    no-contact recording ``recording`` when the collection names a profile."""
+    profile = _profile(config.sensor_profile)
+    cfg = sensor_config(config, variant)
+    if profile is None:
+        return SimulatedGelSight(renderer=_renderer(cfg))
+    from letac.tactile.render.sensor import profile_render_config
+
+    sensor = SimulatedGelSight(profile=profile, renderer=_renderer(profile_render_config(profile[0], cfg)))
+    return sensor.with_recording(recording)
 
 
 def randomised_block(obj: ObjectSpec, config: CollectionConfig, rng: np.random.Generator) -> ObjectSpec:
@@ -213,7 +244,7 @@ def randomised_block(obj: ObjectSpec, config: CollectionConfig, rng: np.random.G
 class _FrameSource:
     """A TactileSensor rendering a fixed (no) contact: the no-contact trials."""
 
-    def __init__(self, renderer: GelSightRenderer) -> None:
+    def __init__(self, renderer: SimulatedGelSight) -> None:
         self._renderer = renderer
         self._seq = 0
 
@@ -256,11 +287,16 @@ def sensor_variant_of(spec: TrialSpec, config: CollectionConfig) -> int:
 def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
     """Run one trial in simulation and return it ready to write (pure: same inputs, same trial)."""
     rng, label_rng, grip_ss, variant = _trial_streams(spec, config)
-    renderer = _renderer(sensor_config(config, variant))
+    # the profile's recording comes from a stream of its own (the other draws stay as they were)
+    recording_rng = np.random.default_rng([*_seed_words(config.seed, spec.object_name, spec.index), 1])
+    recording = int(recording_rng.integers(1 << 30))
+    renderer = trial_sensor(config, variant, recording)
     extra: dict[str, Any] = {
         "seed_words": _seed_words(config.seed, spec.object_name, spec.index),
         "sensor_variant": variant,
     }
+    if config.sensor_profile is not None:
+        extra["sensor_recording"] = renderer.recording
     kind: StoredLabelKind
     if spec.object_name == EMPTY_OBJECT:
         rec = run_empty_trial(_FrameSource(renderer), _StepClock(), config.protocol)

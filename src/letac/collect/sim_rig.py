@@ -35,7 +35,7 @@ from letac.config import require
 from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, mindlin_gel_shear
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
-from letac.tactile.render import GelSightRenderer
+from letac.tactile.render import SimulatedGelSight
 from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand
 
 __all__ = ["DualArmSimRig", "FollowerArm", "SimRigClock"]
@@ -135,7 +135,7 @@ class DualArmSimRig:
     def __init__(
         self,
         obj: ObjectSpec,
-        renderer: GelSightRenderer,
+        renderer: SimulatedGelSight,
         *,
         arm: FollowerArm | None = None,
         contact_centre_mm: tuple[float, float] = (0.0, 0.0),

@@ -23,7 +23,7 @@ from letac.errors import DeviceError
 from letac.physics.contact import ContactLaw
 from letac.physics.objects import ObjectSpec
 from letac.sim.world import STEP_S, GraspWorld, SimGripper, SimTactileSensor, TrialSetup
-from letac.tactile.render import GelSightRenderer
+from letac.tactile.render import SimulatedGelSight
 
 __all__ = ["WorldCollectionRig"]
 
@@ -51,7 +51,7 @@ class WorldCollectionRig:
     def __init__(
         self,
         obj: ObjectSpec,
-        renderer: GelSightRenderer,
+        renderer: SimulatedGelSight,
         *,
         arm: FollowerArm | None = None,
         contact_centre_mm: tuple[float, float] = (0.0, 0.0),

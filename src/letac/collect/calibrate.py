@@ -1,0 +1,276 @@
+"""Fit a sensor profile to a real GelSight's recordings (``letac sensor calibrate``).
+
+From one recording folder of the sensor (the authors' layout or a letac store) holding
+no-contact trials and contact trials of known materials, the fit takes:
+
+1. **from the no-contact frames alone**: the frame size; the background bank (``recordings``
+   no-contact trials, evenly spread, kept as their recorded image bytes); the marker lattice of
+   their mean (``letac.sensor.measure.marker_lattice``), which with the gel's marker pitch
+   (a fact of the sensor, ``marker_pitch_mm``) gives the pixel pitch along x and y; the temporal
+   noise per channel; the JPEG quality of the files (from their quantisation tables);
+2. **from the contact frames**: the pressed-coating darkening (the median over materials of the
+   mean brightness change in contact, markers masked);
+3. **with the simulator in the loop**: the gains on the physics-driven contact signal. A small
+   simulated collection of the same materials on the profile so far is measured like the real
+   frames, and the marker-field gain is scaled by the ratio of the real to the simulated median
+   marker shift, the shading gain by the square root of the ratio of imprint areas (the area
+   above a threshold grows faster than linearly with the gain), both as geometric means over the
+   materials; ``iterations`` rounds.
+
+Only real frames are fitted: object and collection parameters stay as catalogued.
+
+Symbol table (symbol -> code name -> unit):
+
+=============  ==========================  ===========================================
+symbol         code name                   unit
+=============  ==========================  ===========================================
+s_real, s_sim  ``shift_real/_sim``         px, median marker shift of a material
+A_real, A_sim  ``area_real/_sim``          -, median imprint area fraction
+g_m            ``marker_gain``             -, updated g_m <- g_m (prod s_real/s_sim)^(1/n)
+g_s            ``shading_gain``            -, updated g_s <- g_s (prod A_real/A_sim)^(1/2n)
+=============  ==========================  ===========================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from letac.collect.config import CollectionConfig, ProtocolConfig
+from letac.collect.runner import collect_dataset
+from letac.config import require
+from letac.datasets import open_dataset
+from letac.errors import DataError
+from letac.physics.objects import TRAINING_BLOCKS
+from letac.sensor.compare import CompareOptions, SideMeasurement, measure_recording
+from letac.sensor.measure import marker_lattice, mean_frame, temporal_noise
+from letac.sensor.recording import open_recording
+from letac.tactile.render.profile import BackgroundBank, SensorProfile, save_profile
+
+__all__ = ["CalibrationOptions", "CalibrationResult", "calibrate_profile", "jpeg_quality_of"]
+
+#: IJG standard luminance quantisation table (JPEG Annex K.1), which libjpeg scales by quality.
+_STD_LUMINANCE = np.array(
+    [16, 11, 10, 16, 24, 40, 51, 61, 12, 12, 14, 19, 26, 58, 60, 55, 14, 13, 16, 24, 40, 57, 69, 56,
+     14, 17, 22, 29, 51, 87, 80, 62, 18, 22, 37, 56, 68, 109, 103, 77, 24, 35, 55, 64, 81, 104, 113, 92,
+     49, 64, 78, 87, 103, 121, 120, 101, 72, 92, 95, 98, 112, 100, 103, 99],
+    dtype=np.float64,
+)  # fmt: skip
+
+Say = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """Settings of a calibration (see the module docstring).
+
+    ``recordings``: no-contact trials kept in the bank; ``marker_pitch_mm``: the gel's marker
+    pitch (GelSight Mini: about 1.42 mm); ``darkening_depth_mm``: gel depth at which the
+    darkening saturates; ``iterations`` and ``sim_trials_per_material``: the simulator loop
+    (0 iterations: gains 1); ``measure_trials_per_material``: real and simulated trials measured
+    per material; ``seed``: the simulated collections' seed.
+    """
+
+    recordings: int = 12
+    marker_pitch_mm: float = 1.42
+    darkening_depth_mm: float = 0.02
+    iterations: int = 2
+    sim_trials_per_material: int = 8
+    measure_trials_per_material: int = 12
+    seed: int = 0
+    workers: int = 0
+
+    def __post_init__(self) -> None:
+        require(1 <= self.recordings <= 200, "recordings must be in [1, 200]")
+        require(0.2 <= self.marker_pitch_mm <= 5.0, "marker_pitch_mm must be in [0.2, 5] mm")
+        require(0.001 <= self.darkening_depth_mm <= 5.0, "darkening_depth_mm must be in [0.001, 5] mm")
+        require(0 <= self.iterations <= 10, "iterations must be in [0, 10]")
+        require(self.sim_trials_per_material >= 1, "sim_trials_per_material must be >= 1")
+        require(self.measure_trials_per_material >= 1, "measure_trials_per_material must be >= 1")
+
+
+@dataclass
+class CalibrationResult:
+    """The fitted profile and bank, the real side's figures and the history of the gain fit
+    (per iteration: gains used, simulated shift and area per material)."""
+
+    profile: SensorProfile
+    bank: BackgroundBank
+    real: SideMeasurement
+    history: list[dict[str, Any]]
+
+
+def jpeg_quality_of(path: str | Path) -> int:
+    """The libjpeg quality (1-100) whose scaled standard luminance table is closest to the file's
+    first quantisation table; 0 when the file is not a JPEG."""
+    from PIL import Image
+
+    with Image.open(path) as img:
+        tables = getattr(img, "quantization", None)
+        if not tables:
+            return 0
+        table = np.asarray(tables[0], dtype=np.float64)
+    best, best_err = 0, math.inf
+    for q in range(1, 101):
+        scale = 5000.0 / q if q < 50 else 200.0 - 2.0 * q
+        scaled = np.clip(np.floor((_STD_LUMINANCE * scale + 50.0) / 100.0), 1.0, 255.0)
+        err = float(np.abs(np.sort(scaled) - np.sort(table)).sum())
+        if err < best_err:
+            best, best_err = q, err
+    return best
+
+
+def _bank(data_dir: Path, n: int, say: Say) -> tuple[BackgroundBank, int]:
+    """The no-contact trials as a bank (recorded bytes where the frames are files) and the
+    recordings' JPEG quality."""
+    import cv2
+
+    dataset = open_dataset(data_dir)
+    rows: dict[str, list[int]] = {}
+    for i, rec in enumerate(dataset.records):
+        if rec.label_kind == "empty":
+            rows.setdefault(rec.trial_id, []).append(i)
+    if not rows:
+        raise DataError(
+            f"{data_dir} has no no-contact trials; record the sensor untouched first (docs/sensor.md)"
+        )
+    chosen = sorted(rows)
+    if len(chosen) > n:
+        chosen = [chosen[round(k * (len(chosen) - 1) / (n - 1))] for k in range(n)] if n > 1 else chosen[:1]
+    say(f"background bank: {len(chosen)} no-contact recordings")
+    encoded: list[bytes] = []
+    group: list[int] = []
+    quality = 0
+    image_path = getattr(dataset, "image_path", None)
+    for g, trial in enumerate(chosen):
+        for i in rows[trial]:
+            if image_path is not None:
+                path = Path(image_path(i))
+                encoded.append(path.read_bytes())
+                quality = quality or jpeg_quality_of(path)
+            else:
+                bgr = cv2.cvtColor(dataset.image(i), cv2.COLOR_RGB2BGR)
+                ok, data = cv2.imencode(".png", bgr)
+                if not ok:
+                    raise DataError(f"cannot encode frame {i} of {data_dir}")
+                encoded.append(data.tobytes())
+            group.append(g)
+    return BackgroundBank.from_jpeg(encoded, group), quality
+
+
+def _geometric_ratio(real: SideMeasurement, sim: SideMeasurement, key: str) -> tuple[float, dict[str, float]]:
+    """Geometric mean over shared materials of real/sim figure ``key``, and the per-material
+    simulated values."""
+    logs: list[float] = []
+    sim_values: dict[str, float] = {}
+    for name, fig in real.materials.items():
+        other = sim.materials.get(name)
+        if other is None:
+            continue
+        r, s = float(getattr(fig, key)), float(getattr(other, key))
+        sim_values[name] = s
+        if math.isfinite(r) and math.isfinite(s) and r > 0.0 and s > 0.0:
+            logs.append(math.log(r / s))
+    return (math.exp(sum(logs) / len(logs)) if logs else 1.0), sim_values
+
+
+def _simulated(
+    profile: SensorProfile, bank: BackgroundBank, options: CalibrationOptions, workdir: Path, round_index: int
+) -> SideMeasurement:
+    """Collect and measure the training blocks on ``profile``."""
+    path = workdir / f"round{round_index}" / f"{profile.name}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_profile(path, profile, bank)
+    config = CollectionConfig(
+        objects=TRAINING_BLOCKS,
+        trials_per_object=options.sim_trials_per_material,
+        seed=options.seed,
+        sensor_profile=str(path),
+        protocol=dataclasses.replace(ProtocolConfig(), empty_trial_fraction=0.25),
+    )
+    store = workdir / f"round{round_index}" / "sim.zarr"
+    collect_dataset(config, store, workers=options.workers, force=True)
+    opts = CompareOptions(max_trials_per_material=options.measure_trials_per_material)
+    return measure_recording(open_recording(store), opts)
+
+
+def calibrate_profile(
+    data_dir: str | Path,
+    name: str,
+    options: CalibrationOptions | None = None,
+    progress: Say | None = None,
+) -> CalibrationResult:
+    """Fit a :class:`SensorProfile` to the recordings in ``data_dir`` (module docstring)."""
+    opts = options or CalibrationOptions()
+    say = progress or (lambda _msg: None)
+    src = Path(data_dir)
+    bank, quality = _bank(src, opts.recordings, say)
+    stacks = [bank.frames[idx] for idx in bank.groups]
+    lattice = marker_lattice(mean_frame(stacks))
+    noise = temporal_noise([s for s in stacks if s.shape[0] >= 2])
+    say("measuring the real contact frames")
+    real = measure_recording(
+        open_recording(src), CompareOptions(max_trials_per_material=opts.measure_trials_per_material), say
+    )
+    darkening = np.nanmedian(
+        np.array([f.brightness_change_dn for f in real.materials.values()], dtype=np.float64), axis=0
+    )
+    darkening = np.where(np.isfinite(darkening), -darkening, 0.0)
+    h, w = int(bank.frames.shape[1]), int(bank.frames.shape[2])
+    measured = {
+        "lattice_cols": float(lattice.cols),
+        "lattice_rows": float(lattice.rows),
+        "lattice_spacing_x_px": float(lattice.spacing_x_px),
+        "lattice_spacing_y_px": float(lattice.spacing_y_px),
+        "dot_w_px": float(lattice.dot_w_px),
+        "dot_h_px": float(lattice.dot_h_px),
+        "noise_diff_std_r_dn": float(noise.diff_std_dn[0]),
+        "noise_diff_std_g_dn": float(noise.diff_std_dn[1]),
+        "noise_diff_std_b_dn": float(noise.diff_std_dn[2]),
+    }
+    for mat, fig in real.materials.items():
+        measured[f"{mat}_marker_shift_px"] = float(fig.marker_shift_px)
+        measured[f"{mat}_imprint_area_fraction"] = float(fig.imprint_area_fraction)
+    profile = SensorProfile(
+        name=name,
+        source=str(src.name),
+        height_px=h,
+        width_px=w,
+        mm_per_px=opts.marker_pitch_mm / float(lattice.spacing_x_px),
+        mm_per_px_y=opts.marker_pitch_mm / float(lattice.spacing_y_px),
+        darkening_dn=(float(darkening[0]), float(darkening[1]), float(darkening[2])),
+        darkening_depth_mm=opts.darkening_depth_mm,
+        jpeg_quality=quality,
+        measured={k: v for k, v in measured.items() if math.isfinite(v)},
+    )
+    history: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory(prefix="letac-calibrate-") as tmp:
+        for k in range(opts.iterations):
+            say(f"gain fit, round {k + 1} of {opts.iterations}: simulating the blocks")
+            sim = _simulated(profile, bank, opts, Path(tmp), k)
+            shift_ratio, shifts = _geometric_ratio(real, sim, "marker_shift_px")
+            area_ratio, areas = _geometric_ratio(real, sim, "imprint_area_fraction")
+            history.append(
+                {
+                    "marker_gain": profile.marker_gain,
+                    "shading_gain": list(profile.shading_gain),
+                    "sim_marker_shift_px": shifts,
+                    "sim_imprint_area_fraction": areas,
+                    "shift_ratio": shift_ratio,
+                    "area_ratio": area_ratio,
+                }
+            )
+            g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
+            profile = dataclasses.replace(
+                profile,
+                marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
+                shading_gain=(g_s, g_s, g_s),
+            )
+    return CalibrationResult(profile=profile, bank=bank, real=real, history=history)
