@@ -21,6 +21,7 @@ LAYER = {
     "datasets": 1,
     "sim": 2,
     "control": 2,
+    "sensor": 2,
     "learning": 3,
     "hardware": 3,
     "runtime": 3,

@@ -31,6 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "letac.cli.hardware_cmds",
     "letac.cli.evaluate_cmds",
     "letac.cli.response_cmds",
+    "letac.cli.sensor_cmds",
 )
 
 
@@ -43,6 +44,7 @@ class CliGroups:
     bench: typer.Typer
     tactile: typer.Typer
     dataset: typer.Typer
+    sensor: typer.Typer
 
 
 def build_app() -> typer.Typer:
@@ -60,11 +62,13 @@ def build_app() -> typer.Typer:
         bench=group("Benchmarks; each prints one JSON object."),
         tactile=group("Tactile perception on simulated or real frames."),
         dataset=group("Grasp data sets: inspect, plot, import."),
+        sensor=group("A tactile sensor's appearance: measure, compare real and simulated."),
     )
     root.add_typer(groups.sim, name="sim")
     root.add_typer(groups.bench, name="bench")
     root.add_typer(groups.tactile, name="tactile")
     root.add_typer(groups.dataset, name="dataset")
+    root.add_typer(groups.sensor, name="sensor")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(groups)
     return root

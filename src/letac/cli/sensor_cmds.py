@@ -1,0 +1,119 @@
+"""``letac sensor ...``: measuring a tactile sensor's appearance.
+
+``letac sensor compare --real DIR --sim DIR`` measures both recordings (either data format) with
+:mod:`letac.sensor.compare` and prints the figures side by side per material with their ratios
+and the worst deviation; ``--out DIR`` also writes ``fidelity.json`` and ``montage.png`` there.
+Each command of the group is one function registered in :func:`register`; add new ones there.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from letac.cli.main import CliGroups
+
+__all__ = ["FIDELITY_JSON", "MONTAGE_PNG", "register"]
+
+FIDELITY_JSON = "fidelity.json"
+MONTAGE_PNG = "montage.png"
+
+
+def _fmt(x: float | None, digits: int = 3) -> str:
+    if x is None or not math.isfinite(x):
+        return "-"
+    return f"{x:.{digits}g}"
+
+
+def _print_table(report: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=140)
+    console.print(f"real: {report['real']['path']} ({report['real']['format']})")
+    console.print(f"sim:  {report['sim']['path']} ({report['sim']['format']})")
+    table = Table("material", "figure", "unit", "real", "sim", "sim/real", "deviation", "note")
+    for f in report["figures"]:
+        note = f["reason"] if f["reason"] else ("" if f["in_worst_ratio"] else "not in worst")
+        table.add_row(
+            f["material"] or "-",
+            f["name"],
+            f["unit"],
+            _fmt(f["real"]),
+            _fmt(f["sim"]),
+            _fmt(f["ratio"]),
+            _fmt(f["deviation"]),
+            note,
+        )
+    console.print(table)
+    for side in ("real", "sim"):
+        for note in report[side]["notes"]:
+            console.print(f"{side}: {note}")
+    worst = report["worst_ratio"]
+    console.print(
+        f"worst_ratio {_fmt(worst)} ({report['worst_figure']})"
+        + (f": {report['worst_ratio_note']}" if report["worst_ratio_note"] else "")
+    )
+
+
+def _compare(
+    real: Annotated[Path, typer.Option("--real", help="Real recording (authors' folders or a letac store).")],
+    sim: Annotated[Path, typer.Option("--sim", help="Simulated recording (a `letac collect` store).")],
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of the table.")
+    ] = False,
+    out: Annotated[
+        Path | None, typer.Option("--out", help=f"Folder for {FIDELITY_JSON} and {MONTAGE_PNG}.")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite existing files in --out.")] = False,
+    max_trials: Annotated[
+        int,
+        typer.Option(
+            "--max-trials-per-material",
+            help="Contact trials measured per material (and no-contact trials per sensor), evenly spread.",
+        ),
+    ] = 20,
+) -> None:
+    """Real vs simulated sensor: lattice, noise, marker shift, imprint, brightness, squeeze window."""
+    from letac.config import atomic_write_text
+    from letac.errors import DataError
+    from letac.sensor.compare import CompareOptions, compare_sides, fidelity_montage, measure_recording
+    from letac.sensor.recording import open_recording
+    from letac.tactile.inspect import write_png
+
+    options = CompareOptions(max_trials_per_material=max_trials)
+    json_path = png_path = None
+    if out is not None:
+        json_path, png_path = out / FIDELITY_JSON, out / MONTAGE_PNG
+        for p in (json_path, png_path):
+            if p.exists() and not force:
+                raise DataError(f"{p} exists; pass --force to overwrite it")
+
+    def say(side: str) -> Any:
+        return lambda msg: print(f"{side}: {msg}", file=sys.stderr)
+
+    real_side = measure_recording(open_recording(real), options, progress=say("real"))
+    sim_side = measure_recording(open_recording(sim), options, progress=say("sim"))
+    report = compare_sides(real_side, sim_side)
+    payload = report.to_json()
+    payload["options"] = {"max_trials_per_material": max_trials}
+    if json_path is not None and png_path is not None:
+        payload["montage"] = str(png_path)
+        write_png(png_path, fidelity_montage(report), force=force)
+        atomic_write_text(json_path, json.dumps(payload, indent=1) + "\n")
+    if as_json:
+        print(json.dumps(payload))
+    else:
+        _print_table(payload)
+        if json_path is not None:
+            print(f"wrote {json_path} and {png_path}")
+
+
+def register(groups: CliGroups) -> None:
+    """Add the ``letac sensor`` commands."""
+    groups.sensor.command("compare")(_compare)

@@ -1,0 +1,615 @@
+"""Fidelity of a simulated sensor: the figures of :mod:`letac.sensor.measure` on a real and a
+simulated recording, per material, side by side, with their ratios.
+
+:func:`measure_recording` takes the figures of one recording (either format), capped at
+``max_trials_per_material`` trials per material (evenly spread over the recording);
+:func:`compare_sides` pairs two sides' figures through :data:`MATERIAL_TABLE` and computes each
+figure's ratio sim / real and its deviation max(r, 1 / r); :func:`fidelity_montage` draws the
+side-by-side picture. ``letac sensor compare`` (``letac.cli.sensor_cmds``) runs all three.
+
+References. A trial's figures are taken against the mean of the no-contact frames of its own
+sensor (:attr:`letac.sensor.recording.RecordedTrial.sensor_key`); trials of a sensor without a
+no-contact recording are skipped and counted (``skipped_no_reference``).
+
+Ratios and the worst ratio. Every figure has a *floor*, the smallest magnitude the measurement
+resolves (e.g. 0.05 px of marker shift, 1 DN of brightness change). Before the ratio sim / real
+is taken, a value below its floor is raised to the floor (with the other side's sign), so two
+values both within the floor agree (deviation 1) and a figure that is ~0 on one side only gets
+the large deviation it deserves instead of a division by zero. Values of opposite signs beyond
+the floor have an infinite deviation. ``worst_ratio`` is the largest deviation over the figures
+with ``in_worst_ratio`` true: the figures of issue 14's table (frame size, lattice counts,
+spacing and dot size, temporal noise, and per material the marker shift, imprint area,
+brightness change, imprint shape and squeeze window). Figures reported but left out say why in
+their ``reason`` (orientation: an angle near 0, compared by difference; dot colour: not in the
+table; per-frame noise and marker count: the same information as figures that enter), as do
+figures undefined on a side.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.config import require
+from letac.errors import InputError
+from letac.sensor.measure import (
+    IMPRINT_THRESHOLD_DN,
+    STILL_TOLERANCE_MM,
+    MarkerLattice,
+    TemporalNoise,
+    contact_appearance,
+    imprint_shape,
+    marker_lattice,
+    marker_mask,
+    mean_frame,
+    reference_tracker,
+    squeeze_window,
+    temporal_noise,
+    track_markers,
+)
+from letac.sensor.recording import RecordedTrial, SensorRecording, sample_evenly
+from letac.tactile.markers import MarkerConfig, MarkerTracker
+
+__all__ = [
+    "MATERIAL_TABLE",
+    "CompareOptions",
+    "FidelityReport",
+    "FigureRow",
+    "MaterialFigures",
+    "MaterialPair",
+    "SideMeasurement",
+    "canonical_material",
+    "compare_sides",
+    "deviation",
+    "fidelity_montage",
+    "measure_recording",
+]
+
+NO_CONTACT = "no_contact"
+
+
+@dataclass(frozen=True)
+class MaterialPair:
+    """One material under its name on each side: ``name`` (the comparison's), ``real`` (the
+    authors' folder material, without the copy number) and ``sim`` (the catalogue object)."""
+
+    name: str
+    real: str
+    sim: str
+
+
+#: The paper's four training blocks (Sec. III-D) in the authors' data and in our catalogue
+#: (``letac.physics.objects.TRAINING_BLOCKS``), plus the no-contact recordings.
+MATERIAL_TABLE: tuple[MaterialPair, ...] = (
+    MaterialPair("rigid", "3D_printing", "rigid_block"),
+    MaterialPair("hard_rubber", "hard_rubber", "hard_rubber"),
+    MaterialPair("soft_rubber", "soft_rubber", "soft_rubber"),
+    MaterialPair("gel", "gel", "gel_block"),
+    MaterialPair(NO_CONTACT, "empty", "empty"),
+)
+
+
+def canonical_material(name: str, table: Sequence[MaterialPair] = MATERIAL_TABLE) -> str:
+    """The comparison's name of a side's material (through ``table``; unknown names unchanged, so
+    two sides with the same unlisted material still pair up)."""
+    for pair in table:
+        if name in (pair.real, pair.sim, pair.name):
+            return pair.name
+    return name
+
+
+@dataclass(frozen=True)
+class CompareOptions:
+    """Settings of a fidelity measurement.
+
+    ``max_trials_per_material``: contact trials measured per material, and no-contact trials per
+    sensor (evenly spread; decoding is the cost: ~25 frames a trial); ``imprint_threshold_dn``
+    and ``still_tolerance_mm`` see :mod:`letac.sensor.measure`; ``marker_mask_margin_px`` is
+    added to the dot radius when masking markers; ``marker`` the detector and tracker settings.
+    """
+
+    max_trials_per_material: int = 20
+    imprint_threshold_dn: float = IMPRINT_THRESHOLD_DN
+    still_tolerance_mm: float = STILL_TOLERANCE_MM
+    marker_mask_margin_px: float = 1.0
+    marker: MarkerConfig = field(default_factory=MarkerConfig)
+
+    def __post_init__(self) -> None:
+        require(self.max_trials_per_material >= 1, "max_trials_per_material must be >= 1")
+        require(self.imprint_threshold_dn > 0, "imprint_threshold_dn must be > 0")
+        require(self.still_tolerance_mm >= 0, "still_tolerance_mm must be >= 0")
+        require(self.marker_mask_margin_px >= 0, "marker_mask_margin_px must be >= 0")
+
+
+@dataclass
+class MaterialFigures:
+    """Figures of one material on one side (medians over frames or trials; NaN where none).
+
+    Frame figures (over the in-contact frames of the measured trials): ``marker_shift_px``,
+    ``imprint_area_fraction``, ``brightness_change_dn`` (R, G, B), ``centroid_offset_px`` and
+    ``elongation`` (frames with an imprint of at least 30 px). Trial figures (over every trial of
+    the material, not only the measured ones): ``margin_mm`` (trials with a measured slip),
+    ``n_frames``, ``still_frames``. Counts: ``trials``, ``trials_measured``, ``frames_measured``,
+    ``frames_lost`` (tracking lost), ``skipped_no_reference`` (trials of a sensor without a
+    no-contact recording), ``trials_with_slip``.
+    """
+
+    marker_shift_px: float = math.nan
+    imprint_area_fraction: float = math.nan
+    brightness_change_dn: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    centroid_offset_px: float = math.nan
+    elongation: float = math.nan
+    margin_mm: float = math.nan
+    n_frames: float = math.nan
+    still_frames: float = math.nan
+    trials: int = 0
+    trials_measured: int = 0
+    frames_measured: int = 0
+    frames_lost: int = 0
+    skipped_no_reference: int = 0
+    trials_with_slip: int = 0
+
+
+@dataclass
+class SideMeasurement:
+    """The figures of one recording.
+
+    ``lattice`` and ``noise`` are None where they could not be measured (``notes`` says why);
+    ``lattice_per_sensor`` the lattice of each sensor's reference (the reported one is the
+    median per figure); ``materials`` by comparison name; ``examples`` per material (and
+    ``no_contact``) one frame and its reference for the montage: the frame whose imprint area is
+    the median of the material's measured frames.
+    """
+
+    path: str
+    format: str
+    image_shape: tuple[int, int]
+    lattice: dict[str, float] | None
+    noise: TemporalNoise | None
+    materials: dict[str, MaterialFigures]
+    examples: dict[str, tuple[NDArray[np.uint8], NDArray[np.float32]]]
+    sensors: int
+    notes: list[str] = field(default_factory=list)
+
+
+def _nanmedian(values: Sequence[float]) -> float:
+    arr = np.asarray(values, dtype=np.float64)
+    arr = arr[np.isfinite(arr)]
+    return float(np.median(arr)) if arr.size else math.nan
+
+
+def _lattice_summary(lattices: Sequence[MarkerLattice]) -> dict[str, float]:
+    keys = (
+        "n_markers",
+        "cols",
+        "rows",
+        "spacing_x_px",
+        "spacing_y_px",
+        "orientation_deg",
+        "dot_w_px",
+        "dot_h_px",
+    )
+    out = {k: _nanmedian([float(getattr(lat, k)) for lat in lattices]) for k in keys}
+    rgb = np.median(np.array([lat.dot_rgb for lat in lattices], dtype=np.float64), axis=0)
+    out.update(dot_r_dn=float(rgb[0]), dot_g_dn=float(rgb[1]), dot_b_dn=float(rgb[2]))
+    return out
+
+
+Progress = Callable[[str], None]
+
+
+def measure_recording(
+    recording: SensorRecording, options: CompareOptions | None = None, progress: Progress | None = None
+) -> SideMeasurement:
+    """Take every figure of :class:`SideMeasurement` on ``recording`` (see the module docstring).
+
+    ``progress`` (optional) is called with a short message as each material starts.
+    """
+    opts = options or CompareOptions()
+    say = progress or (lambda _msg: None)
+    notes: list[str] = []
+    n_max = opts.max_trials_per_material
+    # --- references, lattice and noise from the no-contact trials, per sensor
+    by_key: dict[str, list[RecordedTrial]] = {}
+    for t in recording.trials:
+        if t.no_contact:
+            by_key.setdefault(t.sensor_key, []).append(t)
+    references: dict[str, NDArray[np.float32]] = {}
+    lattices: dict[str, MarkerLattice] = {}
+    trackers: dict[str, MarkerTracker] = {}
+    static: list[NDArray[np.uint8]] = []
+    example_empty: tuple[NDArray[np.uint8], NDArray[np.float32]] | None = None
+    say("no-contact frames")
+    for key in sorted(by_key):
+        stacks = [recording.frames(t.trial_id) for t in sample_evenly(by_key[key], n_max)]
+        static.extend(stacks)
+        ref = mean_frame(stacks)
+        references[key] = ref
+        try:
+            lattices[key] = marker_lattice(ref, opts.marker)
+            trackers[key] = reference_tracker(ref, opts.marker)
+        except InputError as exc:
+            notes.append(f"sensor {key}: no marker lattice in the no-contact reference ({exc})")
+        if example_empty is None:
+            example_empty = (stacks[0][-1], ref)
+    noise: TemporalNoise | None = None
+    if not references:
+        notes.append("no no-contact trials: no reference, so no lattice, noise or contact figures")
+    else:
+        try:
+            noise = temporal_noise(static)
+        except InputError as exc:
+            notes.append(f"temporal noise: {exc}")
+    lattice = _lattice_summary(list(lattices.values())) if lattices else None
+    # --- contact figures per material
+    materials: dict[str, MaterialFigures] = {}
+    examples: dict[str, tuple[NDArray[np.uint8], NDArray[np.float32]]] = {}
+    if example_empty is not None:
+        examples[NO_CONTACT] = example_empty
+    by_material: dict[str, list[RecordedTrial]] = {}
+    for t in recording.trials:
+        if not t.no_contact:
+            by_material.setdefault(canonical_material(t.material), []).append(t)
+    for name in sorted(by_material):
+        trials = by_material[name]
+        say(f"{name}: {min(len(trials), n_max)} of {len(trials)} trials")
+        fig = MaterialFigures(trials=len(trials))
+        windows = [squeeze_window(t.width_mm, t.p_slip_mm, opts.still_tolerance_mm) for t in trials]
+        fig.margin_mm = _nanmedian([w.margin_mm for w in windows])
+        fig.trials_with_slip = sum(1 for w in windows if math.isfinite(w.margin_mm))
+        fig.n_frames = _nanmedian([w.n_frames for w in windows])
+        fig.still_frames = _nanmedian([w.still_frames for w in windows])
+        shifts: list[float] = []
+        areas: list[float] = []
+        bright: list[tuple[float, float, float]] = []
+        offsets: list[float] = []
+        elong: list[float] = []
+        where: list[tuple[float, str, int]] = []
+        for t in sample_evenly(trials, n_max):
+            reference = references.get(t.sensor_key)
+            lat = lattices.get(t.sensor_key)
+            tracker = trackers.get(t.sensor_key)
+            if reference is None or lat is None or tracker is None:
+                fig.skipped_no_reference += 1
+                continue
+            frames = recording.frames(t.trial_id)
+            ref_px, pos, valid, ok = track_markers(tracker, frames)
+            fig.trials_measured += 1
+            radius = lat.dot_radius_px + opts.marker_mask_margin_px
+            for k in range(frames.shape[0]):
+                if not t.in_contact[k]:
+                    continue
+                if not ok[k]:
+                    fig.frames_lost += 1
+                    continue
+                d = pos[k, valid[k]] - ref_px[valid[k]]
+                shifts.append(float(np.median(np.hypot(d[:, 0], d[:, 1]))))
+                mask = marker_mask(recording.image_shape, [ref_px, pos[k]], radius)
+                look = contact_appearance(frames[k], reference, mask, opts.imprint_threshold_dn)
+                areas.append(look.area_fraction)
+                bright.append(look.brightness_change_dn)
+                shape = imprint_shape(look.imprint)
+                offsets.append(shape.centroid_offset_px)
+                elong.append(shape.elongation)
+                where.append((look.area_fraction, t.trial_id, k))
+                fig.frames_measured += 1
+        if fig.skipped_no_reference:
+            notes.append(
+                f"{name}: {fig.skipped_no_reference} trials skipped, their sensor has no no-contact recording"
+            )
+        fig.marker_shift_px = _nanmedian(shifts)
+        fig.imprint_area_fraction = _nanmedian(areas)
+        if bright:
+            b = np.median(np.array(bright), axis=0)
+            fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
+        fig.centroid_offset_px = _nanmedian(offsets)
+        fig.elongation = _nanmedian(elong)
+        materials[name] = fig
+        if where:
+            where.sort()
+            _, trial_id, k = where[len(where) // 2]
+            key = next(t.sensor_key for t in trials if t.trial_id == trial_id)
+            examples[name] = (recording.frames(trial_id)[k], references[key])
+    return SideMeasurement(
+        path=str(recording.path),
+        format=recording.format,
+        image_shape=(int(recording.image_shape[0]), int(recording.image_shape[1])),
+        lattice=lattice,
+        noise=noise,
+        materials=materials,
+        examples=examples,
+        sensors=len(references),
+        notes=notes,
+    )
+
+
+def deviation(real: float, sim: float, floor: float) -> float:
+    """max(r, 1 / r) of r = sim / real after raising magnitudes below ``floor`` to it (see the
+    module docstring); 1 when both are within the floor, inf for opposite signs, NaN when a value
+    is not finite."""
+    if not (math.isfinite(real) and math.isfinite(sim)):
+        return math.nan
+    a, b = real, sim
+    if abs(a) < floor and abs(b) < floor:
+        return 1.0
+    if abs(a) < floor:
+        a = math.copysign(floor, b)
+    if abs(b) < floor:
+        b = math.copysign(floor, a)
+    if floor <= 0.0 and (a == 0.0 or b == 0.0):
+        return 1.0 if a == b else math.inf
+    r = b / a
+    if r <= 0.0:
+        return math.inf
+    return max(r, 1.0 / r)
+
+
+@dataclass(frozen=True)
+class FigureRow:
+    """One compared figure: ``name`` (e.g. ``marker_shift_px``), ``material`` (None for sensor-wide
+    figures), ``unit``, the two values, ``ratio`` sim / real (None where undefined), ``deviation``
+    (see :func:`deviation`), ``floor``, ``in_worst_ratio`` and ``reason`` (why a figure is left out
+    or undefined; '' otherwise)."""
+
+    name: str
+    material: str | None
+    unit: str
+    real: float
+    sim: float
+    floor: float
+    in_worst_ratio: bool
+    reason: str = ""
+
+    @property
+    def ratio(self) -> float | None:
+        """sim / real, None where either is not finite or real is 0."""
+        if not (math.isfinite(self.real) and math.isfinite(self.sim)) or self.real == 0.0:
+            return None
+        return self.sim / self.real
+
+    @property
+    def deviation(self) -> float:
+        """max(r, 1 / r) with the floor rule (NaN when undefined)."""
+        return deviation(self.real, self.sim, self.floor)
+
+    @property
+    def label(self) -> str:
+        """``material.name`` or ``name``."""
+        return f"{self.material}.{self.name}" if self.material else self.name
+
+
+def _json_number(x: float | None) -> float | None:
+    if x is None or not math.isfinite(x):
+        return None
+    return float(x)
+
+
+@dataclass
+class FidelityReport:
+    """All compared figures of a real and a simulated side, and the worst deviation."""
+
+    real: SideMeasurement
+    sim: SideMeasurement
+    rows: list[FigureRow]
+    materials: list[MaterialPair]
+
+    def entering(self) -> list[FigureRow]:
+        """Rows in the worst ratio that are defined on both sides."""
+        return [r for r in self.rows if r.in_worst_ratio and not math.isnan(r.deviation)]
+
+    @property
+    def worst(self) -> FigureRow | None:
+        """The row with the largest deviation among :meth:`entering` (None when none)."""
+        rows = self.entering()
+        return max(rows, key=lambda r: r.deviation) if rows else None
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict: sides, material table, every figure, ``worst_ratio`` (null when no
+        figure is defined on both sides, or when the worst is infinite: ``worst_ratio_note``)."""
+        worst = self.worst
+        worst_value = worst.deviation if worst is not None else math.nan
+        note = ""
+        if worst is None:
+            note = "no figure is defined on both sides"
+        elif math.isinf(worst_value):
+            note = f"{worst.label} has opposite signs on the two sides (infinite deviation)"
+
+        def side(m: SideMeasurement) -> dict[str, Any]:
+            counts = {
+                name: {
+                    "trials": f.trials,
+                    "trials_measured": f.trials_measured,
+                    "frames_measured": f.frames_measured,
+                    "frames_lost": f.frames_lost,
+                    "skipped_no_reference": f.skipped_no_reference,
+                    "trials_with_slip": f.trials_with_slip,
+                }
+                for name, f in m.materials.items()
+            }
+            return {
+                "path": m.path,
+                "format": m.format,
+                "image_shape": list(m.image_shape),
+                "sensors": m.sensors,
+                "noise_pairs": m.noise.n_pairs if m.noise else 0,
+                "counts": counts,
+                "notes": list(m.notes),
+            }
+
+        return {
+            "real": side(self.real),
+            "sim": side(self.sim),
+            "materials": [{"name": p.name, "real": p.real, "sim": p.sim} for p in self.materials],
+            "figures": [
+                {
+                    "name": r.name,
+                    "material": r.material,
+                    "unit": r.unit,
+                    "real": _json_number(r.real),
+                    "sim": _json_number(r.sim),
+                    "ratio": _json_number(r.ratio),
+                    "deviation": _json_number(r.deviation),
+                    "floor": r.floor,
+                    "in_worst_ratio": r.in_worst_ratio,
+                    "reason": r.reason,
+                }
+                for r in self.rows
+            ],
+            "figures_in_worst_ratio": [r.label for r in self.entering()],
+            "worst_ratio": _json_number(worst_value),
+            "worst_figure": worst.label if worst is not None else None,
+            "worst_ratio_note": note,
+        }
+
+
+# (name, unit, floor, enters the worst ratio, reason when left out)
+_LATTICE_FIGURES: tuple[tuple[str, str, float, bool, str], ...] = (
+    ("cols", "count", 1.0, True, ""),
+    ("rows", "count", 1.0, True, ""),
+    ("spacing_x_px", "px", 0.1, True, ""),
+    ("spacing_y_px", "px", 0.1, True, ""),
+    ("dot_w_px", "px", 0.5, True, ""),
+    ("dot_h_px", "px", 0.5, True, ""),
+    ("n_markers", "count", 1.0, False, "cols x rows already enter"),
+    ("orientation_deg", "deg", 0.5, False, "an angle near 0: compare the difference, not the ratio"),
+    ("dot_r_dn", "DN", 1.0, False, "dot colour is not a figure of the issue's table"),
+    ("dot_g_dn", "DN", 1.0, False, "dot colour is not a figure of the issue's table"),
+    ("dot_b_dn", "DN", 1.0, False, "dot colour is not a figure of the issue's table"),
+)
+_MATERIAL_FIGURES: tuple[tuple[str, str, float], ...] = (
+    ("marker_shift_px", "px", 0.05),
+    ("imprint_area_fraction", "fraction", 0.001),
+    ("brightness_change_r_dn", "DN", 1.0),
+    ("brightness_change_g_dn", "DN", 1.0),
+    ("brightness_change_b_dn", "DN", 1.0),
+    ("imprint_centroid_offset_px", "px", 2.0),
+    ("imprint_elongation", "ratio", 0.0),
+    ("squeeze_margin_mm", "mm", 0.05),
+    ("squeeze_frames", "count", 1.0),
+    ("squeeze_still_frames", "count", 0.5),
+)
+
+
+def _material_value(fig: MaterialFigures, name: str) -> float:
+    values = {
+        "marker_shift_px": fig.marker_shift_px,
+        "imprint_area_fraction": fig.imprint_area_fraction,
+        "brightness_change_r_dn": fig.brightness_change_dn[0],
+        "brightness_change_g_dn": fig.brightness_change_dn[1],
+        "brightness_change_b_dn": fig.brightness_change_dn[2],
+        "imprint_centroid_offset_px": fig.centroid_offset_px,
+        "imprint_elongation": fig.elongation,
+        "squeeze_margin_mm": fig.margin_mm,
+        "squeeze_frames": fig.n_frames,
+        "squeeze_still_frames": fig.still_frames,
+    }
+    return float(values[name])
+
+
+def _undefined_reason(real: float, sim: float) -> str:
+    sides = [s for s, v in (("real", real), ("sim", sim)) if not math.isfinite(v)]
+    return f"not measurable on the {' and '.join(sides)} side" if sides else ""
+
+
+def compare_sides(
+    real: SideMeasurement, sim: SideMeasurement, table: Sequence[MaterialPair] = MATERIAL_TABLE
+) -> FidelityReport:
+    """Pair the figures of two sides (materials through ``table``) into a :class:`FidelityReport`."""
+    rows: list[FigureRow] = []
+
+    def add(
+        name: str, material: str | None, unit: str, a: float, b: float, floor: float, enters: bool, why: str
+    ) -> None:
+        reason = why or _undefined_reason(a, b)
+        rows.append(FigureRow(name, material, unit, float(a), float(b), floor, enters, reason))
+
+    rows.append(FigureRow("frame_height_px", None, "px", real.image_shape[0], sim.image_shape[0], 1.0, True))
+    rows.append(FigureRow("frame_width_px", None, "px", real.image_shape[1], sim.image_shape[1], 1.0, True))
+    for name, unit, floor, enters, why in _LATTICE_FIGURES:
+        a = real.lattice[name] if real.lattice else math.nan
+        b = sim.lattice[name] if sim.lattice else math.nan
+        add(f"lattice_{name}", None, unit, a, b, floor, enters, why)
+    for i, ch in enumerate("rgb"):
+        a = real.noise.diff_std_dn[i] if real.noise else math.nan
+        b = sim.noise.diff_std_dn[i] if sim.noise else math.nan
+        add(f"noise_diff_std_{ch}_dn", None, "DN", a, b, 0.05, True, "")
+    for i, ch in enumerate("rgb"):
+        a = real.noise.frame_std_dn[i] if real.noise else math.nan
+        b = sim.noise.frame_std_dn[i] if sim.noise else math.nan
+        add(
+            f"noise_frame_std_{ch}_dn", None, "DN", a, b, 0.05, False, "the diff std / sqrt 2: already enters"
+        )
+    names = [p.name for p in table if p.name != NO_CONTACT]
+    names += sorted((set(real.materials) | set(sim.materials)) - set(names))
+    used: list[MaterialPair] = []
+    for mat in names:
+        fa, fb = real.materials.get(mat), sim.materials.get(mat)
+        if fa is None and fb is None:
+            continue
+        pair = next((p for p in table if p.name == mat), MaterialPair(mat, mat, mat))
+        used.append(pair)
+        for name, unit, floor in _MATERIAL_FIGURES:
+            a = _material_value(fa, name) if fa else math.nan
+            b = _material_value(fb, name) if fb else math.nan
+            why = ""
+            if fa is None or fb is None:
+                why = f"no {mat} trials on the {'real' if fa is None else 'sim'} side"
+            add(name, mat, unit, a, b, floor, True, why)
+    return FidelityReport(real=real, sim=sim, rows=rows, materials=used)
+
+
+# ---------------------------------------------------------------------------------------- montage
+_DIFF_GAIN = 4.0
+
+
+def _difference_image(frame: NDArray[np.uint8], reference: NDArray[np.float32]) -> NDArray[np.uint8]:
+    """|frame - reference| per channel times 4 (so 5 DN shows as 20 grey levels), with the
+    frame-wide per-channel offset removed as for the imprint."""
+    diff = frame.astype(np.float32) - reference
+    diff -= np.median(diff.reshape(-1, 3), axis=0)[None, None, :]
+    return np.clip(np.abs(diff) * _DIFF_GAIN, 0, 255).astype(np.uint8)
+
+
+def _tile(image: NDArray[np.uint8] | None, size: tuple[int, int], text: str) -> NDArray[np.uint8]:
+    h, w = size
+    tile = np.full((h + 18, w, 3), 32, dtype=np.uint8)
+    if image is not None:
+        ih, iw = image.shape[:2]
+        tile[18 : 18 + ih, :iw] = image
+    else:
+        cv2.putText(
+            tile, "none", (6, 18 + h // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (200, 200, 200), 1, cv2.LINE_AA
+        )
+    cv2.putText(tile, text[:40], (3, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (235, 235, 235), 1, cv2.LINE_AA)
+    return tile
+
+
+def fidelity_montage(report: FidelityReport) -> NDArray[np.uint8]:
+    """Side-by-side picture (uint8 RGB): one column per material (no contact first), rows real
+    frame, simulated frame, and each one's difference from its no-contact reference (x4). Tiles
+    keep each side's native size (padded), so a frame-size mismatch shows."""
+    columns = [NO_CONTACT] + [p.name for p in report.materials if p.name != NO_CONTACT]
+    h = max(report.real.image_shape[0], report.sim.image_shape[0])
+    w = max(report.real.image_shape[1], report.sim.image_shape[1])
+    grid: list[NDArray[np.uint8]] = []
+    for name in columns:
+        cells: list[NDArray[np.uint8]] = []
+        for side, label in ((report.real, "real"), (report.sim, "sim")):
+            ex = side.examples.get(name)
+            cells.append(_tile(ex[0] if ex else None, (h, w), f"{label} {name}"))
+        for side, label in ((report.real, "real"), (report.sim, "sim")):
+            ex = side.examples.get(name)
+            diff = _difference_image(ex[0], ex[1]) if ex else None
+            cells.append(_tile(diff, (h, w), f"{label} |diff| x4"))
+        grid.append(np.vstack(cells))
+    gap = np.full((grid[0].shape[0], 4, 3), 0, dtype=np.uint8)
+    parts: list[NDArray[np.uint8]] = []
+    for col in grid:
+        parts.extend([col, gap])
+    return np.hstack(parts[:-1])

@@ -1,0 +1,532 @@
+"""Measurements of a GelSight-type sensor's appearance on uint8 RGB frames (numpy + OpenCV).
+
+Every function here works on plain arrays, so the same figures can be taken on real recordings
+and on simulated ones, and reused for fitting a renderer to a sensor (calibration). Frames are
+(H, W, 3) uint8 RGB; sequences (T, H, W, 3). A *reference* is the sensor's no-contact view,
+normally the mean of a few no-contact frames (:func:`mean_frame`), as float32 (H, W, 3) in DN
+(digital numbers, the 0-255 grey levels of the 8-bit image). Positions are pixels, x right and
+y down, as in :mod:`letac.tactile.markers` whose detector and tracker these functions use.
+
+The figures (one function each):
+
+* :func:`frame_size` - (height, width) px.
+* :func:`marker_lattice` - marker count, columns x rows, spacing along x and y, dot size, dot
+  colour, grid orientation.
+* :func:`temporal_noise` - per-channel std of the difference of consecutive frames of a static
+  scene (DN), and the per-frame noise that implies (that std / sqrt 2).
+* :func:`marker_shift_px` - per-frame median displacement of the markers from the reference.
+* :func:`imprint_map` / :func:`imprint_area_fraction` - pixels whose grey level differs from the
+  reference by more than a threshold after removing the frame-wide offset, markers masked.
+* :func:`brightness_change_dn` - per-channel mean change against the reference, markers masked.
+  (:func:`contact_appearance` gives these three in one pass.)
+* :func:`imprint_shape` - centroid offset of the imprint from the pad centre and its elongation.
+* :func:`squeeze_window` - a trial's start margin before slip (mm), frame count, still frames.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.errors import InputError
+from letac.tactile.markers import (
+    MarkerConfig,
+    MarkerTracker,
+    check_image,
+    darkness_map,
+    detect_markers,
+    fit_grid,
+    structuring_square,
+)
+
+__all__ = [
+    "IMPRINT_THRESHOLD_DN",
+    "ContactAppearance",
+    "ImprintShape",
+    "MarkerLattice",
+    "SqueezeWindow",
+    "TemporalNoise",
+    "brightness_change_dn",
+    "contact_appearance",
+    "frame_size",
+    "imprint_area_fraction",
+    "imprint_map",
+    "imprint_shape",
+    "marker_lattice",
+    "marker_mask",
+    "marker_shift_px",
+    "mean_frame",
+    "reference_tracker",
+    "squeeze_window",
+    "temporal_noise",
+    "track_markers",
+]
+
+#: Default imprint threshold (DN): a pixel is part of the imprint when one of its channels differs
+#: from the reference by more than this after the frame-wide offset is removed (issue 14's table).
+IMPRINT_THRESHOLD_DN = 5.0
+#: Default width tolerance (mm) for a frame to count as "still" (the gripper not yet opening).
+STILL_TOLERANCE_MM = 0.01
+
+
+def _frames_array(frames: object, what: str) -> NDArray[np.uint8]:
+    """``frames`` as a (T, H, W, 3) uint8 array with T >= 1, or InputError."""
+    arr = np.asarray(frames)
+    if arr.dtype != np.uint8 or arr.ndim != 4 or arr.shape[-1] != 3 or arr.shape[0] == 0:
+        raise InputError(
+            f"{what} must be a (T, H, W, 3) uint8 RGB array with T >= 1, got {arr.dtype} {arr.shape}"
+        )
+    return arr
+
+
+def _reference_array(reference: object, shape: tuple[int, int] | None = None) -> NDArray[np.float32]:
+    """``reference`` as float32 (H, W, 3) DN, or InputError."""
+    ref = np.asarray(reference)
+    if ref.ndim != 3 or ref.shape[2] != 3 or not (np.issubdtype(ref.dtype, np.number)):
+        raise InputError(f"reference must be an (H, W, 3) array in DN, got {ref.dtype} {ref.shape}")
+    if shape is not None and ref.shape[:2] != tuple(shape):
+        raise InputError(
+            f"frame is {shape[0]}x{shape[1]} but the reference is {ref.shape[0]}x{ref.shape[1]}; "
+            "take the reference from the same sensor"
+        )
+    return ref.astype(np.float32, copy=False)
+
+
+def frame_size(frame: NDArray[np.uint8]) -> tuple[int, int]:
+    """(height, width) in px of an (H, W, 3) uint8 RGB frame."""
+    img = check_image(frame, what="frame")
+    return int(img.shape[0]), int(img.shape[1])
+
+
+def mean_frame(frames: Iterable[NDArray[np.uint8]]) -> NDArray[np.float32]:
+    """Per-pixel mean (H, W, 3) float32 DN of uint8 RGB frames (a low-noise reference view).
+
+    Accepts single frames (H, W, 3) and stacks (T, H, W, 3) mixed; all must share one size.
+    """
+    total: NDArray[np.float64] | None = None
+    count = 0
+    for item in frames:
+        arr = np.asarray(item)
+        stack = arr[None] if arr.ndim == 3 else arr
+        stack = _frames_array(stack, "frames")
+        if total is None:
+            total = np.zeros(stack.shape[1:], dtype=np.float64)
+        elif stack.shape[1:] != total.shape:
+            raise InputError(f"frames of different sizes: {stack.shape[1:3]} and {total.shape[:2]}")
+        total += stack.sum(axis=0, dtype=np.float64)
+        count += stack.shape[0]
+    if total is None:
+        raise InputError("no frames to average; give at least one no-contact frame")
+    return (total / count).astype(np.float32)
+
+
+def _as_u8(reference: NDArray[np.floating] | NDArray[np.uint8]) -> NDArray[np.uint8]:
+    return np.clip(np.rint(np.asarray(reference, dtype=np.float32)), 0, 255).astype(np.uint8)
+
+
+@dataclass(frozen=True, eq=False)
+class MarkerLattice:
+    """The marker grid seen in a no-contact reference.
+
+    ``n_markers`` markers found on the grid; ``cols`` x ``rows`` the lattice extent (distinct
+    column / row indices holding at least half as many markers as the median column / row, so a
+    stray detection does not add a line); ``spacing_x_px``, ``spacing_y_px`` the median spacing
+    along the grid's two axes (the first is the one closer to the image x axis);
+    ``orientation_deg`` the angle of that axis from the image x axis (degrees, positive turns
+    towards +y); ``dot_w_px`` x ``dot_h_px`` the median bounding box of a dot's core (pixels
+    darker than half the dot's peak darkness, i.e. full width at half maximum, whole pixels);
+    ``dot_rgb`` the mean colour of those core pixels (DN); ``positions_px`` (K, 2) the centres;
+    ``dot_radius_px`` half the larger median dot extent (for :func:`marker_mask`).
+    """
+
+    n_markers: int
+    cols: int
+    rows: int
+    spacing_x_px: float
+    spacing_y_px: float
+    orientation_deg: float
+    dot_w_px: float
+    dot_h_px: float
+    dot_rgb: tuple[float, float, float]
+    positions_px: NDArray[np.float64]
+
+    @property
+    def dot_radius_px(self) -> float:
+        """Half the larger of the median dot width and height (px)."""
+        return 0.5 * max(self.dot_w_px, self.dot_h_px)
+
+
+def _line_count(indices: NDArray[np.int64]) -> int:
+    """Number of distinct lattice lines holding at least half the median line's markers."""
+    values, counts = np.unique(indices, return_counts=True)
+    del values
+    return int(np.count_nonzero(counts >= 0.5 * float(np.median(counts))))
+
+
+def marker_lattice(
+    reference: NDArray[np.floating] | NDArray[np.uint8], config: MarkerConfig | None = None
+) -> MarkerLattice:
+    """Measure the marker lattice of a no-contact reference (see :class:`MarkerLattice`).
+
+    Markers are found and put on a grid by :func:`letac.tactile.markers.detect_markers` and
+    :func:`letac.tactile.markers.fit_grid`; the orientation is that of the first lattice axis in a
+    least-squares fit position = origin + i * a + j * b. Dot size and colour come from each
+    marker's core in the darkness map (closing minus grey), in a window of 0.45 x the spacing.
+    Raises InputError when no grid is found.
+    """
+    cfg = config or MarkerConfig()
+    img = _as_u8(_reference_array(reference))
+    pos, _mass = detect_markers(img, cfg)
+    grid = fit_grid(pos, (int(img.shape[0]), int(img.shape[1])))
+    pts = pos[grid.kept]
+    ij = grid.lattice_ij.astype(np.float64)
+    design = np.column_stack([np.ones(len(ij)), ij[:, 0], ij[:, 1]])
+    coef, *_ = np.linalg.lstsq(design, pts, rcond=None)
+    axis_i = coef[1]
+    orientation = math.degrees(math.atan2(float(axis_i[1]), float(axis_i[0])))
+    dark, _, _ = darkness_map(img, structuring_square(cfg.closing_kernel_px))
+    radius = max(2, int(0.45 * min(grid.spacing_px)))
+    h, w = dark.shape
+    widths: list[int] = []
+    heights: list[int] = []
+    core_sum = np.zeros(3, dtype=np.float64)
+    core_n = 0
+    for x, y in pts:
+        cx, cy = round(float(x)), round(float(y))
+        x0, x1 = max(cx - radius, 0), min(cx + radius + 1, w)
+        y0, y1 = max(cy - radius, 0), min(cy + radius + 1, h)
+        win = dark[y0:y1, x0:x1]
+        peak = float(win.max())
+        if peak <= 0.0:
+            continue
+        core = (win >= 0.5 * peak).astype(np.uint8)
+        _n, labels = cv2.connectedComponents(core, connectivity=8)
+        lab = int(labels[cy - y0, cx - x0])
+        if lab == 0:  # the centre pixel itself is below half maximum: take the nearest component
+            ys, xs = np.nonzero(labels)
+            k = int(np.argmin((xs - (cx - x0)) ** 2 + (ys - (cy - y0)) ** 2))
+            lab = int(labels[ys[k], xs[k]])
+        ys, xs = np.nonzero(labels == lab)
+        widths.append(int(xs.max() - xs.min() + 1))
+        heights.append(int(ys.max() - ys.min() + 1))
+        core_sum += img[y0:y1, x0:x1][ys, xs].astype(np.float64).sum(axis=0)
+        core_n += len(xs)
+    if not widths:
+        raise InputError("markers found but none has a measurable dark core; check the reference frame")
+    rgb = core_sum / max(core_n, 1)
+    return MarkerLattice(
+        n_markers=len(pts),
+        cols=_line_count(grid.lattice_ij[:, 0]),
+        rows=_line_count(grid.lattice_ij[:, 1]),
+        spacing_x_px=float(grid.spacing_px[0]),
+        spacing_y_px=float(grid.spacing_px[1]),
+        orientation_deg=float(orientation),
+        dot_w_px=float(np.median(widths)),
+        dot_h_px=float(np.median(heights)),
+        dot_rgb=(float(rgb[0]), float(rgb[1]), float(rgb[2])),
+        positions_px=pts,
+    )
+
+
+@dataclass(frozen=True)
+class TemporalNoise:
+    """Temporal noise per channel (R, G, B) of a static scene.
+
+    ``diff_std_dn``: the standard deviation over pixels of the difference of two consecutive
+    frames, pooled over all pairs (root of the mean variance), in DN; this is the figure of
+    issue 14's table ("std of frame differences"). ``frame_std_dn = diff_std_dn / sqrt(2)``: the
+    noise of one frame, assuming independent frames. ``n_pairs``: frame pairs used.
+    """
+
+    diff_std_dn: tuple[float, float, float]
+    frame_std_dn: tuple[float, float, float]
+    n_pairs: int
+
+
+def temporal_noise(sequences: Iterable[NDArray[np.uint8]]) -> TemporalNoise:
+    """Temporal noise of static scenes (see :class:`TemporalNoise`).
+
+    ``sequences``: one or more (T, H, W, 3) uint8 stacks of frames of a scene that does not
+    change (e.g. no-contact recordings); only consecutive frames of one stack are differenced.
+    The std of each pair's difference is taken about that pair's mean difference, so a global
+    flicker between two frames does not count as noise. Raises InputError without any pair.
+    """
+    var_sum = np.zeros(3, dtype=np.float64)
+    n_pairs = 0
+    for seq in sequences:
+        arr = _frames_array(seq, "static frames")
+        if arr.shape[0] < 2:
+            continue
+        d = arr[1:].astype(np.int16) - arr[:-1].astype(np.int16)
+        flat = d.reshape(d.shape[0], -1, 3).astype(np.float64)
+        var_sum += flat.var(axis=1).sum(axis=0)
+        n_pairs += d.shape[0]
+    if n_pairs == 0:
+        raise InputError("temporal noise needs at least two consecutive frames of a static scene")
+    diff = np.sqrt(var_sum / n_pairs)
+    per = diff / math.sqrt(2.0)
+    return TemporalNoise(
+        diff_std_dn=(float(diff[0]), float(diff[1]), float(diff[2])),
+        frame_std_dn=(float(per[0]), float(per[1]), float(per[2])),
+        n_pairs=n_pairs,
+    )
+
+
+def reference_tracker(
+    reference: NDArray[np.floating] | NDArray[np.uint8], config: MarkerConfig | None = None
+) -> MarkerTracker:
+    """A :class:`letac.tactile.markers.MarkerTracker` reset on ``reference`` (rounded to uint8);
+    pass it to :func:`track_markers` to follow many trials from one reference without detecting
+    its grid again (each call tracks from a copy)."""
+    tracker = MarkerTracker(config)
+    tracker.reset(_as_u8(_reference_array(reference)))
+    return tracker
+
+
+def track_markers(
+    reference: NDArray[np.floating] | NDArray[np.uint8] | MarkerTracker,
+    frames: NDArray[np.uint8],
+    config: MarkerConfig | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+    """Follow the reference's markers through ``frames`` (T, H, W, 3) in order.
+
+    ``reference`` is the no-contact view, or a tracker from :func:`reference_tracker` (left
+    untouched: a copy tracks). Returns (reference positions (K, 2) px, positions (T, K, 2) px,
+    valid (T, K), frame ok (T,)), from :class:`letac.tactile.markers.MarkerTracker`. A frame where
+    tracking is lost has ``ok`` False and no valid marker.
+    """
+    arr = _frames_array(frames, "frames")
+    if isinstance(reference, MarkerTracker):
+        if reference.image_shape is None:
+            raise InputError("the marker tracker has no reference; build it with reference_tracker()")
+        tracker = copy.deepcopy(reference)
+    else:
+        _reference_array(reference, (int(arr.shape[1]), int(arr.shape[2])))
+        tracker = reference_tracker(reference, config)
+    positions = np.empty((arr.shape[0], tracker.n_markers, 2))
+    valid = np.zeros((arr.shape[0], tracker.n_markers), dtype=bool)
+    ok = np.zeros(arr.shape[0], dtype=bool)
+    for t in range(arr.shape[0]):
+        tr = tracker.track(arr[t])
+        positions[t] = tr.positions_px
+        valid[t] = tr.valid
+        ok[t] = tr.ok
+    return tracker.reference_px.copy(), positions, valid, ok
+
+
+def marker_shift_px(
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    frames: NDArray[np.uint8],
+    config: MarkerConfig | None = None,
+) -> NDArray[np.float64]:
+    """Per frame (T,): the median over validly tracked markers of |displacement| from the
+    reference (px), NaN where tracking is lost. Markers are tracked through ``frames`` in order
+    (:func:`track_markers`), so pass a trial's frames in recording order."""
+    ref_px, pos, valid, ok = track_markers(reference, frames, config)
+    out = np.full(pos.shape[0], np.nan)
+    for t in range(pos.shape[0]):
+        if ok[t] and valid[t].any():
+            d = pos[t, valid[t]] - ref_px[valid[t]]
+            out[t] = float(np.median(np.hypot(d[:, 0], d[:, 1])))
+    return out
+
+
+def marker_mask(
+    shape: tuple[int, int], positions_px: Sequence[NDArray[np.floating]], radius_px: float
+) -> NDArray[np.bool_]:
+    """(H, W) bool: discs of radius ceil(``radius_px``) around every marker centre in
+    ``positions_px`` (each a (K, 2) array of x, y; pass the reference's and the frame's so a moved
+    dot is masked at both places; non-finite and out-of-frame centres are skipped). Used to keep
+    the dots out of the imprint and brightness figures."""
+    h, w = shape
+    seeds = np.zeros((h, w), dtype=np.uint8)
+    for pts in positions_px:
+        xy = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        ix = np.rint(xy[:, 0]).astype(np.int64)
+        iy = np.rint(xy[:, 1]).astype(np.int64)
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        seeds[iy[inside], ix[inside]] = 1
+    r = max(1, math.ceil(radius_px))
+    disc = np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)), dtype=np.uint8)
+    return np.asarray(cv2.dilate(seeds, disc), dtype=np.uint8).astype(bool)
+
+
+def _check_pair(
+    frame: NDArray[np.uint8], reference: object, masked: NDArray[np.bool_] | None
+) -> tuple[NDArray[np.uint8], NDArray[np.float32], NDArray[np.bool_]]:
+    """(frame, reference float32, keep mask) checked for matching sizes and a non-empty keep."""
+    img = check_image(frame, what="frame")
+    ref = _reference_array(reference, (int(img.shape[0]), int(img.shape[1])))
+    if masked is None:
+        keep = np.ones(img.shape[:2], dtype=bool)
+    else:
+        keep = ~np.asarray(masked, dtype=bool)
+        if keep.shape != img.shape[:2]:
+            raise InputError(f"marker mask is {keep.shape} but the frame is {img.shape[:2]}")
+    if not keep.any():
+        raise InputError("the marker mask covers every pixel; use a smaller mask radius")
+    return img, ref, keep
+
+
+#: Luma weights (ITU-R BT.601, as OpenCV's RGB -> grey) for the imprint's grey-level difference.
+_LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactAppearance:
+    """How a contact frame differs from the no-contact reference (one pass over the pixels).
+
+    ``imprint`` (H, W) bool: unmasked pixels whose grey-level difference from the reference,
+    minus the frame-wide grey offset (the median difference over the unmasked pixels), exceeds
+    the threshold in magnitude; ``area_fraction`` their share of the unmasked pixels (0..1);
+    ``offset_dn`` that frame-wide grey offset; ``brightness_change_dn`` the per-channel (R, G, B)
+    mean difference over the unmasked pixels (DN, negative: darker than the reference).
+
+    Grey levels rather than the largest channel difference: a pressed coating also tints the
+    whole view by a few DN, differently per channel; that tint is what ``brightness_change_dn``
+    reports, and the imprint is the local change of brightness (the shading of the dent), which
+    luma shows with a third less noise than any single channel.
+    """
+
+    imprint: NDArray[np.bool_]
+    area_fraction: float
+    offset_dn: float
+    brightness_change_dn: tuple[float, float, float]
+
+
+def contact_appearance(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    masked: NDArray[np.bool_] | None = None,
+    threshold_dn: float = IMPRINT_THRESHOLD_DN,
+) -> ContactAppearance:
+    """:class:`ContactAppearance` of ``frame`` against ``reference`` (both (H, W, 3), DN), with the
+    pixels of ``masked`` (H, W) bool (the markers, see :func:`marker_mask`) left out of every
+    figure. The offset median is taken on every 4th kept pixel (a 50k-pixel frame gives 12k
+    samples: the median to well under 0.1 DN, four times faster)."""
+    if not threshold_dn > 0.0:
+        raise InputError(f"threshold_dn must be > 0, got {threshold_dn}")
+    img, ref, keep = _check_pair(frame, reference, masked)
+    diff = np.subtract(img, ref, dtype=np.float32)
+    keep_u8 = keep.astype(np.uint8)
+    mean = cv2.mean(diff, mask=keep_u8)
+    grey = np.asarray(cv2.transform(diff, _LUMA[None, :]), dtype=np.float32).reshape(keep.shape)
+    offset = float(np.median(grey[keep][::4]))
+    imprint = (np.abs(grey - offset) > threshold_dn) & keep
+    return ContactAppearance(
+        imprint=imprint,
+        area_fraction=float(np.count_nonzero(imprint)) / float(np.count_nonzero(keep)),
+        offset_dn=offset,
+        brightness_change_dn=(float(mean[0]), float(mean[1]), float(mean[2])),
+    )
+
+
+def imprint_map(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    masked: NDArray[np.bool_] | None = None,
+    threshold_dn: float = IMPRINT_THRESHOLD_DN,
+) -> NDArray[np.bool_]:
+    """(H, W) bool imprint of a contact: unmasked pixels whose grey-level difference from the
+    reference departs from the frame-wide grey offset by more than ``threshold_dn`` (see
+    :class:`ContactAppearance`; removing the offset keeps exposure or LED drift out of it)."""
+    return contact_appearance(frame, reference, masked, threshold_dn).imprint
+
+
+def imprint_area_fraction(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    masked: NDArray[np.bool_] | None = None,
+    threshold_dn: float = IMPRINT_THRESHOLD_DN,
+) -> float:
+    """Fraction (0..1) of the unmasked pixels in the imprint (:func:`imprint_map`)."""
+    return contact_appearance(frame, reference, masked, threshold_dn).area_fraction
+
+
+def brightness_change_dn(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    masked: NDArray[np.bool_] | None = None,
+) -> tuple[float, float, float]:
+    """Per-channel (R, G, B) mean of ``frame - reference`` over the unmasked pixels (DN; negative:
+    the frame is darker than the no-contact view)."""
+    return contact_appearance(frame, reference, masked).brightness_change_dn
+
+
+@dataclass(frozen=True)
+class ImprintShape:
+    """Where and how elongated an imprint is.
+
+    ``n_px`` pixels in the cleaned mask (a 3 x 3 opening removes isolated noise pixels);
+    ``centroid_dx_px``, ``centroid_dy_px`` the mask centroid minus the frame centre (px, x right,
+    y down) and ``centroid_offset_px`` its length; ``elongation`` = sqrt(l1 / l2) of the
+    eigenvalues l1 >= l2 of the pixel coordinates' covariance (1 for a disc or a square, large for a
+    thin arc or band; each eigenvalue gets the 1/12 px^2 variance of a pixel, so a one-pixel line
+    stays finite). NaN figures when the cleaned mask has fewer than ``min_px`` pixels.
+    """
+
+    n_px: int
+    centroid_dx_px: float
+    centroid_dy_px: float
+    centroid_offset_px: float
+    elongation: float
+
+
+def imprint_shape(imprint: NDArray[np.bool_], min_px: int = 30) -> ImprintShape:
+    """Shape figures of an imprint mask (H, W) bool (see :class:`ImprintShape`)."""
+    mask = np.asarray(imprint, dtype=bool)
+    if mask.ndim != 2:
+        raise InputError(f"imprint mask must be (H, W) bool, got shape {mask.shape}")
+    clean = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, structuring_square(3)).astype(bool)
+    ys, xs = np.nonzero(clean)
+    n = len(xs)
+    if n < max(int(min_px), 2):
+        nan = float("nan")
+        return ImprintShape(n, nan, nan, nan, nan)
+    h, w = mask.shape
+    dx = float(xs.mean()) - 0.5 * (w - 1)
+    dy = float(ys.mean()) - 0.5 * (h - 1)
+    cov = np.cov(np.vstack([xs, ys]).astype(np.float64))
+    lo, hi = np.linalg.eigvalsh(cov)
+    elong = math.sqrt((max(hi, 0.0) + 1.0 / 12.0) / (max(lo, 0.0) + 1.0 / 12.0))
+    return ImprintShape(n, dx, dy, math.hypot(dx, dy), elong)
+
+
+@dataclass(frozen=True)
+class SqueezeWindow:
+    """The part of a release-until-slip trial that was recorded.
+
+    ``margin_mm``: p_slip minus the gripper width at the first frame (how far before slip the
+    recording starts, mm; NaN without a measured p_slip); ``n_frames``: frames in the trial;
+    ``still_frames``: leading frames whose width is within the tolerance of the first frame's
+    (the gripper has not started opening).
+    """
+
+    margin_mm: float
+    n_frames: int
+    still_frames: int
+
+
+def squeeze_window(
+    width_mm: Sequence[float] | NDArray[np.floating],
+    p_slip_mm: float,
+    still_tolerance_mm: float = STILL_TOLERANCE_MM,
+) -> SqueezeWindow:
+    """:class:`SqueezeWindow` of one trial from its per-frame gripper widths (mm, recording order)
+    and its slip width (mm; NaN where not measured)."""
+    widths = np.asarray(width_mm, dtype=np.float64).reshape(-1)
+    if widths.size == 0 or not np.all(np.isfinite(widths)):
+        raise InputError("squeeze window needs the finite gripper width of every frame of the trial")
+    if still_tolerance_mm < 0:
+        raise InputError("still_tolerance_mm must be >= 0")
+    moving = np.flatnonzero(np.abs(widths - widths[0]) > still_tolerance_mm)
+    still = int(moving[0]) if moving.size else int(widths.size)
+    margin = float(p_slip_mm) - float(widths[0]) if math.isfinite(float(p_slip_mm)) else float("nan")
+    return SqueezeWindow(margin, int(widths.size), still)

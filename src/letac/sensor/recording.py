@@ -1,0 +1,133 @@
+"""A sensor recording: the frames of a grasp data set grouped per material and per trial.
+
+:func:`open_recording` opens either on-disk format letac reads (our zarr store written by
+``letac collect``, or the LeTac-MPC authors' folders) through :func:`letac.datasets.open_dataset`
+and indexes its trials: material, whether the trial is a no-contact recording, the gripper width
+of every frame, the slip width where it was measured, and the *sensor key*. Frames are decoded
+only when asked for (:meth:`SensorRecording.frames`).
+
+The sensor key groups trials taken with one and the same sensor: a no-contact reference is only
+valid for trials of its own sensor. The authors' data is one sensor ("default"); a simulated
+collection randomises the optics per sensor variant (marker offsets, background colour, noise),
+so its trials are keyed by the ``sensor_variant`` the collector stores in each trial's metadata.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from letac.datasets import open_dataset
+from letac.datasets.records import GraspDataset
+from letac.datasets.store import ZarrGraspDataset
+from letac.errors import InputError
+
+__all__ = ["DEFAULT_SENSOR_KEY", "RecordedTrial", "SensorRecording", "open_recording", "sample_evenly"]
+
+#: Sensor key of a data set recorded with one sensor (no per-trial sensor metadata).
+DEFAULT_SENSOR_KEY = "default"
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedTrial:
+    """One trial of a recording, without its pixels.
+
+    ``material`` is the reader's material name (e.g. ``3D_printing`` or ``rigid_block``);
+    ``no_contact`` is True for the no-contact (``empty``) recordings; ``width_mm`` (T,) the
+    gripper width of each frame (mm); ``in_contact`` (T,) the reader's contact flags;
+    ``p_slip_mm`` the slip width where it was measured (NaN for pseudo-labelled and no-contact
+    trials); ``sensor_key`` see the module docstring.
+    """
+
+    trial_id: str
+    material: str
+    no_contact: bool
+    sensor_key: str
+    width_mm: NDArray[np.float64]
+    in_contact: NDArray[np.bool_]
+    p_slip_mm: float
+
+    @property
+    def n_frames(self) -> int:
+        """Frames in the trial."""
+        return int(self.width_mm.shape[0])
+
+
+class SensorRecording:
+    """The trials of one grasp data set, indexed for sensor measurements.
+
+    ``path`` the folder; ``format`` "letac" or "authors"; ``trials`` every trial the reader keeps
+    (the authors' reader drops trials its labelling rules drop, as in their training script);
+    ``image_shape`` (H, W).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], dataset: GraspDataset) -> None:
+        self.path = Path(path)
+        self._dataset = dataset
+        self.format = "letac" if isinstance(dataset, ZarrGraspDataset) else "authors"
+        self.image_shape = dataset.image_shape
+        rows: dict[str, list[int]] = {}
+        for i, rec in enumerate(dataset.records):
+            rows.setdefault(rec.trial_id, []).append(i)
+        self._rows = rows
+        trials: list[RecordedTrial] = []
+        for trial_id in sorted(rows):
+            recs = [dataset.records[i] for i in rows[trial_id]]
+            first = recs[0]
+            measured = first.label_kind == "measured"
+            trials.append(
+                RecordedTrial(
+                    trial_id=trial_id,
+                    material=first.material,
+                    no_contact=first.label_kind == "empty",
+                    sensor_key=self._sensor_key(trial_id),
+                    width_mm=np.array([r.width_mm for r in recs], dtype=np.float64),
+                    in_contact=np.array([r.in_contact for r in recs], dtype=bool),
+                    p_slip_mm=float(first.p_slip_mm) if measured else float("nan"),
+                )
+            )
+        self.trials: list[RecordedTrial] = trials
+
+    def _sensor_key(self, trial_id: str) -> str:
+        ds = self._dataset
+        if isinstance(ds, ZarrGraspDataset):
+            extra = ds.trial_attrs(trial_id).get("extra") or {}
+            if isinstance(extra, Mapping) and extra.get("sensor_variant") is not None:
+                return f"variant {int(extra['sensor_variant'])}"
+        return DEFAULT_SENSOR_KEY
+
+    def frames(self, trial_id: str) -> NDArray[np.uint8]:
+        """All frames (T, H, W, 3) uint8 RGB of one trial, in recording order."""
+        ds = self._dataset
+        if isinstance(ds, ZarrGraspDataset):
+            return ds.trial_frames(trial_id)
+        rows = self._rows.get(trial_id)
+        if rows is None:
+            raise InputError(f"no trial {trial_id!r} in {self.path}; list them with `letac dataset info`")
+        return np.stack([ds.image(i) for i in rows])
+
+    def materials(self) -> list[str]:
+        """Materials of the contact trials, sorted."""
+        return sorted({t.material for t in self.trials if not t.no_contact})
+
+
+def open_recording(path: str | os.PathLike[str]) -> SensorRecording:
+    """Open a letac store or the authors' folder as a :class:`SensorRecording` (DataError if neither)."""
+    return SensorRecording(path, open_dataset(path))
+
+
+def sample_evenly(trials: list[RecordedTrial], limit: int) -> list[RecordedTrial]:
+    """At most ``limit`` of ``trials``, evenly spaced over their order (deterministic; all when
+    there are no more than ``limit``). Spreads a capped sample over a whole collection session
+    rather than taking its first trials."""
+    if limit < 1:
+        raise InputError(f"the trial limit must be >= 1, got {limit}")
+    if len(trials) <= limit:
+        return list(trials)
+    idx = np.unique(np.rint(np.linspace(0, len(trials) - 1, limit)).astype(int))
+    return [trials[int(i)] for i in idx]
