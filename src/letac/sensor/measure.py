@@ -354,7 +354,8 @@ def marker_mask(
         inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
         seeds[iy[inside], ix[inside]] = 1
     r = max(1, math.ceil(radius_px))
-    disc = np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)), dtype=np.uint8)
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    disc = (xx * xx + yy * yy <= r * r).astype(np.uint8)
     return np.asarray(cv2.dilate(seeds, disc), dtype=np.uint8).astype(bool)
 
 
@@ -493,7 +494,7 @@ def imprint_shape(imprint: NDArray[np.bool_], min_px: int = 30) -> ImprintShape:
     h, w = mask.shape
     dx = float(xs.mean()) - 0.5 * (w - 1)
     dy = float(ys.mean()) - 0.5 * (h - 1)
-    cov = np.cov(np.vstack([xs, ys]).astype(np.float64))
+    cov = np.cov(np.vstack([xs, ys]).astype(np.float64), bias=True)
     lo, hi = np.linalg.eigvalsh(cov)
     elong = math.sqrt((max(hi, 0.0) + 1.0 / 12.0) / (max(lo, 0.0) + 1.0 / 12.0))
     return ImprintShape(n, dx, dy, math.hypot(dx, dy), elong)

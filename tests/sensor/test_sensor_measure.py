@@ -1,0 +1,225 @@
+"""letac.sensor.measure against known truth: rendered and drawn lattices, injected noise, known
+shifts, imprints and trial widths."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from letac.errors import InputError
+from letac.sensor.measure import (
+    brightness_change_dn,
+    contact_appearance,
+    frame_size,
+    imprint_area_fraction,
+    imprint_shape,
+    marker_lattice,
+    marker_mask,
+    marker_shift_px,
+    mean_frame,
+    reference_tracker,
+    squeeze_window,
+    temporal_noise,
+    track_markers,
+)
+from letac.tactile.render import GelSightRenderer, RenderConfig
+from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
+
+
+def drawn_lattice(
+    shape: tuple[int, int], spacing: tuple[float, float], angle_deg: float, radius_px: int
+) -> tuple[np.ndarray, int, int]:
+    """A flat grey frame with dark dots on a rotated lattice (drawn, not rendered), and the
+    numbers of lattice columns and rows holding at least half as many of the dots drawn well
+    inside the frame as the median column / row (the definition of :class:`MarkerLattice`)."""
+    h, w = shape
+    img = np.full((h, w, 3), (150, 160, 90), dtype=np.uint8)
+    a = math.radians(angle_deg)
+    ax = np.array([math.cos(a), math.sin(a)]) * spacing[0]
+    ay = np.array([-math.sin(a), math.cos(a)]) * spacing[1]
+    centre = np.array([w / 2.0, h / 2.0])
+    cols: list[int] = []
+    rows: list[int] = []
+    for i in range(-12, 13):
+        for j in range(-12, 13):
+            x, y = centre + i * ax + j * ay
+            if 10 <= x <= w - 11 and 10 <= y <= h - 11:
+                cv2.circle(img, (round(x * 8), round(y * 8)), radius_px * 8, (30, 35, 10), -1, cv2.LINE_AA, 3)
+                cols.append(i)
+                rows.append(j)
+
+    def lines(idx: list[int]) -> int:
+        counts = np.unique(idx, return_counts=True)[1]
+        return int(np.count_nonzero(counts >= 0.5 * np.median(counts)))
+
+    return img, lines(cols), lines(rows)
+
+
+def test_lattice_of_a_drawn_rotated_grid() -> None:
+    img, cols, rows = drawn_lattice((240, 320), (24.0, 18.0), 4.0, 3)
+    lat = marker_lattice(img)
+    assert (lat.cols, lat.rows) == (cols, rows)
+    assert lat.spacing_x_px == pytest.approx(24.0, abs=0.3)
+    assert lat.spacing_y_px == pytest.approx(18.0, abs=0.3)
+    assert lat.orientation_deg == pytest.approx(4.0, abs=0.3)
+    # a disc of radius 3 px: 7 px across at half depth (anti-aliased edge)
+    assert 6.0 <= lat.dot_w_px <= 7.0 and 6.0 <= lat.dot_h_px <= 7.0
+    # the core's mean colour: the dot's own colour at its centre, towards the background at its
+    # half-maximum edge, so between the two and nearer the dot
+    dot, background = np.array([30, 35, 10]), np.array([150, 160, 90])
+    rgb = np.array(lat.dot_rgb)
+    assert np.all(rgb >= dot) and np.all(rgb <= dot + 0.25 * (background - dot))
+
+
+@pytest.mark.parametrize("config", [RenderConfig(noise_std=0.0), RenderConfig.letac_dataset_224()])
+def test_lattice_of_the_rendered_sensor_matches_its_config(config: RenderConfig) -> None:
+    frame = GelSightRenderer(config).reference_frame()
+    lat = marker_lattice(frame.image)
+    pitch_x = config.marker_pitch_mm / config.mm_per_px
+    pitch_y = config.marker_pitch_mm / (config.mm_per_px_y or config.mm_per_px)
+    assert lat.spacing_x_px == pytest.approx(pitch_x, rel=0.01)
+    assert lat.spacing_y_px == pytest.approx(pitch_y, rel=0.01)
+    assert abs(lat.orientation_deg) < 0.5
+    truth = frame.truth
+    assert truth is not None
+    ref = truth.marker_ref_px[truth.marker_visible]
+    assert lat.cols == len(np.unique(np.rint((ref[:, 0] - ref[:, 0].min()) / pitch_x)))
+    assert lat.rows == len(np.unique(np.rint((ref[:, 1] - ref[:, 1].min()) / pitch_y)))
+    diameter_x = 2 * config.marker_radius_mm / config.mm_per_px
+    diameter_y = 2 * config.marker_radius_mm / (config.mm_per_px_y or config.mm_per_px)
+    assert abs(lat.dot_w_px - diameter_x) <= 1.5 and abs(lat.dot_h_px - diameter_y) <= 1.5
+    assert frame_size(frame.image) == (config.height_px, config.width_px)
+
+
+def test_temporal_noise_recovers_injected_std(rng: np.random.Generator) -> None:
+    sigma = np.array([1.0, 2.0, 3.5])
+    base = np.full((64, 80, 3), 128.0)
+    trials = [
+        np.clip(np.rint(base + rng.normal(0.0, 1.0, (6, 64, 80, 3)) * sigma), 0, 255).astype(np.uint8)
+        for _ in range(3)
+    ]
+    noise = temporal_noise(trials)
+    # rounding to integers adds 1/12 DN^2 of variance to each frame
+    expect = np.sqrt(2.0 * (sigma**2 + 1.0 / 12.0))
+    assert noise.diff_std_dn == pytest.approx(tuple(expect), rel=0.03)
+    assert noise.frame_std_dn == pytest.approx(tuple(expect / math.sqrt(2.0)), rel=0.03)
+    assert noise.n_pairs == 15
+    # a global flicker between frames is not noise
+    flicker = [t.copy() for t in trials]
+    flicker[0][1::2] += 3
+    assert temporal_noise(flicker).diff_std_dn == pytest.approx(noise.diff_std_dn, rel=0.01)
+    with pytest.raises(InputError):
+        temporal_noise([trials[0][:1]])
+
+
+def test_temporal_noise_of_the_renderer() -> None:
+    config = RenderConfig()
+    renderer = GelSightRenderer(config)
+    frames = np.stack([renderer.render(None, seq=k, with_truth=False).image for k in range(8)])
+    noise = temporal_noise([frames])
+    expect = math.sqrt(2.0 * (config.noise_std**2 + 1.0 / 12.0))
+    assert noise.diff_std_dn == pytest.approx((expect,) * 3, rel=0.05)
+
+
+def _shifted(image: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    m = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]])
+    return np.asarray(cv2.warpAffine(image, m, image.shape[1::-1], borderMode=cv2.BORDER_REPLICATE), np.uint8)
+
+
+def test_marker_shift_of_a_translated_frame() -> None:
+    ref = GelSightRenderer(RenderConfig(noise_std=0.0)).reference_frame().image
+    frames = np.stack([_shifted(ref, 0.4 * k, 0.3 * k) for k in range(5)])
+    shift = marker_shift_px(ref, frames)
+    assert shift == pytest.approx([0.5 * k for k in range(5)], abs=0.08)
+    # a prepared tracker gives the same and is left as it was
+    tracker = reference_tracker(ref)
+    before = tracker.reference_px.copy()
+    _, pos, valid, ok = track_markers(tracker, frames)
+    assert ok.all() and valid.mean() > 0.9
+    _, pos2, _, _ = track_markers(tracker, frames)
+    assert np.array_equal(pos, pos2) and np.array_equal(tracker.reference_px, before)
+
+
+def test_marker_shift_follows_the_renderers_truth() -> None:
+    renderer = GelSightRenderer(RenderConfig.letac_dataset_224())
+    ref = renderer.reference_frame()
+    patch = ContactPatch(
+        surface=SurfaceSpec(kind=SurfaceKind.BOX, size_mm=(8.0, 8.0), fillet_mm=1.0),
+        gel_depth_mm=0.3,
+        squeeze_mm=0.3,
+        conformity=0.0,
+        shear_mm=(0.08, 0.05),
+        normal_force_n=8.0,
+    )
+    frames = [renderer.render(patch, seq=k) for k in range(1, 4)]
+    shift = marker_shift_px(ref.image, np.stack([f.image for f in frames]))
+    for f, got in zip(frames, shift, strict=True):
+        assert f.truth is not None
+        vis = f.truth.marker_visible
+        d = f.truth.marker_disp_px[vis]
+        assert got == pytest.approx(float(np.median(np.hypot(d[:, 0], d[:, 1]))), abs=0.15)
+
+
+def test_imprint_area_and_brightness_of_a_known_step() -> None:
+    h, w = 60, 80
+    ref = np.full((h, w, 3), 100.0, dtype=np.float32)
+    frame = np.full((h, w, 3), 103, dtype=np.uint8)  # a global +3 DN offset
+    frame[10:30, 20:60] += 10  # the imprint: 20 x 40 px, +10 DN grey
+    area = 20 * 40 / (h * w)
+    assert imprint_area_fraction(frame, ref) == pytest.approx(area)
+    assert brightness_change_dn(frame, ref) == pytest.approx((3 + 10 * area,) * 3)
+    # a masked region counts neither in the imprint nor in the pixels it is a fraction of
+    masked = np.zeros((h, w), dtype=bool)
+    masked[:, :40] = True
+    look = contact_appearance(frame, ref, masked)
+    assert look.area_fraction == pytest.approx(20 * 20 / (h * 40))
+    assert look.offset_dn == pytest.approx(3.0)
+    assert not look.imprint[masked].any()
+    # below the threshold: no imprint
+    assert imprint_area_fraction(frame, ref, threshold_dn=10.5) == 0.0
+    with pytest.raises(InputError):
+        imprint_area_fraction(frame.astype(np.float32), ref)  # type: ignore[arg-type]
+    with pytest.raises(InputError):
+        imprint_area_fraction(frame, ref[:-1])
+
+
+def test_marker_mask_covers_discs_at_both_positions() -> None:
+    mask = marker_mask((40, 50), [np.array([[10.0, 10.0]]), np.array([[30.2, 20.0], [np.nan, 1.0]])], 2.0)
+    assert mask[10, 10] and mask[10, 12] and not mask[10, 13]
+    assert mask[20, 30] and mask[22, 30] and not mask[23, 30]
+    assert int(mask.sum()) == 2 * 13  # two discs of radius 2 (13 px each)
+
+
+def test_imprint_shape_of_a_rectangle() -> None:
+    mask = np.zeros((100, 120), dtype=bool)
+    mask[20:30, 70:110] = True  # 40 wide, 10 tall; centre (89.5, 24.5); frame centre (59.5, 49.5)
+    shape = imprint_shape(mask)
+    assert shape.n_px == 400
+    assert (shape.centroid_dx_px, shape.centroid_dy_px) == pytest.approx((30.0, -25.0))
+    assert shape.centroid_offset_px == pytest.approx(math.hypot(30.0, 25.0))
+    assert shape.elongation == pytest.approx(4.0)
+    speck = np.zeros((100, 120), dtype=bool)
+    speck[::7, ::9] = True  # isolated pixels: removed by the opening
+    assert math.isnan(imprint_shape(speck).elongation)
+
+
+def test_squeeze_window() -> None:
+    win = squeeze_window([10.0, 10.0, 10.005, 10.2, 10.4], 11.0)
+    assert (win.margin_mm, win.n_frames, win.still_frames) == (pytest.approx(1.0), 5, 3)
+    assert math.isnan(squeeze_window([9.0, 9.5], math.nan).margin_mm)
+    assert squeeze_window([9.0, 9.0], 9.5).still_frames == 2
+    with pytest.raises(InputError):
+        squeeze_window([], 1.0)
+
+
+def test_mean_frame_refuses_mixed_sizes() -> None:
+    a = np.zeros((2, 4, 5, 3), dtype=np.uint8)
+    b = np.full((4, 5, 3), 6, dtype=np.uint8)
+    assert mean_frame([a, b]) == pytest.approx(np.full((4, 5, 3), 2.0))
+    with pytest.raises(InputError):
+        mean_frame([a, np.zeros((4, 6, 3), dtype=np.uint8)])
+    with pytest.raises(InputError):
+        mean_frame([])
