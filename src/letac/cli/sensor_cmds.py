@@ -114,6 +114,60 @@ def _compare(
             print(f"wrote {json_path} and {png_path}")
 
 
+def _calibrate(
+    data: Annotated[
+        Path, typer.Option("--data", help="The sensor's recording: authors' folders or a letac store.")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Profile TOML to write (NAME.bank.npz goes beside it).")],
+    name: Annotated[
+        str | None, typer.Option("--name", help="Profile name (default: the file's stem).")
+    ] = None,
+    recordings: Annotated[
+        int, typer.Option("--recordings", help="No-contact recordings kept in the bank.")
+    ] = 12,
+    marker_pitch_mm: Annotated[
+        float, typer.Option("--marker-pitch-mm", help="The gel's marker pitch (GelSight Mini: 1.42 mm).")
+    ] = 1.42,
+    iterations: Annotated[
+        int, typer.Option("--iterations", help="Rounds of the simulator-in-the-loop gain fit (0: gains 1).")
+    ] = 2,
+    sim_trials: Annotated[
+        int, typer.Option("--sim-trials", help="Simulated trials per training block in each round.")
+    ] = 8,
+    workers: Annotated[
+        int, typer.Option("--workers", help="Processes for the simulated rounds (0: one per CPU).")
+    ] = 0,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing profile.")] = False,
+) -> None:
+    """Fit a sensor profile (background bank, lattice, noise, JPEG, darkening, gains) to real frames."""
+    from letac.collect.calibrate import CalibrationOptions, calibrate_profile
+    from letac.errors import ConfigError
+    from letac.tactile.render.profile import bank_path, save_profile
+
+    if out.suffix != ".toml":
+        raise ConfigError(f"--out {out} must name a .toml file (the bank is written beside it)")
+    for p in (out, bank_path(out)):
+        if p.exists() and not force:
+            raise ConfigError(f"{p} exists; pass --force to overwrite it")
+    options = CalibrationOptions(
+        recordings=recordings,
+        marker_pitch_mm=marker_pitch_mm,
+        iterations=iterations,
+        sim_trials_per_material=sim_trials,
+        workers=workers,
+    )
+    result = calibrate_profile(data, name or out.stem, options, progress=lambda m: print(m, file=sys.stderr))
+    save_profile(out, result.profile, result.bank)
+    prof = result.profile
+    print(
+        f"wrote {out} and {bank_path(out).name}: {prof.width_px}x{prof.height_px} px, "
+        f"{prof.mm_per_px:.4f} x {prof.mm_per_px_y:.4f} mm/px, {len(result.bank.groups)} recordings, "
+        f"JPEG quality {prof.jpeg_quality}, marker gain {prof.marker_gain:.3f}, "
+        f"shading gain {prof.shading_gain[0]:.3f}"
+    )
+
+
 def register(groups: CliGroups) -> None:
     """Add the ``letac sensor`` commands."""
     groups.sensor.command("compare")(_compare)
+    groups.sensor.command("calibrate")(_calibrate)

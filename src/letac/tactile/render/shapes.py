@@ -133,7 +133,7 @@ def _plane_period_px(wavelength_mm: float, pitch_mm: float) -> int:
 
 
 def _texture_plane(seed: int, wavelength_mm: float, pitch_mm: float, min_size_px: int) -> NDArray[np.float32]:
-    """A periodic band-limited height field (unit RMS) sampled at ``pitch_mm``, tiled to cover
+    """A periodic band-limited height field (unit RMS, minimum 0: see below) sampled at ``pitch_mm``, tiled to cover
     ``min_size_px`` plus one period in both directions; cached per (seed, wavelength, pitch)."""
     px_per_wavelength = wavelength_mm / pitch_mm
     period = _plane_period_px(wavelength_mm, pitch_mm)
@@ -150,6 +150,11 @@ def _texture_plane(seed: int, wavelength_mm: float, pitch_mm: float, min_size_px
     field = np.real(np.fft.ifft2(np.fft.fft2(white) * band))
     field -= field.mean()
     field /= max(float(field.std()), 1e-12)
+    # heights measured down from the highest asperity: the texture's peaks lie on the base
+    # surface and its valleys behind it, so a light press touches only the peaks and the gel
+    # fills the valleys as the approach grows (before, a zero-mean texture put its peaks up to
+    # ~3.5 RMS in front of the surface: the gel was dented by the whole texture at any load)
+    field -= field.min()
     plane = np.ascontiguousarray(np.tile(field, (reps, reps)), dtype=np.float32)
     plane.setflags(write=False)
     if len(_PLANE_CACHE) > 64:

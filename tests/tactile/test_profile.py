@@ -1,0 +1,158 @@
+"""Sensor profiles: files, and the example-based frames of SimulatedGelSight on them."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from letac.collect.calibrate import jpeg_quality_of
+from letac.errors import ConfigError
+from letac.tactile.render import BackgroundBank, SensorProfile, SimulatedGelSight, load_profile, save_profile
+from letac.tactile.render.profile import bank_path
+from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
+
+_H, _W = 96, 128
+
+
+def _dotted_frame(rng: np.random.Generator) -> np.ndarray:
+    """A gel-coloured frame with a lattice of dark dots and noise (stands in for a real one)."""
+    img = np.full((_H, _W, 3), (140, 144, 70), dtype=np.float32)
+    for y in range(6, _H, 12):
+        for x in range(6, _W, 12):
+            cv2.circle(img, (x, y), 2, (30, 34, 10), -1)
+    img += rng.normal(0.0, 1.0, img.shape)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _bank(recordings: int = 3, frames: int = 4) -> BackgroundBank:
+    rng = np.random.default_rng(0)
+    encoded, group = [], []
+    for g in range(recordings):
+        for _ in range(frames):
+            ok, data = cv2.imencode(".png", cv2.cvtColor(_dotted_frame(rng), cv2.COLOR_RGB2BGR))
+            assert ok
+            encoded.append(data.tobytes())
+            group.append(g)
+    return BackgroundBank.from_jpeg(encoded, group)
+
+
+def _profile(**changes: object) -> SensorProfile:
+    base = SensorProfile(
+        name="test", source="drawn", height_px=_H, width_px=_W, mm_per_px=0.063, mm_per_px_y=0.063
+    )
+    return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
+
+
+def test_profile_and_bank_round_trip_exactly(tmp_path: Path) -> None:
+    profile, bank = _profile(marker_gain=0.5, jpeg_quality=90, measured={"x": 1.5}), _bank()
+    path = tmp_path / "mine.toml"
+    save_profile(path, profile, bank)
+    assert bank_path(path).is_file()
+    loaded, loaded_bank = load_profile(path)
+    assert loaded == profile
+    np.testing.assert_array_equal(loaded_bank.frames, bank.frames)
+    np.testing.assert_array_equal(loaded_bank.group, bank.group)
+
+
+def test_profile_errors_name_the_fix(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="letac sensor calibrate"):
+        load_profile(tmp_path / "none.toml")
+    save_profile(tmp_path / "p.toml", _profile(), _bank())
+    bank_path(tmp_path / "p.toml").unlink()
+    with pytest.raises(ConfigError, match="no background bank"):
+        load_profile(tmp_path / "p.toml")
+    with pytest.raises(ConfigError, match="marker_gain"):
+        _profile(marker_gain=-1.0)
+
+
+def test_no_contact_frames_are_the_recordings_own_frames() -> None:
+    bank = _bank()
+    sensor = SimulatedGelSight(profile=(_profile(), bank), recording=1)
+    frames = bank.frames[bank.groups[1]]
+    for seq in range(6):
+        np.testing.assert_array_equal(sensor.render(None, seq=seq).image, frames[seq % len(frames)])
+    other = sensor.with_recording(2)
+    np.testing.assert_array_equal(other.reference_frame().image, bank.frames[bank.groups[2][0]])
+
+
+def test_the_gel_motion_moves_the_real_dots() -> None:
+    # a wide flat press sheared by 0.378 mm along x: inside the stick zone the surface, and so
+    # the background's dots, move by shear / pitch = 6 px (no shading, darkening or JPEG here)
+    bank = _bank(recordings=1, frames=1)
+    profile = _profile(shading_gain=(0.0, 0.0, 0.0))
+    sensor = SimulatedGelSight(profile=(profile, bank))
+    patch = ContactPatch(
+        surface=SurfaceSpec(SurfaceKind.FLAT, size_mm=(40.0, 40.0)),
+        gel_depth_mm=0.05,
+        squeeze_mm=0.05,
+        conformity=0.0,
+        shear_mm=(0.378, 0.0),
+        stick_ratio=1.0,
+    )
+    field = sensor.renderer.marker_field_px(patch)
+    centre = field[field.shape[0] // 2, field.shape[1] // 2]
+    assert centre[0] == pytest.approx(6.0, abs=0.6)  # shear plus a little bulge
+    image = sensor.render(patch, seq=0).image.astype(np.float32)
+    background = bank.frames[0].astype(np.float32)
+    dx = round(float(centre[0]))
+    inner = (slice(30, 66), slice(40, 88))
+    shifted = np.roll(background, dx, axis=1)
+    moved = np.abs(image[inner] - shifted[inner]).mean()
+    still = np.abs(image[inner] - background[inner]).mean()
+    assert moved < 0.35 * still
+
+
+def test_darkening_and_shading_follow_the_profile() -> None:
+    bank = _bank(recordings=1, frames=1)
+    patch = ContactPatch(
+        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0), gel_depth_mm=0.4, squeeze_mm=0.4, conformity=0.0
+    )
+    plain = SimulatedGelSight(profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0), bank))
+    np.testing.assert_array_equal(plain.render(patch).image, bank.frames[0])
+    dark = SimulatedGelSight(
+        profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, darkening_dn=(10.0, 10.0, 0.0)), bank)
+    )
+    change = dark.render(patch).image.astype(np.float32) - bank.frames[0].astype(np.float32)
+    centre = change[_H // 2 - 4 : _H // 2 + 4, _W // 2 - 4 : _W // 2 + 4]
+    # full darkening where the gel is pressed past d_max, less at the blurred rim of a 6 mm sphere
+    assert -10.5 <= float(centre[..., 0].mean()) <= -6.0
+    assert abs(float(centre[..., 2].mean())) < 0.6
+    assert abs(float(change[:8, :8].mean())) < 0.6  # far from the press: untouched
+    shaded = SimulatedGelSight(profile=(_profile(marker_gain=0.0), bank))
+    assert np.abs(shaded.render(patch).image.astype(np.float32) - bank.frames[0]).max() > 10.0
+
+
+def test_stream_gives_the_same_frames_as_render() -> None:
+    bank = _bank()
+    sensor = SimulatedGelSight(profile=(_profile(), bank))
+    stream = sensor.stream()
+    patch = ContactPatch(
+        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0),
+        gel_depth_mm=0.3,
+        squeeze_mm=0.3,
+        conformity=0.0,
+        shear_mm=(0.1, 0.05),
+        stick_ratio=0.7,
+    )
+    for seq in range(3):
+        a = stream.render(patch, seq=seq).image.astype(np.int16)
+        b = sensor.render(patch, seq=seq).image.astype(np.int16)
+        assert int(np.abs(a - b).max()) <= 1
+
+
+def test_jpeg_quality_is_read_from_the_quantisation_table(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    img = _dotted_frame(rng)
+    for quality in (60, 80, 95):
+        path = tmp_path / f"q{quality}.jpg"
+        ok, data = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+        assert ok
+        path.write_bytes(data.tobytes())
+        assert jpeg_quality_of(path) == quality
+    png = tmp_path / "f.png"
+    cv2.imwrite(str(png), img)
+    assert jpeg_quality_of(png) == 0
