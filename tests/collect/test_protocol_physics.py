@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from letac.collect.config import CollectionConfig, ProtocolConfig
-from letac.collect.protocol import draw_leader_offsets_mm, run_release_trial
+from letac.collect.protocol import draw_leader_offsets_mm, force_before_slip, run_release_trial
 from letac.collect.runner import TrialSpec, randomised_block, sensor_config, simulate_trial
 from letac.collect.sim_rig import DualArmSimRig, FollowerArm
 from letac.physics.objects import TRAINING_BLOCKS, load_catalogue
@@ -130,3 +130,29 @@ def test_world_backend_collects(tmp_path) -> None:  # type: ignore[no-untyped-de
     assert report.trials_written == 1
     ds = open_dataset(tmp_path / "w")
     assert ds.trial_ids() == ["gel_block-00000"]
+
+
+def test_force_before_slip_inverts_a_linear_spring() -> None:
+    # squeeze = c F: the force a margin m before the slip force T / mu is T / mu + m / c
+    c, mu, load = 0.02, 1.6, 8.0
+    force = force_before_slip(lambda f: c * f, mu, 0.5, load)
+    assert force == pytest.approx(load / mu + 0.5 / c, abs=1e-5)
+    assert force_before_slip(lambda f: c * f, mu, 0.0, load) == pytest.approx(load / mu, abs=1e-5)
+
+
+@pytest.mark.parametrize("name", TRAINING_BLOCKS)
+def test_start_margin_and_still_frames_follow_the_protocol(name: str, renderer: GelSightRenderer) -> None:
+    """With a start margin the trial starts that far before slip (within the slip detection's
+    frame or two), after the still frames at the grasp width."""
+    obj = load_catalogue()[name]
+    protocol = ProtocolConfig(start_margin_mm=(0.8, 0.8), still_frames=6, max_offset_x_mm=35.0)
+    rng = np.random.default_rng(4)
+    rig = DualArmSimRig(obj, renderer, rng=np.random.default_rng(5), with_truth=False)
+    rec = run_release_trial(rig, protocol, rng)
+    assert rec.slipped, rec.end_reason
+    widths = np.asarray(rec.width_mm)
+    assert np.ptp(widths[:6]) < 1e-6  # still frames
+    assert widths[7] > widths[0]  # then it opens
+    assert rec.time_s[6] == pytest.approx(0.0, abs=1e-9)  # times count from the opening
+    margin = rec.p_slip_mm - widths[0]
+    assert margin == pytest.approx(0.8, abs=2 * FRAME_STEP_MM + 0.05)

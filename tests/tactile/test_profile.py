@@ -109,19 +109,27 @@ def test_the_gel_motion_moves_the_real_dots() -> None:
 def test_darkening_and_shading_follow_the_profile() -> None:
     bank = _bank(recordings=1, frames=1)
     patch = ContactPatch(
-        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0), gel_depth_mm=0.4, squeeze_mm=0.4, conformity=0.0
+        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0),
+        gel_depth_mm=0.4,
+        squeeze_mm=0.4,
+        conformity=0.0,
     )
     plain = SimulatedGelSight(profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0), bank))
     np.testing.assert_array_equal(plain.render(patch).image, bank.frames[0])
-    dark = SimulatedGelSight(
-        profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, darkening_dn=(10.0, 10.0, 0.0)), bank)
-    )
+    profile = _profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, darkening_dn=(10.0, 10.0, 0.0))
+    dark = SimulatedGelSight(profile=(profile, bank))
     change = dark.render(patch).image.astype(np.float32) - bank.frames[0].astype(np.float32)
-    centre = change[_H // 2 - 4 : _H // 2 + 4, _W // 2 - 4 : _W // 2 + 4]
-    # full darkening where the gel is pressed past d_max, less at the blurred rim of a 6 mm sphere
-    assert -10.5 <= float(centre[..., 0].mean()) <= -6.0
-    assert abs(float(centre[..., 2].mean())) < 0.6
-    assert abs(float(change[:8, :8].mean())) < 0.6  # far from the press: untouched
+    # uniform over the view, in proportion to the cover (the pressed share over A_sat), per channel
+    cover = dark.cover(patch)
+    pressed = dark.renderer.depth_preview_mm(patch, 4) > profile.darkening_depth_mm
+    assert cover == pytest.approx(min(pressed.mean() / profile.darkening_cover_fraction, 1.0))
+    assert 0.05 < cover < 1.0
+    for corner in (change[:8, :8], change[-8:, -8:]):
+        assert float(corner[..., 0].mean()) == pytest.approx(-10.0 * cover, abs=0.6)
+        assert abs(float(corner[..., 2].mean())) < 0.6
+    wide = dataclasses.replace(patch, surface=SurfaceSpec(SurfaceKind.FLAT, size_mm=(40.0, 40.0)))
+    assert dark.cover(wide) == 1.0
+    assert dark.cover(None) == 0.0
     shaded = SimulatedGelSight(profile=(_profile(marker_gain=0.0), bank))
     assert np.abs(shaded.render(patch).image.astype(np.float32) - bank.frames[0]).max() > 10.0
 

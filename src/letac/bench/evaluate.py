@@ -57,13 +57,17 @@ def evaluate(
     seed: int = 0,
     controllers: Sequence[str] | None = None,
     objects_file: Path | None = None,
+    sensor_profile: str | None = None,
     checkpoint: Path | None = None,
     workers: int | None = None,
     ray_address: str | None = None,
     force: bool = False,
     progress: bool = True,
 ) -> EvaluationResult:
-    """Run a suite (resuming a partial run in ``out_dir``) and write its report."""
+    """Run a suite (resuming a partial run in ``out_dir``) and write its report.
+
+    ``sensor_profile``: render on a real sensor's profile (a profile TOML, or "default" for the
+    shipped one); None: the synthetic sensor."""
     from letac.control.registry import PAPER_CONTROLLERS
     from letac.runtime.sim_run import load_objects
 
@@ -96,6 +100,9 @@ def evaluate(
         checkpoint=str(ckpt.resolve()) if ckpt else None,
         objects_file=str(Path(objects_file).resolve()) if objects_file else None,
         code_version=code_version().removesuffix(".dirty"),
+        sensor_profile=sensor_profile
+        if sensor_profile in (None, "default")
+        else str(Path(str(sensor_profile)).resolve()),
     )
     t0 = time.perf_counter()
     results = run_suite(

@@ -36,6 +36,7 @@ class RunConfig:
     checkpoint: str | None
     objects_file: str | None
     code_version: str
+    sensor_profile: str | None = None
 
 
 TrialFunction = Callable[[TrialSpec, RunConfig, Path], dict[str, Any]]

@@ -90,6 +90,7 @@ def run_paper_trial(spec: TrialSpec, config: RunConfig, run_dir: Path) -> dict[s
         ),
         model=model,
         objects_file=config.objects_file,
+        sensor_profile=config.sensor_profile,
     )
     time_s = episode.column("time_s")
     width_mm = episode.column("width_mm")

@@ -70,6 +70,13 @@ def evaluate_cmd(
     ] = None,
     objects: Annotated[Path | None, typer.Option("--objects", help="TOML file of extra objects.")] = None,
     checkpoint: Annotated[Path | None, typer.Option("--checkpoint", help="LeTac-MPC checkpoint.")] = None,
+    sensor_profile: Annotated[
+        str | None,
+        typer.Option(
+            "--sensor-profile",
+            help="Render on a real sensor's profile: a TOML from `letac sensor calibrate`, or 'default'.",
+        ),
+    ] = None,
     workers: Annotated[
         int | None, typer.Option("--workers", help="Process-pool size (default: cores).")
     ] = None,
@@ -89,6 +96,7 @@ def evaluate_cmd(
         seed=seed,
         controllers=controllers,
         objects_file=objects,
+        sensor_profile=sensor_profile,
         checkpoint=checkpoint,
         workers=workers,
         ray_address=ray_address,

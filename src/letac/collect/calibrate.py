@@ -8,14 +8,16 @@ no-contact trials and contact trials of known materials, the fit takes:
    their mean (``letac.sensor.measure.marker_lattice``), which with the gel's marker pitch
    (a fact of the sensor, ``marker_pitch_mm``) gives the pixel pitch along x and y; the temporal
    noise per channel; the JPEG quality of the files (from their quantisation tables);
-2. **from the contact frames**: the pressed-coating darkening (the median over materials of the
-   mean brightness change in contact, markers masked);
+2. **from the contact frames**: the darkening of the view in contact (to start with, the median
+   over materials of the mean brightness change in contact, markers masked);
 3. **with the simulator in the loop**: the gains on the physics-driven contact signal. A small
    simulated collection of the same materials on the profile so far is measured like the real
    frames, and the marker-field gain is scaled by the ratio of the real to the simulated median
    marker shift, the shading gain by the square root of the ratio of imprint areas (the area
    above a threshold grows faster than linearly with the gain), both as geometric means over the
-   materials; ``iterations`` rounds.
+   materials, and the darkening per channel by the ratio of the summed brightness changes;
+   ``iterations`` rounds. The simulated rounds record as the authors' rig did (``REAL_PROTOCOL``,
+   ``REAL_RIG``).
 
 Only real frames are fitted: object and collection parameters stay as catalogued.
 
@@ -43,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from letac.collect.config import CollectionConfig, ProtocolConfig
+from letac.collect.config import CollectionConfig, ProtocolConfig, RigConfig
 from letac.collect.runner import collect_dataset
 from letac.config import require
 from letac.datasets import open_dataset
@@ -66,21 +68,29 @@ _STD_LUMINANCE = np.array(
 
 Say = Callable[[str], None]
 
+#: The authors' recording protocol as their recordings show it (``ProtocolConfig`` docstring):
+#: start 0.3-1.35 mm before slip, 6 still frames. The simulated rounds follow it.
+REAL_PROTOCOL = ProtocolConfig(start_margin_mm=(0.3, 1.35), still_frames=6)
+#: Where the block's face lands on the pad in the authors' recordings: the imprints lie 40-64 px
+#: (3-5 mm) off the pad centre, with one rim of the block crossing the view (``RigConfig``).
+REAL_RIG = RigConfig(contact_centre_x_mm=(-2.0, 2.0), contact_centre_y_mm=(-4.0, 4.0))
+
 
 @dataclass(frozen=True)
 class CalibrationOptions:
     """Settings of a calibration (see the module docstring).
 
     ``recordings``: no-contact trials kept in the bank; ``marker_pitch_mm``: the gel's marker
-    pitch (GelSight Mini: about 1.42 mm); ``darkening_depth_mm``: gel depth at which the
-    darkening saturates; ``iterations`` and ``sim_trials_per_material``: the simulator loop
-    (0 iterations: gains 1); ``measure_trials_per_material``: real and simulated trials measured
-    per material; ``seed``: the simulated collections' seed.
+    pitch (GelSight Mini: about 1.42 mm); ``darkening_depth_mm``: gel depth from which a pixel
+    counts as covered (``SimulatedGelSight.cover``); ``iterations`` and
+    ``sim_trials_per_material``: the simulator loop (0 iterations: gains 1);
+    ``measure_trials_per_material``: real and simulated trials measured per material; ``seed``:
+    the simulated collections' seed.
     """
 
     recordings: int = 12
     marker_pitch_mm: float = 1.42
-    darkening_depth_mm: float = 0.02
+    darkening_depth_mm: float = 0.01
     iterations: int = 2
     sim_trials_per_material: int = 8
     measure_trials_per_material: int = 12
@@ -181,6 +191,20 @@ def _geometric_ratio(real: SideMeasurement, sim: SideMeasurement, key: str) -> t
     return (math.exp(sum(logs) / len(logs)) if logs else 1.0), sim_values
 
 
+def _darkening_update(
+    real: SideMeasurement, sim: SideMeasurement, darkening_dn: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """Darkening per channel scaled by the ratio of the real to the simulated brightness change
+    summed over the shared materials (kept where either sum is not a darkening)."""
+    out = list(darkening_dn)
+    for c in range(3):
+        r = sum(f.brightness_change_dn[c] for n, f in real.materials.items() if n in sim.materials)
+        s = sum(sim.materials[n].brightness_change_dn[c] for n in real.materials if n in sim.materials)
+        if math.isfinite(r) and math.isfinite(s) and r < 0.0 and s < 0.0 and darkening_dn[c] > 0.0:
+            out[c] = float(np.clip(darkening_dn[c] * r / s, 0.0, 255.0))
+    return out[0], out[1], out[2]
+
+
 def _simulated(
     profile: SensorProfile, bank: BackgroundBank, options: CalibrationOptions, workdir: Path, round_index: int
 ) -> SideMeasurement:
@@ -193,7 +217,8 @@ def _simulated(
         trials_per_object=options.sim_trials_per_material,
         seed=options.seed,
         sensor_profile=str(path),
-        protocol=dataclasses.replace(ProtocolConfig(), empty_trial_fraction=0.25),
+        protocol=dataclasses.replace(REAL_PROTOCOL, empty_trial_fraction=0.25),
+        rig=REAL_RIG,
     )
     store = workdir / f"round{round_index}" / "sim.zarr"
     collect_dataset(config, store, workers=options.workers, force=True)
@@ -268,9 +293,12 @@ def calibrate_profile(
                 }
             )
             g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
+            dark = _darkening_update(real, sim, profile.darkening_dn)
+            history[-1]["darkening_dn"] = list(profile.darkening_dn)
             profile = dataclasses.replace(
                 profile,
                 marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
                 shading_gain=(g_s, g_s, g_s),
+                darkening_dn=dark,
             )
     return CalibrationResult(profile=profile, bank=bank, real=real, history=history)

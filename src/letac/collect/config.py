@@ -60,6 +60,12 @@ class ProtocolConfig:
     build up before the gripper opens; ``max_open_s`` ends a trial that never slips.
     ``empty_trial_fraction`` adds that many no-contact trials (relative to the contact trials)
     of ``empty_frames`` frames each, labelled by ``empty``.
+    ``start_margin_mm`` (None: off) replaces the drawn ``grasp_force_n`` by the force that puts
+    the follower that many mm (drawn uniformly) before the width where its grip would just carry
+    the load, and ``still_frames`` frames are recorded before the gripper starts to open: the
+    authors' recordings start 0.3-1.35 mm before slip (10th-90th percentile over the four blocks
+    of ``letac-real-dev``, median 0.82) with 5-8 still frames (median 6), which
+    ``(0.3, 1.35)`` and 6 reproduce (``letac sensor compare`` measures both).
     ``visible_contact_dn`` > 0 marks a frame ``in_contact`` only when the camera shows the
     contact: more than ``visible_contact_fraction`` of the 4x area-reduced frame differs from the
     sensor's no-contact frame by over ``visible_contact_dn`` grey levels
@@ -84,6 +90,8 @@ class ProtocolConfig:
     visible_contact_fraction: float = VISIBLE_CONTACT_FRACTION
     empty_trial_fraction: float = 0.2
     empty_frames: int = 10
+    start_margin_mm: Range | None = None
+    still_frames: int = 0
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
 
     def __post_init__(self) -> None:
@@ -100,6 +108,9 @@ class ProtocolConfig:
         require(0 <= self.visible_contact_fraction < 1, "visible_contact_fraction must be in [0, 1)")
         require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
         require(self.empty_frames >= 1, "empty_frames must be >= 1")
+        if self.start_margin_mm is not None:
+            _check_range("start_margin_mm", self.start_margin_mm, 0.0, 20.0)
+        require(0 <= self.still_frames <= 600, "still_frames must be in [0, 600]")
 
 
 @dataclass(frozen=True)

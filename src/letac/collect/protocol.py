@@ -18,6 +18,7 @@ p_slip -> p_slip_mm (mm); F_ext -> load_n (N); follower speed -> follower_speed_
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -32,6 +33,7 @@ __all__ = [
     "CollectionRig",
     "TrialRecording",
     "draw_leader_offsets_mm",
+    "force_before_slip",
     "run_empty_trial",
     "run_release_trial",
 ]
@@ -42,7 +44,10 @@ class CollectionRig(Protocol):
 
     ``gripper``/``sensor`` are the follower's gripper and tactile sensor, ``clock`` the time
     source. ``grasp`` closes both grippers on the block at the given follower force and waits
-    until still; ``load_block`` moves the leader by the offsets and waits ``settle_s``;
+    until still; ``grasp_force_for_margin`` is the follower force at which the gripper stands
+    ``margin_mm`` narrower than the width where its grip would just carry ``load_n`` (the
+    protocol's start margin before slip); ``load_block`` moves the leader by the offsets and
+    waits ``settle_s``;
     ``follower_speed_mm_s`` is the follower end-effector speed; ``external_load_n`` the measured
     horizontal load; ``in_contact`` whether the follower still touches the block;
     ``ground_truth`` simulator-only per-frame truth (an empty dict on hardware).
@@ -58,6 +63,8 @@ class CollectionRig(Protocol):
     def clock(self) -> Clock: ...
 
     def grasp(self, force_n: float) -> None: ...
+
+    def grasp_force_for_margin(self, margin_mm: float, load_n: float) -> float: ...
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None: ...
 
@@ -99,6 +106,23 @@ class TrialRecording:
         return self.width_mm[self.slip_index] if self.slip_index is not None else math.nan
 
 
+def force_before_slip(
+    squeeze_at: Callable[[float], float], mu_total: float, margin_mm: float, load_n: float
+) -> float:
+    """The grip force (N) at which the fingers stand ``margin_mm`` closer than at the force
+    ``load_n / mu_total`` that just carries the load; ``squeeze_at(F)`` is the total squeeze (mm,
+    contact law and finger compliance) at grip force F, increasing. Bisection to 1e-6 N."""
+    f_slip = max(load_n, 0.0) / max(mu_total, 1e-9)
+    target = squeeze_at(f_slip) + margin_mm
+    lo, hi = f_slip, max(2.0 * f_slip, 1.0)
+    while squeeze_at(hi) < target and hi < 1e4:
+        hi *= 2.0
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if squeeze_at(mid) < target else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def draw_leader_offsets_mm(protocol: ProtocolConfig, rng: np.random.Generator) -> tuple[float, float]:
     """Leader offsets (dx, dy) uniform in the open box |dx| < max_x, |dy| < max_y (mm)."""
     while True:
@@ -114,22 +138,33 @@ def run_release_trial(
 ) -> TrialRecording:
     """Run one release-until-slip trial on ``rig``; draws offsets and grasp force from ``rng``."""
     dx, dy = draw_leader_offsets_mm(protocol, rng)
-    grasp_force = float(rng.uniform(*protocol.grasp_force_n))
+    if protocol.start_margin_mm is not None:
+        # the initial grasp a given width before slip (the margin the real recordings show)
+        margin = float(rng.uniform(*protocol.start_margin_mm))
+        load = protocol.impedance_stiffness_n_per_mm * math.hypot(dx, dy)
+        grasp_force = rig.grasp_force_for_margin(margin, load)
+    else:
+        grasp_force = float(rng.uniform(*protocol.grasp_force_n))
     rec = TrialRecording(offset_x_mm=dx, offset_y_mm=dy, grasp_force_n=grasp_force)
     rig.grasp(grasp_force)
     rig.load_block(dx, dy, protocol.settle_s)
     clock = rig.clock
-    t0 = clock.now_s()
-    rec.opening_start_time_s = t0
-    rig.gripper.command(WidthCommand(open_to_mm, protocol.open_speed_mm_s))
     dt = 1.0 / protocol.frame_rate_hz
+    t0 = clock.now_s()
+    still = protocol.still_frames
+    rec.opening_start_time_s = t0 + still * dt
+    if still == 0:
+        rig.gripper.command(WidthCommand(open_to_mm, protocol.open_speed_mm_s))
     slip_time: float | None = None
     lost_time: float | None = None
     window = protocol.post_slip_s - 1e-9
     k = 0
     while True:
         clock.sleep_until(t0 + k * dt)
-        t = clock.now_s() - t0
+        if still > 0 and k == still:
+            # the still frames are recorded: the gripper starts opening now
+            rig.gripper.command(WidthCommand(open_to_mm, protocol.open_speed_mm_s))
+        t = clock.now_s() - rec.opening_start_time_s  # the still frames come at t < 0
         touching = rig.in_contact()
         if not touching and lost_time is None:
             lost_time = t

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from letac.collect.protocol import force_before_slip
 from letac.config import require
 from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, mindlin_gel_shear
 from letac.physics.gripper import GripperDynamics, GripperLimits
@@ -193,6 +194,14 @@ class DualArmSimRig:
         self.dynamics.set_force_limit(max(force_n, self.dynamics.limits.min_force_n))
         self.dynamics.set_target(width)
         self.dynamics.step(_STEP_S, self._reaction)
+
+    def grasp_force_for_margin(self, margin_mm: float, load_n: float) -> float:
+        """Follower force that stands ``margin_mm`` before the width where the grip just carries
+        ``load_n`` (friction on both fingers, contact law and finger compliance in series)."""
+        forces, squeezes = self._table_force, self._table_squeeze
+        return force_before_slip(
+            lambda f: float(np.interp(f, forces, squeezes)), self._mu_total, margin_mm, load_n
+        )
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None:
         """Move the leader by the offsets (the follower is dragged along) and wait ``settle_s``."""

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from letac.collect.protocol import force_before_slip
 from letac.collect.sim_rig import FollowerArm
 from letac.errors import DeviceError
 from letac.physics.contact import ContactLaw
@@ -119,6 +120,17 @@ class WorldCollectionRig:
         world.gripper_dynamics.set_target(width)
         world.sensor.with_truth = self.image_truth
         self._world = world
+
+    def grasp_force_for_margin(self, margin_mm: float, load_n: float) -> float:
+        """Follower force that stands ``margin_mm`` before the width where the grip just carries
+        ``load_n`` (the world's own law with the finger compliance, as in :meth:`grasp`)."""
+        follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
+        law = ContactLaw(
+            follower,
+            center_mm=self.contact_centre_mm,
+            structural_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
+        )
+        return force_before_slip(law.squeeze_at, self.obj.mu_gel + self.obj.mu_dummy, margin_mm, load_n)
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None:
         """Move the leader by the offsets: the impedance load builds up; wait ``settle_s``."""

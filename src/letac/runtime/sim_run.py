@@ -73,6 +73,20 @@ def make_trajectory(name: str) -> Any:
         raise ConfigError(f"unknown trajectory {name!r}; choose one of {', '.join(TRAJECTORIES)}") from None
 
 
+_PROFILED: dict[str, Any] = {}
+
+
+def profiled_sensor(profile: str | Path, seed: int) -> Any:
+    """The simulated sensor on a profile ("default": the shipped one), on the recording that
+    ``seed`` picks; built once per process and profile (the tables are shared)."""
+    from letac.tactile.render import SimulatedGelSight, load_profile
+
+    key = str(profile)
+    if key not in _PROFILED:
+        _PROFILED[key] = SimulatedGelSight(profile=load_profile(None if key == "default" else key))
+    return _PROFILED[key].with_recording(seed)
+
+
 def run_sim_episode(
     spec: SimEpisodeSpec,
     *,
@@ -80,9 +94,12 @@ def run_sim_episode(
     objects_file: str | Path | None = None,
     controller_config: Any | None = None,
     safety: SafetyLimits | None = None,
+    sensor_profile: str | Path | None = None,
 ) -> EpisodeRecord:
     """Simulate one episode. ``model`` is the LeTac runtime model (``"standin"`` builds the
-    stand-in from the sensor's reference frame); unused by the other controllers."""
+    stand-in from the sensor's reference frame); unused by the other controllers.
+    ``sensor_profile`` renders on a real sensor's profile (a TOML, or "default"), on the
+    recording the episode's seed picks."""
     from letac.sim.world import GraspWorld, SimClock
     from letac.tactile.features import TactileFeatureStream
 
@@ -93,7 +110,8 @@ def run_sim_episode(
             "or add it with --objects FILE"
         )
     trajectory = make_trajectory(spec.trajectory)
-    world = GraspWorld(objects[spec.object_name], trajectory, seed=spec.seed)
+    sensor = profiled_sensor(sensor_profile, spec.seed) if sensor_profile is not None else None
+    world = GraspWorld(objects[spec.object_name], trajectory, seed=spec.seed, renderer=sensor)
     world.sensor.with_truth = False  # controllers never see the truth; rendering is faster without
     clock = SimClock(world)
     reference = world.sensor.reference_frame().image

@@ -24,8 +24,9 @@ symbol        code name                    unit
 ============  ===========================  ==============================================
 g_s           ``shading_gain``             -, per RGB channel, on the synthetic shading
 g_m           ``marker_gain``              -, on the synthetic marker field
-k_d           ``darkening_dn``             DN per mm of gel depth, per RGB channel
-d_max         ``darkening_depth_mm``       mm, gel depth at which the darkening saturates
+k_d           ``darkening_dn``             DN at full cover, per RGB channel
+d_max         ``darkening_depth_mm``       mm, gel depth from which a pixel counts as covered
+A_sat         ``darkening_cover_fraction`` -, covered fraction of the view for full darkening
 q             ``jpeg_quality``             1-100 (0: no re-compression)
 ============  ===========================  ==============================================
 """
@@ -84,7 +85,8 @@ class SensorProfile:
     shading_gain: _RGB = (1.0, 1.0, 1.0)
     marker_gain: float = 1.0
     darkening_dn: _RGB = (0.0, 0.0, 0.0)
-    darkening_depth_mm: float = 0.1
+    darkening_depth_mm: float = 0.01
+    darkening_cover_fraction: float = 0.5
     jpeg_quality: int = 0
     render_overrides: dict[str, float] = field(default_factory=dict)
     measured: dict[str, float] = field(default_factory=dict)
@@ -117,6 +119,11 @@ class SensorProfile:
         require(
             0.001 <= self.darkening_depth_mm <= 5.0,
             f"SensorProfile.darkening_depth_mm must be in [0.001, 5] mm, got {self.darkening_depth_mm}",
+        )
+        require(
+            0.01 <= self.darkening_cover_fraction <= 1.0,
+            "SensorProfile.darkening_cover_fraction must be in [0.01, 1], "
+            f"got {self.darkening_cover_fraction}",
         )
         require(
             0 <= self.jpeg_quality <= 100,

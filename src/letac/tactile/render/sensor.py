@@ -16,12 +16,16 @@ it is example-based, as Taxim builds its images on real frames:
   fitted gain ``g_m``), applied as a backward warp, so the real dots move as the gel does;
 * ``S``: the synthetic slope shading of the contact (the synthetic renderer's image minus its
   no-contact image, markers off and noise off), scaled per channel by ``g_s``;
-* ``D``: the pressed-coating darkening, ``min(d / d_max, 1)`` of the gel depth ``d``, blurred,
-  times ``k_d`` per channel;
+* ``D``: the darkening of the view in contact, uniform: ``k_d`` per channel times the cover
+  ``min(A / A_sat, 1)``, ``A`` the fraction of the view pressed deeper than ``d_max``. The real
+  frames darken almost uniformly under a block (3D print: 10.4 DN in red at the centre, 8.1 DN
+  in the top and bottom rows), also where the block's rim has left the gel, so the darkening is
+  of the whole view as the object covers it (the light it keeps from the gel), not local to the
+  pressed area;
 * ``J_q``: JPEG re-compression at the recordings' quality ``q``.
 
 Symbol table (symbol -> code name -> unit): see :mod:`letac.tactile.render.profile`; ``u`` ->
-``field`` (output px), ``S`` -> ``shading`` (DN), ``D`` -> ``cover`` (-).
+``field`` (output px), ``S`` -> ``shading`` (DN), ``A / A_sat`` -> :meth:`SimulatedGelSight.cover`.
 """
 
 from __future__ import annotations
@@ -42,8 +46,6 @@ from letac.types import ContactPatch, TactileFrame
 
 __all__ = ["SimulatedGelSight", "profile_render_config"]
 
-#: Blur of the darkening map (mm): the coating darkens smoothly around a pressed area.
-_DARKENING_SIGMA_MM = 1.0
 #: Grid step (internal px) of the depth view the darkening is computed on.
 _DEPTH_STEP_PX = 4
 
@@ -160,9 +162,6 @@ class SimulatedGelSight:
         self._grid_map_y = (ys - np.float32(y0)) / np.float32(py)
         self._gain = np.asarray(self.profile.shading_gain, dtype=np.float32)
         self._dark = np.asarray(self.profile.darkening_dn, dtype=np.float32)
-        cfg = self.config
-        sigma_px = _DARKENING_SIGMA_MM / (min(cfg.mm_per_px, cfg.pitch_y_mm) * _DEPTH_STEP_PX)
-        self._dark_sigma_px = float(max(sigma_px, 0.5))
 
     def _background(self, seq: int) -> NDArray[np.uint8]:
         assert self._bank is not None
@@ -174,7 +173,6 @@ class SimulatedGelSight:
         if patch is None or not self._touching(patch):
             return dataclasses.replace(synthetic, image=background.copy())
         profile = self.profile
-        h, w = self.frame_shape
         field = self._renderer.marker_field_px(patch) * np.float32(profile.marker_gain)
         dense = cv2.remap(
             field, self._grid_map_x, self._grid_map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
@@ -189,11 +187,7 @@ class SimulatedGelSight:
         shading = synthetic.image.astype(np.float32) - self._clean
         warped += shading * self._gain
         if np.any(self._dark != 0.0):
-            depth = self._renderer.depth_preview_mm(patch, _DEPTH_STEP_PX)
-            cover = np.minimum(depth / np.float32(profile.darkening_depth_mm), np.float32(1.0))
-            cover = cv2.GaussianBlur(cover, (0, 0), self._dark_sigma_px)
-            cover = cv2.resize(cover, (w, h), interpolation=cv2.INTER_LINEAR)
-            warped -= cover[..., None] * self._dark
+            warped -= self._dark * np.float32(self.cover(patch))
         image = np.clip(warped + np.float32(0.5), 0.0, 255.0).astype(np.uint8)
         if profile.jpeg_quality > 0:
             ok, data = cv2.imencode(
@@ -211,6 +205,16 @@ class SimulatedGelSight:
             )
             truth = dataclasses.replace(truth, marker_px=moved.astype(truth.marker_px.dtype))
         return dataclasses.replace(synthetic, image=image, truth=truth)
+
+    def cover(self, patch: ContactPatch | None) -> float:
+        """How much of the view the object covers, 0..1: the fraction of the view where the gel
+        is pressed deeper than ``darkening_depth_mm``, over ``darkening_cover_fraction``, at
+        most 1 (the profile's darkening scales with it; 0 without a profile)."""
+        if self.profile is None:
+            return 0.0
+        depth = self._renderer.depth_preview_mm(patch, _DEPTH_STEP_PX)
+        pressed = float(np.count_nonzero(depth > np.float32(self.profile.darkening_depth_mm))) / depth.size
+        return min(pressed / self.profile.darkening_cover_fraction, 1.0)
 
     def _touching(self, patch: ContactPatch) -> bool:
         return patch.gel_depth_mm > 0.0 and patch.squeeze_mm > 0.0

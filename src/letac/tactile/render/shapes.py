@@ -133,8 +133,9 @@ def _plane_period_px(wavelength_mm: float, pitch_mm: float) -> int:
 
 
 def _texture_plane(seed: int, wavelength_mm: float, pitch_mm: float, min_size_px: int) -> NDArray[np.float32]:
-    """A periodic band-limited height field (unit RMS, minimum 0: see below) sampled at ``pitch_mm``, tiled to cover
-    ``min_size_px`` plus one period in both directions; cached per (seed, wavelength, pitch)."""
+    """A periodic band-limited height field (unit RMS, minimum 0: see below) sampled at
+    ``pitch_mm``, tiled to cover ``min_size_px`` plus one period in both directions; cached per
+    (seed, wavelength, pitch)."""
     px_per_wavelength = wavelength_mm / pitch_mm
     period = _plane_period_px(wavelength_mm, pitch_mm)
     reps = -(-(min_size_px + 2) // period) + 1
