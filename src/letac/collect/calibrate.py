@@ -292,6 +292,11 @@ def calibrate_profile(
                     "area_ratio": area_ratio,
                 }
             )
+            say(
+                f"round {k + 1}: marker gain {profile.marker_gain:.3f} gives real/sim shift "
+                f"{shift_ratio:.3f}; shading gain {profile.shading_gain[0]:.3f} gives real/sim area "
+                f"{area_ratio:.3f}"
+            )
             g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
             dark = _darkening_update(real, sim, profile.darkening_dn)
             history[-1]["darkening_dn"] = list(profile.darkening_dn)
