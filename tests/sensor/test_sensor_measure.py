@@ -178,6 +178,7 @@ def test_imprint_area_and_brightness_of_a_known_step() -> None:
     assert look.area_fraction == pytest.approx(20 * 20 / (h * 40))
     assert look.offset_dn == pytest.approx(3.0)
     assert not look.imprint[masked].any()
+    assert look.excess_dn[15, 50] == pytest.approx(5.0) and look.excess_dn[15, 30] == 0.0
     # below the threshold: no imprint
     assert imprint_area_fraction(frame, ref, threshold_dn=10.5) == 0.0
     with pytest.raises(InputError):
@@ -201,9 +202,15 @@ def test_imprint_shape_of_a_rectangle() -> None:
     assert (shape.centroid_dx_px, shape.centroid_dy_px) == pytest.approx((30.0, -25.0))
     assert shape.centroid_offset_px == pytest.approx(math.hypot(30.0, 25.0))
     assert shape.elongation == pytest.approx(4.0)
-    speck = np.zeros((100, 120), dtype=bool)
-    speck[::7, ::9] = True  # isolated pixels: removed by the opening
-    assert math.isnan(imprint_shape(speck).elongation)
+    # weights: the centroid moves towards the heavier part
+    weights = mask.astype(np.float32)
+    weights[20:30, 100:110] = 4.0  # x 70..99 weigh 300 in all (mean x 84.5), x 100..109 weigh 400 (104.5)
+    assert imprint_shape(weights).centroid_dx_px == pytest.approx((300 * 84.5 + 400 * 104.5) / 700 - 59.5)
+    few = np.zeros((100, 120), dtype=bool)
+    few[5, :20] = True
+    assert math.isnan(imprint_shape(few).elongation) and imprint_shape(few, min_px=10).elongation > 10
+    with pytest.raises(InputError):
+        imprint_shape(-weights)
 
 
 def test_squeeze_window() -> None:

@@ -294,7 +294,7 @@ def measure_recording(
                 look = contact_appearance(frames[k], reference, mask, opts.imprint_threshold_dn)
                 areas.append(look.area_fraction)
                 bright.append(look.brightness_change_dn)
-                shape = imprint_shape(look.imprint)
+                shape = imprint_shape(look.excess_dn)
                 offsets.append(shape.centroid_offset_px)
                 elong.append(shape.elongation)
                 where.append((look.area_fraction, t.trial_id, k))

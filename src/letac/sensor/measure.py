@@ -387,8 +387,10 @@ class ContactAppearance:
     ``imprint`` (H, W) bool: unmasked pixels whose grey-level difference from the reference,
     minus the frame-wide grey offset (the median difference over the unmasked pixels), exceeds
     the threshold in magnitude; ``area_fraction`` their share of the unmasked pixels (0..1);
-    ``offset_dn`` that frame-wide grey offset; ``brightness_change_dn`` the per-channel (R, G, B)
-    mean difference over the unmasked pixels (DN, negative: darker than the reference).
+    ``offset_dn`` that frame-wide grey offset; ``excess_dn`` (H, W) float32 how far each imprint
+    pixel's contrast exceeds the threshold (0 elsewhere; the weights of :func:`imprint_shape`);
+    ``brightness_change_dn`` the per-channel (R, G, B) mean difference over the unmasked pixels
+    (DN, negative: darker than the reference).
 
     Grey levels rather than the largest channel difference: a pressed coating also tints the
     whole view by a few DN, differently per channel; that tint is what ``brightness_change_dn``
@@ -399,6 +401,7 @@ class ContactAppearance:
     imprint: NDArray[np.bool_]
     area_fraction: float
     offset_dn: float
+    excess_dn: NDArray[np.float32]
     brightness_change_dn: tuple[float, float, float]
 
 
@@ -420,11 +423,15 @@ def contact_appearance(
     mean = cv2.mean(diff, mask=keep_u8)
     grey = np.asarray(cv2.transform(diff, _LUMA[None, :]), dtype=np.float32).reshape(keep.shape)
     offset = float(np.median(grey[keep][::4]))
-    imprint = (np.abs(grey - offset) > threshold_dn) & keep
+    excess = np.abs(grey - np.float32(offset)) - np.float32(threshold_dn)
+    excess[~keep] = 0.0
+    np.maximum(excess, 0.0, out=excess)
+    imprint = excess > 0.0
     return ContactAppearance(
         imprint=imprint,
         area_fraction=float(np.count_nonzero(imprint)) / float(np.count_nonzero(keep)),
         offset_dn=offset,
+        excess_dn=excess,
         brightness_change_dn=(float(mean[0]), float(mean[1]), float(mean[2])),
     )
 
@@ -463,14 +470,17 @@ def brightness_change_dn(
 
 @dataclass(frozen=True)
 class ImprintShape:
-    """Where and how elongated an imprint is.
+    """Where and how elongated an imprint is, from the moments of its contrast.
 
-    ``n_px`` pixels in the cleaned mask (a 3 x 3 opening removes isolated noise pixels);
-    ``centroid_dx_px``, ``centroid_dy_px`` the mask centroid minus the frame centre (px, x right,
-    y down) and ``centroid_offset_px`` its length; ``elongation`` = sqrt(l1 / l2) of the
-    eigenvalues l1 >= l2 of the pixel coordinates' covariance (1 for a disc or a square, large for a
-    thin arc or band; each eigenvalue gets the 1/12 px^2 variance of a pixel, so a one-pixel line
-    stays finite). NaN figures when the cleaned mask has fewer than ``min_px`` pixels.
+    Each pixel weighs by how far its contrast exceeds the imprint threshold
+    (:attr:`ContactAppearance.excess_dn`; a bool mask weighs 1 per pixel), so a pixel that
+    flickers across the threshold moves the figures a little, not by a whole pixel's share.
+    ``n_px`` pixels with weight > 0; ``centroid_dx_px``, ``centroid_dy_px`` the weighted centroid
+    minus the frame centre (px, x right, y down) and ``centroid_offset_px`` its length;
+    ``elongation`` = sqrt(l1 / l2) of the eigenvalues l1 >= l2 of the weighted covariance of the
+    pixel coordinates (1 for a disc or a square, large for a thin arc or band; each eigenvalue
+    gets the 1/12 px^2 variance of a pixel, so a one-pixel line stays finite). NaN figures when
+    fewer than ``min_px`` pixels weigh.
     """
 
     n_px: int
@@ -480,23 +490,27 @@ class ImprintShape:
     elongation: float
 
 
-def imprint_shape(imprint: NDArray[np.bool_], min_px: int = 30) -> ImprintShape:
-    """Shape figures of an imprint mask (H, W) bool (see :class:`ImprintShape`)."""
-    mask = np.asarray(imprint, dtype=bool)
-    if mask.ndim != 2:
-        raise InputError(f"imprint mask must be (H, W) bool, got shape {mask.shape}")
-    clean = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, structuring_square(3)).astype(bool)
-    ys, xs = np.nonzero(clean)
+def imprint_shape(imprint: NDArray[np.bool_] | NDArray[np.floating], min_px: int = 30) -> ImprintShape:
+    """Shape figures of an imprint (H, W): a bool mask or non-negative weights such as
+    :attr:`ContactAppearance.excess_dn` (see :class:`ImprintShape`)."""
+    weights = np.asarray(imprint, dtype=np.float64)
+    if weights.ndim != 2 or not np.all(np.isfinite(weights)) or bool((weights < 0).any()):
+        raise InputError(f"imprint must be an (H, W) bool mask or non-negative weights, got {weights.shape}")
+    ys, xs = np.nonzero(weights)
     n = len(xs)
     if n < max(int(min_px), 2):
         nan = float("nan")
         return ImprintShape(n, nan, nan, nan, nan)
-    h, w = mask.shape
-    dx = float(xs.mean()) - 0.5 * (w - 1)
-    dy = float(ys.mean()) - 0.5 * (h - 1)
-    cov = np.cov(np.vstack([xs, ys]).astype(np.float64), bias=True)
+    wts = weights[ys, xs]
+    h, w = weights.shape
+    coords = np.vstack([xs, ys]).astype(np.float64)
+    mean = (coords * wts).sum(axis=1) / wts.sum()
+    centred = coords - mean[:, None]
+    cov = (centred * wts) @ centred.T / wts.sum()
     lo, hi = np.linalg.eigvalsh(cov)
     elong = math.sqrt((max(hi, 0.0) + 1.0 / 12.0) / (max(lo, 0.0) + 1.0 / 12.0))
+    dx = float(mean[0]) - 0.5 * (w - 1)
+    dy = float(mean[1]) - 0.5 * (h - 1)
     return ImprintShape(n, dx, dy, math.hypot(dx, dy), elong)
 
 

@@ -1,0 +1,271 @@
+"""letac.sensor.compare and ``letac sensor compare`` on small recordings the tests render: the
+same frames in the authors' layout and in a letac store agree; a known noise mismatch is found
+as the worst figure; the ratio rule; the CLI's JSON, montage and overwrite refusal; the real
+development folder (``shared``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from letac.cli.main import main
+from letac.datasets import DatasetWriter, TrialData
+from letac.sensor.compare import (
+    CompareOptions,
+    canonical_material,
+    compare_sides,
+    deviation,
+    fidelity_montage,
+    measure_recording,
+)
+from letac.sensor.recording import open_recording, sample_evenly
+from letac.tactile.render import GelSightRenderer, RenderConfig
+from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
+
+# (authors' object folder, authors' objname, catalogue object, gel depth mm, conformity, shear mm)
+BLOCKS = (
+    ("3D_printing_1", "rigid_black_18", "rigid_block", 0.35, 0.0, 0.06),
+    ("gel", "gel", "gel_block", 0.15, 0.6, 0.12),
+)
+STILL = 3
+FRAMES = 10
+TRIALS = 2
+
+
+@dataclasses.dataclass
+class SynthTrial:
+    number: int
+    block: tuple[str, str, str, float, float, float] | None  # None: no contact
+    frames: np.ndarray
+    widths: np.ndarray
+    p_slip_mm: float
+
+
+def synth_trials(config: RenderConfig) -> list[SynthTrial]:
+    """Rendered trials: per block TRIALS release trials (STILL still frames, then opening at
+    0.1 mm a frame, slip 1 mm above the first width) and two no-contact recordings."""
+    renderer = GelSightRenderer(config)
+    out: list[SynthTrial] = []
+    seq = 0
+    for b, block in enumerate(BLOCKS):
+        _, _, _, depth, conformity, shear = block
+        for n in range(TRIALS):
+            frames = []
+            widths = []
+            for k in range(FRAMES):
+                opening = max(0, k - STILL + 1)
+                d = depth * (1.0 - 0.04 * opening)
+                patch = ContactPatch(
+                    surface=SurfaceSpec(kind=SurfaceKind.BOX, size_mm=(7.0, 6.0), fillet_mm=1.0),
+                    gel_depth_mm=d,
+                    squeeze_mm=d / max(1.0 - conformity, 0.1),
+                    conformity=conformity,
+                    center_mm=(0.8 * n - 0.4, 0.5),
+                    shear_mm=(shear * k / FRAMES, 0.0),
+                    normal_force_n=5.0,
+                )
+                seq += 1
+                frames.append(renderer.render(patch, seq=seq, with_truth=False).image)
+                widths.append(10.0 + 0.1 * opening)
+            out.append(SynthTrial(10 * b + n, block, np.stack(frames), np.array(widths), 11.0))
+    for n in range(2):
+        frames = [renderer.render(None, seq=(seq := seq + 1), with_truth=False).image for _ in range(6)]
+        out.append(SynthTrial(90 + n, None, np.stack(frames), np.full(6, 30.0), math.nan))
+    return out
+
+
+def write_authors_folder(root: Path, trials: list[SynthTrial]) -> list[SynthTrial]:
+    """The trials in the authors' layout (JPEG, stages split where the width changes); returns
+    the trials with their frames as the JPEGs decode (the codec adds noise of its own)."""
+    labels: dict[str, dict[str, float]] = {}
+    out: list[SynthTrial] = []
+    for t in trials:
+        decoded = np.empty_like(t.frames)
+        obj, objname = (t.block[0], t.block[1]) if t.block else ("empty", "empty")
+        x, y = (1.5, 2.0) if t.block else (0, 0)
+        stages: list[list[int]] = []
+        for k in range(len(t.widths)):
+            if not stages or t.widths[k] != t.widths[stages[-1][0]]:
+                stages.append([])
+            stages[-1].append(k)
+        for s, ks in enumerate(stages, start=1):
+            w0 = t.widths[ks[0]]
+            d = root / obj / f"tr_{t.number}_dp_{s}_{objname}_x_{x}_y_{y}_gp_{w0}"
+            d.mkdir(parents=True)
+            for k in ks:
+                path = d / f"gp_{t.widths[k]}_frame{k + 1:06d}.jpg"
+                cv2.imwrite(str(path), cv2.cvtColor(t.frames[k], cv2.COLOR_RGB2BGR))
+                decoded[k] = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+        if t.block:
+            labels.setdefault(obj, {})[str(t.number)] = t.p_slip_mm
+        out.append(dataclasses.replace(t, frames=decoded))
+    for obj, lab in labels.items():
+        np.save(root / f"{obj}.npy", lab, allow_pickle=True)  # type: ignore[arg-type]
+    return out
+
+
+def write_store(root: Path, trials: list[SynthTrial], skip: str = "") -> None:
+    """The trials as a letac store (sensor variant 0 in each trial's metadata), without ``skip``."""
+    writer = DatasetWriter(root, {"config": {"test": True}, "code_version": "test"})
+    for t in trials:
+        obj = t.block[2] if t.block else "empty"
+        if obj == skip:
+            continue
+        n = len(t.widths)
+        writer.write(
+            TrialData(
+                trial_id=f"{obj}-{t.number:05d}",
+                material=obj,
+                object_name=obj,
+                label_kind="measured" if t.block else "empty",
+                frames=t.frames,
+                width_mm=t.widths,
+                velocity_mm_s=np.zeros(n),
+                label_mm=np.full(n, t.p_slip_mm if t.block else 28.5),
+                load_n=np.full(n, 3.0 if t.block else 0.0),
+                in_contact=np.full(n, t.block is not None),
+                time_s=np.arange(n) / 60.0,
+                p_slip_mm=t.p_slip_mm,
+                extra={"sensor_variant": 0},
+            )
+        )
+
+
+@pytest.fixture(scope="module")
+def base_trials() -> list[SynthTrial]:
+    return synth_trials(dataclasses.replace(RenderConfig.letac_dataset_224(), noise_std=1.0))
+
+
+def test_same_frames_in_both_formats_agree(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    decoded = write_authors_folder(tmp_path / "real", base_trials)
+    write_store(tmp_path / "sim", decoded)
+    real, sim = open_recording(tmp_path / "real"), open_recording(tmp_path / "sim")
+    assert (real.format, sim.format) == ("authors", "letac")
+    assert {canonical_material(m) for m in real.materials()} == {"rigid", "gel"}
+    assert {canonical_material(m) for m in sim.materials()} == {"rigid", "gel"}
+    report = compare_sides(measure_recording(real), measure_recording(sim))
+    out = report.to_json()
+    # the same pixels, read by the two readers: every figure agrees
+    assert out["worst_ratio"] == pytest.approx(1.0, abs=1e-9), out["worst_figure"]
+    rows = {(f["material"], f["name"]): f for f in out["figures"]}
+    for mat in ("rigid", "gel"):
+        assert rows[(mat, "squeeze_still_frames")]["real"] == STILL
+        assert rows[(mat, "squeeze_frames")]["sim"] == FRAMES
+        assert rows[(mat, "squeeze_margin_mm")]["real"] == pytest.approx(1.0)
+        assert rows[(mat, "marker_shift_px")]["real"] > 0.03  # the sheared, bulged gel moves the dots
+    # the rigid block dents deeper and sharper than the gel block: a larger imprint
+    assert rows[("rigid", "imprint_area_fraction")]["real"] > rows[("gel", "imprint_area_fraction")]["real"]
+    entering = set(out["figures_in_worst_ratio"])
+    assert "lattice_cols" in entering and "rigid.marker_shift_px" in entering
+    assert "lattice_orientation_deg" not in entering and "noise_frame_std_r_dn" not in entering
+    assert all(f["reason"] for f in out["figures"] if not f["in_worst_ratio"])
+
+
+def test_a_noise_mismatch_is_the_worst_figure(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    noisy = synth_trials(dataclasses.replace(RenderConfig.letac_dataset_224(), noise_std=2.0))
+    write_store(tmp_path / "real", base_trials)
+    write_store(tmp_path / "sim", noisy, skip="gel_block")
+    report = compare_sides(
+        measure_recording(open_recording(tmp_path / "real")),
+        measure_recording(open_recording(tmp_path / "sim")),
+    )
+    out = report.to_json()
+    assert out["worst_figure"].startswith("noise_diff_std_")
+    assert out["worst_ratio"] == pytest.approx(2.0, rel=0.1)
+    gel = [f for f in out["figures"] if f["material"] == "gel"]
+    assert gel and all(not f["in_worst_ratio"] or f["sim"] is None for f in gel)
+    assert all(f["reason"] == "no gel trials on the sim side" for f in gel)
+    assert not any(name.startswith("gel.") for name in out["figures_in_worst_ratio"])
+
+
+def test_deviation_rule() -> None:
+    assert deviation(2.0, 4.0, 0.1) == pytest.approx(2.0)
+    assert deviation(4.0, 2.0, 0.1) == pytest.approx(2.0)
+    assert deviation(-9.0, -3.0, 1.0) == pytest.approx(3.0)
+    assert deviation(0.01, 0.03, 0.05) == 1.0  # both within the floor
+    assert deviation(0.0, 1.0, 0.05) == pytest.approx(20.0)  # ~0 on one side only
+    assert deviation(-10.0, 0.0, 1.0) == pytest.approx(10.0)
+    assert math.isinf(deviation(-3.0, 3.0, 1.0))
+    assert math.isnan(deviation(math.nan, 1.0, 0.1))
+    assert sample_evenly(list(range(10)), 3) == [0, 4, 9]  # type: ignore[arg-type]
+
+
+def run_cli(args: list[str]) -> int:
+    """``letac ARGS`` in this process; the exit status (typer exits 0 on success)."""
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+def test_cli_json_montage_and_overwrite(
+    tmp_path: Path, base_trials: list[SynthTrial], capsys: pytest.CaptureFixture[str]
+) -> None:
+    write_authors_folder(tmp_path / "real", base_trials)
+    write_store(tmp_path / "sim", base_trials)
+    out = tmp_path / "fid"
+    args = ["sensor", "compare", "--real", str(tmp_path / "real"), "--sim", str(tmp_path / "sim")]
+    assert run_cli([*args, "--json", "--out", str(out), "--max-trials-per-material", "1"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    saved = json.loads((out / "fidelity.json").read_text())
+    assert printed == saved
+    assert printed["options"] == {"max_trials_per_material": 1}
+    assert printed["real"]["counts"]["rigid"] == {
+        "trials": TRIALS,
+        "trials_measured": 1,
+        "frames_measured": FRAMES,
+        "frames_lost": 0,
+        "skipped_no_reference": 0,
+        "trials_with_slip": TRIALS,
+    }
+    montage = cv2.imread(str(out / "montage.png"))
+    assert montage is not None
+    # columns: no contact, rigid, gel; rows: real, sim, two difference images (18 px captions)
+    assert montage.shape == (4 * (224 + 18), 3 * 224 + 2 * 4, 3)
+    assert run_cli([*args, "--out", str(out)]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert run_cli([*args, "--out", str(out), "--force", "--max-trials-per-material", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "worst_ratio" in text and "wrote" in text
+
+
+def test_montage_keeps_native_sizes(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    small = synth_trials(dataclasses.replace(RenderConfig.letac_dataset_224(), height_px=200, width_px=180))
+    write_store(tmp_path / "real", base_trials)
+    write_store(tmp_path / "sim", small)
+    report = compare_sides(
+        measure_recording(open_recording(tmp_path / "real"), CompareOptions(max_trials_per_material=1)),
+        measure_recording(open_recording(tmp_path / "sim"), CompareOptions(max_trials_per_material=1)),
+    )
+    image = fidelity_montage(report)
+    assert image.shape == (4 * (224 + 18), 3 * 224 + 2 * 4, 3)
+    rows = {f.name: f for f in report.rows if f.material is None}
+    assert (rows["frame_height_px"].real, rows["frame_height_px"].sim) == (224, 200)
+    assert rows["frame_width_px"].deviation == pytest.approx(224 / 180)
+
+
+@pytest.mark.shared
+def test_real_dev_folder_figures(real_dev_dir: Path) -> None:
+    side = measure_recording(open_recording(real_dev_dir), CompareOptions(max_trials_per_material=2))
+    assert side.format == "authors" and side.image_shape == (224, 224)
+    lat = side.lattice
+    assert lat is not None
+    assert (lat["cols"], lat["rows"]) == (10, 14)
+    assert lat["spacing_x_px"] == pytest.approx(21.3, abs=0.3)
+    assert lat["spacing_y_px"] == pytest.approx(15.9, abs=0.3)
+    assert (lat["dot_w_px"], lat["dot_h_px"]) == (5, 4)
+    # issue 14's "std of frame differences": 1.4 / 1.2 / 1.8 DN
+    assert side.noise is not None
+    assert side.noise.diff_std_dn == pytest.approx((1.4, 1.2, 1.8), abs=0.1)
+    assert set(side.materials) == {"rigid", "hard_rubber", "soft_rubber", "gel"}
+    for fig in side.materials.values():
+        assert fig.frames_measured > 0 and fig.frames_lost == 0
+        assert 5 <= fig.still_frames <= 7 and fig.n_frames in (20, 30)
+        assert 0.0 < fig.margin_mm < 2.0
