@@ -234,6 +234,30 @@ def test_cli_json_montage_and_overwrite(
     assert run_cli([*args, "--out", str(out), "--force", "--max-trials-per-material", "1"]) == 0
     text = capsys.readouterr().out
     assert "worst_ratio" in text and "wrote" in text
+    assert run_cli([*args, "--max-trials-per-material", "0"]) == 2
+    assert "--max-trials-per-material must be >= 1" in capsys.readouterr().err
+    assert (
+        run_cli(["sensor", "compare", "--real", str(tmp_path / "nowhere"), "--sim", str(tmp_path / "sim")])
+        == 2
+    )
+    assert "no such folder" in capsys.readouterr().err
+
+
+def test_a_side_without_no_contact_frames_says_why(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    write_store(tmp_path / "real", base_trials)
+    write_store(tmp_path / "sim", base_trials, skip="empty")
+    sim = measure_recording(open_recording(tmp_path / "sim"))
+    assert sim.lattice is None and sim.noise is None and sim.sensors == 0
+    assert any("no no-contact trials" in n for n in sim.notes)
+    assert sim.materials["rigid"].skipped_no_reference == TRIALS
+    out = compare_sides(measure_recording(open_recording(tmp_path / "real")), sim).to_json()
+    rows = {(f["material"], f["name"]): f for f in out["figures"]}
+    assert rows[(None, "lattice_cols")]["reason"] == "not measurable on the sim side"
+    assert rows[("gel", "marker_shift_px")]["sim"] is None
+    # the squeeze window needs no reference: still compared
+    assert rows[("gel", "squeeze_frames")]["deviation"] == 1.0
+    assert set(out["figures_in_worst_ratio"]) >= {"frame_height_px", "gel.squeeze_frames"}
+    assert "lattice_cols" not in out["figures_in_worst_ratio"]
 
 
 def test_montage_keeps_native_sizes(tmp_path: Path, base_trials: list[SynthTrial]) -> None:

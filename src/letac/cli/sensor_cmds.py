@@ -81,11 +81,13 @@ def _compare(
 ) -> None:
     """Real vs simulated sensor: lattice, noise, marker shift, imprint, brightness, squeeze window."""
     from letac.config import atomic_write_text
-    from letac.errors import DataError
+    from letac.errors import DataError, InputError
     from letac.sensor.compare import CompareOptions, compare_sides, fidelity_montage, measure_recording
     from letac.sensor.recording import open_recording
     from letac.tactile.inspect import write_png
 
+    if max_trials < 1:
+        raise InputError(f"--max-trials-per-material must be >= 1, got {max_trials}")
     options = CompareOptions(max_trials_per_material=max_trials)
     json_path = png_path = None
     if out is not None:
