@@ -1,8 +1,10 @@
-"""Shared test fixtures: seeded generators and the path to ../shared (skipped where absent)."""
+"""Shared test fixtures: seeded generators, the path to ../shared (skipped where absent), the CLI
+run in-process."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -25,3 +27,19 @@ def real_dev_dir() -> Path:
     if not REAL_DEV_DIR.is_dir():
         pytest.skip(f"real data not found at {REAL_DEV_DIR} (../shared is absent on this checkout)")
     return REAL_DEV_DIR
+
+
+@pytest.fixture
+def letac_cli() -> Callable[[list[str]], int]:
+    """Runs ``letac ARGS`` in this process and returns the exit status (Typer ends a successful
+    command with SystemExit(0); a LetacError gives 2), so capsys sees its output."""
+    from letac.cli.main import main
+
+    def run(args: list[str]) -> int:
+        try:
+            main(args)
+        except SystemExit as exc:
+            return int(exc.code or 0)
+        return 0
+
+    return run

@@ -8,13 +8,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from letac.cli.main import main
 from letac.datasets import DatasetWriter, TrialData
 from letac.sensor.compare import (
     CompareOptions,
@@ -196,18 +196,13 @@ def test_deviation_rule() -> None:
     assert sample_evenly(list(range(10)), 3) == [0, 4, 9]  # type: ignore[arg-type]
 
 
-def run_cli(args: list[str]) -> int:
-    """``letac ARGS`` in this process; the exit status (typer exits 0 on success)."""
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
-
-
 def test_cli_json_montage_and_overwrite(
-    tmp_path: Path, base_trials: list[SynthTrial], capsys: pytest.CaptureFixture[str]
+    tmp_path: Path,
+    base_trials: list[SynthTrial],
+    capsys: pytest.CaptureFixture[str],
+    letac_cli: Callable[[list[str]], int],
 ) -> None:
+    run_cli = letac_cli
     write_authors_folder(tmp_path / "real", base_trials)
     write_store(tmp_path / "sim", base_trials)
     out = tmp_path / "fid"
