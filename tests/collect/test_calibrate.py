@@ -1,0 +1,77 @@
+"""Sensor calibration: the shipped profile, the fit's no-contact part on the real frames, the CLI's
+refusals, and collections on a profile."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from letac.collect.calibrate import CalibrationOptions, calibrate_profile
+from letac.collect.config import CollectionConfig, ProtocolConfig
+from letac.collect.runner import collect_dataset
+from letac.datasets import open_dataset
+from letac.tactile.render import load_profile
+from letac.tactile.render.profile import default_profile_path
+
+
+def test_the_shipped_profile_loads_and_matches_the_authors_frames() -> None:
+    profile, bank = load_profile(None)
+    assert default_profile_path().is_file()
+    assert (profile.height_px, profile.width_px) == (224, 224)
+    assert bank.frames.shape[1:] == (224, 224, 3)
+    assert len(bank.groups) >= 8 and all(len(g) == 10 for g in bank.groups)
+    # the Mini's 240 x 320 view squeezed to 224 x 224 (DESIGN.md section 8: about 0.063 mm/px)
+    assert profile.mm_per_px == pytest.approx(240 * 0.063 / 224, rel=0.03)
+    assert profile.mm_per_px_y == pytest.approx(320 * 0.063 / 224, rel=0.03)
+    assert profile.jpeg_quality == 95
+    assert profile.measured["lattice_cols"] == 10 and profile.measured["lattice_rows"] == 14
+
+
+@pytest.mark.shared
+def test_no_contact_part_of_the_fit_on_the_real_frames(real_dev_dir: Path) -> None:
+    result = calibrate_profile(
+        real_dev_dir, "dev", CalibrationOptions(recordings=3, iterations=0, measure_trials_per_material=2)
+    )
+    p = result.profile
+    assert len(result.bank.groups) == 3
+    assert p.jpeg_quality == 95
+    assert (p.measured["lattice_cols"], p.measured["lattice_rows"]) == (10, 14)
+    # the issue's figures of the real frames: noise 1.4 / 1.2 / 1.8 DN (std of frame differences)
+    noise = [p.measured[f"noise_diff_std_{c}_dn"] for c in "rgb"]
+    assert noise == pytest.approx([1.4, 1.2, 1.8], abs=0.15)
+    # the darkening starts at the real frames' brightness change in contact (R and G 8-14 DN)
+    assert 6.0 < p.darkening_dn[0] < 16.0 and 6.0 < p.darkening_dn[1] < 16.0
+    assert p.marker_gain == 1.0 and p.shading_gain == (1.0, 1.0, 1.0)
+
+
+def test_calibrate_refuses_to_overwrite_and_wants_a_toml(
+    tmp_path: Path, letac_cli: Callable[[list[str]], int], capsys: pytest.CaptureFixture[str]
+) -> None:
+    existing = tmp_path / "mine.toml"
+    existing.write_text("# a user's file\n")
+    assert letac_cli(["sensor", "calibrate", "--data", str(tmp_path), "--out", str(existing)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert existing.read_text() == "# a user's file\n"
+    assert letac_cli(["sensor", "calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "p.json")]) == 2
+    assert ".toml" in capsys.readouterr().err
+
+
+def test_a_collection_on_the_shipped_profile(tmp_path: Path) -> None:
+    config = CollectionConfig(
+        objects=("rigid_block",),
+        trials_per_object=1,
+        sensor_profile="default",
+        protocol=ProtocolConfig(empty_trial_fraction=1.0),
+    )
+    collect_dataset(config, tmp_path / "store", workers=1)
+    dataset = open_dataset(tmp_path / "store")
+    assert dataset.image_shape == (224, 224)
+    _, bank = load_profile(None)
+    empty = [i for i, r in enumerate(dataset.records) if r.label_kind == "empty"]
+    assert empty, "the protocol adds no-contact trials"
+    # a no-contact frame is one of the bank's real frames, untouched
+    frame = dataset.image(empty[0])
+    assert any(np.array_equal(frame, b) for b in bank.frames)
