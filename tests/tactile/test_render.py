@@ -316,9 +316,7 @@ def test_texture_presses_in_with_the_load(renderer: GelSightRenderer) -> None:
     # a light press of a textured face touches only its highest asperities: the gel is dented by
     # the contact model's depth, never by the texture's whole height (0.0004 mm of gel depth
     # rendered as 0.47 mm over ~31,000 px before), and the touched area grows with the approach
-    spec = SurfaceSpec(
-        SurfaceKind.FLAT, texture_amplitude_mm=0.01, texture_wavelength_mm=1.0, texture_seed=3
-    )
+    spec = SurfaceSpec(SurfaceKind.FLAT, texture_amplitude_mm=0.01, texture_wavelength_mm=1.0, texture_seed=3)
     areas = []
     for depth_mm in (0.0004, 0.01, 0.05):
         patch = ContactPatch(surface=spec, gel_depth_mm=depth_mm, squeeze_mm=depth_mm, conformity=0.0)
