@@ -11,9 +11,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from letac.types import GripperState, Observation, TactileFrame, WidthCommand
+from letac.types import GripperState, Observation, PlannedTrajectory, TactileFrame, WidthCommand
 
-__all__ = ["Clock", "Controller", "Encoder", "Gripper", "TactileSensor"]
+__all__ = ["Clock", "Controller", "Encoder", "Gripper", "PlanningController", "TactileSensor"]
 
 
 @runtime_checkable
@@ -99,4 +99,17 @@ class Controller(Protocol):
 
     def step(self, observation: Observation) -> WidthCommand:
         """The next width command."""
+        ...
+
+
+@runtime_checkable
+class PlanningController(Protocol):
+    """A controller that plans over a horizon (the MPCs): it can say what it planned last tick.
+
+    Optional beside :class:`Controller`; the control loop records the plan of every tick the
+    controller was asked (``TickRecord.plan``) and the Rerun view draws it.
+    """
+
+    def planned_trajectory(self) -> PlannedTrajectory | None:
+        """The plan of the last :meth:`Controller.step` (None when it did not plan: approach, hold)."""
         ...

@@ -18,6 +18,7 @@ __all__ = [
     "ContactPatch",
     "GripperState",
     "Observation",
+    "PlannedTrajectory",
     "SurfaceKind",
     "SurfaceSpec",
     "TactileFeatures",
@@ -176,3 +177,23 @@ class Observation:
     frame: TactileFrame | None = None
     features: TactileFeatures | None = None
     extras: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class PlannedTrajectory:
+    """What an MPC planned at one tick over its horizon (the thing only an MPC can show).
+
+    ``widths_mm`` and ``speeds_mm_s`` are the predicted finger-pad width and speed at steps
+    k = 1..N after the tick, ``dt_s`` apart (so step k lies ``k * dt_s`` seconds ahead);
+    ``accels_mm_s2`` the planned accelerations a_0..a_{N-1}. ``status`` is the QP's status
+    ("optimal", or the failure, then the arrays may be empty); ``active_bounds`` names the box
+    limits the plan touches ("width_min", "width_max", "speed_min", "speed_max", "accel_min",
+    "accel_max"), so a user sees at a glance whether the solver was pinned against a limit.
+    """
+
+    dt_s: float
+    widths_mm: tuple[float, ...]
+    speeds_mm_s: tuple[float, ...]
+    accels_mm_s2: tuple[float, ...]
+    status: str = "optimal"
+    active_bounds: tuple[str, ...] = ()

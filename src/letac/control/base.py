@@ -13,15 +13,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from letac.config import require
 from letac.errors import LetacError
-from letac.types import GripperState, Observation, TactileFeatures, WidthCommand
+from letac.types import GripperState, Observation, PlannedTrajectory, TactileFeatures, WidthCommand
 
 __all__ = [
     "ApproachConfig",
     "ContactLatch",
     "HoldingController",
     "finite_or_none",
+    "planned_trajectory",
     "usable_features",
     "width_command",
 ]
@@ -54,6 +58,46 @@ def width_command(width_mm: float, speed_mm_s: float, min_speed_mm_s: float = 0.
     """A position goal with a travel speed of at least ``min_speed_mm_s`` (the WSG 50 refuses
     zero-speed moves; a tiny floor also lets a hold goal correct small drifts)."""
     return WidthCommand(width_mm=float(width_mm), speed_mm_s=float(max(abs(speed_mm_s), min_speed_mm_s)))
+
+
+#: How close (mm, mm/s, mm/s^2) a planned value must come to a box limit to count as touching it.
+BOUND_TOLERANCE = 1e-5
+
+
+def planned_trajectory(
+    widths_mm: ArrayLike,
+    speeds_mm_s: ArrayLike,
+    accels_mm_s2: ArrayLike,
+    *,
+    dt_s: float,
+    status: str,
+    width_box_mm: tuple[float, float],
+    speed_max_mm_s: float,
+    accel_max_mm_s2: float,
+) -> PlannedTrajectory:
+    """An MPC's plan as a :class:`~letac.types.PlannedTrajectory`, with the box limits it touches
+    (within ``BOUND_TOLERANCE``) named in ``active_bounds`` (width box in mm, |v| and |a| limits)."""
+    w = np.asarray(widths_mm, dtype=np.float64).ravel()
+    v = np.asarray(speeds_mm_s, dtype=np.float64).ravel()
+    a = np.asarray(accels_mm_s2, dtype=np.float64).ravel()
+    tol = BOUND_TOLERANCE
+    checks = (
+        ("width_min", w, lambda x: x <= width_box_mm[0] + tol),
+        ("width_max", w, lambda x: x >= width_box_mm[1] - tol),
+        ("speed_min", v, lambda x: x <= -speed_max_mm_s + tol),
+        ("speed_max", v, lambda x: x >= speed_max_mm_s - tol),
+        ("accel_min", a, lambda x: x <= -accel_max_mm_s2 + tol),
+        ("accel_max", a, lambda x: x >= accel_max_mm_s2 - tol),
+    )
+    active = tuple(name for name, x, hit in checks if x.size and bool(np.any(hit(x))))
+    return PlannedTrajectory(
+        dt_s=float(dt_s),
+        widths_mm=tuple(float(x) for x in w),
+        speeds_mm_s=tuple(float(x) for x in v),
+        accels_mm_s2=tuple(float(x) for x in a),
+        status=str(status),
+        active_bounds=active,
+    )
 
 
 @dataclass(frozen=True)

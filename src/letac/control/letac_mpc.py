@@ -30,10 +30,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.config import require
-from letac.control.base import HoldingController, finite_or_none, usable_features, width_command
+from letac.control.base import (
+    HoldingController,
+    finite_or_none,
+    planned_trajectory,
+    usable_features,
+    width_command,
+)
 from letac.control.mpc_problem import DeployedLeTacMPC, DeployedMPCConfig, LayerMPCConfig
 from letac.interfaces import Encoder
-from letac.types import GripperState, Observation, WidthCommand
+from letac.types import GripperState, Observation, PlannedTrajectory, WidthCommand
 
 __all__ = ["LeTacMPCConfig", "LeTacMPCController", "RuntimeModelLike"]
 
@@ -92,6 +98,7 @@ class LeTacMPCController(HoldingController):
         self._marker: tuple[float, float] | None = None  # (time_s, d_px) of the last valid d
         self.last_solution: Any = None
         self._diag: dict[str, float] = {}
+        self._plan: PlannedTrajectory | None = None
 
     def reset(self, gripper: GripperState, seed: int | None = None) -> None:
         """Start an episode: forget the plan, the cached embedding and d; cold solver."""
@@ -102,6 +109,7 @@ class LeTacMPCController(HoldingController):
         self._marker = None
         self.last_solution = None
         self._diag = {}
+        self._plan = None
         reset = getattr(self.mpc, "reset", None)
         if callable(reset):
             reset()
@@ -110,6 +118,11 @@ class LeTacMPCController(HoldingController):
         """Last tick's ``encode_ms``, ``qp_us`` (solver call), ``solve_us`` (whole MPC solve),
         ``qp_iterations``, ``marker_signal_px``, ``planned_speed_mm_s``."""
         return dict(self._diag)
+
+    def planned_trajectory(self) -> PlannedTrajectory | None:
+        """The QP's plan of the last tick (widths, speeds, accelerations over the horizon, the QP
+        status and the box limits it touches); None when the last tick did not solve."""
+        return self._plan
 
     def _embedding(self, observation: Observation) -> NDArray[np.float64] | None:
         frame = observation.frame
@@ -142,6 +155,7 @@ class LeTacMPCController(HoldingController):
 
     def _control(self, observation: Observation) -> WidthCommand | None:
         self._diag = {}
+        self._plan = None
         width = finite_or_none(observation.gripper.width_mm)
         if width is None:
             return None
@@ -159,6 +173,16 @@ class LeTacMPCController(HoldingController):
         solution = self.mpc.solve(f, width, v0, d)
         widths = np.asarray(solution.widths_mm, dtype=np.float64)
         speeds = np.asarray(solution.speeds_mm_s, dtype=np.float64)
+        self._plan = planned_trajectory(
+            widths,
+            speeds,
+            np.asarray(solution.accels_mm_s2, dtype=np.float64),
+            dt_s=self.layer_config.dt_s,
+            status=str(solution.status),
+            width_box_mm=(box.width_min_mm, box.width_max_mm),
+            speed_max_mm_s=box.speed_max_mm_s,
+            accel_max_mm_s2=box.accel_max_mm_s2,
+        )
         if (
             getattr(solution, "status", "optimal") != "optimal"
             or widths.size == 0

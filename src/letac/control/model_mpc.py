@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from letac.config import require
 from letac.control.base import (
@@ -42,11 +42,12 @@ from letac.control.base import (
     ContactLatch,
     HoldingController,
     finite_or_none,
+    planned_trajectory,
     usable_features,
     width_command,
 )
 from letac.errors import ConfigError, SolverError
-from letac.types import GripperState, Observation, WidthCommand
+from letac.types import GripperState, Observation, PlannedTrajectory, WidthCommand
 
 if TYPE_CHECKING:
     from letac.control.qp import QPSolver
@@ -209,6 +210,7 @@ class ModelMPCController(HoldingController):
         self._planned_speed_mm_s = 0.0
         self.last_solution: ModelMPCSolution | None = None
         self._diag: dict[str, float] = {}
+        self._plan: PlannedTrajectory | None = None
 
     @property
     def in_contact(self) -> bool:
@@ -223,6 +225,7 @@ class ModelMPCController(HoldingController):
         self._planned_speed_mm_s = 0.0
         self.last_solution = None
         self._diag = {}
+        self._plan = None
 
     def _new_solver(self) -> QPSolver:
         from letac.control.qp import QPSolver
@@ -239,19 +242,43 @@ class ModelMPCController(HoldingController):
         result = self.qp_solver.solve_buffers()  # result.solve_us: the solver call alone
         solve_us = (time.perf_counter() - t0) * 1e6
         if result.status != "optimal":
+            self._plan = self._plan_of((), (), (), result.status)
             raise SolverError(f"model MPC QP {result.status}; the controller holds")
         accels = np.asarray(result.x, dtype=np.float64)
         widths, speeds, areas = self.problem.trajectory(accels, c0_px, width_mm, speed_mm_s)
+        self._plan = self._plan_of(widths, speeds, accels, result.status)
         self._diag = {"qp_us": result.solve_us, "solve_us": solve_us, "c_px": c0_px, "d_px": d_px}
         return ModelMPCSolution(accels, widths, speeds, areas, result.solver, solve_us, result.solve_us)
+
+    def _plan_of(
+        self, widths: ArrayLike, speeds: ArrayLike, accels: ArrayLike, status: str
+    ) -> PlannedTrajectory:
+        """The plan as a PlannedTrajectory with this controller's box limits."""
+        cfg = self.config
+        return planned_trajectory(
+            widths,
+            speeds,
+            accels,
+            dt_s=cfg.dt_s,
+            status=status,
+            width_box_mm=(cfg.width_min_mm, cfg.width_max_mm),
+            speed_max_mm_s=cfg.speed_max_mm_s,
+            accel_max_mm_s2=cfg.accel_max_mm_s2,
+        )
 
     def diagnostics(self) -> dict[str, float]:
         """Last tick's ``qp_us`` (solver call), ``solve_us`` (whole solve), c and d used."""
         return dict(self._diag)
 
+    def planned_trajectory(self) -> PlannedTrajectory | None:
+        """The QP's plan of the last tick (widths, speeds, accelerations over the horizon, the QP
+        status and the box limits it touches); None during the closing approach or a hold."""
+        return self._plan
+
     def _control(self, observation: Observation) -> WidthCommand | None:
         cfg = self.config
         self._diag = {}
+        self._plan = None
         width = finite_or_none(observation.gripper.width_mm)
         if width is None:
             return None

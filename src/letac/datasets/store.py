@@ -668,6 +668,37 @@ class ZarrGraspDataset:
         """The stored attributes (label kind, digest, extra metadata) of a trial."""
         return _read_attrs(self.trial_paths[trial_id])
 
+    def stored_trial_ids(self) -> list[str]:
+        """Every trial id in the store (empty and no-slip trials too, whatever the label options)."""
+        return [t.trial_id for t in self._index]
+
+    def trial_data(self, trial_id: str) -> TrialData:
+        """One trial exactly as it was written (frames, per-frame table, truth, attributes): its
+        :meth:`TrialData.digest` equals the stored one. For export and conversion."""
+        for ti, t in enumerate(self._index):
+            if t.trial_id != trial_id:
+                continue
+            attrs = _read_attrs(t.path)
+            v = t.vectors
+            return TrialData(
+                trial_id=t.trial_id,
+                material=t.material,
+                object_name=t.object_name,
+                label_kind=t.kind,
+                frames=np.asarray(self._frames_array(ti)[...]),
+                width_mm=np.asarray(v["width_mm"], dtype=np.float64),
+                velocity_mm_s=np.asarray(v["velocity_mm_s"], dtype=np.float64),
+                label_mm=np.asarray(v["label_mm"], dtype=np.float64),
+                load_n=np.asarray(v["load_n"], dtype=np.float64),
+                in_contact=np.asarray(v["in_contact"], dtype=bool),
+                time_s=np.asarray(v["time_s"], dtype=np.float64),
+                load_r_mm=t.load_r_mm,
+                p_slip_mm=t.p_slip_mm,
+                truth=self.truth(trial_id),
+                extra=dict(attrs.get("extra") or {}),
+            )
+        raise InputError(f"no trial {trial_id!r} in {self.root}; list them with `letac dataset info`")
+
     def trial_ids(self) -> list[str]:
         """Trial ids present in the records, sorted."""
         return sorted({r.trial_id for r in self.records})

@@ -14,7 +14,7 @@ from typing import Any
 from letac.config import require, to_mapping
 from letac.control.registry import make_controller
 from letac.runtime.clock import WallClock
-from letac.runtime.loop import EpisodeRecord, run_episode
+from letac.runtime.loop import EpisodeRecord, TickObserver, run_episode
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import WatchdogConfig
 from letac.types import GripperState, WidthCommand
@@ -63,9 +63,12 @@ class DryRunGripper:
         """Nothing to stop: nothing was sent."""
 
 
-def run_hardware_episode(spec: HardwareRunSpec, *, model: Any | None = None) -> EpisodeRecord:
+def run_hardware_episode(
+    spec: HardwareRunSpec, *, model: Any | None = None, on_tick: TickObserver | None = None
+) -> EpisodeRecord:
     """Run one episode on the devices; ``model`` as for ``make_controller('letac', model=...)``
-    (``"standin"`` builds the stand-in from the sensor's first frame)."""
+    (``"standin"`` builds the stand-in from the sensor's first frame); ``on_tick`` sees every tick
+    as it happens (e.g. a Rerun logger)."""
     from letac.hardware import open_gripper, open_sensor
     from letac.tactile.features import TactileFeatureStream
 
@@ -104,6 +107,7 @@ def run_hardware_episode(spec: HardwareRunSpec, *, model: Any | None = None) -> 
             reference_image=reference,
             keep_frames_every=spec.keep_frames_every,
             meta=meta,
+            on_tick=on_tick,
         )
     finally:
         if gripper is not None:

@@ -31,12 +31,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.errors import InputError
-from letac.interfaces import Clock, Controller, Gripper, TactileSensor
+from letac.interfaces import Clock, Controller, Gripper, PlanningController, TactileSensor
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import GuardedController, WatchdogConfig
-from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
+from letac.types import GripperState, Observation, PlannedTrajectory, TactileFeatures, TactileFrame
 
-__all__ = ["EpisodeRecord", "FeatureSource", "TickRecord", "run_episode", "status_scalars"]
+__all__ = ["EpisodeRecord", "FeatureSource", "TickObserver", "TickRecord", "run_episode", "status_scalars"]
 
 _NAN = math.nan
 
@@ -60,6 +60,8 @@ class TickRecord:
     ``command_*`` is what the controller asked (NaN if it was not asked or failed), ``sent_*`` what
     left the safety filter; ``diagnostics`` the controller's own numbers (e.g. ``qp_us``),
     ``world`` the simulator's status (slip, true force, dropped, ...), empty on hardware.
+    ``plan`` is what a planning controller (the MPCs, :class:`letac.interfaces.PlanningController`)
+    planned over its horizon at this tick; None when it was not asked or did not plan.
     """
 
     tick: int
@@ -84,6 +86,12 @@ class TickRecord:
     late_s: float
     diagnostics: dict[str, float] = field(default_factory=dict)
     world: dict[str, float] = field(default_factory=dict)
+    plan: PlannedTrajectory | None = None
+
+
+TickObserver = Callable[[TickRecord, TactileFrame | None], None]
+"""Called by :func:`run_episode` after each tick with its record and the frame read at that tick
+(None when the sensor gave none); e.g. :class:`letac.runtime.rerun_log.RerunLogger.log_tick`."""
 
 
 @dataclass
@@ -171,6 +179,7 @@ def run_episode(
     keep_frames_every: int = 0,
     meta: Mapping[str, Any] | None = None,
     stop_when: Callable[[], bool] | None = None,
+    on_tick: TickObserver | None = None,
 ) -> EpisodeRecord:
     """Run ``controller`` for ``duration_s`` seconds at ``rate_hz`` (default: the controller's).
 
@@ -179,7 +188,8 @@ def run_episode(
     ``world_status`` is called after each command to record the simulator's truth.
     ``keep_frames_every`` = n keeps every n-th new frame in ``EpisodeRecord.frames`` (0: none).
     ``stop_when`` (checked after each tick) ends the episode early when it returns True; then
-    ``duration_s`` is the upper bound.
+    ``duration_s`` is the upper bound. ``on_tick`` (e.g. a Rerun logger) sees each tick's record
+    and frame as it happens; its exceptions are counted as ``on_tick_error``, never raised.
     Exceptions from devices, perception and the controller are caught, counted and answered with a
     hold; only argument errors raise (InputError).
     """
@@ -271,6 +281,13 @@ def run_episode(
                 world = status_scalars(world_status())
             except Exception:
                 counts["world_status_error"] += 1
+        plan: PlannedTrajectory | None = None
+        asked = decision.requested is not None or "controller_error" in decision.events
+        if asked and isinstance(controller, PlanningController):
+            try:
+                plan = controller.planned_trajectory()
+            except Exception:
+                plan = None
         tick_ms = (p2 - p0) * 1e3
         if tick_ms > period * 1e3:
             overruns += 1
@@ -304,8 +321,14 @@ def run_episode(
                 late_s=max(late, 0.0),
                 diagnostics=diag,
                 world=world,
+                plan=plan,
             )
         )
+        if on_tick is not None:
+            try:
+                on_tick(ticks[-1], frame)
+            except Exception:
+                counts["on_tick_error"] += 1
         k += 1
         if stop_when is not None:
             try:

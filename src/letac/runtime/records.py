@@ -3,7 +3,8 @@
 Layout of an episode folder (every file written atomically: temp file + rename):
 
     ticks.jsonl    one JSON object per tick (the fields of letac.runtime.loop.TickRecord; NaN and
-                   inf written as null)
+                   inf written as null; ``plan``: the MPC's planned widths/speeds/accelerations
+                   over its horizon, its QP status and active bounds, or null)
     episode.json   summary (controller, rate, counts, timings, final state) plus ``meta`` (the
                    resolved configs, seed, object, trajectory, ...)
 
@@ -23,6 +24,7 @@ import numpy as np
 from letac.config import atomic_write_text
 from letac.errors import DataError
 from letac.runtime.loop import EpisodeRecord, TickRecord
+from letac.types import PlannedTrajectory
 
 __all__ = ["EPISODE_FILES", "json_ready", "load_episode", "save_episode"]
 
@@ -66,12 +68,32 @@ def save_episode(episode: EpisodeRecord, out_dir: str | Path, *, force: bool = F
     return [ticks_path, episode_path]
 
 
+def _plan_from_json(v: Any) -> PlannedTrajectory | None:
+    """A tick's ``plan`` object back (None where the tick had none)."""
+    if not isinstance(v, dict):
+        return None
+
+    def floats(key: str) -> tuple[float, ...]:
+        return tuple(math.nan if x is None else float(x) for x in v.get(key) or ())
+
+    return PlannedTrajectory(
+        dt_s=math.nan if v.get("dt_s") is None else float(v["dt_s"]),
+        widths_mm=floats("widths_mm"),
+        speeds_mm_s=floats("speeds_mm_s"),
+        accels_mm_s2=floats("accels_mm_s2"),
+        status=str(v.get("status", "")),
+        active_bounds=tuple(str(b) for b in v.get("active_bounds") or ()),
+    )
+
+
 def _tick_from_json(row: dict[str, Any]) -> TickRecord:
     kwargs: dict[str, Any] = {}
     for f in dataclasses.fields(TickRecord):
         v = row.get(f.name)
         if f.name == "events":
             kwargs[f.name] = tuple(v or ())
+        elif f.name == "plan":
+            kwargs[f.name] = _plan_from_json(v)
         elif f.name in ("diagnostics", "world"):
             kwargs[f.name] = {k: (math.nan if x is None else float(x)) for k, x in (v or {}).items()}
         elif f.name in ("tick", "frame_seq"):

@@ -15,7 +15,7 @@ from typing import Any
 from letac.config import require, to_mapping
 from letac.control.registry import make_controller
 from letac.errors import ConfigError
-from letac.runtime.loop import EpisodeRecord, run_episode
+from letac.runtime.loop import EpisodeRecord, TickObserver, run_episode
 from letac.runtime.safety import SafetyLimits
 
 __all__ = ["TRAJECTORIES", "SimEpisodeSpec", "load_objects", "make_trajectory", "run_sim_episode"]
@@ -80,9 +80,11 @@ def run_sim_episode(
     objects_file: str | Path | None = None,
     controller_config: Any | None = None,
     safety: SafetyLimits | None = None,
+    on_tick: TickObserver | None = None,
 ) -> EpisodeRecord:
     """Simulate one episode. ``model`` is the LeTac runtime model (``"standin"`` builds the
-    stand-in from the sensor's reference frame); unused by the other controllers."""
+    stand-in from the sensor's reference frame); unused by the other controllers. ``on_tick``
+    sees every tick as it happens (e.g. a :class:`letac.runtime.rerun_log.RerunLogger`)."""
     from letac.sim.world import GraspWorld, SimClock
     from letac.tactile.features import TactileFeatureStream
 
@@ -152,6 +154,7 @@ def run_sim_episode(
         keep_frames_every=spec.keep_frames_every,
         meta=meta,
         stop_when=finished,
+        on_tick=on_tick,
     )
     final = world.status
     episode.meta["final_status"] = to_mapping(final)
