@@ -31,6 +31,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "letac.cli.hardware_cmds",
     "letac.cli.evaluate_cmds",
     "letac.cli.response_cmds",
+    "letac.cli.view_cmds",
+    "letac.cli.exchange_cmds",
 )
 
 
@@ -59,7 +61,7 @@ def build_app() -> typer.Typer:
         sim=group("The built-in GelSight and grasp simulator."),
         bench=group("Benchmarks; each prints one JSON object."),
         tactile=group("Tactile perception on simulated or real frames."),
-        dataset=group("Grasp data sets: inspect, plot, import."),
+        dataset=group("Grasp data sets: inspect, plot, import, export (LeRobot)."),
     )
     root.add_typer(groups.sim, name="sim")
     root.add_typer(groups.bench, name="bench")

@@ -14,6 +14,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.view_cmds import RERUN_HELP
 
 __all__ = ["register"]
 
@@ -61,6 +62,26 @@ def _write_outputs(episode: Any, out: Path, force: bool, title: str, video: bool
         fps = min(30.0, episode.rate_hz)
         paths.append(write_frames_video(episode.frames, out / "tactile.mp4", fps=fps, force=force))
     return paths
+
+
+def _rerun_logger(target: str | None, name: str, force: bool) -> Any:
+    """A RerunLogger for ``--rerun TARGET`` (None without the option)."""
+    if target is None:
+        return None
+    from letac.runtime.rerun_log import RerunLogger
+
+    return RerunLogger(target, name=name, force=force)
+
+
+def _close_rerun(logger: Any, episode: Any) -> list[Path]:
+    """Log the outcome, close the recording; the .rrd written (if any) as a list."""
+    if logger is None:
+        return []
+    from letac.runtime.rerun_log import log_outcome
+
+    log_outcome(logger, episode)
+    path = logger.close()
+    return [path] if path is not None else []
 
 
 def _print_summary(summary: dict[str, Any], paths: list[Path]) -> None:
@@ -121,6 +142,7 @@ def register(groups: CliGroups) -> None:
             bool, typer.Option("--dry-run", help="Hardware: read devices and run the loop, send no commands.")
         ] = False,
         force_max: Annotated[float, typer.Option(help="Hardware: safety grip-force guard (N).")] = 40.0,
+        rerun: Annotated[str | None, typer.Option(help=RERUN_HELP)] = None,
     ) -> None:
         """Run one grasp episode (simulated with --sim, else on --gripper/--sensor hardware) and write
         ticks.jsonl, episode.json, plot.png and tactile.mp4 into --out."""
@@ -147,9 +169,12 @@ def register(groups: CliGroups) -> None:
             )
             _prepare_out(out, force)
             model = _letac_model(checkpoint, controller)
-            episode = run_sim_episode(spec, model=model, objects_file=objects)
+            logger = _rerun_logger(rerun, f"{controller}-{object_name}-{trajectory}-{seed}", force)
+            on_tick = logger.log_tick if logger is not None else None
+            episode = run_sim_episode(spec, model=model, objects_file=objects, on_tick=on_tick)
             title = f"{controller} on {object_name} ({trajectory}, seed {seed})"
             paths = _write_outputs(episode, out, force, title, video)
+            paths += _close_rerun(logger, episode)
             _print_summary(episode.summary(), paths)
             return
         if gripper is None or sensor is None:
@@ -169,8 +194,14 @@ def register(groups: CliGroups) -> None:
         )
         if out is not None:
             _prepare_out(out, force)
-        episode = run_hardware_episode(hw_spec, model=_letac_model(checkpoint, controller))
+        logger = _rerun_logger(rerun, f"{controller}-hardware", force)
+        episode = run_hardware_episode(
+            hw_spec,
+            model=_letac_model(checkpoint, controller),
+            on_tick=logger.log_tick if logger is not None else None,
+        )
         paths = _write_outputs(episode, out, force, f"{controller} on hardware", video) if out else []
+        paths += _close_rerun(logger, episode)
         _print_summary(episode.summary(), paths)
 
     @groups.bench.command("controller")

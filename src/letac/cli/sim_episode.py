@@ -10,6 +10,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.view_cmds import RERUN_HELP
 
 TRAJECTORY_CHOICES = ("transport", "shake", "collision", "hold")
 
@@ -32,6 +33,7 @@ def sim_episode(
     ] = None,
     gif: Annotated[bool, typer.Option("--gif", help="Write a GIF instead of an MP4.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite a non-empty output folder.")] = False,
+    rerun: Annotated[str | None, typer.Option("--rerun", help=RERUN_HELP)] = None,
 ) -> None:
     """Run one scripted grasp episode in the simulator; save frames (MP4/GIF), a plot and records."""
     from letac.errors import ConfigError, DataError
@@ -46,7 +48,15 @@ def sim_episode(
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
         raise DataError(f"{out} is not empty; pass --force to overwrite or choose another --out")
     summary = run_scripted_episode(
-        object_name, trajectory, out, seed=seed, objects_file=objects, duration_s=duration_s, gif=gif
+        object_name,
+        trajectory,
+        out,
+        seed=seed,
+        objects_file=objects,
+        duration_s=duration_s,
+        gif=gif,
+        rerun=rerun,
+        force=force,
     )
     typer.echo(json.dumps(summary, indent=2))
 
@@ -60,8 +70,11 @@ def run_scripted_episode(
     objects_file: Path | None = None,
     duration_s: float | None = None,
     gif: bool = False,
+    rerun: str | None = None,
+    force: bool = False,
 ) -> dict[str, object]:
-    """The body of ``letac sim episode`` (overwrites files in ``out``)."""
+    """The body of ``letac sim episode`` (overwrites files in ``out``); ``rerun``: a Rerun target
+    (FILE.rrd, 'spawn', an address) that sees every tick (``force``: overwrite the .rrd)."""
     from letac.config import atomic_write_text, to_mapping
     from letac.errors import ConfigError
     from letac.physics import trajectories as traj_mod
@@ -105,6 +118,11 @@ def run_scripted_episode(
         return start is not None and world.time_s >= start + traj.duration_s + 2.0
 
     limits = world.gripper_dynamics.limits
+    logger = None
+    if rerun is not None:
+        from letac.runtime.rerun_log import RerunLogger
+
+        logger = RerunLogger(rerun, name=f"hold-{object_name}-{trajectory}-{seed}", force=force)
     episode = run_episode(
         ctrl,
         world.gripper,
@@ -119,6 +137,7 @@ def run_scripted_episode(
         keep_frames_every=1,
         meta={"object": object_name, "trajectory": trajectory, "seed": seed, "controller": "hold"},
         stop_when=finished,
+        on_tick=logger.log_tick if logger is not None else None,
     )
     episode.meta["final_status"] = to_mapping(world.status)
     episode.meta["object_spec"] = to_mapping(world.obj)
@@ -139,9 +158,16 @@ def run_scripted_episode(
         tmp.replace(video)
     else:
         video = write_frames_video(episode.frames, out / "frames.mp4", fps=60.0, force=True)
+    rrd: list[Path] = []
+    if logger is not None:
+        from letac.runtime.rerun_log import log_outcome
+
+        log_outcome(logger, episode)
+        closed = logger.close()
+        rrd = [closed] if closed is not None else []
     summary = {
         "out": str(out),
-        "files": [str(p) for p in (*paths, plot, video)],
+        "files": [str(p) for p in (*paths, plot, video, *rrd)],
         "final_status": json_ready(to_mapping(world.status)),
         "sim_time_s": world.time_s,
     }

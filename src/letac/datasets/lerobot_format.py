@@ -353,7 +353,13 @@ def _tasks_table(tasks: Sequence[str]) -> Any:
                 "numpy_type": "int64",
                 "metadata": None,
             },
-            {"name": "task", "field_name": "task", "pandas_type": "unicode", "numpy_type": "object", "metadata": None},
+            {
+                "name": "task",
+                "field_name": "task",
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": None,
+            },
         ],
         "creator": {"library": "pyarrow", "version": pa.__version__},
         "pandas_version": "2.2.3",
@@ -439,7 +445,9 @@ def export_lerobot(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return LeRobotExport(root=out, info=info, episodes=int(info["total_episodes"]), frames=int(info["total_frames"]))
+    return LeRobotExport(
+        root=out, info=info, episodes=int(info["total_episodes"]), frames=int(info["total_frames"])
+    )
 
 
 def _write_export(
@@ -474,7 +482,9 @@ def _write_export(
     def flush_data() -> None:
         if data_tables:
             c, f = loc(file_counter)
-            _write_parquet(pa.concat_tables(data_tables), root / DATA_PATH.format(chunk_index=c, file_index=f))
+            _write_parquet(
+                pa.concat_tables(data_tables), root / DATA_PATH.format(chunk_index=c, file_index=f)
+            )
             data_tables.clear()
 
     # which file each episode goes to, and where in it it starts (frames), planned up front so the
@@ -554,7 +564,9 @@ def _write_export(
         video.close()
     flush_data()
 
-    _write_parquet(pa.Table.from_pylist(episode_rows), root / EPISODES_PATH.format(chunk_index=0, file_index=0))
+    _write_parquet(
+        pa.Table.from_pylist(episode_rows), root / EPISODES_PATH.format(chunk_index=0, file_index=0)
+    )
     _write_parquet(_tasks_table(list(tasks)), root / "meta" / "tasks.parquet")
     stats: dict[str, Any] = {key: _stats(np.concatenate(vals)) for key, vals in all_columns.items()}
     stats[IMAGE_KEY] = _stats(np.concatenate(image_samples), image=True)
@@ -695,7 +707,9 @@ def import_lerobot(
         extra_json = ep.get("letac/extra_json")
         kind = text("trial.label_kind")
         if kind not in _LABEL_KINDS:
-            raise DataError(f"{dpath}: label kind {kind!r} unknown; expected one of {', '.join(_LABEL_KINDS)}")
+            raise DataError(
+                f"{dpath}: label kind {kind!r} unknown; expected one of {', '.join(_LABEL_KINDS)}"
+            )
         writer.write(
             TrialData(
                 trial_id=str(ep.get("letac/trial_id") or text("trial.trial_id")),

@@ -53,6 +53,7 @@ __all__ = [
     "RrdTarget",
     "import_rerun",
     "log_episode",
+    "log_outcome",
     "open_recording",
 ]
 
@@ -302,7 +303,9 @@ class RerunLogger:
         for event in tick.events:
             self._event(event, "WARN")
         if tick.held != self._held:
-            self._event("holding (watchdog)" if tick.held else "control resumed", "WARN" if tick.held else "INFO")
+            self._event(
+                "holding (watchdog)" if tick.held else "control resumed", "WARN" if tick.held else "INFO"
+            )
             self._held = tick.held
         self._log_world_events(world)
         self.ticks_logged += 1
@@ -329,7 +332,12 @@ def log_episode(
     by_seq: dict[int, TactileFrame] = {f.seq: f for f in (frames or episode.frames)}
     for tick in episode.ticks:
         logger.log_tick(tick, by_seq.get(tick.frame_seq))
-    outcome = (episode.meta.get("final_status") or {}) if isinstance(episode.meta, dict) else {}
-    if outcome:
-        failure = outcome.get("failure") or "held"
-        logger.log_text(f"episode end: {failure}, slip {float(outcome.get('slip_mm') or 0.0):.2f} mm")
+    log_outcome(logger, episode)
+
+
+def log_outcome(logger: RerunLogger, episode: EpisodeRecord) -> None:
+    """The simulated episode's outcome (held, drop or broken, and the slip) as the last event."""
+    final = episode.meta.get("final_status") or {}
+    if final:
+        failure = final.get("failure") or "held"
+        logger.log_text(f"episode end: {failure}, slip {float(final.get('slip_mm') or 0.0):.2f} mm")
