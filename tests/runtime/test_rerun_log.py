@@ -149,7 +149,7 @@ def test_view_refuses_what_it_cannot_show(tmp_path: Path) -> None:
     (tmp_path / "trials").mkdir()
     with pytest.raises(InputError, match="--trial"):
         view_run_folder(tmp_path)
-    with pytest.raises(InputError, match="FILE.rrd"):
+    with pytest.raises(InputError, match=r"FILE\.rrd"):
         open_recording("somewhere.txt", name="x")
 
 
