@@ -223,7 +223,11 @@ class _VideoWriter:
                 "-preset",
                 "medium",
                 "-force_key_frames",
-                ",".join(f"{k / fps:.6f}" for k in keyframe_frames) or "0",
+                # half a frame early: ffmpeg forces the first frame at or after each time, and a
+                # rounded-up time would land on the frame after the episode's first
+                ",".join(f"{max(k - 0.5, 0.0) / fps:.6f}" for k in keyframe_frames) or "0",
+                "-forced-idr",
+                "1",
             ],
         )
         self._gen.send(None)
