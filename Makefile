@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TORCH_VERSION ?= 2.13.0
 
-.PHONY: venv demo test test-slow bench lint fmt clean
+.PHONY: venv extras demo test test-slow bench lint fmt clean
 
 venv: $(STAMP)
 
@@ -19,6 +19,10 @@ $(STAMP): pyproject.toml
 	# metadata but runs with numpy 2: install it without its dependencies.
 	$(BIN)/python -m pip install -q --no-deps "qpth==0.0.18"
 	@touch $(STAMP)
+
+# Optional extras (the Rerun viewer SDK); `make test` skips their tests, naming this target, without them.
+extras: $(STAMP)
+	$(BIN)/python -m pip install -q -e ".[viz]"
 
 demo: $(STAMP)
 	$(BIN)/letac demo --out runs/demo

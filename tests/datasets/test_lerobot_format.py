@@ -6,6 +6,7 @@ label back exactly, and Rerun's independent LeRobot reader (with the viz extra) 
 
 from __future__ import annotations
 
+import itertools
 import json
 import shutil
 from pathlib import Path
@@ -93,7 +94,7 @@ def test_layout_is_lerobot_v3(sim_store: Path, exported: Path) -> None:
     episodes = pq.read_table(exported / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
     assert [e["episode_index"] for e in episodes] == list(range(len(trials)))
     assert episodes[0]["dataset_from_index"] == 0
-    for e, nxt in zip(episodes, episodes[1:], strict=False):
+    for e, nxt in itertools.pairwise(episodes):
         assert e["dataset_to_index"] == nxt["dataset_from_index"]
     data_rows = 0
     for e, t in zip(episodes, trials, strict=True):
@@ -157,7 +158,7 @@ def test_refusals(sim_store: Path, exported: Path, tmp_path: Path) -> None:
     info = json.loads((foreign / "meta" / "info.json").read_text())
     del info["features"]["label.p_slip_mm"]
     (foreign / "meta" / "info.json").write_text(json.dumps(info))
-    with pytest.raises(DataError, match="label.p_slip_mm"):
+    with pytest.raises(DataError, match=r"label\.p_slip_mm"):
         import_lerobot(foreign, tmp_path / "y")
     with pytest.raises(InputError, match="crf"):
         export_lerobot(sim_store, tmp_path / "z", crf=99)
