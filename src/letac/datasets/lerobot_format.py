@@ -119,9 +119,12 @@ class LeRobotExport:
     frames: int
 
 
-def _task_of(object_name: str, material: str) -> str:
+def _task_of(object_name: str, material: str, label_kind: str) -> str:
     """The episode's task text (LeRobot keys tasks by natural-language strings)."""
-    return f"grasp the {object_name} ({material}) and hold it without slip"
+    if label_kind == "empty":
+        return "no contact: the gripper open, nothing between the fingers"
+    what = object_name if object_name == material else f"{object_name} ({material})"
+    return f"grasp the {what} and hold it without slip"
 
 
 def _seed_of(extra: Mapping[str, Any]) -> int:
@@ -523,7 +526,7 @@ def _write_export(
                 crf,
                 [start for f, start in plan if f == file_counter],
             )
-        task = _task_of(trial.object_name, trial.material)
+        task = _task_of(trial.object_name, trial.material, trial.label_kind)
         task_index = tasks.setdefault(task, len(tasks))
         cols = _columns(trial, episode, total, task_index, fps, truth_names)
         data_tables.append(_arrow_table(cols, features))

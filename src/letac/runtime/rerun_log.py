@@ -51,6 +51,7 @@ __all__ = [
     "ENTITY_PATHS",
     "RerunLogger",
     "RrdTarget",
+    "default_blueprint",
     "import_rerun",
     "log_episode",
     "log_outcome",
@@ -122,6 +123,46 @@ class RrdTarget:
         self.tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
 
 
+def default_blueprint() -> Any:
+    """The layout the recordings open with: the tactile view and the events on the left; width,
+    force and slip against time in the middle; the MPC's plan over its horizon on the right."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial2DView(origin="tactile", name="tactile: frame, markers x3, contact"),
+                rrb.TextLogView(origin="/", contents=["events", "mpc/status"], name="events"),
+                row_shares=[3, 2],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="gripper/width_mm", name="width (mm)"),
+                rrb.TimeSeriesView(origin="gripper/force_n", name="grip force (N)"),
+                rrb.TimeSeriesView(origin="world", name="slip (mm), load (N)"),
+            ),
+            rrb.Vertical(
+                rrb.BarChartView(
+                    origin="mpc/plan/delta_width_mm", name="MPC plan: width - now (mm) vs ms ahead"
+                ),
+                rrb.BarChartView(origin="mpc/plan/speed_mm_s", name="MPC plan: speed (mm/s) vs ms ahead"),
+                rrb.TimeSeriesView(
+                    origin="/",
+                    contents=[
+                        "mpc/qp_us",
+                        "mpc/active_bounds",
+                        "tactile/contact_area_px",
+                        "tactile/marker_signal_px",
+                    ],
+                    name="QP us, active bounds, c, d",
+                ),
+            ),
+            column_shares=[4, 4, 3],
+        ),
+        rrb.TimePanel(timeline="time"),
+        collapse_panels=True,
+    )
+
+
 def open_recording(
     target: str | os.PathLike[str], *, name: str, force: bool = False
 ) -> tuple[Any, RrdTarget | None]:
@@ -132,13 +173,13 @@ def open_recording(
     rec = rr.RecordingStream("letac", recording_id=f"{name}-{uuid.uuid4().hex[:8]}")
     if text.endswith(".rrd"):
         out = RrdTarget(Path(text), force)
-        rec.save(str(out.tmp))
+        rec.save(str(out.tmp), default_blueprint=default_blueprint())
         return rec, out
     if text == "spawn":
-        rec.spawn()
+        rec.spawn(default_blueprint=default_blueprint())
         return rec, None
     if text.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-        rec.connect_grpc(text)
+        rec.connect_grpc(text, default_blueprint=default_blueprint())
         return rec, None
     raise InputError(
         f"--rerun {text!r}: give a FILE.rrd, 'spawn' (a local viewer) or a viewer address "
@@ -182,7 +223,12 @@ class RerunLogger:
         rr = self.rr
         self.rec.log(
             "tactile/contact",
-            rr.AnnotationContext([rr.AnnotationInfo(id=1, label="contact", color=(255, 64, 32, 110))]),
+            rr.AnnotationContext(
+                [
+                    rr.AnnotationInfo(id=0, label="no contact", color=(0, 0, 0, 0)),
+                    rr.AnnotationInfo(id=1, label="contact", color=(255, 64, 32, 110)),
+                ]
+            ),
             static=True,
         )
         styles = {
@@ -286,12 +332,14 @@ class RerunLogger:
             widths = np.asarray(plan.widths_mm, dtype=np.float64)
             if widths.size and _finite(tick.width_mm):
                 ahead_ms = np.arange(1, widths.size + 1) * plan.dt_s * 1e3
+                bar_ms = [0.8 * plan.dt_s * 1e3]
                 self.rec.log(
-                    "mpc/plan/delta_width_mm", rr.BarChart(widths - tick.width_mm, abscissa=ahead_ms)
+                    "mpc/plan/delta_width_mm",
+                    rr.BarChart(widths - tick.width_mm, abscissa=ahead_ms, widths=bar_ms),
                 )
                 speeds = np.asarray(plan.speeds_mm_s, dtype=np.float64)
                 if speeds.size == widths.size:
-                    self.rec.log("mpc/plan/speed_mm_s", rr.BarChart(speeds, abscissa=ahead_ms))
+                    self.rec.log("mpc/plan/speed_mm_s", rr.BarChart(speeds, abscissa=ahead_ms, widths=bar_ms))
                 self._scalar("gripper/width_mm/plan_end", float(widths[-1]))
             self._scalar("mpc/active_bounds", float(len(plan.active_bounds)))
             if plan.status != "optimal":
