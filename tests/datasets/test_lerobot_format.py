@@ -162,6 +162,8 @@ def test_refusals(sim_store: Path, exported: Path, tmp_path: Path) -> None:
         import_lerobot(foreign, tmp_path / "y")
     with pytest.raises(InputError, match="crf"):
         export_lerobot(sim_store, tmp_path / "z", crf=99)
+    assert run_cli(["dataset", "export", "--format", "hdf5", str(sim_store), str(tmp_path / "z")]) == 2
+    assert run_cli(["dataset", "import", str(tmp_path / "keep.txt"), str(tmp_path / "z")]) == 2
 
 
 def test_rerun_lerobot_reader_loads_the_export(exported: Path) -> None:

@@ -6,20 +6,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from conftest_helpers import tiny_train_config, write_authors_folder
+from conftest_helpers import run_cli, tiny_train_config, write_authors_folder
 
-from letac.cli.main import main
 from letac.config import dump_toml
 from letac.datasets.store import ZarrGraspDataset
 from letac.learning.checkpoint import load_checkpoint
-
-
-def run_cli(args: list[str]) -> int:
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
 
 
 def test_train_from_an_imported_lerobot_dataset(tmp_path: Path) -> None:

@@ -140,11 +140,15 @@ def test_view_of_a_run_folder_logs_the_same_entities(
 
 @needs_rerun
 def test_view_refuses_what_it_cannot_show(tmp_path: Path) -> None:
+    from letac.cli.main import main
     from letac.runtime.rerun_log import open_recording
     from letac.runtime.rerun_view import view_run_folder
 
     with pytest.raises(DataError, match="neither an episode folder"):
         view_run_folder(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(["view", str(tmp_path)])
+    assert exc.value.code == 2
     (tmp_path / "run.json").write_text("{}")
     (tmp_path / "trials").mkdir()
     with pytest.raises(InputError, match="--trial"):
