@@ -105,7 +105,12 @@ def test_live_recording_logs_every_tick_frame_and_plan(live_recording: tuple[Epi
     texts = event_texts(path)
     assert any(t.startswith("hand-over") for t in texts)
     assert "arm trajectory started" in texts
-    assert texts[-1].startswith("episode end: ")
+    assert sum(t.startswith("episode end: ") for t in texts) == 1
+    # the arm trajectory's phases: every stroke of the transport trajectory starts and ends
+    from letac.runtime.sim_run import make_trajectory
+
+    n = len(make_trajectory("transport").strokes)
+    assert sum(t.startswith("arm stroke ") for t in texts) == 2 * n
     from letac.runtime.rerun_log import ENTITY_PATHS
 
     assert set(counts) <= set(ENTITY_PATHS)

@@ -23,7 +23,8 @@ an episode runs, or :func:`log_episode` afterwards) and logs, on the ``tick`` (s
                                     the active bounds when they change
     events                          text: watchdog and safety events of the tick, and the
                                     simulator's hand-over, trajectory start, slip start/stop, drop
-                                    and breakage as they happen
+                                    and breakage as they happen; at the end the arm trajectory's
+                                    strokes (start and end of each) at their ticks, and the outcome
 
 Targets (:func:`open_recording`): a path ending in ``.rrd`` (written when the logger closes,
 atomically), ``spawn`` (start a local viewer), or a viewer's address (``rerun+http://HOST:PORT/proxy``).
@@ -55,6 +56,7 @@ __all__ = [
     "import_rerun",
     "log_episode",
     "log_outcome",
+    "log_trajectory_phases",
     "open_recording",
 ]
 
@@ -383,8 +385,46 @@ def log_episode(
     log_outcome(logger, episode)
 
 
+def log_trajectory_phases(logger: RerunLogger, episode: EpisodeRecord) -> int:
+    """The arm trajectory's strokes (its phases) as events at the ticks they start and end, from the
+    episode's ``trajectory`` and ``trajectory_start_s`` (simulated episodes); returns how many."""
+    name = episode.meta.get("trajectory")
+    start = episode.meta.get("trajectory_start_s")
+    if not isinstance(name, str) or not isinstance(start, int | float) or not episode.ticks:
+        return 0
+    from letac.runtime.sim_run import make_trajectory
+
+    strokes = make_trajectory(name).strokes
+    times = np.array([t.time_s for t in episode.ticks])
+    logged = 0
+    for i, stroke in enumerate(strokes, start=1):
+        dx, dy, dz = (1e3 * d for d in stroke.delta_m)
+        for at, what in (
+            (
+                stroke.start_s,
+                f"arm stroke {i}/{len(strokes)} starts: ({dx:.0f}, {dy:.0f}, {dz:.0f}) mm "
+                f"in {stroke.duration_s:.2f} s",
+            ),
+            (stroke.start_s + stroke.duration_s, f"arm stroke {i}/{len(strokes)} ends"),
+        ):
+            t = float(start) + at
+            k = int(np.searchsorted(times, t))
+            if k >= len(times):
+                continue  # the episode ended (dropped) before this phase
+            logger.rec.set_time("tick", sequence=int(episode.ticks[k].tick))
+            logger.rec.set_time("time", duration=t)
+            logger.log_text(what)
+            logged += 1
+    last = episode.ticks[-1]
+    logger.rec.set_time("tick", sequence=int(last.tick))
+    logger.rec.set_time("time", duration=float(last.time_s))
+    return logged
+
+
 def log_outcome(logger: RerunLogger, episode: EpisodeRecord) -> None:
-    """The simulated episode's outcome (held, drop or broken, and the slip) as the last event."""
+    """After an episode: the arm trajectory's phases at their ticks, then the simulated episode's
+    outcome (held, drop or broken, and the slip) as the last event."""
+    log_trajectory_phases(logger, episode)
     final = episode.meta.get("final_status") or {}
     if final:
         failure = final.get("failure") or "held"
