@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,23 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DIR = Path(os.environ.get("LETAC_SHARED_DIR", REPO_ROOT.parent / "shared"))
 REAL_DEV_DIR = SHARED_DIR / "data" / "letac-real-dev"
+
+
+def _run_cli(args: list[str]) -> int:
+    """Run ``letac <args>`` in this process; returns the exit status (Typer exits via SystemExit)."""
+    from letac.cli.main import main
+
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+@pytest.fixture(scope="session")
+def run_cli() -> Callable[[list[str]], int]:
+    """``run_cli(["dataset", "info", ...])``: the CLI in-process, returning its exit status."""
+    return _run_cli
 
 
 @pytest.fixture

@@ -9,13 +9,13 @@ from __future__ import annotations
 import itertools
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from letac.cli.main import main
 from letac.datasets.lerobot_format import IMAGE_KEY, export_lerobot, import_lerobot
 from letac.datasets.store import ZarrGraspDataset
 from letac.errors import DataError, InputError
@@ -25,16 +25,8 @@ MIN_PSNR_DB = 35.0
 MAX_MEAN_ABS = 4.0
 
 
-def run_cli(args: list[str]) -> int:
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
-
-
 @pytest.fixture(scope="module")
-def sim_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def sim_store(tmp_path_factory: pytest.TempPathFactory, run_cli: Callable[[list[str]], int]) -> Path:
     out = tmp_path_factory.mktemp("lerobot") / "sim"
     args = ["collect", "--trials", "2", "--objects", "rigid_block,gel_block", "--workers", "1"]
     assert run_cli([*args, "--quiet", "--out", str(out)]) == 0
@@ -42,7 +34,7 @@ def sim_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def exported(sim_store: Path) -> Path:
+def exported(sim_store: Path, run_cli: Callable[[list[str]], int]) -> Path:
     dst = sim_store.parent / "sim-lerobot"
     assert run_cli(["dataset", "export", "--format", "lerobot", str(sim_store), str(dst)]) == 0
     return dst
@@ -127,7 +119,9 @@ def test_layout_is_lerobot_v3(sim_store: Path, exported: Path) -> None:
     assert np.array(stats[IMAGE_KEY]["mean"]).shape == (3, 1, 1)
 
 
-def test_round_trip_gives_the_same_frames_and_labels(sim_store: Path, exported: Path, tmp_path: Path) -> None:
+def test_round_trip_gives_the_same_frames_and_labels(
+    sim_store: Path, exported: Path, tmp_path: Path, run_cli: Callable[[list[str]], int]
+) -> None:
     back = tmp_path / "back"
     assert run_cli(["dataset", "import", "--format", "lerobot", str(exported), str(back)]) == 0
     assert_same_trials(sim_store, back)
@@ -144,7 +138,9 @@ def test_episodes_spread_over_several_files_round_trip(sim_store: Path, tmp_path
     assert_same_trials(sim_store, tmp_path / "back")
 
 
-def test_refusals(sim_store: Path, exported: Path, tmp_path: Path) -> None:
+def test_refusals(
+    sim_store: Path, exported: Path, tmp_path: Path, run_cli: Callable[[list[str]], int]
+) -> None:
     with pytest.raises(DataError, match="--force"):
         export_lerobot(sim_store, exported)
     with pytest.raises(DataError, match="not a letac store"):
@@ -194,7 +190,9 @@ def test_rerun_lerobot_reader_loads_the_export(exported: Path) -> None:
 
 
 @pytest.mark.shared
-def test_authors_real_trials_round_trip(real_dev_dir: Path, tmp_path: Path) -> None:
+def test_authors_real_trials_round_trip(
+    real_dev_dir: Path, tmp_path: Path, run_cli: Callable[[list[str]], int]
+) -> None:
     """A slice of the authors' real frames: import-letac, export (no capture times: --fps), import."""
     src = tmp_path / "authors"
     (src / "gel").mkdir(parents=True)

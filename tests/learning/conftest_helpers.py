@@ -145,14 +145,3 @@ def write_authors_folder(root: Path, n_trials: int = 6, frames_per_stage: int = 
             img = np.clip(50 + rng.normal(0, 5, (48, 48, 3)), 0, 255).astype(np.uint8)
             cv2.imwrite(str(trial_dir / f"gp_30.0_frame{k:06d}.jpg"), img)
     return root
-
-
-def run_cli(args: list[str]) -> int:
-    """Run ``letac <args>`` in this process; returns the exit status (Typer exits via SystemExit)."""
-    from letac.cli.main import main
-
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0

@@ -4,16 +4,17 @@ trained on for an epoch; the imported store's training records equal the origina
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
-from conftest_helpers import run_cli, tiny_train_config, write_authors_folder
+from conftest_helpers import tiny_train_config, write_authors_folder
 
 from letac.config import dump_toml
 from letac.datasets.store import ZarrGraspDataset
 from letac.learning.checkpoint import load_checkpoint
 
 
-def test_train_from_an_imported_lerobot_dataset(tmp_path: Path) -> None:
+def test_train_from_an_imported_lerobot_dataset(tmp_path: Path, run_cli: Callable[[list[str]], int]) -> None:
     authors = write_authors_folder(tmp_path / "authors")
     store = tmp_path / "store"
     assert run_cli(["dataset", "import-letac", str(authors), str(store)]) == 0
