@@ -10,6 +10,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from letac.errors import DataError, InputError
@@ -168,3 +169,30 @@ def test_missing_rerun_names_the_install_command(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setitem(sys.modules, "rerun", None)
     with pytest.raises(DataError, match=r"letac\[viz\]"):
         import_rerun()
+
+
+@needs_rerun
+def test_view_of_an_evaluate_trial_resimulates_it(tmp_path: Path) -> None:
+    """`letac view RUN --trial ID` on a (tiny) evaluate run: the trial is simulated again from its
+    spec, matches the width trace the run saved, and is logged tick by tick."""
+    from letac.bench.runner import RunConfig, run_suite
+    from letac.bench.suites import Experiment, Suite
+    from letac.bench.trial import run_paper_trial
+    from letac.runtime.rerun_view import view_run_folder
+
+    suite = Suite("tiny", 3, (Experiment("daily", "hold", ("cracker",), ("pd",), 1),))
+    config = RunConfig("tiny", 1, 3, ("pd",), None, None, "test")
+    run_suite(suite, config, tmp_path, run_paper_trial, workers=1, progress=False)
+    trial = "daily__cracker__pd__00"
+    with pytest.raises(DataError, match="no such trial"):
+        view_run_folder(tmp_path, trial="daily__cracker__pd__07")
+    result = view_run_folder(tmp_path, trial=trial)
+    assert result.reproduced is True
+    assert result.rrd_path == tmp_path / "views" / f"{trial}.rrd"
+    with np.load(tmp_path / "trials" / f"{trial}.npz") as saved:
+        n_ticks = len(saved["width_mm"])
+    counts = entity_counts(result.rrd_path)
+    assert result.ticks == n_ticks == counts["gripper/width_mm/measured"]
+    assert counts["tactile/image"] == result.frames > 0
+    assert "mpc/plan/delta_width_mm" not in counts  # PD does not plan
+    assert any(t.startswith("re-simulated: the width trace matches") for t in event_texts(result.rrd_path))
