@@ -196,3 +196,20 @@ def test_view_of_an_evaluate_trial_resimulates_it(tmp_path: Path) -> None:
     assert counts["tactile/image"] == result.frames > 0
     assert "mpc/plan/delta_width_mm" not in counts  # PD does not plan
     assert any(t.startswith("re-simulated: the width trace matches") for t in event_texts(result.rrd_path))
+
+
+@needs_rerun
+def test_rerun_option_of_run_and_sim_episode(tmp_path: Path, run_cli) -> None:
+    """`letac run --sim --rerun FILE` and `letac sim episode --rerun FILE` log every tick they record."""
+    run_rrd, ep_rrd = tmp_path / "run.rrd", tmp_path / "ep.rrd"
+    args = ["run", "--sim", "--object", "tomato", "--controller", "mpc", "--duration", "0.5", "--no-video"]
+    assert run_cli([*args, "--out", str(tmp_path / "run"), "--rerun", str(run_rrd)]) == 0
+    sim = ["sim", "episode", "--object", "bagel", "--duration", "0.5", "--out", str(tmp_path / "ep")]
+    assert run_cli([*sim, "--rerun", str(ep_rrd)]) == 0
+    for rrd, folder in ((run_rrd, "run"), (ep_rrd, "ep")):
+        ticks = (tmp_path / folder / "ticks.jsonl").read_text().splitlines()
+        counts = entity_counts(rrd)
+        assert counts["gripper/width_mm/measured"] == len(ticks) == 30, folder
+        assert counts["tactile/image"] == 30, folder
+    assert run_cli([*args, "--out", str(tmp_path / "run2"), "--rerun", str(run_rrd)]) == 2  # exists
+    assert run_cli([*args, "--out", str(tmp_path / "run3"), "--rerun", "nowhere.txt"]) == 2

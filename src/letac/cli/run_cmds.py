@@ -171,7 +171,12 @@ def register(groups: CliGroups) -> None:
             model = _letac_model(checkpoint, controller)
             logger = _rerun_logger(rerun, f"{controller}-{object_name}-{trajectory}-{seed}", force)
             on_tick = logger.log_tick if logger is not None else None
-            episode = run_sim_episode(spec, model=model, objects_file=objects, on_tick=on_tick)
+            try:
+                episode = run_sim_episode(spec, model=model, objects_file=objects, on_tick=on_tick)
+            except BaseException:
+                if logger is not None:
+                    logger.abort()
+                raise
             title = f"{controller} on {object_name} ({trajectory}, seed {seed})"
             paths = _write_outputs(episode, out, force, title, video)
             paths += _close_rerun(logger, episode)
@@ -195,11 +200,16 @@ def register(groups: CliGroups) -> None:
         if out is not None:
             _prepare_out(out, force)
         logger = _rerun_logger(rerun, f"{controller}-hardware", force)
-        episode = run_hardware_episode(
-            hw_spec,
-            model=_letac_model(checkpoint, controller),
-            on_tick=logger.log_tick if logger is not None else None,
-        )
+        try:
+            episode = run_hardware_episode(
+                hw_spec,
+                model=_letac_model(checkpoint, controller),
+                on_tick=logger.log_tick if logger is not None else None,
+            )
+        except BaseException:
+            if logger is not None:
+                logger.abort()
+            raise
         paths = _write_outputs(episode, out, force, f"{controller} on hardware", video) if out else []
         paths += _close_rerun(logger, episode)
         _print_summary(episode.summary(), paths)

@@ -364,6 +364,14 @@ class RerunLogger:
         """A free-form line in ``events`` at the current tick (e.g. the episode's outcome)."""
         self._event(text)
 
+    def abort(self) -> None:
+        """Stop logging after a failure: disconnect and delete the unfinished .rrd (if any)."""
+        try:
+            self.rec.disconnect()
+        finally:
+            if self._rrd is not None:
+                self._rrd.tmp.unlink(missing_ok=True)
+
     def close(self) -> Path | None:
         """Flush; for an .rrd target, move the file into place. Returns the .rrd path (or None)."""
         self.rec.flush()

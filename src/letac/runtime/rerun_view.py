@@ -72,16 +72,38 @@ def _episode_folder(run_dir: Path, target: str | os.PathLike[str], force: bool) 
     video = next((run_dir / n for n in VIDEO_NAMES if (run_dir / n).is_file()), None)
     frames = _video_frames(video, episode) if video is not None else []
     logger = RerunLogger(target, name=run_dir.name, force=force)
-    log_episode(logger, episode, frames)
-    if video is None:
-        logger.log_text("no video in this folder: ticks only (run with --video to log frames)")
+    try:
+        log_episode(logger, episode, frames)
+        if video is None:
+            logger.log_text("no video in this folder: ticks only (run with --video to log frames)")
+    except BaseException:
+        logger.abort()
+        raise
     path = logger.close()
     return ViewResult(path, logger.ticks_logged, logger.frames_logged)
 
 
-def _evaluate_trial(run_dir: Path, trial: str, target: str | os.PathLike[str], force: bool) -> ViewResult:
+def _resimulate(
+    spec: dict[str, Any], config: dict[str, Any], model: Any, logger: RerunLogger
+) -> EpisodeRecord:
+    """The trial's episode again, from its spec (the seed makes it the same), logged as it runs."""
     from letac.runtime.sim_run import SimEpisodeSpec, run_sim_episode
 
+    return run_sim_episode(
+        SimEpisodeSpec(
+            object_name=spec["object_name"],
+            controller=spec["controller"],
+            trajectory=spec["trajectory"],
+            seed=int(spec["seed"]),
+            keep_frames_every=0,
+        ),
+        model=model,
+        objects_file=config.get("objects_file"),
+        on_tick=logger.log_tick,
+    )
+
+
+def _evaluate_trial(run_dir: Path, trial: str, target: str | os.PathLike[str], force: bool) -> ViewResult:
     trial_json = run_dir / "trials" / f"{trial}.json"
     if not trial_json.is_file():
         names = sorted(p.stem for p in (run_dir / "trials").glob("*.json"))
@@ -98,18 +120,11 @@ def _evaluate_trial(run_dir: Path, trial: str, target: str | os.PathLike[str], f
 
         model = load_runtime_model(checkpoint, num_threads=1)
     logger = RerunLogger(target, name=trial, force=force)
-    episode = run_sim_episode(
-        SimEpisodeSpec(
-            object_name=spec["object_name"],
-            controller=spec["controller"],
-            trajectory=spec["trajectory"],
-            seed=int(spec["seed"]),
-            keep_frames_every=0,
-        ),
-        model=model,
-        objects_file=config.get("objects_file"),
-        on_tick=logger.log_tick,
-    )
+    try:
+        episode = _resimulate(spec, config, model, logger)
+    except BaseException:
+        logger.abort()
+        raise
     reproduced: bool | None = None
     traces = run_dir / "trials" / f"{trial}.npz"
     if traces.is_file():
