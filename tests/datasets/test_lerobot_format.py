@@ -148,6 +148,9 @@ def test_refusals(
     (tmp_path / "keep.txt").write_text("mine")
     with pytest.raises(DataError, match="never replaced"):
         export_lerobot(sim_store, tmp_path, force=True)
+    with pytest.raises(DataError, match="not a LeRobot dataset"):
+        export_lerobot(sim_store, sim_store, force=True)  # a letac store is never overwritten
+    assert ZarrGraspDataset(sim_store).stored_trial_ids()
     assert (tmp_path / "keep.txt").read_text() == "mine"
     foreign = tmp_path / "foreign"
     shutil.copytree(exported / "meta", foreign / "meta")

@@ -387,12 +387,15 @@ def _image_stats_sample(frames: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return np.ascontiguousarray(frames[pick, ::4, ::4, :])
 
 
-def _refuse_existing(dst: Path, force: bool, what: str) -> None:
+def _refuse_existing(dst: Path, force: bool) -> None:
+    """An existing DST is replaced only with ``force`` and only when it is a LeRobot dataset."""
     if dst.exists() and (not dst.is_dir() or any(dst.iterdir())):
         if not force:
             raise DataError(f"{dst}: exists; pass --force to replace it or choose another destination")
-        if not (is_lerobot_dataset(dst) or is_letac_store(dst)):
-            raise DataError(f"{dst}: exists and is not a {what}; it is never replaced, choose another path")
+        if not is_lerobot_dataset(dst):
+            raise DataError(
+                f"{dst}: exists and is not a LeRobot dataset; it is never replaced, choose another path"
+            )
 
 
 def export_lerobot(
@@ -411,7 +414,7 @@ def export_lerobot(
 
     ``fps`` defaults to the frame rate of the trials' capture times; the authors' data has none,
     so it must be given there. ``crf`` is x264's quality (0 lossless .. 51; 18 is visually
-    lossless). ``force`` replaces an existing LeRobot dataset or letac store at ``dst``.
+    lossless). ``force`` replaces an existing LeRobot dataset at ``dst`` (nothing else).
     """
     if not is_letac_store(src):
         raise DataError(
@@ -438,7 +441,7 @@ def export_lerobot(
     if fps < 1:
         raise InputError(f"fps {fps}: must be a positive integer")
     out = Path(dst)
-    _refuse_existing(out, force, "LeRobot dataset")
+    _refuse_existing(out, force)
     tmp = out.parent / f".{out.name}.tmp-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
     try:
