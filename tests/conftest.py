@@ -15,6 +15,23 @@ SHARED_DIR = Path(os.environ.get("LETAC_SHARED_DIR", REPO_ROOT.parent / "shared"
 REAL_DEV_DIR = SHARED_DIR / "data" / "letac-real-dev"
 
 
+def _run_cli(args: list[str]) -> int:
+    """Run ``letac <args>`` in this process; returns the exit status (Typer exits via SystemExit)."""
+    from letac.cli.main import main
+
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+@pytest.fixture(scope="session")
+def run_cli() -> Callable[[list[str]], int]:
+    """``run_cli(["dataset", "info", ...])``: the CLI in-process, returning its exit status."""
+    return _run_cli
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     """A seeded numpy generator (same numbers every run)."""
