@@ -9,6 +9,8 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
+from letac.control.registry import make_controller
+from letac.control.standin import standin_model
 from letac.interfaces import Controller
 from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
 
@@ -23,24 +25,9 @@ def reference_image() -> np.ndarray:
     return img.astype(np.uint8)
 
 
-def letac_available() -> bool:
-    """Whether the MPC helper's DeployedLeTacMPC has landed."""
-    try:
-        from letac.control.mpc_problem import DeployedLeTacMPC  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def build(name: str) -> Controller:
     """A fresh controller by registry name (letac: stand-in model)."""
-    from letac.control.registry import make_controller
-
     if name == "letac":
-        if not letac_available():
-            pytest.skip("letac.control.mpc_problem.DeployedLeTacMPC not there yet (MPC helper)")
-        from letac.control.standin import standin_model
-
         return make_controller("letac", model=standin_model(reference_image()))
     return make_controller(name)
 

@@ -11,7 +11,7 @@ import quadprog
 from letac.control.model_mpc import ModelMPCController, model_mpc_preset
 from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
 
-from .conftest import letac_available, reference_image
+from .conftest import reference_image
 
 
 def _impulse_maps(step, x0: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -84,7 +84,6 @@ def _letac_obs(t: float, width: float, d: float, image: np.ndarray, seq: int) ->
     )
 
 
-@pytest.mark.skipif(not letac_available(), reason="DeployedLeTacMPC not there yet")
 def test_letac_qp_matches_quadprog_and_bounds(rng: np.random.Generator) -> None:
     from letac.control.letac_mpc import LeTacMPCController
     from letac.control.mpc_problem import embedding_weight_matrix
@@ -140,7 +139,6 @@ def test_letac_qp_matches_quadprog_and_bounds(rng: np.random.Generator) -> None:
     assert active > 5
 
 
-@pytest.mark.skipif(not letac_available(), reason="DeployedLeTacMPC not there yet")
 def test_parity_with_training_layer_when_constraints_inactive() -> None:
     """K_v = K_a = 1, K_d = 0 and limits far away: the controller's plan is the layer's."""
     from letac.control.letac_mpc import LeTacMPCConfig, LeTacMPCController

@@ -11,9 +11,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from letac.control.registry import CONTROLLER_NAMES, make_controller
+from letac.control.standin import standin_model
+from letac.interfaces import Controller
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import GuardedController, WatchdogConfig
 from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
@@ -31,14 +32,10 @@ def _frame_pool(rng: np.random.Generator) -> list[np.ndarray]:
     return pool
 
 
-def _controller(name: str):
+def _controller(name: str) -> Controller:
+    """A fresh controller by registry name (letac: the stand-in model on a flat reference frame)."""
     if name == "letac":
-        try:
-            from letac.control.standin import standin_model
-
-            return make_controller("letac", model=standin_model(np.full((*HW, 3), 120, dtype=np.uint8)))
-        except ImportError:
-            pytest.skip("DeployedLeTacMPC not there yet")
+        return make_controller("letac", model=standin_model(np.full((*HW, 3), 120, dtype=np.uint8)))
     return make_controller(name)
 
 

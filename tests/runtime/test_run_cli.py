@@ -9,8 +9,6 @@ import pytest
 
 from letac.cli.main import main
 
-pytest.importorskip("letac.sim.world")
-
 
 def _cli(args: list[str]) -> int:
     """Run the CLI; the exit status (Typer exits 0 by SystemExit on success)."""

@@ -14,13 +14,10 @@ import numpy as np
 import pytest
 
 from letac.control.registry import make_controller
-from letac.runtime.loop import EpisodeRecord, run_episode
-from letac.runtime.safety import SafetyLimits
-
-pytest.importorskip("letac.sim.world")
-
 from letac.physics.objects import load_catalogue
 from letac.physics.trajectories import hold
+from letac.runtime.loop import EpisodeRecord, run_episode
+from letac.runtime.safety import SafetyLimits
 from letac.sim.world import GraspWorld, SimClock
 from letac.tactile.features import TactileFeatureStream
 

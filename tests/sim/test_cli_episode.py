@@ -9,8 +9,6 @@ import pytest
 
 from letac.cli.main import main
 
-pytest.importorskip("letac.tactile.render")
-
 
 def _run(args: list[str]) -> int:
     try:

@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
+import gymnasium
 import numpy as np
-import pytest
 
-gymnasium = pytest.importorskip("gymnasium")
-pytest.importorskip("letac.tactile.render")
-
-from letac.sim import ENV_ID, register_envs  # noqa: E402
+from letac.sim import ENV_ID, register_envs
 
 
 def test_make_by_module_prefix_and_spaces() -> None:

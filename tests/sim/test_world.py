@@ -236,7 +236,6 @@ def test_patch_for_the_renderer_is_consistent_with_the_force() -> None:
 
 
 def test_sensor_renders_lazily_once_per_step() -> None:
-    pytest.importorskip("letac.tactile.render")
     w = _squeezed("egg", 0.3)
     w.advance(0.01)
     f1 = w.sensor.read_frame()
@@ -252,7 +251,6 @@ def test_sensor_renders_lazily_once_per_step() -> None:
 def test_rendered_truth_soft_wide_shallow_rigid_sharp_deep(force_n: float) -> None:
     """End to end through the renderer's ground truth: at equal grip force the soft tomato leaves a
     wider, much shallower dent than the rigid egg (DESIGN.md section 6)."""
-    pytest.importorskip("letac.tactile.render")
     from letac.tactile.render import GelSightRenderer
 
     renderer = GelSightRenderer()

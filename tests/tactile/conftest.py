@@ -9,6 +9,7 @@ import pytest
 
 from letac.tactile.perf import CALIBRATION_BALL_MM, CALIBRATION_PRESSES, simulated_calibration
 from letac.tactile.perf import ball_press_patch as ball_patch
+from letac.tactile.render import GelSightRenderer
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 MM_PER_PX = 0.063
@@ -16,9 +17,8 @@ MM_PER_PX = 0.063
 
 @pytest.fixture(scope="module")
 def renderer() -> Any:
-    """The default simulated GelSight (240 x 320); skips if the renderer is not importable."""
-    render = pytest.importorskip("letac.tactile.render")
-    return render.GelSightRenderer()
+    """The default simulated GelSight (240 x 320)."""
+    return GelSightRenderer()
 
 
 def rigid_patches(n: int, seed: int, shear_std_mm: float = 0.2) -> list[ContactPatch]:

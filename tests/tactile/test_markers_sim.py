@@ -111,8 +111,9 @@ def test_marker_signal_matches_truth(renderer: Any, sim: Any) -> None:
 
 def test_lighting_change_does_not_break_tracking(renderer: Any, sim: Any) -> None:
     """Frames from a dimmer, differently lit sensor (same gel) track against the old reference."""
-    render = pytest.importorskip("letac.tactile.render")
     from dataclasses import replace
+
+    from letac.tactile import render
 
     dim = render.GelSightRenderer(replace(renderer.config, light_gain=0.7, background_gain=0.8))
     tracker = MarkerTracker()

@@ -127,7 +127,6 @@ def test_calibrate_from_user_frames(
 
 
 def test_bench_tactile_prints_one_json_object(capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("letac.tactile.render")
     code, stdout, stderr = _run(
         capsys, "bench", "tactile", "--json", "--repeats", "1", "--frames-per-contact", "1", "--no-accuracy"
     )
