@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from letac.control.registry import make_controller
 from letac.errors import DataError, InputError
 from letac.runtime.clock import ManualClock, WallClock
+from letac.runtime.incidents import KEPT_PER_KIND
 from letac.runtime.loop import run_episode
 from letac.runtime.records import load_episode, save_episode
 from letac.runtime.safety import SafetyLimits
@@ -119,6 +121,7 @@ class _Broken:
 
     def __init__(self) -> None:
         self.n = 0
+        self.non_finite: list[WidthCommand] = []  # commands that reached the device not finite
 
     def read_state(self) -> GripperState:
         self.n += 1
@@ -127,7 +130,8 @@ class _Broken:
         return GripperState(0.0, math.nan if self.n % 2 else 30.0, 0.0, math.inf)
 
     def command(self, command: WidthCommand) -> None:
-        assert math.isfinite(command.width_mm)
+        if not (math.isfinite(command.width_mm) and math.isfinite(command.speed_mm_s or 0.0)):
+            self.non_finite.append(command)  # an assert here would be swallowed by the loop
         if self.n % 5 == 0:
             raise OSError("refused")
 
@@ -164,6 +168,28 @@ def test_failing_devices_and_controller_never_crash_the_loop() -> None:
     assert all(t.held for t in ep.ticks)
     sent = ep.column("sent_width_mm")
     assert np.all(np.isfinite(sent)) and np.all((sent >= 0) & (sent <= 110))
+    assert dev.non_finite == []
+
+
+def test_caught_errors_are_kept_with_their_tracebacks(tmp_path: Path) -> None:
+    dev = _Broken()
+    ep = run_episode(
+        _ExplodingController(), dev, dev, ManualClock(), features=None, duration_s=0.5, safety=SafetyLimits()
+    )
+    kinds = {e.kind for e in ep.errors}
+    assert {"gripper_read_error", "sensor_error", "gripper_command_error", "controller_error"} <= kinds
+    by_kind = {e.kind: e for e in reversed(ep.errors)}
+    assert by_kind["gripper_command_error"].message == "OSError('refused')"
+    assert 'raise OSError("refused")' in by_kind["gripper_command_error"].traceback
+    assert 'raise RuntimeError("bad reset")' in by_kind["controller_error"].traceback
+    assert by_kind["controller_error"].tick == -1  # the failing reset, before the first tick
+    # every error is counted, the first KEPT_PER_KIND of each kind are kept
+    for kind in kinds:
+        kept = sum(e.kind == kind for e in ep.errors)
+        assert kept == min(ep.event_counts[kind], KEPT_PER_KIND)
+    assert [e.tick for e in ep.errors] == sorted(e.tick for e in ep.errors)
+    save_episode(ep, tmp_path)
+    assert load_episode(tmp_path).errors == ep.errors
 
 
 def test_stale_frames_hold_tactile_controllers() -> None:

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from letac.errors import InputError
 from letac.interfaces import Clock, Controller, Gripper, TactileSensor
+from letac.runtime.incidents import Incident, IncidentLog
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import GuardedController, WatchdogConfig
 from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
@@ -89,7 +90,8 @@ class TickRecord:
 @dataclass
 class EpisodeRecord:
     """One episode: per-tick records, event counts and metadata (``frames``: kept tactile frames,
-    not saved in the records; the CLI turns them into a video)."""
+    not saved in the records; the CLI turns them into a video; ``errors``: the exceptions the loop
+    and the watchdog caught, with tracebacks, the first few of each kind, by tick)."""
 
     controller: str
     rate_hz: float
@@ -99,6 +101,7 @@ class EpisodeRecord:
     deadline_misses: int
     compute_overruns: int
     frames: list[TactileFrame] = field(default_factory=list)
+    errors: list[Incident] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def column(self, name: str) -> NDArray[np.float64]:
@@ -124,6 +127,7 @@ class EpisodeRecord:
             "compute_overruns": self.compute_overruns,
             "tick_ms_p50": float(np.percentile(tick_ms, 50)) if tick_ms.size else _NAN,
             "tick_ms_p99": float(np.percentile(tick_ms, 99)) if tick_ms.size else _NAN,
+            "errors": [e.to_json() for e in self.errors],
         }
         if self.ticks:
             last = self.ticks[-1]
@@ -180,8 +184,9 @@ def run_episode(
     ``keep_frames_every`` = n keeps every n-th new frame in ``EpisodeRecord.frames`` (0: none).
     ``stop_when`` (checked after each tick) ends the episode early when it returns True; then
     ``duration_s`` is the upper bound.
-    Exceptions from devices, perception and the controller are caught, counted and answered with a
-    hold; only argument errors raise (InputError).
+    Exceptions from devices, perception and the controller are caught, counted, kept with their
+    tracebacks in ``EpisodeRecord.errors`` and answered with a hold; only argument errors raise
+    (InputError).
     """
     rate = float(rate_hz if rate_hz is not None else controller.rate_hz)
     if not (math.isfinite(rate) and rate > 0.0):
@@ -192,14 +197,19 @@ def run_episode(
         raise InputError("keep_frames_every must be >= 0")
     period = 1.0 / rate
     n_ticks = max(1, round(duration_s * rate))
-    guard = GuardedController(controller, safety, watchdog)
+    incidents = IncidentLog()  # shared with the guard: the controller's exceptions land here too
+    guard = GuardedController(controller, safety, watchdog, incidents)
     counts: Counter[str] = Counter()
+
+    def caught(kind: str, exc: Exception) -> None:
+        counts[kind] += 1
+        incidents.record(kind, exc)
 
     def read_state() -> GripperState:
         try:
             return gripper.read_state()
-        except Exception:
-            counts["gripper_read_error"] += 1
+        except Exception as exc:
+            caught("gripper_read_error", exc)
             return _BAD_STATE
 
     def read_frame() -> TactileFrame | None:
@@ -207,8 +217,8 @@ def run_episode(
             return None
         try:
             return sensor.read_frame()
-        except Exception:
-            counts["sensor_error"] += 1
+        except Exception as exc:
+            caught("sensor_error", exc)
             return None
 
     if features is not None:
@@ -220,8 +230,8 @@ def run_episode(
             if ref is None:
                 raise InputError("no reference frame")
             features.reset(ref)
-        except Exception:
-            counts["features_reset_error"] += 1
+        except Exception as exc:
+            caught("features_reset_error", exc)
             features = None
 
     t_start = clock.now_s()
@@ -236,6 +246,7 @@ def run_episode(
     k = 0
     diagnostics_fn = getattr(controller, "diagnostics", None)
     while k < n_ticks:
+        incidents.tick = k
         now = clock.now_s()
         state = read_state()
         frame = read_frame()
@@ -250,6 +261,7 @@ def run_episode(
                 try:
                     feats = features.update(frame.image, frame.time_s)
                 except Exception as exc:
+                    caught("perception_error", exc)
                     feats = TactileFeatures(_NAN, _NAN, valid=False, reason=f"perception error: {exc}")
             last_features = feats
         p1 = time.perf_counter()
@@ -257,20 +269,21 @@ def run_episode(
         p2 = time.perf_counter()
         try:
             gripper.command(decision.command)
-        except Exception:
-            counts["gripper_command_error"] += 1
+        except Exception as exc:
+            caught("gripper_command_error", exc)
         diag: dict[str, float] = {}
         if callable(diagnostics_fn):
             try:
                 diag = status_scalars(diagnostics_fn())
-            except Exception:
+            except Exception as exc:
+                caught("diagnostics_error", exc)
                 diag = {}
         world: dict[str, float] = {}
         if world_status is not None:
             try:
                 world = status_scalars(world_status())
-            except Exception:
-                counts["world_status_error"] += 1
+            except Exception as exc:
+                caught("world_status_error", exc)
         tick_ms = (p2 - p0) * 1e3
         if tick_ms > period * 1e3:
             overruns += 1
@@ -312,8 +325,8 @@ def run_episode(
                 if stop_when():
                     clock.sleep_until(t_start + k * period)
                     break
-            except Exception:
-                counts["stop_when_error"] += 1
+            except Exception as exc:
+                caught("stop_when_error", exc)
         if late > 0.0 and k < n_ticks:
             deadline_misses += 1
             counts["deadline_miss"] += 1
@@ -329,5 +342,6 @@ def run_episode(
         deadline_misses=deadline_misses,
         compute_overruns=overruns,
         frames=frames,
+        errors=list(incidents.kept),
         meta=dict(meta or {}),
     )

@@ -4,7 +4,8 @@ Layout of an episode folder (every file written atomically: temp file + rename):
 
     ticks.jsonl    one JSON object per tick (the fields of letac.runtime.loop.TickRecord; NaN and
                    inf written as null)
-    episode.json   summary (controller, rate, counts, timings, final state) plus ``meta`` (the
+    episode.json   summary (controller, rate, counts, timings, final state, the caught errors with
+                   their tracebacks) plus ``meta`` (the
                    resolved configs, seed, object, trajectory, ...)
 
 An existing folder holding either file is refused unless ``force`` is set.
@@ -22,6 +23,7 @@ import numpy as np
 
 from letac.config import atomic_write_text
 from letac.errors import DataError
+from letac.runtime.incidents import Incident
 from letac.runtime.loop import EpisodeRecord, TickRecord
 
 __all__ = ["EPISODE_FILES", "json_ready", "load_episode", "save_episode"]
@@ -108,6 +110,7 @@ def load_episode(out_dir: str | Path) -> EpisodeRecord:
         "final_width_mm",
         "final_force_n",
         "final_world",
+        "errors",
     }
     return EpisodeRecord(
         controller=str(summary["controller"]),
@@ -117,5 +120,6 @@ def load_episode(out_dir: str | Path) -> EpisodeRecord:
         event_counts={str(k): int(v) for k, v in summary.get("event_counts", {}).items()},
         deadline_misses=int(summary.get("deadline_misses", 0)),
         compute_overruns=int(summary.get("compute_overruns", 0)),
+        errors=[Incident.from_json(e) for e in summary.get("errors", []) if isinstance(e, dict)],
         meta={k: v for k, v in summary.items() if k not in known},
     )

@@ -28,6 +28,7 @@ import numpy as np
 
 from letac.config import require
 from letac.interfaces import Controller
+from letac.runtime.incidents import IncidentLog
 from letac.runtime.safety import SafetyLimits, apply_safety
 from letac.types import GripperState, Observation, TactileFrame, WidthCommand
 
@@ -88,16 +89,22 @@ class GuardedController:
 
     ``uses_tactile`` comes from the controller's attribute of that name (default True): only
     controllers that use frames are held on frame problems; the others see ``frame=None``.
+    Exceptions of the controller are kept in ``incidents`` (the loop's log, or one of its own).
     """
 
     def __init__(
-        self, controller: Controller, safety: SafetyLimits, watchdog: WatchdogConfig | None = None
+        self,
+        controller: Controller,
+        safety: SafetyLimits,
+        watchdog: WatchdogConfig | None = None,
+        incidents: IncidentLog | None = None,
     ) -> None:
         self.controller = controller
         self.safety = safety
         self.config = watchdog or WatchdogConfig()
         self.uses_tactile = bool(getattr(controller, "uses_tactile", True))
         self.counts: Counter[str] = Counter()
+        self.incidents = incidents if incidents is not None else IncidentLog()
         self._last_safe_width_mm = safety.width_max_mm
         self._last_width: tuple[float, float] | None = None  # (time_s, width_mm) of the last good state
         self._last_seq: int | None = None
@@ -125,7 +132,8 @@ class GuardedController:
         events: list[str] = []
         try:
             self.controller.reset(gripper, seed)
-        except Exception:
+        except Exception as exc:
+            self.incidents.record("controller_error", exc)
             events.append("controller_error")
         self._last_fallbacks = int(getattr(self.controller, "fallback_count", 0) or 0)
         self.counts.update(events)
@@ -199,7 +207,8 @@ class GuardedController:
         if not hold:
             try:
                 requested = self.controller.step(observation)
-            except Exception:
+            except Exception as exc:
+                self.incidents.record("controller_error", exc)
                 events.append("controller_error")
                 hold = True
             else:
