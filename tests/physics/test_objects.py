@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from letac.errors import ConfigError
+from letac.physics.contact import GelSpec, softer_than_gel
 from letac.physics.objects import (
     DAILY_OBJECTS,
     TRAINING_BLOCKS,
@@ -36,7 +37,9 @@ def test_catalogue_has_the_papers_objects() -> None:
     assert len(DAILY_OBJECTS) == 10 and len(TRAINING_BLOCKS) == 4
     assert cat["rigid_block"].elastic_modulus_mpa == 2400.0
     assert cat["gel_block"].elastic_modulus_mpa == pytest.approx(0.9942)
-    assert cat["peeled_egg"].softer_than_gel and not cat["egg"].softer_than_gel
+    assert softer_than_gel(cat["peeled_egg"]) and not softer_than_gel(cat["egg"])
+    # the regime depends on the gel too: against a gel stiffer than the egg white, both are softer
+    assert softer_than_gel(cat["egg"], GelSpec(modulus_mpa=10 * cat["egg"].elastic_modulus_mpa))
     assert cat["box_of_beads"].contents_mass_kg > 0
     assert cat["onion_ring"].damage_force_n is not None
 

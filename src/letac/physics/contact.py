@@ -59,7 +59,14 @@ from letac.config import require
 from letac.physics.objects import ObjectSpec
 from letac.types import SurfaceKind
 
-__all__ = ["FINGER_COMPLIANCE_MM_PER_N", "ContactLaw", "ContactPoint", "GelSpec", "mindlin_gel_shear"]
+__all__ = [
+    "FINGER_COMPLIANCE_MM_PER_N",
+    "ContactLaw",
+    "ContactPoint",
+    "GelSpec",
+    "mindlin_gel_shear",
+    "softer_than_gel",
+]
 
 #: Structural compliance of the WSG 50 fingers with the sensor mount, in series with the contact,
 #: mm/N (estimate). In the authors' data p_slip falls by ~0.3-0.9 mm per N of tangential load;
@@ -106,6 +113,13 @@ class GelSpec:
     def shear_modulus_mpa(self) -> float:
         """G_g = E_g / (2 (1 + nu_g)), MPa."""
         return self.modulus_mpa / (2.0 * (1.0 + self.poisson_ratio))
+
+
+def softer_than_gel(obj: ObjectSpec, gel: GelSpec | None = None) -> bool:
+    """True for objects in the 'softer than the gel' regime: the object's plane-strain modulus
+    below the gel's (default gel: XP-565, ~1 MPa), so the object, not the gel, takes most of the
+    squeeze (the wide shallow patch of DESIGN.md section 6)."""
+    return obj.reduced_modulus_mpa < (gel if gel is not None else GelSpec()).reduced_modulus_mpa
 
 
 @dataclass(frozen=True, slots=True)

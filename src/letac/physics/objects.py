@@ -241,13 +241,9 @@ class ObjectSpec:
         return bool(self.curve_deformation_mm)
 
     @property
-    def softer_than_gel(self) -> bool:
-        """True for objects in the 'softer than the gel' regime (XP-565 gel, ~1 MPa)."""
-        from letac.physics.contact import GelSpec
-
-        gel = GelSpec()
-        obj_reduced = self.elastic_modulus_mpa / (1.0 - self.poisson_ratio**2)
-        return obj_reduced < gel.reduced_modulus_mpa
+    def reduced_modulus_mpa(self) -> float:
+        """E_o' = E_o / (1 - nu_o^2), the object's plane-strain modulus, MPa."""
+        return self.elastic_modulus_mpa / (1.0 - self.poisson_ratio**2)
 
     @property
     def total_mass_kg(self) -> float:
