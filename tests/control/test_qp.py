@@ -8,11 +8,9 @@ import pytest
 import quadprog
 from numpy.typing import NDArray
 
-import letac.control.qp as qp_module
-from letac.control.qp import DAQP_C_VERSION, QPSolver, condense_linear_mpc, daqp_c_available, solve_box_qp
+from letac.control.condensing import condense_linear_mpc
+from letac.control.qp import QPSolver, solve_box_qp
 from letac.errors import InputError
-
-BACKENDS = ["c", "model"]
 
 FloatArray = NDArray[np.float64]
 
@@ -61,14 +59,11 @@ def random_feasible_problem(
     return hessian, linear, rows, row_lower, row_upper, var_lower, var_upper
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("seed", range(40))
-def test_daqp_equals_quadprog_and_satisfies_bounds(seed: int, backend: str) -> None:
+def test_daqp_equals_quadprog_and_satisfies_bounds(seed: int) -> None:
     rng = np.random.default_rng(seed)
     hessian, linear, rows, row_lower, row_upper, var_lower, var_upper = random_feasible_problem(rng)
-    result = QPSolver(hessian, rows, backend=backend).solve(
-        linear, row_lower, row_upper, var_lower, var_upper
-    )  # type: ignore[arg-type]
+    result = QPSolver(hessian, rows).solve(linear, row_lower, row_upper, var_lower, var_upper)
     assert result.status == "optimal"
     ref = quadprog_reference(hessian, linear, rows, row_lower, row_upper, var_lower, var_upper)
     np.testing.assert_allclose(result.x, ref, rtol=0.0, atol=1e-8 * max(1.0, np.abs(ref).max()))
@@ -78,62 +73,6 @@ def test_daqp_equals_quadprog_and_satisfies_bounds(seed: int, backend: str) -> N
     assert np.all(result.x >= var_lower - 1e-9) and np.all(result.x <= var_upper + 1e-9)
     objective = 0.5 * result.x @ hessian @ result.x + linear @ result.x
     assert result.objective == pytest.approx(objective, rel=1e-9, abs=1e-9)
-
-
-def test_c_backend_is_used_with_the_daqp_release_it_was_written_for() -> None:
-    """The direct path must not silently fall back where it should work (it is what the
-    benchmarks time); with another daqp release the Model path is the right answer."""
-    import importlib.metadata
-
-    if importlib.metadata.version("daqp") != DAQP_C_VERSION:
-        pytest.skip(
-            f"daqp {importlib.metadata.version('daqp')} installed; the C path is for {DAQP_C_VERSION}"
-        )
-    assert daqp_c_available()
-    assert QPSolver(np.eye(3), np.ones((1, 3))).backend == "c"
-
-
-@pytest.mark.parametrize("warm_start", [True, False])
-def test_c_and_model_backends_agree_bit_for_bit_over_a_sequence(warm_start: bool) -> None:
-    """Same C algorithm, same data, same working-set history: identical x, iterations, status,
-    on sequences where the active set changes and DAQP sometimes fails (infeasible ticks)."""
-    rng = np.random.default_rng(7)
-    for _ in range(6):
-        hessian, linear, rows, row_lower, row_upper, var_lower, var_upper = random_feasible_problem(rng)
-        c = QPSolver(hessian, rows, backend="c", warm_start=warm_start, fallback=False)
-        model = QPSolver(hessian, rows, backend="model", warm_start=warm_start, fallback=False)
-        assert (c.backend, model.backend) == ("c", "model")
-        for tick in range(40):
-            g = linear + rng.normal(size=linear.size) * 20.0
-            lo, hi = row_lower.copy(), row_upper.copy()
-            if tick % 13 == 12 and lo.size:  # an infeasible tick: crossed row bounds
-                lo[0], hi[0] = hi[0] + 1.0, hi[0]
-            a = c.solve(g, lo, hi, var_lower, var_upper)
-            b = model.solve(g, lo, hi, var_lower, var_upper)
-            assert a.status == b.status
-            assert a.iterations == b.iterations
-            np.testing.assert_array_equal(a.x, b.x)
-            if a.status == "optimal":
-                assert a.objective == b.objective
-
-
-def test_solve_buffers_in_place_equals_solve() -> None:
-    rng = np.random.default_rng(3)
-    hessian, linear, rows, row_lower, row_upper, var_lower, var_upper = random_feasible_problem(rng)
-    plain = QPSolver(hessian, rows)
-    in_place = QPSolver(hessian, rows)
-    for _ in range(10):
-        g = linear + rng.normal(size=linear.size)
-        a = plain.solve(g, row_lower, row_upper, var_lower, var_upper)
-        lo, hi = in_place.prepare_bounds(row_lower, row_upper, var_lower, var_upper)
-        in_place.linear_buffer[:] = g
-        in_place.lower_buffer[:] = lo
-        in_place.upper_buffer[:] = hi
-        b = in_place.solve_buffers()
-        np.testing.assert_array_equal(a.x, b.x)
-        b.x[:] = np.nan  # the result is a copy: it must not alias the solver's memory
-        c = in_place.solve_prepared(in_place.linear_buffer, lo, hi)
-        np.testing.assert_array_equal(a.x, c.x)
 
 
 def test_reset_is_a_cold_start() -> None:
@@ -146,26 +85,6 @@ def test_reset_is_a_cold_start() -> None:
     again = solver.solve(linear, row_lower, row_upper, var_lower, var_upper)
     assert again.iterations == first.iterations
     np.testing.assert_array_equal(again.x, first.x)
-
-
-def test_without_the_c_library_auto_uses_the_model_and_c_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(qp_module, "_daqp_c_library", lambda: None)
-    assert QPSolver(np.eye(2), np.ones((1, 2))).backend == "model"
-    with pytest.raises(InputError):
-        QPSolver(np.eye(2), np.ones((1, 2)), backend="c")
-
-
-def test_a_failing_layout_self_check_falls_back_to_the_model(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A build whose settings struct differs (simulated: one default read back wrong) is not used."""
-    real = qp_module._DaqpC.settings
-
-    def skewed(self: object) -> dict[str, float]:
-        values = real(self)  # type: ignore[arg-type]
-        values["primal_tol"] *= 2.0
-        return values
-
-    monkeypatch.setattr(qp_module._DaqpC, "settings", skewed)
-    assert QPSolver(np.eye(2), np.ones((1, 2))).backend == "model"
 
 
 def test_warm_start_gives_the_cold_start_solutions() -> None:
@@ -190,22 +109,20 @@ def test_quadprog_path_and_one_off_function_agree() -> None:
     np.testing.assert_allclose(a.x, b.x, atol=1e-8 * max(1.0, np.abs(b.x).max()))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_infeasible_problem_reports_status_and_nan(backend: str) -> None:
+def test_infeasible_problem_reports_status_and_nan() -> None:
     hessian = np.eye(2)
     rows = np.array([[1.0, 1.0]])
-    result = QPSolver(hessian, rows, backend=backend).solve(  # type: ignore[arg-type]
+    result = QPSolver(hessian, rows).solve(
         np.zeros(2), np.array([5.0]), np.array([6.0]), -np.ones(2), np.ones(2)
     )
     assert result.status == "infeasible"
     assert np.all(np.isnan(result.x))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_fallback_to_quadprog_when_daqp_fails(backend: str) -> None:
+def test_fallback_to_quadprog_when_daqp_fails() -> None:
     hessian = np.eye(3)
     rows = np.ones((1, 3))
-    solver = QPSolver(hessian, rows, warm_start=True, iter_limit=0, backend=backend)  # type: ignore[arg-type]
+    solver = QPSolver(hessian, rows, warm_start=True, iter_limit=0)
     result = solver.solve(
         np.array([5.0, 5.0, 5.0]), np.array([-1.0]), np.array([1.0]), -np.ones(3), np.ones(3)
     )
@@ -367,23 +284,47 @@ def test_osqp_search_is_at_equal_accuracy_on_the_ill_conditioned_model_mpc() -> 
     )
     # the Cholesky formulation really is the problem in other variables: OSQP's answers map back to
     # quadprog's
-    reference = QPSolver(problem.hessian, problem.rows)
     tight = OSQPTickSolver(problem.hessian, problem.rows, OSQPConfig("cholesky", 1e-9, 20, 25), ticks[0])
     for pr in ticks[:10]:
         x, _ = tight.solve(pr)
-        ref = reference.solve_quadprog(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper).x
+        h, r = problem.hessian, problem.rows
+        ref = solve_box_qp(
+            h, pr.linear, r, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper, solver="quadprog"
+        ).x
         np.testing.assert_allclose(x, ref, atol=1e-5)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_problems_without_rows_or_without_any_bounds(backend: str) -> None:
+def test_problems_without_rows_or_without_any_bounds() -> None:
     """m = 0 (no rows, no simple bounds) and rows-free box QPs: closed-form minimisers."""
     hessian = np.diag([2.0, 4.0])
     linear = np.array([2.0, -4.0])
-    free = QPSolver(hessian, np.zeros((0, 2)), simple_bounds=False, backend=backend)  # type: ignore[arg-type]
+    free = QPSolver(hessian, np.zeros((0, 2)), simple_bounds=False)
     result = free.solve(linear, np.zeros(0), np.zeros(0))
     assert result.status == "optimal"
     np.testing.assert_allclose(result.x, -linear / np.diag(hessian), atol=1e-12)
-    box = QPSolver(hessian, np.zeros((0, 2)), simple_bounds=True, backend=backend)  # type: ignore[arg-type]
+    box = QPSolver(hessian, np.zeros((0, 2)), simple_bounds=True)
     result = box.solve(linear, np.zeros(0), np.zeros(0), np.full(2, -0.5), np.full(2, 0.5))
     np.testing.assert_allclose(result.x, [-0.5, 0.5], atol=1e-12)
+
+
+def test_a_failed_tick_does_not_leak_into_the_next() -> None:
+    """A tick with crossed bounds fails (DAQP refuses the update, quadprog finds it inconsistent);
+    the next tick is solved from a cold start, equal to a fresh solver's answer, and results do not
+    alias the solver's memory."""
+    rng = np.random.default_rng(21)
+    hessian, linear, rows, row_lower, row_upper, var_lower, var_upper = random_feasible_problem(rng)
+    while rows.shape[0] == 0:
+        hessian, linear, rows, row_lower, row_upper, var_lower, var_upper = random_feasible_problem(rng)
+    solver = QPSolver(hessian, rows)
+    first = solver.solve(linear, row_lower, row_upper, var_lower, var_upper)
+    kept = first.x.copy()
+    lo, hi = row_lower.copy(), row_upper.copy()
+    lo[0], hi[0] = hi[0] + 1.0, hi[0]
+    bad = solver.solve(linear, lo, hi, var_lower, var_upper)
+    assert bad.status == "infeasible" and np.all(np.isnan(bad.x))
+    g = linear + rng.normal(size=linear.size)
+    after = solver.solve(g, row_lower, row_upper, var_lower, var_upper)
+    fresh = QPSolver(hessian, rows).solve(g, row_lower, row_upper, var_lower, var_upper)
+    assert after.status == "optimal" and after.iterations == fresh.iterations
+    np.testing.assert_array_equal(after.x, fresh.x)
+    np.testing.assert_array_equal(first.x, kept)

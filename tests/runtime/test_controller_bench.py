@@ -8,8 +8,6 @@ import math
 
 import pytest
 
-from letac.control.qp import daqp_c_available
-
 
 @pytest.fixture(scope="module")
 def report() -> dict:
@@ -29,7 +27,6 @@ def test_every_controller_reports_tick_times(report: dict) -> None:
 def test_mpcs_compare_with_osqp_at_equal_accuracy(report: dict, name: str) -> None:
     row = report[name]
     assert row["qp_solves"] == 40
-    assert row["qp_backend"] == ("c" if daqp_c_available() else "model")
     assert row["osqp_accuracy_ok"] is True
     assert row["max_abs_diff_daqp"] < 1e-8
     assert row["max_abs_diff_osqp"] <= 1e-5

@@ -135,7 +135,7 @@ class ModelMPCProblem:
     """
 
     def __init__(self, config: ModelMPCConfig) -> None:
-        from letac.control.qp import condense_linear_mpc
+        from letac.control.condensing import condense_linear_mpc
 
         self.config = config
         dt = config.dt_s
@@ -235,8 +235,7 @@ class ModelMPCController(HoldingController):
         t0 = time.perf_counter()
         g, lower, upper = self.problem.qp(c0_px, d_px, width_mm, speed_mm_s)
         cond = self.problem.condensed
-        self.qp_solver.load(g, lower, upper, cond.input_lower, cond.input_upper)
-        result = self.qp_solver.solve_buffers()  # result.solve_us: the solver call alone
+        result = self.qp_solver.solve(g, lower, upper, cond.input_lower, cond.input_upper)
         solve_us = (time.perf_counter() - t0) * 1e6
         if result.status != "optimal":
             raise SolverError(f"model MPC QP {result.status}; the controller holds")

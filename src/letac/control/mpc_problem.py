@@ -391,28 +391,7 @@ class DeployedLeTacMPC:
         self._row_lower = np.empty(2 * n)
         self._row_upper = np.empty(2 * n)
         self._shift = np.empty(2 * n)
-        self._features = np.empty(3)
         self._timer = timer
-        # The tick writes straight into the solver's buffers (no copies): g = feats @ coef, and the
-        # full solver-side bounds (accelerations first, then the rows scaled to unit norm) as
-        # base - [v_n, p_n] @ shift, with zero shift on the acceleration part, in one matvec.
-        scale = self.qp.row_scale
-        self._row_scale = scale
-        self._solver_linear = self.qp.linear_buffer
-        self._solver_lower = self.qp.lower_buffer
-        self._solver_upper = self.qp.upper_buffer
-        self._solver_lower_rows = self._solver_lower[n:]
-        self._solver_upper_rows = self._solver_upper[n:]
-        self._scaled_lower_base = np.concatenate([self._accel_lower, self._row_lower_base * scale])
-        self._scaled_upper_base = np.concatenate([self._accel_upper, self._row_upper_base * scale])
-        self._scaled_shift = np.stack(
-            [
-                np.concatenate([np.zeros(n), self._shift_v * scale]),
-                np.concatenate([np.zeros(n), self._shift_p * scale]),
-            ]
-        )  # (2, N + 2N)
-        self._bound_shift = np.empty(3 * n)
-        self._state = np.empty(2)
         self._free_widths = np.stack([np.ones(n), maps.dt_s * maps.steps])  # [p_n, v_n] -> p_k free
 
     def reset(self) -> None:
@@ -483,34 +462,14 @@ class DeployedLeTacMPC:
             raise InputError(
                 "DeployedLeTacMPC.solve got a non-finite embedding, width, speed or marker signal"
             )
-        feats = self._features
-        feats[0] = beta
-        feats[1] = v_n
-        feats[2] = v_n - self.config.k_d * d_n
-        np.dot(feats, self._linear_coef, out=self._solver_linear)
-        relaxed = not self._state_is_safe(p_n, v_n)
-        if relaxed:
-            row_lower, row_upper, _ = self.bounds(p_n, v_n)
-            n = self.maps.horizon
-            self._solver_lower[:n] = self._accel_lower
-            self._solver_upper[:n] = self._accel_upper
-            np.multiply(row_lower, self._row_scale, out=self._solver_lower_rows)
-            np.multiply(row_upper, self._row_scale, out=self._solver_upper_rows)
-        else:
-            state = self._state
-            state[0] = v_n
-            state[1] = p_n
-            shift = np.dot(state, self._scaled_shift, out=self._bound_shift)
-            np.subtract(self._scaled_lower_base, shift, out=self._solver_lower)
-            np.subtract(self._scaled_upper_base, shift, out=self._solver_upper)
-        result = self.qp.solve_buffers()
+        linear = self.linear_term(f, v_n, d_n)
+        row_lower, row_upper, relaxed = self.bounds(p_n, v_n)
+        result = self.qp.solve(linear, row_lower, row_upper, self._accel_lower, self._accel_upper)
         accels = result.x
         status = result.status
         if status != "optimal":
             accels = self._braking_accels(v_n)
-        self._state[0] = p_n
-        self._state[1] = v_n
-        widths = self._state @ self._free_widths + self.maps.width_map @ accels
+        widths = np.array([p_n, v_n]) @ self._free_widths + self.maps.width_map @ accels
         speeds = v_n + self.maps.speed_map @ accels
         elapsed_us = (self._timer() - start) * 1e-3
         return MPCSolution(

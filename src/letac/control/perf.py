@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.control.mpc_problem import DeployedLeTacMPC, DeployedMPCConfig, LayerMPCConfig
-from letac.control.qp import QPSolver
+from letac.control.qp import QPSolver, solve_box_qp
 from letac.errors import ConfigError, SolverError
 
 __all__ = [
@@ -265,29 +265,26 @@ def compare_qp_solvers(
     tolerance, the most accurate one is timed and ``accuracy_ok`` is False. (The four fastest
     accurate configurations get a second search pass; the better of their two medians ranks them.)
 
-    Returns ``qp_us_p50``/``_p99`` (DAQP as the controllers call it: the tick's data already in the
-    solver's buffers, :meth:`QPSolver.solve_buffers`; OSQP has no such API, its ``update`` copies
-    the data in and is timed), ``qp_copy_in_us_p50`` (:meth:`QPSolver.solve_prepared`: the copy
-    into the buffers timed too), ``qp_adapter_us_p50`` (:meth:`QPSolver.solve`, unscaled bounds
-    scaled inside), ``osqp_us_p50``/``_p99``,
+    Returns ``qp_us_p50``/``_p99`` (DAQP as the controllers call it, :meth:`QPSolver.solve`: the
+    tick's bounds scaled and copied in, the warm-started ``daqp.Model`` update and solve; OSQP's
+    ``update`` copies its data in too and is timed), ``osqp_us_p50``/``_p99``,
     ``osqp_run_time_us_p50`` (OSQP's own C timer: no Python), ``ratio_vs_osqp`` (OSQP p50 / DAQP
     p50), ``osqp_config`` (the one timed) and ``osqp_search`` (every pass: config, max deviation,
     median us, cut short), ``osqp_setup_per_tick_us_p50`` with ``ratio_vs_osqp_setup_per_tick``
     (OSQP set up afresh every tick, as simple MPC scripts use it, on the first
     ``setup_per_tick_ticks`` ticks), ``osqp_default_us_p50``/``max_abs_diff_osqp_default`` (OSQP's
     own defaults), ``quadprog_us_p50``, ``max_abs_diff_daqp``/``max_abs_diff_osqp`` from quadprog,
-    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound), ``daqp_backend``.
+    ``accuracy_ok``, ``active_fraction`` (ticks with an active bound).
     """
     if not problems or rounds < 1:
         raise ConfigError("compare_qp_solvers needs at least one problem and rounds >= 1")
     daqp = QPSolver(hessian, rows, simple_bounds=True, warm_start=True)
-    reference = QPSolver(hessian, rows, simple_bounds=True)
     ref_x = []
     quadprog_us = []
     for pr in problems:
-        start = time.perf_counter_ns()
-        res = reference.solve_quadprog(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper)
-        quadprog_us.append((time.perf_counter_ns() - start) * 1e-3)
+        lo, hi = pr.var_lower, pr.var_upper
+        res = solve_box_qp(hessian, pr.linear, rows, pr.row_lower, pr.row_upper, lo, hi, solver="quadprog")
+        quadprog_us.append(res.solve_us)  # loading the data and the quadprog call, no solver set-up
         if res.status != "optimal":
             raise SolverError("compare_qp_solvers: quadprog found a tick infeasible; pass feasible problems")
         ref_x.append(res.x)
@@ -342,34 +339,13 @@ def compare_qp_solvers(
     osqp_run_us: list[float] = []
     max_daqp = max_osqp = 0.0
     iterations: list[int] = []
-    daqp_data = [
-        (pr.linear, *daqp.prepare_bounds(pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper))
-        for pr in problems
-    ]
-    adapter_us: list[float] = []
-    copy_in_us: list[float] = []
-    lin_buf, lo_buf, hi_buf = daqp.linear_buffer, daqp.lower_buffer, daqp.upper_buffer
     for _ in range(rounds):
-        # as the controllers use it: the tick's data written into the solver's buffers (untimed;
-        # DeployedLeTacMPC computes g and the bounds straight into them), the warm-started solve timed
-        for (q, lo, hi), ref in zip(daqp_data, ref_x, strict=True):
-            lin_buf[:] = q
-            lo_buf[:] = lo
-            hi_buf[:] = hi
-            start = time.perf_counter_ns()
-            res = daqp.solve_buffers()
-            daqp_us.append((time.perf_counter_ns() - start) * 1e-3)
-            iterations.append(res.iterations)
-            max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
-        for (q, lo, hi), ref in zip(daqp_data, ref_x, strict=True):  # the copy-in timed as well
-            start = time.perf_counter_ns()
-            res = daqp.solve_prepared(q, lo, hi)
-            copy_in_us.append((time.perf_counter_ns() - start) * 1e-3)
-            max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
-        for pr, ref in zip(problems, ref_x, strict=True):  # the convenience path, bounds scaled inside
+        # as the controllers call it: QPSolver.solve with the tick's unscaled bounds, warm-started
+        for pr, ref in zip(problems, ref_x, strict=True):
             start = time.perf_counter_ns()
             res = daqp.solve(pr.linear, pr.row_lower, pr.row_upper, pr.var_lower, pr.var_upper)
-            adapter_us.append((time.perf_counter_ns() - start) * 1e-3)
+            daqp_us.append((time.perf_counter_ns() - start) * 1e-3)
+            iterations.append(res.iterations)
             max_daqp = max(max_daqp, float(np.abs(res.x - ref).max()))
         # a fresh OSQP each round (set up untimed): every round repeats the accuracy-checked pass
         err, _ = _osqp_pass(form, form.new_solver(chosen), ref_x, osqp_us, osqp_run_us)
@@ -400,9 +376,6 @@ def compare_qp_solvers(
     return {
         "qp_us_p50": qp_p50,
         "qp_us_p99": _percentile(daqp_us, 99),
-        "qp_copy_in_us_p50": statistics.median(copy_in_us),
-        "qp_adapter_us_p50": statistics.median(adapter_us),
-        "daqp_backend": daqp.backend,
         "osqp_us_p50": osqp_p50,
         "osqp_us_p99": _percentile(osqp_us, 99),
         "osqp_run_time_us_p50": statistics.median(osqp_run_us),

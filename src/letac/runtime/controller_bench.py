@@ -332,7 +332,6 @@ def controller_benchmark(
             continue
         cmp = compare_qp_solvers(hessian, rows, problems[:osqp_samples], rounds=3)
         row = result[name]
-        row["qp_backend"] = cmp["daqp_backend"]
         row["ratio_vs_osqp"] = cmp["ratio_vs_osqp"]
         row["osqp_us_p50"] = cmp["osqp_us_p50"]
         row["osqp_run_time_us_p50"] = cmp["osqp_run_time_us_p50"]
