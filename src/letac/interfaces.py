@@ -6,14 +6,29 @@ Simulated and real implementations both satisfy these; code above L1 depends onl
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from collections.abc import Mapping
+from typing import Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from letac.types import GripperState, Observation, TactileFrame, WidthCommand
+from letac.types import GripperState, Observation, TactileFeatures, TactileFrame, WidthCommand
 
-__all__ = ["Clock", "Controller", "Encoder", "Gripper", "TactileSensor"]
+__all__ = [
+    "Clock",
+    "Controller",
+    "ControllerDiagnostics",
+    "Encoder",
+    "FeatureSource",
+    "Gripper",
+    "TactileSensor",
+]
+
+#: A controller's own figures for its last tick, by name with the unit in it (``qp_us``,
+#: ``encode_ms``, ...). Scalars are recorded per tick (``TickRecord.diagnostics``); a controller
+#: may add arrays (e.g. a planned trajectory, mm) under new names: the loop's records keep the
+#: scalars, callers read the rest.
+ControllerDiagnostics: TypeAlias = Mapping[str, float | NDArray[np.float64]]
 
 
 @runtime_checkable
@@ -75,6 +90,20 @@ class Encoder(Protocol):
 
 
 @runtime_checkable
+class FeatureSource(Protocol):
+    """Perception for the control loop: tactile features of each new frame against a no-contact
+    reference (``letac.tactile.features.TactileFeatureStream``)."""
+
+    def reset(self, reference_image: NDArray[np.uint8]) -> None:
+        """Take a no-contact reference frame (uint8 RGB, H x W x 3)."""
+        ...
+
+    def update(self, image: NDArray[np.uint8], time_s: float = 0.0) -> TactileFeatures:
+        """Features of one frame taken at ``time_s`` (s)."""
+        ...
+
+
+@runtime_checkable
 class Controller(Protocol):
     """A grasp controller: one width command per tick from one observation.
 
@@ -91,6 +120,21 @@ class Controller(Protocol):
     @property
     def rate_hz(self) -> float:
         """Control rate the controller was designed for."""
+        ...
+
+    @property
+    def uses_tactile(self) -> bool:
+        """Whether it reads frames and features (then the watchdog holds on frame problems; the
+        others get ``frame=None``)."""
+        ...
+
+    @property
+    def fallback_count(self) -> int:
+        """Ticks this episode on which it held on its own (e.g. its solver failed)."""
+        ...
+
+    def diagnostics(self) -> ControllerDiagnostics:
+        """Its own figures for the last tick (empty if it has none)."""
         ...
 
     def reset(self, gripper: GripperState, seed: int | None = None) -> None:

@@ -101,7 +101,7 @@ def test_missing_or_invalid_input_holds_without_raising(name: str) -> None:
     for obs in hostile:
         cmd = ctrl.step(obs)
         _check_limits(ctrl, obs, cmd, last.width_mm)
-        if getattr(ctrl, "uses_tactile", True) and getattr(ctrl, "in_contact", True) and obs.features is None:
+        if ctrl.uses_tactile and getattr(ctrl, "in_contact", True) and obs.features is None:
             assert cmd.width_mm == pytest.approx(last.width_mm)  # holds
         last = cmd
 
@@ -129,3 +129,12 @@ def test_closes_from_open_without_contact(name: str) -> None:
         width = cmd.width_mm  # ideal gripper
     assert width < START.width_mm - 0.1
     assert np.isfinite(width)
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_every_registered_controller_satisfies_the_protocol(name: str) -> None:
+    """The loop and the watchdog read uses_tactile, fallback_count and diagnostics() directly."""
+    ctrl = build(name)
+    assert isinstance(ctrl, Controller)
+    assert isinstance(ctrl.uses_tactile, bool) and ctrl.fallback_count == 0
+    assert all(isinstance(k, str) for k in ctrl.diagnostics())

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from letac.clock import ManualClock, WallClock
 from letac.control.registry import make_controller
 from letac.errors import DataError, InputError
-from letac.runtime.clock import ManualClock, WallClock
 from letac.runtime.incidents import KEPT_PER_KIND
 from letac.runtime.loop import run_episode
 from letac.runtime.records import load_episode, save_episode
@@ -89,7 +89,11 @@ class _SlowController:
     def __init__(self, inner, clock: ManualClock, cost_s: float, every: int) -> None:
         self.inner, self.clock, self.cost_s, self.every = inner, clock, cost_s, every
         self.name, self.rate_hz, self.uses_tactile = inner.name, inner.rate_hz, False
+        self.fallback_count = 0
         self.n = 0
+
+    def diagnostics(self) -> dict[str, float]:
+        return {}
 
     def reset(self, gripper, seed=None) -> None:
         self.inner.reset(gripper, seed)
@@ -147,7 +151,10 @@ class _Broken:
 
 
 class _ExplodingController:
-    name, rate_hz = "boom", 60.0
+    name, rate_hz, uses_tactile, fallback_count = "boom", 60.0, True, 0
+
+    def diagnostics(self) -> dict[str, float]:
+        raise RuntimeError("bad diagnostics")
 
     def reset(self, gripper, seed=None) -> None:
         raise RuntimeError("bad reset")
@@ -177,7 +184,13 @@ def test_caught_errors_are_kept_with_their_tracebacks(tmp_path: Path) -> None:
         _ExplodingController(), dev, dev, ManualClock(), features=None, duration_s=0.5, safety=SafetyLimits()
     )
     kinds = {e.kind for e in ep.errors}
-    assert {"gripper_read_error", "sensor_error", "gripper_command_error", "controller_error"} <= kinds
+    assert {
+        "gripper_read_error",
+        "sensor_error",
+        "gripper_command_error",
+        "controller_error",
+        "diagnostics_error",
+    } <= kinds
     by_kind = {e.kind: e for e in reversed(ep.errors)}
     assert by_kind["gripper_command_error"].message == "OSError('refused')"
     assert 'raise OSError("refused")' in by_kind["gripper_command_error"].traceback

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from letac.config import require
 from letac.errors import LetacError
+from letac.interfaces import ControllerDiagnostics
 from letac.types import GripperState, Observation, TactileFeatures, WidthCommand
 
 __all__ = [
@@ -142,6 +143,10 @@ class HoldingController:
         w = finite_or_none(gripper.width_mm)
         self._last_width_mm = w
         self.fallback_count = 0
+
+    def diagnostics(self) -> ControllerDiagnostics:
+        """The last tick's own figures (none here; the MPC controllers report theirs)."""
+        return {}
 
     def hold(self, observation: Observation | None = None) -> WidthCommand:
         """Hold the last commanded width (or the measured one, before any command)."""

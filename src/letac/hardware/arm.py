@@ -32,6 +32,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from letac.clock import WallClock
 from letac.config import require
 from letac.errors import DeviceError
 from letac.interfaces import Clock
@@ -113,16 +114,6 @@ class Arm(Protocol):
         ...
 
 
-class _MonotonicClock:
-    def now_s(self) -> float:
-        return time.monotonic()
-
-    def sleep_until(self, t_s: float) -> None:
-        delay = t_s - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-
-
 # ------------------------------------------------------------------------------------------
 # Simulated arm
 # ------------------------------------------------------------------------------------------
@@ -176,7 +167,7 @@ class SimulatedArm:
         require(mass_kg > 0, f"mass_kg must be > 0, got {mass_kg}")
         require(max_speed_m_s > 0, f"max_speed_m_s must be > 0, got {max_speed_m_s}")
         require(0 < dt_s <= 0.01, f"dt_s must be in (0, 0.01], got {dt_s}")
-        self._clock: Clock = clock if clock is not None else _MonotonicClock()
+        self._clock: Clock = clock if clock is not None else WallClock(spin_s=0.0)
         start = pose if pose is not None else ArmPose((0.4, 0.0, 0.3), (1.0, 0.0, 0.0, 0.0))
         self._x = np.array(start.position_m, dtype=np.float64)
         self._v = np.zeros(3)

@@ -30,6 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from letac.clock import WallClock
 from letac.config import require
 from letac.errors import DataError, DeviceError, InputError
 from letac.interfaces import Clock
@@ -134,16 +135,6 @@ class DropCounter:
         return missing
 
 
-class _MonotonicClock:
-    def now_s(self) -> float:
-        return time.monotonic()
-
-    def sleep_until(self, t_s: float) -> None:
-        delay = t_s - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-
-
 def find_gelsight_devices(by_id_dir: Path = BY_ID_DIR) -> list[Path]:
     """``/dev/v4l/by-id`` entries whose name mentions GelSight (sorted; index0 nodes first)."""
     if not by_id_dir.is_dir():
@@ -210,7 +201,7 @@ class OpenCVTactileCamera:
         import cv2
 
         self.config = config if config is not None else CameraConfig()
-        self._clock: Clock = clock if clock is not None else _MonotonicClock()
+        self._clock: Clock = clock if clock is not None else WallClock(spin_s=0.0)
         self._source = str(source) if isinstance(source, Path) else source
         if is_file is None:
             is_file = (

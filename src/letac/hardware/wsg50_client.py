@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+from letac.clock import WallClock
 from letac.hardware.wsg50_protocol import (
     AUTO_UPDATE_COMMANDS,
     MOTION_COMMANDS,
@@ -787,16 +788,6 @@ class _PositionStream:
                 self._stop.wait(next_s - now)
 
 
-class _MonotonicClock:
-    def now_s(self) -> float:
-        return time.monotonic()
-
-    def sleep_until(self, t_s: float) -> None:
-        delay = t_s - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-
-
 class WSG50Gripper:
     """:class:`letac.interfaces.Gripper` on a real (or simulated) WSG 50.
 
@@ -824,7 +815,7 @@ class WSG50Gripper:
         self.mode = mode
         self.rate_hz = rate_hz
         self.default_speed_mm_s = default_speed_mm_s
-        self._clock: Clock = clock if clock is not None else _MonotonicClock()
+        self._clock: Clock = clock if clock is not None else WallClock(spin_s=0.0)
         self._owns_client = owns_client
         #: read_state raises when the newest streamed state is older than this (s).
         self.stale_after_s = max(0.5, 5.0 / rate_hz) + client.timeout_s

@@ -103,7 +103,7 @@ def _run_controller(
 ) -> dict[str, Any]:
     from letac.tactile.features import TactileFeatureStream
 
-    uses_tactile = bool(getattr(ctrl, "uses_tactile", True))
+    uses_tactile = ctrl.uses_tactile
     stream = TactileFeatureStream()
     stream.reset(reference.image)
     dt = 1.0 / ctrl.rate_hz
@@ -134,16 +134,14 @@ def _run_controller(
         tick_ms.append((t2 - t0) * 1e3)
         tick_cpu_ms.append((c2 - c0) * 1e3)
         perception_ms.append((t1 - t0) * 1e3)
-        diag = getattr(ctrl, "diagnostics", None)
-        if callable(diag):
-            info = diag()
-            e = info.get("encode_ms")
-            if e is not None and np.isfinite(e):
-                encode_ms.append(float(e))
-            q = info.get("qp_us")
-            if q is not None and np.isfinite(q):
-                qp_us.append(float(q))
-                solved += 1
+        info = ctrl.diagnostics()
+        e = info.get("encode_ms")
+        if isinstance(e, float) and np.isfinite(e):
+            encode_ms.append(e)
+        q = info.get("qp_us")
+        if isinstance(q, float) and np.isfinite(q):
+            qp_us.append(q)
+            solved += 1
     p50, p99 = _percentiles(tick_ms)
     out: dict[str, Any] = {
         "tick_ms_p50": p50,

@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from letac.clock import WallClock
 from letac.config import require, to_mapping
 from letac.control.registry import make_controller
-from letac.runtime.clock import WallClock
 from letac.runtime.loop import EpisodeRecord, run_episode
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import WatchdogConfig

@@ -31,27 +31,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.errors import InputError
-from letac.interfaces import Clock, Controller, Gripper, TactileSensor
+from letac.interfaces import Clock, Controller, FeatureSource, Gripper, TactileSensor
 from letac.runtime.incidents import Incident, IncidentLog
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import GuardedController, WatchdogConfig
 from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
 
-__all__ = ["EpisodeRecord", "FeatureSource", "TickRecord", "run_episode", "status_scalars"]
+__all__ = ["EpisodeRecord", "TickRecord", "run_episode", "status_scalars"]
 
 _NAN = math.nan
-
-
-class FeatureSource:
-    """What the loop needs of ``letac.tactile.features.TactileFeatureStream`` (structural type)."""
-
-    def reset(self, reference_image: NDArray[np.uint8]) -> None:  # pragma: no cover - protocol
-        """Take a no-contact reference frame."""
-        raise NotImplementedError
-
-    def update(self, image: NDArray[np.uint8], time_s: float = 0.0) -> TactileFeatures:  # pragma: no cover
-        """Features of one frame."""
-        raise NotImplementedError
 
 
 @dataclass(frozen=True, slots=True)
@@ -164,7 +152,7 @@ def run_episode(
     sensor: TactileSensor | None,
     clock: Clock,
     *,
-    features: FeatureSource | Any | None,
+    features: FeatureSource | None,
     duration_s: float,
     rate_hz: float | None = None,
     safety: SafetyLimits,
@@ -244,7 +232,6 @@ def run_episode(
     deadline_misses = 0
     overruns = 0
     k = 0
-    diagnostics_fn = getattr(controller, "diagnostics", None)
     while k < n_ticks:
         incidents.tick = k
         now = clock.now_s()
@@ -272,12 +259,10 @@ def run_episode(
         except Exception as exc:
             caught("gripper_command_error", exc)
         diag: dict[str, float] = {}
-        if callable(diagnostics_fn):
-            try:
-                diag = status_scalars(diagnostics_fn())
-            except Exception as exc:
-                caught("diagnostics_error", exc)
-                diag = {}
+        try:
+            diag = status_scalars(controller.diagnostics())
+        except Exception as exc:
+            caught("diagnostics_error", exc)
         world: dict[str, float] = {}
         if world_status is not None:
             try:

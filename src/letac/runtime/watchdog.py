@@ -87,8 +87,8 @@ def _finite(*values: float) -> bool:
 class GuardedController:
     """A controller wrapped in the watchdog and the safety filter (the loop's decision step).
 
-    ``uses_tactile`` comes from the controller's attribute of that name (default True): only
-    controllers that use frames are held on frame problems; the others see ``frame=None``.
+    Only controllers that use frames (``Controller.uses_tactile``) are held on frame problems; the
+    others see ``frame=None``.
     Exceptions of the controller are kept in ``incidents`` (the loop's log, or one of its own).
     """
 
@@ -102,7 +102,7 @@ class GuardedController:
         self.controller = controller
         self.safety = safety
         self.config = watchdog or WatchdogConfig()
-        self.uses_tactile = bool(getattr(controller, "uses_tactile", True))
+        self.uses_tactile = bool(controller.uses_tactile)
         self.counts: Counter[str] = Counter()
         self.incidents = incidents if incidents is not None else IncidentLog()
         self._last_safe_width_mm = safety.width_max_mm
@@ -135,7 +135,7 @@ class GuardedController:
         except Exception as exc:
             self.incidents.record("controller_error", exc)
             events.append("controller_error")
-        self._last_fallbacks = int(getattr(self.controller, "fallback_count", 0) or 0)
+        self._last_fallbacks = int(self.controller.fallback_count)
         self.counts.update(events)
         return events
 
@@ -220,7 +220,7 @@ class GuardedController:
                     events.append("command_invalid")
                     requested = None
                     hold = True
-            fallbacks = int(getattr(self.controller, "fallback_count", 0) or 0)
+            fallbacks = int(self.controller.fallback_count)
             if fallbacks > self._last_fallbacks:
                 events.append("controller_fallback")
             self._last_fallbacks = fallbacks

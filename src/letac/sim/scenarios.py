@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from letac.config import require
+from letac.interfaces import ControllerDiagnostics
 from letac.physics.objects import ObjectSpec
 from letac.physics.trajectories import ArmTrajectory
 from letac.types import ContactPatch, GripperState, Observation, WidthCommand
@@ -44,6 +45,8 @@ class ScriptedGraspController:
     """``hold``: close to contact, squeeze a fixed width further, hold (a letac Controller)."""
 
     name = "hold"
+    uses_tactile = False
+    fallback_count = 0  # it never holds on its own
 
     def __init__(self, config: ScriptedGraspConfig | None = None) -> None:
         self.config = config or ScriptedGraspConfig()
@@ -58,6 +61,10 @@ class ScriptedGraspController:
         self._hold_width_mm = None
         self._start_width_mm = gripper.width_mm
         self._above = 0
+
+    def diagnostics(self) -> ControllerDiagnostics:
+        """No figures of its own."""
+        return {}
 
     def step(self, observation: Observation) -> WidthCommand:
         """Closing command until the force threshold is passed, then the fixed hold width."""

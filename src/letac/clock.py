@@ -1,7 +1,8 @@
-"""Clocks for the control loop: real time (:class:`WallClock`) and a hand-driven one for tests.
+"""Clocks: real time (:class:`WallClock`) and a hand-driven one for tests (:class:`ManualClock`).
 
-The simulator's clock (``letac.sim.world.SimClock``) advances the world on ``sleep_until``; all
-three satisfy :class:`letac.interfaces.Clock`.
+In the bottom layer, so the control loop and the hardware drivers' threads share one real-time
+clock. The simulator's clock (``letac.sim.world.SimClock``) advances the world on ``sleep_until``;
+all three satisfy :class:`letac.interfaces.Clock`.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ class WallClock:
     """Monotonic real time, ``time.monotonic() - epoch_s`` (default epoch 0: the same time base as
     the hardware drivers' frame and state stamps); ``sleep_until`` blocks.
 
-    The last millisecond before a deadline is spent spinning, because ``time.sleep`` on Linux
-    overshoots by up to ~1 ms, which is 2.5 % of a 25 Hz period.
+    The last ``spin_s`` (default 1 ms) before a deadline is spent spinning, because ``time.sleep``
+    on Linux overshoots by up to ~1 ms, which is 2.5 % of a 25 Hz period; the drivers' background
+    threads, which need no such precision, use ``spin_s=0`` (plain sleep).
     """
 
     def __init__(self, spin_s: float = 1e-3, epoch_s: float = 0.0) -> None:
