@@ -69,7 +69,7 @@ def kkt_reference_widths(
 def random_layer(
     rng: np.random.Generator, config: LayerMPCConfig, dtype: torch.dtype = torch.float64
 ) -> MPCLayer:
-    layer = MPCLayer(config).to(dtype)
+    layer = MPCLayer(config, dtype=dtype)
     m = config.embedding_dim
     with torch.no_grad():
         layer.a_f.copy_(torch.from_numpy(rng.normal(0.0, 1.0, m)))
@@ -200,7 +200,7 @@ def test_batch_of_one_equals_batch_of_many() -> None:
 def test_theorem_1_spd_and_finite_for_extreme_scales(a_scale: float, l_scale: float, q_scale: float) -> None:
     rng = np.random.default_rng(1)
     config = LayerMPCConfig(q_v=200.0 * q_scale, q_a=1.0 * q_scale, p_terminal=5.0)
-    layer = MPCLayer(config).double()
+    layer = MPCLayer(config, dtype=torch.float64)
     m = config.embedding_dim
     with torch.no_grad():
         layer.a_f.copy_(torch.from_numpy(a_scale * rng.normal(size=m)))
@@ -305,3 +305,17 @@ def test_qpth_formulation_of_the_benchmark_solves_the_same_problem() -> None:
         ours = layer(f, p, v).numpy()
         theirs = QpthMPCLayer(layer)(f, p, v).numpy()
     np.testing.assert_allclose(theirs, ours, atol=1e-4)
+
+
+def test_constants_are_exact_in_the_layers_dtype_and_follow_to() -> None:
+    """Buffers built from the float64 sources in the dtype asked for; .to() moves them with the
+    parameters (no private torch hook)."""
+    config = LayerMPCConfig(embedding_dim=4, horizon=6)
+    maps = horizon_maps(config.horizon, config.dt_s, config.p_terminal)
+    layer = MPCLayer(config, dtype=torch.float64)
+    assert layer.width_map.dtype == torch.float64
+    np.testing.assert_array_equal(layer.width_map.numpy(), maps.width_map)
+    np.testing.assert_array_equal(layer.travel_gram2.numpy(), 2.0 * maps.travel_gram)
+    single = layer.to(torch.float32)
+    assert single.width_map.dtype == single.a_f.dtype == torch.float32
+    np.testing.assert_array_equal(single.width_map.numpy(), maps.width_map.astype(np.float32))

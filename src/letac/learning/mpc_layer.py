@@ -20,8 +20,6 @@ through ``torch.linalg.cholesky`` and ``torch.cholesky_solve``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 import torch
 from numpy.typing import NDArray
@@ -39,19 +37,16 @@ class MPCLayer(nn.Module):
     Learnable: ``a_f`` (M,) and ``l_f`` (M, M), lower-triangular: every use multiplies by a lower
     mask, so the strict upper triangle gets a zero gradient and, starting at zero, stays zero under
     SGD/Adam/AdamW; :meth:`project_parameters` re-zeroes it if anything else writes there.
-    Device/dtype follow the module (``.to(device, dtype)``); inputs are cast to the parameters'
-    dtype. Works in float32 and float64 on CPU and CUDA.
+    ``dtype``/``device`` make parameters and constant buffers in that dtype and on that device
+    (the constants straight from their float64 sources: build a float64 layer with
+    ``dtype=torch.float64``, since ``.double()`` of a float32 layer keeps float32-rounded
+    constants); ``.to()`` moves both; inputs are cast to the parameters' dtype. Works in float32
+    and float64 on CPU and CUDA.
     """
 
     a_f: nn.Parameter
     l_f: nn.Parameter
     lower_mask: torch.Tensor
-    eye_n: torch.Tensor
-    travel_gram: torch.Tensor
-    speed_gram: torch.Tensor
-    travel_weighted: torch.Tensor
-    travel_step_weighted: torch.Tensor
-    speed_weighted: torch.Tensor
     width_map: torch.Tensor
     speed_map: torch.Tensor
     step_times_s: torch.Tensor
@@ -62,26 +57,25 @@ class MPCLayer(nn.Module):
     neg_speed_coef: torch.Tensor
     free_map: torch.Tensor
 
-    def __init__(self, config: LayerMPCConfig | None = None) -> None:
+    def __init__(
+        self,
+        config: LayerMPCConfig | None = None,
+        *,
+        dtype: torch.dtype | None = None,
+        device: torch.device | str | None = None,
+    ) -> None:
         super().__init__()
         self.config = config if config is not None else LayerMPCConfig()
         m, n = self.config.embedding_dim, self.config.horizon
         maps = horizon_maps(n, self.config.dt_s, self.config.p_terminal)
-        self.a_f = nn.Parameter(torch.empty(m))
-        self.l_f = nn.Parameter(torch.empty(m, m))
-        lower_mask = np.tril(np.ones((m, m)))
-        self._buffer_sources: dict[str, NDArray[np.float64]] = {
-            "lower_mask": lower_mask,
-            "eye_n": np.eye(n),
-            "travel_gram": maps.travel_gram,
-            "speed_gram": maps.speed_gram,
-            "travel_weighted": maps.travel_weighted,
-            "travel_step_weighted": maps.travel_step_weighted,
-            "speed_weighted": maps.speed_weighted,
+        self.a_f = nn.Parameter(torch.empty(m, dtype=dtype, device=device))
+        self.l_f = nn.Parameter(torch.empty(m, m, dtype=dtype, device=device))
+        constants: dict[str, NDArray[np.float64]] = {
+            "lower_mask": np.tril(np.ones((m, m))),
             "width_map": maps.width_map,
             "speed_map": maps.speed_map,
             "step_times_s": maps.dt_s * maps.steps,
-            # fused forward pass: H = hessian_const + alpha * travel_gram2; -g^T = coef @ [beta; v]
+            # H = hessian_const + alpha * travel_gram2; -g^T = coef @ [beta; v] (see _qp_t)
             "hessian_const": 2.0 * (self.config.q_a * np.eye(n) + self.config.q_v * maps.speed_gram),
             "travel_gram2": 2.0 * maps.travel_gram,
             "neg_beta_coef": -2.0 * maps.travel_weighted,
@@ -89,18 +83,12 @@ class MPCLayer(nn.Module):
             "neg_speed_coef": -2.0 * self.config.q_v * maps.speed_weighted,
             "free_map": np.stack([np.ones(n), maps.dt_s * maps.steps], axis=1),
         }
-        for name, value in self._buffer_sources.items():
-            # Not persistent: derived from the config, so checkpoints hold only a_f and l_f.
-            self.register_buffer(name, torch.tensor(value, dtype=self.a_f.dtype), persistent=False)
+        for name, value in constants.items():
+            # Buffers (they follow .to()/.cuda()), made from the float64 sources in the layer's own
+            # dtype; not persistent: derived from the config, so checkpoints hold only a_f and l_f.
+            tensor = torch.tensor(value, dtype=self.a_f.dtype, device=self.a_f.device)
+            self.register_buffer(name, tensor, persistent=False)
         self.reset_parameters()
-
-    def _apply(self, fn: Callable[[torch.Tensor], torch.Tensor], recurse: bool = True) -> MPCLayer:
-        """After ``.to()``/``.double()``/``.cuda()``, rebuild the constant buffers from their float64
-        sources in the parameters' dtype and device (a float32 round trip would lose ~1e-8)."""
-        super()._apply(fn, recurse)
-        for name, value in self._buffer_sources.items():
-            setattr(self, name, torch.tensor(value, dtype=self.a_f.dtype, device=self.a_f.device))
-        return self
 
     def reset_parameters(self) -> None:
         """a_f ~ N(0, 0.1^2) (torch's global generator: seed it for reproducibility), L_f = I."""
@@ -121,34 +109,29 @@ class MPCLayer(nn.Module):
         return lower @ lower.T + self.config.eps * eye
 
     def qp_terms(self, f: torch.Tensor, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The QP 1/2 a^T H a + g^T a: H (N, N) shared by the batch and g (B, N) per sample.
+        """The QP 1/2 a^T H a + g^T a: H (N, N) shared by the batch and g (B, N) per sample, as
+        :meth:`forward` builds them (:meth:`_qp_t`); the same formulas as
+        :func:`letac.control.mpc_problem.layer_hessian` and
+        :func:`~letac.control.mpc_problem.layer_linear_term` (parity-tested)."""
+        hessian, neg_linear_t = self._qp_t(f, v)
+        return hessian, -neg_linear_t.T
 
-        Same formulas as :func:`letac.control.mpc_problem.layer_hessian` and
-        :func:`~letac.control.mpc_problem.layer_linear_term` (parity-tested).
-        """
-        cfg = self.config
-        lower = self.l_f * self.lower_mask
-        u = lower.T @ self.a_f  # L_f^T A_f
-        alpha = u @ u + cfg.eps * (self.a_f @ self.a_f)
-        beta = (f @ lower) @ u + cfg.eps * (f @ self.a_f)  # (B,)
-        hessian = 2.0 * (cfg.q_a * self.eye_n + alpha * self.travel_gram + cfg.q_v * self.speed_gram)
-        linear = 2.0 * (
-            beta[:, None] * self.travel_weighted
-            + v[:, None] * (alpha * self.travel_step_weighted + cfg.q_v * self.speed_weighted)
-        )
-        return hessian, linear
-
-    def _solve_accels_t(self, f: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-        """Optimal accelerations, transposed (N, B): the fused, few-op version of :meth:`qp_terms`
-        plus the Cholesky solve (per-op overhead dominates at N = 15)."""
+    def _qp_t(self, f: torch.Tensor, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """H (N, N) and -g^T (N, B) in few ops (per-op overhead dominates at N = 15):
+        H = 2 (Q_a I + Q_v S_v^T W S_v) + alpha 2 S_s^T W S_s, -g^T = coef @ [beta; v]."""
         cfg = self.config
         lower = self.l_f * self.lower_mask
         qf_af = torch.add(lower @ (lower.T @ self.a_f), self.a_f, alpha=cfg.eps)  # Q_f A_f
         alpha = self.a_f @ qf_af
         beta = f @ qf_af  # (B,)
-        factor = torch.linalg.cholesky(self.hessian_const + alpha * self.travel_gram2)
+        hessian = self.hessian_const + alpha * self.travel_gram2
         coef = torch.stack([self.neg_beta_coef, alpha * self.neg_alpha_speed_coef + self.neg_speed_coef], 1)
-        return torch.cholesky_solve(coef @ torch.stack([beta, v]), factor)  # H^-1 (-g^T)
+        return hessian, coef @ torch.stack([beta, v])
+
+    def _solve_accels_t(self, f: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        """Optimal accelerations, transposed (N, B): H^-1 (-g^T) by one Cholesky solve."""
+        hessian, neg_linear_t = self._qp_t(f, v)
+        return torch.cholesky_solve(neg_linear_t, torch.linalg.cholesky(hessian))
 
     def plan(
         self, f: torch.Tensor, p: torch.Tensor, v: torch.Tensor
