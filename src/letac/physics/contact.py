@@ -54,10 +54,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from letac.config import require
 from letac.physics.objects import ObjectSpec
 from letac.types import SurfaceKind
+
+FloatArray = NDArray[np.float64]
 
 __all__ = [
     "FINGER_COMPLIANCE_MM_PER_N",
@@ -150,12 +153,34 @@ def mindlin_gel_shear(
     return rest ** (1.0 / 3.0), shear_compliance_max_mm * (1.0 - rest ** (2.0 / 3.0))
 
 
+@dataclass(frozen=True, slots=True)
+class _ContactShape:
+    """The contact's footprint on the pad: a curved surface of equivalent radius ``r_eq_mm`` (a
+    line contact of ``length_mm`` for cylinders), or a flat face (``r_eq_mm`` inf) of ``area_mm2``."""
+
+    r_eq_mm: float
+    length_mm: float = 0.0
+    area_mm2: float = 0.0
+
+    def radius_mm(self, sensor_squeeze_mm: FloatArray) -> FloatArray:
+        """Equivalent contact radius a (mm) at the sensor's squeeze delta_s (mm)."""
+        if math.isinf(self.r_eq_mm):
+            return np.full_like(sensor_squeeze_mm, math.sqrt(self.area_mm2 / math.pi))
+        if self.length_mm > 0.0:
+            # equivalent radius of the strip 2 b x L, b = sqrt(2 R delta_s) (geometric overlap)
+            strip = np.sqrt(2.0 * self.r_eq_mm * sensor_squeeze_mm)
+            return np.asarray(np.sqrt(2.0 * strip * self.length_mm / math.pi))
+        return np.asarray(np.sqrt(self.r_eq_mm * sensor_squeeze_mm))
+
+
 class ContactLaw:
     """Force <-> squeeze relation for one object in the gripper, tabulated on a force grid.
 
     ``force_at(squeeze_mm)`` (elastic, instantaneous) and ``point_at_force(force_n)`` are pure
     Python interpolations (microseconds), so they can run every 1 ms step and inside the
-    gripper's force-limit search. The table is built with numpy once, from the closed-form laws
+    gripper's force-limit search: on one scalar ``np.interp`` costs 4.6 us against 1.4 us here
+    (measured on the tomato's table), and they run several times per simulated millisecond.
+    The table is built with numpy once, from the closed-form laws
     in the module docstring. ``structural_compliance_mm_per_n`` (c_s, mm/N, default 0: the bare
     contact) adds the fingers' and drive's deflection c_s F to the total squeeze only; the sensor's
     squeeze, the gel depth and the contact radius at a given force are unchanged by it.
@@ -183,7 +208,7 @@ class ContactLaw:
         self.structural_compliance_mm_per_n = float(structural_compliance_mm_per_n)
         g = self.gel
         e_g = g.reduced_modulus_mpa
-        e_o = obj.elastic_modulus_mpa / (1.0 - obj.poisson_ratio**2)
+        e_o = obj.reduced_modulus_mpa
         e_star = 1.0 / (1.0 / e_g + 1.0 / e_o)
         g_g = g.shear_modulus_mpa
         g_o = obj.elastic_modulus_mpa / (2.0 * (1.0 + obj.poisson_ratio))
@@ -191,76 +216,14 @@ class ContactLaw:
         self.shear_modulus_mpa = 1.0 / ((2.0 - g.poisson_ratio) / g_g + (2.0 - obj.poisson_ratio) / g_o)
         self.reduced_modulus_mpa = e_star
         force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
-        s = obj.surface
-        kind = s.kind
-        pad_x, pad_y = g.pad_size_mm
-        h = g.thickness_mm
-        with np.errstate(divide="ignore", invalid="ignore"):
-            if kind in (SurfaceKind.SPHERE, SurfaceKind.ELLIPSOID):
-                r_eq = math.sqrt(s.radius_mm * s.radius2_mm) if kind is SurfaceKind.ELLIPSOID else s.radius_mm
-                # object against a rigid flat, per side (Hertz: F = 4/3 E' sqrt(R) delta^(3/2))
-                obj_side = (3.0 * force / (4.0 * e_o * math.sqrt(r_eq))) ** (2.0 / 3.0)
-                # gel as a half-space, its Hertz share of the pair's approach
-                pair = (3.0 * force / (4.0 * e_star * math.sqrt(r_eq))) ** (2.0 / 3.0)
-                gel_half_space = pair * e_star / e_g
-                # gel as a thin layer (Winkler) under the object's own pressure, p0 = 3F / (2 pi a^2)
-                p_peak = 3.0 * force / (2.0 * math.pi * r_eq * np.maximum(obj_side, 1e-300))
-                gel_layer_soft = p_peak * h / e_g
-                # gel as a thin layer under a rigid sphere: F = pi E' R delta^2 / h
-                gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * r_eq))
-            elif kind is SurfaceKind.CYLINDER:
-                r_eq = s.radius_mm
-                length = min(s.size_mm[0], math.hypot(pad_x, pad_y))
-                # line contact, approach taken linear in F: F = (pi/4) E' L delta
-                obj_side = force / (0.25 * math.pi * e_o * length)
-                pair = force / (0.25 * math.pi * e_star * length)
-                gel_half_space = pair * e_star / e_g
-                half_width = np.sqrt(4.0 * force * r_eq / (math.pi * length * e_o))
-                p_peak = 2.0 * force / (math.pi * np.maximum(half_width, 1e-300) * length)
-                gel_layer_soft = p_peak * h / e_g
-                # thin layer under a rigid cylinder: F = (4/3) E' L sqrt(2R) delta^(3/2) / h
-                gel_layer_rigid = (3.0 * force * h / (4.0 * e_g * length * math.sqrt(2.0 * r_eq))) ** (
-                    2.0 / 3.0
-                )
-            else:  # BOX, FLAT: flat face on the thin gel layer
-                r_eq = math.inf
-                area = self._flat_overlap_mm2(s.size_mm, center_mm, s.axis_deg)
-                gel_layer_soft = force * h / (e_g * area)
-                gel_half_space = gel_layer_rigid = np.full_like(force, math.inf)
-                # the object compresses through its width (uniaxial), half per side
-                obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area)
-            # the stiffest description of the gel wins (harmonic blend of the three limits)
-            gel_depth = (gel_half_space**-2 + gel_layer_soft**-2 + gel_layer_rigid**-2) ** -0.5
-        gel_depth[0] = 0.0
-        sensor_obj = obj_side
-        dummy_obj = obj_side
-        obj_comp = sensor_obj + dummy_obj
-        if obj.has_curve:
-            obj_comp = np.interp(
-                force,
-                np.asarray(obj.curve_force_n),
-                np.asarray(obj.curve_deformation_mm),
-                right=np.nan,
-            )
-            # beyond the last point: continue with the last segment's slope
-            d, f = obj.curve_deformation_mm, obj.curve_force_n
-            slope = (d[-1] - d[-2]) / (f[-1] - f[-2])
-            beyond = np.isnan(obj_comp)
-            obj_comp[beyond] = d[-1] + (force[beyond] - f[-1]) * slope
-        d_max = obj.compressible_fraction * obj.width_mm
-        obj_eff = d_max * (1.0 - np.exp(-obj_comp / d_max))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            share = np.where(sensor_obj + dummy_obj > 0, sensor_obj / (sensor_obj + dummy_obj), 0.5)
-        sensor_obj_eff = obj_eff * share
+        gel_depth, obj_side, contact = self._gel_and_object_laws(force, e_o, e_star, center_mm)
+        obj_eff = self._object_compression(force, obj_side)
+        # The dummy finger presses the object by the same law as the sensor finger, so each side
+        # takes half of the object's compression.
+        sensor_obj_eff = 0.5 * obj_eff
         sensor_total = gel_depth + sensor_obj_eff
         total = gel_depth + obj_eff + self.structural_compliance_mm_per_n * force
-        if math.isinf(r_eq):
-            radius = np.full_like(force, math.sqrt(area / math.pi))
-        elif kind is SurfaceKind.CYLINDER:
-            # equivalent radius of the strip 2 b x L, b = sqrt(2 R delta_s) (geometric overlap)
-            radius = np.sqrt(2.0 * np.sqrt(2.0 * r_eq * sensor_total) * length / math.pi)
-        else:
-            radius = np.sqrt(r_eq * sensor_total)
+        radius = contact.radius_mm(sensor_total)
         with np.errstate(invalid="ignore", divide="ignore"):
             conformity = np.where(sensor_total > 0, sensor_obj_eff / sensor_total, 0.0)
         conformity[0] = conformity[1]
@@ -279,6 +242,79 @@ class ContactLaw:
         self._end_slope = (self._force[n - 1] - self._force[n - 2]) / (
             self._squeeze[n - 1] - self._squeeze[n - 2]
         )
+
+    def _gel_and_object_laws(
+        self, force: FloatArray, e_o: float, e_star: float, center_mm: tuple[float, float]
+    ) -> tuple[FloatArray, FloatArray, _ContactShape]:
+        """On the force grid (N): the gel's indentation (mm), the object's compression per side
+        against a rigid flat (mm, before densification) and the contact's shape, by surface kind."""
+        obj, g = self.obj, self.gel
+        s = obj.surface
+        kind = s.kind
+        pad_x, pad_y = g.pad_size_mm
+        h = g.thickness_mm
+        e_g = g.reduced_modulus_mpa
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if kind in (SurfaceKind.SPHERE, SurfaceKind.ELLIPSOID):
+                r_eq = math.sqrt(s.radius_mm * s.radius2_mm) if kind is SurfaceKind.ELLIPSOID else s.radius_mm
+                shape = _ContactShape(r_eq)
+                # object against a rigid flat, per side (Hertz: F = 4/3 E' sqrt(R) delta^(3/2))
+                obj_side = (3.0 * force / (4.0 * e_o * math.sqrt(r_eq))) ** (2.0 / 3.0)
+                # gel as a half-space, its Hertz share of the pair's approach
+                pair = (3.0 * force / (4.0 * e_star * math.sqrt(r_eq))) ** (2.0 / 3.0)
+                gel_half_space = pair * e_star / e_g
+                # gel as a thin layer (Winkler) under the object's own pressure, p0 = 3F / (2 pi a^2)
+                p_peak = 3.0 * force / (2.0 * math.pi * r_eq * np.maximum(obj_side, 1e-300))
+                gel_layer_soft = p_peak * h / e_g
+                # gel as a thin layer under a rigid sphere: F = pi E' R delta^2 / h
+                gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * r_eq))
+            elif kind is SurfaceKind.CYLINDER:
+                r_eq = s.radius_mm
+                length = min(s.size_mm[0], math.hypot(pad_x, pad_y))
+                shape = _ContactShape(r_eq, length_mm=length)
+                # line contact, approach taken linear in F: F = (pi/4) E' L delta
+                obj_side = force / (0.25 * math.pi * e_o * length)
+                pair = force / (0.25 * math.pi * e_star * length)
+                gel_half_space = pair * e_star / e_g
+                half_width = np.sqrt(4.0 * force * r_eq / (math.pi * length * e_o))
+                p_peak = 2.0 * force / (math.pi * np.maximum(half_width, 1e-300) * length)
+                gel_layer_soft = p_peak * h / e_g
+                # thin layer under a rigid cylinder: F = (4/3) E' L sqrt(2R) delta^(3/2) / h
+                gel_layer_rigid = (3.0 * force * h / (4.0 * e_g * length * math.sqrt(2.0 * r_eq))) ** (
+                    2.0 / 3.0
+                )
+            else:  # BOX, FLAT: flat face on the thin gel layer
+                area = self._flat_overlap_mm2(s.size_mm, center_mm, s.axis_deg)
+                shape = _ContactShape(math.inf, area_mm2=area)
+                gel_layer_soft = force * h / (e_g * area)
+                gel_half_space = gel_layer_rigid = np.full_like(force, math.inf)
+                # the object compresses through its width (uniaxial), half per side
+                obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area)
+            # the stiffest description of the gel wins (harmonic blend of the three limits)
+            gel_depth = (gel_half_space**-2 + gel_layer_soft**-2 + gel_layer_rigid**-2) ** -0.5
+        gel_depth[0] = 0.0
+        return gel_depth, obj_side, shape
+
+    def _object_compression(self, force: FloatArray, obj_side: FloatArray) -> FloatArray:
+        """The object's total compression (both sides, mm) on the force grid: the closed-form law
+        (twice ``obj_side``) or the measured force-deformation curve (continued with its last
+        segment's slope), saturating at ``compressible_fraction`` of the width (densification)."""
+        obj = self.obj
+        obj_comp = obj_side + obj_side
+        if obj.has_curve:
+            obj_comp = np.interp(
+                force,
+                np.asarray(obj.curve_force_n),
+                np.asarray(obj.curve_deformation_mm),
+                right=np.nan,
+            )
+            # beyond the last point: continue with the last segment's slope
+            d, f = obj.curve_deformation_mm, obj.curve_force_n
+            slope = (d[-1] - d[-2]) / (f[-1] - f[-2])
+            beyond = np.isnan(obj_comp)
+            obj_comp[beyond] = d[-1] + (force[beyond] - f[-1]) * slope
+        d_max = obj.compressible_fraction * obj.width_mm
+        return np.asarray(d_max * (1.0 - np.exp(-obj_comp / d_max)))
 
     def _flat_overlap_mm2(
         self, size_mm: tuple[float, float], center_mm: tuple[float, float], axis_deg: float
