@@ -7,8 +7,8 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from letac.hardware.wsg50_client import WSG50
-from letac.hardware.wsg50_sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+from letac.hardware.wsg50.client import WSG50
+from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
 
 
 @pytest.fixture

@@ -12,8 +12,8 @@ import pytest
 from letac.errors import ConfigError, DeviceError, InputError
 from letac.hardware import open_gripper, parse_gripper_url
 from letac.hardware.arm import Arm, ArmPose, FrankyArm, ImpedanceSession, PandaPyArm, SimulatedArm
-from letac.hardware.wsg50_client import WSG50Gripper
-from letac.hardware.wsg50_sim_server import WSG50SimServer
+from letac.hardware.wsg50.gripper import WSG50Gripper
+from letac.hardware.wsg50.sim_server import WSG50SimServer
 from letac.interfaces import Gripper
 from letac.types import WidthCommand
 

@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from letac.hardware import wsg50_protocol as wp
-from letac.hardware.wsg50_client import WSG50
+from letac.hardware.wsg50 import protocol as wp
+from letac.hardware.wsg50.client import WSG50
 
 
 def letac_cmd(*args: str) -> list[str]:
@@ -73,7 +73,7 @@ def test_letac_run_end_to_end_with_the_simulated_server_and_a_video(tmp_path) ->
     import cv2
     import numpy as np
 
-    from letac.hardware.wsg50_sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+    from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
 
     video = tmp_path / "tactile.avi"
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, (400, 300))

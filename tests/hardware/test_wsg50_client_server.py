@@ -13,9 +13,10 @@ from collections.abc import Callable
 import pytest
 
 from letac.errors import DeviceError
-from letac.hardware import wsg50_protocol as wp
-from letac.hardware.wsg50_client import WSG50, WSG50Gripper
-from letac.hardware.wsg50_sim_server import WSG50ServerConfig, WSG50SimServer
+from letac.hardware.wsg50 import protocol as wp
+from letac.hardware.wsg50.client import WSG50
+from letac.hardware.wsg50.gripper import WSG50Gripper
+from letac.hardware.wsg50.sim_server import WSG50ServerConfig, WSG50SimServer
 from letac.interfaces import Gripper
 from letac.types import WidthCommand
 

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from letac.hardware import wsg50_protocol as wp
+from letac.hardware.wsg50 import protocol as wp
 
 MAX_PAYLOAD = 64
 FUZZ = settings(

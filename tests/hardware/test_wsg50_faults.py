@@ -8,9 +8,10 @@ from collections.abc import Callable
 import pytest
 
 from letac.errors import DeviceTimeoutError, ProtocolError
-from letac.hardware import wsg50_protocol as wp
-from letac.hardware.wsg50_client import WSG50, WSG50Gripper
-from letac.hardware.wsg50_sim_server import Fault, FaultKind, WSG50SimServer
+from letac.hardware.wsg50 import protocol as wp
+from letac.hardware.wsg50.client import WSG50
+from letac.hardware.wsg50.gripper import WSG50Gripper
+from letac.hardware.wsg50.sim_server import Fault, FaultKind, WSG50SimServer
 from letac.types import WidthCommand
 
 

@@ -12,7 +12,7 @@ import struct
 import pytest
 
 from letac.errors import DeviceError, ProtocolError
-from letac.hardware import wsg50_protocol as wp
+from letac.hardware.wsg50 import protocol as wp
 
 
 def hexbytes(text: str) -> bytes:

@@ -29,7 +29,7 @@ def grasp_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _server(width_mm: float = 45.0):
-    from letac.hardware.wsg50_sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+    from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
 
     return WSG50SimServer(WSG50ServerConfig(initial_width_mm=width_mm), SpringObject(40.0, 5.0))
 

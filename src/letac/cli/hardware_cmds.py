@@ -45,7 +45,7 @@ def wsg50_server(
     """Run a protocol-exact simulated WSG 50 gripper on a TCP socket until Ctrl-C."""
     import threading
 
-    from letac.hardware.wsg50_sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+    from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
 
     config = WSG50ServerConfig(
         host=host,

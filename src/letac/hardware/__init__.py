@@ -3,7 +3,7 @@
 Entry points for the command line and the runtime:
 
 * :func:`open_gripper` (``"wsg50://HOST:PORT?timeout=1&mode=script&rate=30&speed=50"``) returns a
-  connected :class:`~letac.hardware.wsg50_client.WSG50Gripper` (a ``letac.interfaces.Gripper``);
+  connected :class:`~letac.hardware.wsg50.gripper.WSG50Gripper` (a ``letac.interfaces.Gripper``);
 * :func:`open_sensor` (``"uvc:0"``, ``"uvc:/dev/v4l/by-id/NAME"``, ``"uvc:gelsight"``,
   ``"video:FILE"``, ``"replay:FOLDER"``, each with optional ``?crop=0.15&size=320x240&fps=25
   &loop=1&realtime=0``) returns a ``letac.interfaces.TactileSensor``.
@@ -23,7 +23,7 @@ from letac.errors import InputError
 
 if TYPE_CHECKING:
     from letac.hardware.tactile_camera import OpenCVTactileCamera, ReplayTactileSensor
-    from letac.hardware.wsg50_client import WSG50Gripper
+    from letac.hardware.wsg50.gripper import WSG50Gripper
 
 __all__ = [
     "WSG50",
@@ -39,9 +39,9 @@ __all__ = [
 ]
 
 _LAZY = {
-    "WSG50": "letac.hardware.wsg50_client",
-    "WSG50Gripper": "letac.hardware.wsg50_client",
-    "WSG50SimServer": "letac.hardware.wsg50_sim_server",
+    "WSG50": "letac.hardware.wsg50.client",
+    "WSG50Gripper": "letac.hardware.wsg50.gripper",
+    "WSG50SimServer": "letac.hardware.wsg50.sim_server",
     "OpenCVTactileCamera": "letac.hardware.tactile_camera",
     "ReplayTactileSensor": "letac.hardware.tactile_camera",
     "SimulatedArm": "letac.hardware.arm",
@@ -141,7 +141,8 @@ def open_gripper(url: str) -> WSG50Gripper:
     commands, for grippers without the script), ``rate`` (Hz), ``speed`` (mm/s) and ``ack``.
     Connection problems raise ``letac.errors.DeviceError`` subclasses. Call ``close()`` when done.
     """
-    from letac.hardware.wsg50_client import WSG50, WSG50Gripper
+    from letac.hardware.wsg50.client import WSG50
+    from letac.hardware.wsg50.gripper import WSG50Gripper
 
     args = parse_gripper_url(url)
     client = WSG50(

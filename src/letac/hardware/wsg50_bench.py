@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from letac.errors import DeviceError
-from letac.hardware.wsg50_client import WSG50
+from letac.hardware.wsg50.client import WSG50
 
 __all__ = ["WSG50BenchConfig", "run_wsg50_bench", "simulated_server_address"]
 
@@ -49,7 +49,7 @@ class WSG50BenchConfig:
 def simulated_server_address(in_process: bool) -> Iterator[tuple[str, int]]:
     """Run a simulated WSG 50 (script mode) on an ephemeral loopback port; yield its address."""
     if in_process:
-        from letac.hardware.wsg50_sim_server import WSG50ServerConfig, WSG50SimServer
+        from letac.hardware.wsg50.sim_server import WSG50ServerConfig, WSG50SimServer
 
         with WSG50SimServer(WSG50ServerConfig(port=0)) as server:
             yield server.address

@@ -1,8 +1,8 @@
 """Weiss WSG 50 binary command protocol: framing, CRC, command encoders, reply decoders.
 
 Pure functions and small classes only: no sockets, no threads, no clocks. The socket client
-(:mod:`letac.hardware.wsg50_client`) and the simulated gripper
-(:mod:`letac.hardware.wsg50_sim_server`) both speak through this module, so the wire format is
+(:mod:`letac.hardware.wsg50.client`) and the simulated gripper
+(:mod:`letac.hardware.wsg50.sim_server`) both speak through this module, so the wire format is
 written once.
 
 Units on the wire: width mm, speed mm/s, acceleration mm/s^2, force N, periods ms. Multi-byte

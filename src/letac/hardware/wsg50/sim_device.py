@@ -1,31 +1,30 @@
-"""A simulated WSG 50 that speaks the real binary protocol on a real TCP socket.
+"""The simulated WSG 50 without a socket: bytes of requests in, bytes of replies out.
 
-The fingers are :class:`letac.physics.gripper.GripperDynamics` stepped at 1 kHz against the
-wall clock; an optional :class:`SpringObject` between the fingers pushes back so a grasp can
+The fingers are :class:`letac.physics.gripper.GripperDynamics` stepped at 1 kHz against an
+injected clock; an optional :class:`SpringObject` between the fingers pushes back so a grasp can
 end on a part. Everything the client meets on a real gripper is here: CMD_PENDING then a final
 status for motion commands, ALREADY_RUNNING for a second motion, FAST STOP on a bare
 disconnect (cleared by ACKNOWLEDGE FAULT), CHECKSUM_ERROR for corrupted requests, auto-update
 pushes, and the script-mode commands 0xB0-0xB2 (when ``script_mode`` is on; otherwise
 CMD_UNKNOWN, as on a gripper without the Lua script). :class:`Fault` injects failures.
 
-Design: one thread runs a ``selectors`` loop that owns the physics, every connection and every
-pending reply, so there are no locks on the hot path; other threads talk to it only through
-:meth:`WSG50SimServer.inject` and :meth:`WSG50SimServer.set_object` (locked queues) and read
-:meth:`WSG50SimServer.snapshot`. Behaviour where the vendor manual is silent and we chose:
-motion commands during FAST STOP answer ACCESS_DENIED; a GRASP closes at most
-``clamp_travel_mm`` beyond its nominal width and fails with CMD_FAILED (grasping state NO_PART)
-if it meets nothing; a script speed goal (0xB2) drives towards the open or closed end at
-``|speed|``; a connection the server drops counts as a bare disconnect (FAST STOP).
+A transport drives it: :meth:`WSG50SimDevice.open_session` per client link,
+:meth:`~WSG50SimDevice.receive` with the bytes that came in, :meth:`~WSG50SimDevice.step` to
+advance to the clock, :meth:`~WSG50SimDevice.take_output` for the bytes due out, and
+:meth:`~WSG50SimDevice.close_session` when the link goes. :mod:`letac.hardware.wsg50.sim_server`
+is that transport on TCP; tests drive the device directly, with a hand-moved clock and no
+threads. Behaviour where the vendor manual is silent and we chose: motion commands during FAST
+STOP answer ACCESS_DENIED; a GRASP closes at most ``clamp_travel_mm`` beyond its nominal width and
+fails with CMD_FAILED (grasping state NO_PART) if it meets nothing; a script speed goal (0xB2)
+drives towards the open or closed end at ``|speed|``; a link that goes without DISCONNECT counts
+as a bare disconnect (FAST STOP).
 
 Units: mm, mm/s, mm/s^2, N, s.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import selectors
-import socket
 import struct
 import threading
 import time
@@ -37,7 +36,7 @@ from typing import ClassVar
 
 from letac.config import require
 from letac.errors import DeviceError
-from letac.hardware.wsg50_protocol import (
+from letac.hardware.wsg50.protocol import (
     ACK_FAULT_KEY,
     LIMITS,
     MOTION_COMMANDS,
@@ -58,9 +57,10 @@ __all__ = [
     "Fault",
     "FaultKind",
     "ServerSnapshot",
+    "Session",
     "SpringObject",
     "WSG50ServerConfig",
-    "WSG50SimServer",
+    "WSG50SimDevice",
 ]
 
 
@@ -132,7 +132,7 @@ class WSG50ServerConfig:
 class FaultKind(StrEnum):
     """Failures the server can inject into its answers."""
 
-    DROP_CONNECTION = "drop_connection"  # close the socket instead of answering
+    DROP_CONNECTION = "drop_connection"  # hang up instead of answering
     CORRUPT_CRC = "corrupt_crc"  # send the immediate answer with a broken CRC
     DELAY = "delay"  # hold the immediate answer (and all later ones) for delay_s
     ALREADY_RUNNING = "already_running"  # refuse a motion/script goal with ALREADY_RUNNING
@@ -192,7 +192,7 @@ class _ArmedFault:
 @dataclass
 class _Motion:
     command_id: int
-    connection: _Connection
+    connection: Session
     target_mm: float
     stop_on_block: bool = False
     blocked_since_s: float | None = None
@@ -206,24 +206,27 @@ class _AutoUpdate:
     last_data: bytes | None = None
 
 
-@dataclass
-class _Connection:
-    sock: socket.socket
+@dataclass(eq=False)
+class Session:
+    """One client link as the device sees it (no socket): its request decoder, the replies due
+    (``(time_s, bytes)``, in stream order), its auto-updates, whether it announced DISCONNECT,
+    and ``closed`` (set by :meth:`WSG50SimDevice.close_session`, or by the device itself when
+    an injected DROP_CONNECTION fault asks the transport to hang up)."""
+
     peer: str
     decoder: FrameDecoder = field(default_factory=lambda: FrameDecoder(max_payload=64))
     outbox: deque[tuple[float, bytes]] = field(default_factory=deque)
-    pending_out: bytearray = field(default_factory=bytearray)
     auto_updates: dict[int, _AutoUpdate] = field(default_factory=dict)
     announced: bool = False
     closed: bool = False
 
 
-class WSG50SimServer:
-    """The simulated WSG 50 on a TCP socket; ``start()`` runs it on a background thread.
+class WSG50SimDevice:
+    """The simulated WSG 50's logic (physics, motions, faults, replies), socket-free.
 
-    Use as a context manager (``with WSG50SimServer(cfg) as srv: srv.address``) or call
-    :meth:`serve_forever` from the command line. ``obj`` is the part between the fingers;
-    ``dynamics`` replaces the default physics; ``clock`` (monotonic seconds) drives it.
+    ``obj`` is the part between the fingers; ``dynamics`` replaces the default physics; ``clock``
+    (seconds, monotonic) is the time the physics follows (tests pass a hand-moved one).
+    :meth:`inject`, :meth:`set_object` and :meth:`snapshot` may be called from other threads.
     """
 
     def __init__(
@@ -251,11 +254,7 @@ class WSG50SimServer:
         self._faults: list[_ArmedFault] = []
         self._object_updates: deque[SpringObject | None] = deque()
         self._snapshot: ServerSnapshot | None = None
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._listener: socket.socket | None = None
-        self._sel: selectors.DefaultSelector | None = None
-        self._conns: dict[int, _Connection] = {}
+        self._sessions: list[Session] = []
         self._motion: _Motion | None = None
         self._fast_stop = False
         self._referenced = cfg.referenced
@@ -263,72 +262,10 @@ class WSG50SimServer:
         self._blocked_latched = False  # the last motion ended blocked; cleared by the next one
         self._accel_mm_s2 = GripperLimits().max_accel_mm_s2
         self._force_limit_n = dynamics.force_limit_n
-        self._t0_s = 0.0
+        self._t0_s = clock()
         self._sim_offset_s = 0.0
         self._stats = {"total": 0, "bare": 0, "requests": 0, "crc": 0, "script": 0}
-        self._address: tuple[str, int] | None = None
-        self.error: BaseException | None = None
-
-    # ------------------------------------------------------------------ lifecycle
-    @property
-    def address(self) -> tuple[str, int]:
-        """(host, port) the server listens on (after :meth:`bind` or :meth:`start`)."""
-        if self._address is None:
-            raise DeviceError("the simulated WSG 50 is not listening yet; call start() first")
-        return self._address
-
-    def bind(self) -> tuple[str, int]:
-        """Open the listening socket (idempotent) and return its address."""
-        if self._listener is not None:
-            return self.address
-        cfg = self.config
-        listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            listener.bind((cfg.host, cfg.port))
-        except OSError as exc:
-            listener.close()
-            raise DeviceError(
-                f"cannot listen on {cfg.host}:{cfg.port} ({exc.strerror}); pick another --port "
-                "(ports below 1024 need root)"
-            ) from None
-        listener.listen(4)
-        listener.setblocking(False)
-        self._listener = listener
-        host, port = listener.getsockname()[:2]
-        self._address = (str(host), int(port))
-        self._sel = selectors.DefaultSelector()
-        self._sel.register(listener, selectors.EVENT_READ, None)
-        self._t0_s = self._clock()
         self._publish_snapshot()
-        return self._address
-
-    def start(self) -> WSG50SimServer:
-        """Bind and serve on a daemon thread; returns self."""
-        self.bind()
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._run_guarded, name="wsg50-sim", daemon=True)
-            self._thread.start()
-        return self
-
-    def serve_forever(self) -> None:
-        """Bind and serve on the calling thread until :meth:`close` (or KeyboardInterrupt)."""
-        self.bind()
-        self._run()
-
-    def close(self) -> None:
-        """Stop serving and close every socket (waits for the server thread, at most 2 s)."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2.0)
-        self._thread = None
-        self._close_all()
-
-    def __enter__(self) -> WSG50SimServer:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # ------------------------------------------------------------------ external controls
     def inject(self, fault: Fault) -> None:
@@ -341,67 +278,87 @@ class WSG50SimServer:
         with self._lock:
             self._faults.clear()
 
-    def set_object(self, obj: SpringObject | None) -> None:
-        """Put a part between the fingers, or take it away with None (thread-safe)."""
+    def set_object(self, obj: SpringObject | None, *, immediately: bool = False) -> None:
+        """Put a part between the fingers, or take it away with None (thread-safe): at the next
+        :meth:`step`, or now with ``immediately`` (only from the thread that steps the device)."""
         with self._lock:
             self._object_updates.append(obj)
-        if self._thread is None:
+        if immediately:
             self._apply_object_updates()
 
     def snapshot(self) -> ServerSnapshot:
-        """The latest published state (refreshed every loop iteration, ~1 ms while busy)."""
+        """The latest published state (refreshed by every :meth:`step`)."""
         with self._lock:
             snap = self._snapshot
-        if snap is None:
-            raise DeviceError("the simulated WSG 50 has not started; call start() first")
+        if snap is None:  # pragma: no cover - published at construction
+            raise DeviceError("the simulated WSG 50 has no state yet")
         return snap
 
-    # ------------------------------------------------------------------ loop
-    def _run_guarded(self) -> None:
-        try:
-            self._run()
-        except BaseException as exc:  # keep the reason for tests and the CLI
-            self.error = exc
-            raise
-
-    def _run(self) -> None:
-        sel = self._sel
-        if sel is None:
-            raise DeviceError("bind() must run before the server loop")
-        try:
-            while not self._stop.is_set():
-                busy = self._motion is not None or any(
-                    c.auto_updates or c.outbox or c.pending_out for c in self._conns.values()
-                )
-                for key, _mask in sel.select(timeout=0.001 if busy else 0.01):
-                    if key.data is None:
-                        self._accept()
-                    else:
-                        self._read(key.data)
-                self._apply_object_updates()
-                self._advance_physics()
-                self._check_motion()
-                self._push_auto_updates()
-                self._publish_snapshot()  # before sending: a client that got an answer sees its effect
-                self._flush_all()
-        finally:
-            self._close_all()
-
-    def _close_all(self) -> None:
-        for conn in list(self._conns.values()):
-            self._drop(conn, bare=False)
-        if self._listener is not None:
-            if self._sel is not None:
-                with contextlib.suppress(KeyError, ValueError):
-                    self._sel.unregister(self._listener)
-            self._listener.close()
-            self._listener = None
-        if self._sel is not None:
-            self._sel.close()
-            self._sel = None
+    def start_clock(self) -> None:
+        """Take the clock's present time as t = 0 (the server calls it when it starts listening)."""
+        self._t0_s = self._clock()
+        self._publish_snapshot()
 
     def _now_s(self) -> float:
         return self._clock() - self._t0_s
+
+    # ------------------------------------------------------------------ the transport's calls
+    def open_session(self, peer: str = "test") -> Session:
+        """A new client link (the server calls this on accept)."""
+        session = Session(peer=peer)
+        self._sessions.append(session)
+        self._stats["total"] += 1
+        return session
+
+    def close_session(self, session: Session, *, bare: bool) -> None:
+        """The link is gone (``bare``: without a DISCONNECT announcement, which means FAST STOP, as
+        on the real gripper; also when the device drops it for an injected fault)."""
+        if session.closed:
+            return
+        session.closed = True
+        self._sessions = [s for s in self._sessions if s is not session]
+        if self._motion is not None and self._motion.connection is session:
+            self._motion = None
+            self._dyn.stop()
+        if bare and not session.announced:
+            self._stats["bare"] += 1
+            self._enter_fast_stop()
+
+    def receive(self, session: Session, data: bytes) -> None:
+        """Bytes from the client: decode, count, answer (replies go to the session's outbox; a
+        corrupted request is answered CHECKSUM_ERROR)."""
+        frames = session.decoder.feed(data)
+        for rejected in session.decoder.pop_rejected():
+            self._stats["crc"] += 1
+            self._queue(session, encode_reply(rejected.command_id, Status.CHECKSUM_ERROR))
+        for frame in frames:
+            if session.closed:
+                return
+            self._stats["requests"] += 1
+            self._handle(session, frame)
+
+    def step(self) -> None:
+        """Advance to the clock: object updates, physics, motion completion, auto-updates, and the
+        published snapshot (call before taking output: a client that got an answer sees its effect)."""
+        self._apply_object_updates()
+        self._advance_physics()
+        self._check_motion()
+        self._push_auto_updates()
+        self._publish_snapshot()
+
+    def take_output(self, session: Session) -> bytes:
+        """The bytes due to the client by now (delayed replies stay queued, in order)."""
+        now = self._now_s()
+        out = bytearray()
+        while session.outbox and session.outbox[0][0] <= now:
+            out += session.outbox.popleft()[1]
+        return bytes(out)
+
+    @property
+    def busy(self) -> bool:
+        """Whether something is due soon (a motion, auto-updates or queued replies): the server then
+        polls at 1 ms instead of 10 ms."""
+        return self._motion is not None or any(s.auto_updates or s.outbox for s in self._sessions)
 
     def _advance_physics(self) -> None:
         """Step the physics up to the wall clock (at most 0.2 s of catch-up per call)."""
@@ -433,7 +390,7 @@ class WSG50SimServer:
             fast_stop=self._fast_stop,
             grasping_state=self._grasp_state,
             motion_command=None if self._motion is None else self._motion.command_id,
-            connections_open=len(self._conns),
+            connections_open=len(self._sessions),
             connections_total=self._stats["total"],
             bare_disconnects=self._stats["bare"],
             requests=self._stats["requests"],
@@ -443,83 +400,11 @@ class WSG50SimServer:
         with self._lock:
             self._snapshot = snap
 
-    # ------------------------------------------------------------------ connections
-    def _accept(self) -> None:
-        assert self._listener is not None and self._sel is not None
-        try:
-            sock, peer = self._listener.accept()
-        except (BlockingIOError, InterruptedError):
-            return
-        sock.setblocking(False)
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        conn = _Connection(sock=sock, peer=f"{peer[0]}:{peer[1]}")
-        self._conns[sock.fileno()] = conn
-        self._sel.register(sock, selectors.EVENT_READ, conn)
-        self._stats["total"] += 1
-
-    def _drop(self, conn: _Connection, *, bare: bool) -> None:
-        """Close a connection; a close without a disconnect announcement means FAST STOP."""
-        if conn.closed:
-            return
-        conn.closed = True
-        if self._sel is not None:
-            with contextlib.suppress(KeyError, ValueError):
-                self._sel.unregister(conn.sock)
-        self._conns = {k: c for k, c in self._conns.items() if c is not conn}
-        with contextlib.suppress(OSError):
-            conn.sock.close()
-        if self._motion is not None and self._motion.connection is conn:
-            self._motion = None
-            self._dyn.stop()
-        if bare and not conn.announced:
-            self._stats["bare"] += 1
-            self._enter_fast_stop()
-
-    def _read(self, conn: _Connection) -> None:
-        try:
-            data = conn.sock.recv(4096)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError:
-            self._drop(conn, bare=True)
-            return
-        if not data:
-            self._drop(conn, bare=True)
-            return
-        frames = conn.decoder.feed(data)
-        for rejected in conn.decoder.pop_rejected():
-            self._stats["crc"] += 1
-            self._queue(conn, encode_reply(rejected.command_id, Status.CHECKSUM_ERROR))
-        for frame in frames:
-            if conn.closed:
-                return
-            self._stats["requests"] += 1
-            self._handle(conn, frame)
-
-    def _queue(self, conn: _Connection, data: bytes, delay_s: float = 0.0) -> None:
+    def _queue(self, conn: Session, data: bytes, delay_s: float = 0.0) -> None:
         due = self._now_s() + delay_s
         if conn.outbox:  # keep the order of the byte stream: nothing overtakes a delayed answer
             due = max(due, conn.outbox[-1][0])
-        conn.outbox.append((due, data))  # sent by _flush_all, after the snapshot is published
-
-    def _flush(self, conn: _Connection) -> None:
-        now = self._now_s()
-        while conn.outbox and conn.outbox[0][0] <= now:
-            conn.pending_out += conn.outbox.popleft()[1]
-        if not conn.pending_out or conn.closed:
-            return
-        try:
-            sent = conn.sock.send(conn.pending_out)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError:
-            self._drop(conn, bare=True)
-            return
-        del conn.pending_out[:sent]
-
-    def _flush_all(self) -> None:
-        for conn in list(self._conns.values()):
-            self._flush(conn)
+        conn.outbox.append((due, data))  # taken by take_output, after the snapshot is published
 
     # ------------------------------------------------------------------ faults
     def _take_fault(self, command_id: int) -> Fault | None:
@@ -642,9 +527,7 @@ class WSG50SimServer:
             if not motion.connection.closed:
                 self._queue(motion.connection, encode_reply(motion.command_id, status))
 
-    def _start_motion(
-        self, conn: _Connection, command_id: int, target_mm: float, speed_mm_s: float
-    ) -> Status:
+    def _start_motion(self, conn: Session, command_id: int, target_mm: float, speed_mm_s: float) -> Status:
         """Begin a motion (the caller has validated it); returns the immediate status."""
         self._blocked_latched = False
         self._dyn.set_target(target_mm, speed_mm_s)
@@ -652,11 +535,11 @@ class WSG50SimServer:
         return Status.CMD_PENDING
 
     # ------------------------------------------------------------------ requests
-    def _handle(self, conn: _Connection, frame: Frame) -> None:
+    def _handle(self, conn: Session, frame: Frame) -> None:
         cid = frame.command_id
         fault = self._take_fault(cid)
         if fault is not None and fault.kind is FaultKind.DROP_CONNECTION:
-            self._drop(conn, bare=True)
+            self.close_session(conn, bare=True)  # the transport sees ``closed`` and hangs up
             return
         if fault is not None and fault.kind is FaultKind.ALREADY_RUNNING:
             replies = [encode_reply(cid, Status.ALREADY_RUNNING)]
@@ -672,7 +555,7 @@ class WSG50SimServer:
         for more in replies[1:]:
             self._queue(conn, more)
 
-    def _execute(self, conn: _Connection, frame: Frame) -> list[bytes]:
+    def _execute(self, conn: Session, frame: Frame) -> list[bytes]:
         cid = frame.command_id
         payload = frame.payload
         try:
@@ -692,7 +575,7 @@ class WSG50SimServer:
             return [encode_reply(cid, Status.CMD_UNKNOWN)]
         return handler(self, conn, command, payload)
 
-    def _h_disconnect(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_disconnect(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         conn.announced = True
         conn.auto_updates.clear()
         return [encode_reply(command, Status.SUCCESS)]
@@ -706,7 +589,7 @@ class WSG50SimServer:
             return Status.NOT_INITIALIZED
         return None
 
-    def _h_homing(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_homing(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         refusal = self._motion_refusal(command)
         if refusal is not None:
             return [encode_reply(command, refusal)]
@@ -725,7 +608,7 @@ class WSG50SimServer:
     def _width_ok(width_mm: float) -> bool:
         return math.isfinite(width_mm) and LIMITS.min_width_mm <= width_mm <= LIMITS.max_width_mm
 
-    def _h_move(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_move(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         refusal = self._motion_refusal(command)
         if refusal is not None:
             return [encode_reply(command, refusal)]
@@ -740,7 +623,7 @@ class WSG50SimServer:
         self._motion.stop_on_block = bool(flags & 2)
         return [encode_reply(command, status)]
 
-    def _h_grasp_release(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_grasp_release(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         refusal = self._motion_refusal(command)
         if refusal is not None:
             return [encode_reply(command, refusal)]
@@ -755,20 +638,20 @@ class WSG50SimServer:
             self._grasp_state = GraspingState.RELEASING
         return [encode_reply(command, self._start_motion(conn, command, target, speed))]
 
-    def _h_stop(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_stop(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         self._dyn.stop()
         self._abort_motion()
         if command == Command.FAST_STOP:
             self._enter_fast_stop()
         return [encode_reply(command, Status.SUCCESS)]
 
-    def _h_ack(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_ack(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         if payload != ACK_FAULT_KEY:
             return [encode_reply(command, Status.INVALID_PARAMETER)]
         self._fast_stop = False
         return [encode_reply(command, Status.SUCCESS)]
 
-    def _h_set(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_set(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         (value,) = struct.unpack("<f", payload)
         if command == Command.SET_ACCELERATION:
             if not (math.isfinite(value) and LIMITS.min_accel_mm_s2 <= value <= LIMITS.max_accel_mm_s2):
@@ -782,14 +665,14 @@ class WSG50SimServer:
             self._dyn.set_force_limit(value)
         return [encode_reply(command, Status.SUCCESS)]
 
-    def _h_get_param(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_get_param(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         value = self._accel_mm_s2 if command == Command.GET_ACCELERATION else self._force_limit_n
         return [encode_reply(command, Status.SUCCESS, struct.pack("<f", value))]
 
-    def _h_tare(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_tare(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         return [encode_reply(command, Status.SUCCESS)]
 
-    def _h_get_value(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_get_value(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         flags = payload[0]
         (period_ms,) = struct.unpack_from("<H", payload, 1)
         if flags & 1:
@@ -804,11 +687,11 @@ class WSG50SimServer:
             conn.auto_updates.pop(command, None)
         return [encode_reply(command, Status.SUCCESS, self._value_data(command))]
 
-    def _h_info(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_info(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         # type 0 (WSG 50), hardware rev 2, firmware 4.0.0 written as 0x0400, serial 0x1E7AC
         return [encode_reply(command, Status.SUCCESS, struct.pack("<BBHI", 0, 2, 0x0400, 0x1E7AC))]
 
-    def _h_script(self, conn: _Connection, command: Command, payload: bytes) -> list[bytes]:
+    def _h_script(self, conn: Session, command: Command, payload: bytes) -> list[bytes]:
         width, speed = struct.unpack_from("<ff", payload, 1)
         status = Status.SUCCESS
         if command != Command.SCRIPT_READ:
@@ -838,9 +721,7 @@ class WSG50SimServer:
                     self._blocked_latched = False
         return [encode_script_reply(command, status, self._script_reply())]
 
-    _HANDLERS: ClassVar[
-        dict[Command, Callable[[WSG50SimServer, _Connection, Command, bytes], list[bytes]]]
-    ] = {
+    _HANDLERS: ClassVar[dict[Command, Callable[[WSG50SimDevice, Session, Command, bytes], list[bytes]]]] = {
         Command.DISCONNECT: _h_disconnect,
         Command.HOMING: _h_homing,
         Command.MOVE: _h_move,
@@ -868,7 +749,7 @@ class WSG50SimServer:
     # ------------------------------------------------------------------ auto updates
     def _push_auto_updates(self) -> None:
         now = self._now_s()
-        for conn in list(self._conns.values()):
+        for conn in list(self._sessions):
             for cid, upd in conn.auto_updates.items():
                 if now < upd.next_due_s:
                     continue
