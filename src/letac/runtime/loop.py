@@ -31,26 +31,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.errors import InputError
-from letac.interfaces import Clock, Controller, Gripper, PlanningController, TactileSensor
+from letac.interfaces import Clock, Controller, FeatureSource, Gripper, PlanningController, TactileSensor
+from letac.runtime.incidents import Incident, IncidentLog
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import GuardedController, WatchdogConfig
 from letac.types import GripperState, Observation, PlannedTrajectory, TactileFeatures, TactileFrame
 
-__all__ = ["EpisodeRecord", "FeatureSource", "TickObserver", "TickRecord", "run_episode", "status_scalars"]
+__all__ = ["EpisodeRecord", "TickObserver", "TickRecord", "run_episode", "status_scalars"]
 
 _NAN = math.nan
-
-
-class FeatureSource:
-    """What the loop needs of ``letac.tactile.features.TactileFeatureStream`` (structural type)."""
-
-    def reset(self, reference_image: NDArray[np.uint8]) -> None:  # pragma: no cover - protocol
-        """Take a no-contact reference frame."""
-        raise NotImplementedError
-
-    def update(self, image: NDArray[np.uint8], time_s: float = 0.0) -> TactileFeatures:  # pragma: no cover
-        """Features of one frame."""
-        raise NotImplementedError
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,7 +86,8 @@ TickObserver = Callable[[TickRecord, TactileFrame | None], None]
 @dataclass
 class EpisodeRecord:
     """One episode: per-tick records, event counts and metadata (``frames``: kept tactile frames,
-    not saved in the records; the CLI turns them into a video)."""
+    not saved in the records; the CLI turns them into a video; ``errors``: the exceptions the loop
+    and the watchdog caught, with tracebacks, the first few of each kind, by tick)."""
 
     controller: str
     rate_hz: float
@@ -107,6 +97,7 @@ class EpisodeRecord:
     deadline_misses: int
     compute_overruns: int
     frames: list[TactileFrame] = field(default_factory=list)
+    errors: list[Incident] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def column(self, name: str) -> NDArray[np.float64]:
@@ -132,6 +123,7 @@ class EpisodeRecord:
             "compute_overruns": self.compute_overruns,
             "tick_ms_p50": float(np.percentile(tick_ms, 50)) if tick_ms.size else _NAN,
             "tick_ms_p99": float(np.percentile(tick_ms, 99)) if tick_ms.size else _NAN,
+            "errors": [e.to_json() for e in self.errors],
         }
         if self.ticks:
             last = self.ticks[-1]
@@ -168,7 +160,7 @@ def run_episode(
     sensor: TactileSensor | None,
     clock: Clock,
     *,
-    features: FeatureSource | Any | None,
+    features: FeatureSource | None,
     duration_s: float,
     rate_hz: float | None = None,
     safety: SafetyLimits,
@@ -190,8 +182,9 @@ def run_episode(
     ``stop_when`` (checked after each tick) ends the episode early when it returns True; then
     ``duration_s`` is the upper bound. ``on_tick`` (e.g. a Rerun logger) sees each tick's record
     and frame as it happens; its exceptions are counted as ``on_tick_error``, never raised.
-    Exceptions from devices, perception and the controller are caught, counted and answered with a
-    hold; only argument errors raise (InputError).
+    Exceptions from devices, perception and the controller are caught, counted, kept with their
+    tracebacks in ``EpisodeRecord.errors`` and answered with a hold; only argument errors raise
+    (InputError).
     """
     rate = float(rate_hz if rate_hz is not None else controller.rate_hz)
     if not (math.isfinite(rate) and rate > 0.0):
@@ -202,14 +195,19 @@ def run_episode(
         raise InputError("keep_frames_every must be >= 0")
     period = 1.0 / rate
     n_ticks = max(1, round(duration_s * rate))
-    guard = GuardedController(controller, safety, watchdog)
+    incidents = IncidentLog()  # shared with the guard: the controller's exceptions land here too
+    guard = GuardedController(controller, safety, watchdog, incidents)
     counts: Counter[str] = Counter()
+
+    def caught(kind: str, exc: Exception) -> None:
+        counts[kind] += 1
+        incidents.record(kind, exc)
 
     def read_state() -> GripperState:
         try:
             return gripper.read_state()
-        except Exception:
-            counts["gripper_read_error"] += 1
+        except Exception as exc:
+            caught("gripper_read_error", exc)
             return _BAD_STATE
 
     def read_frame() -> TactileFrame | None:
@@ -217,8 +215,8 @@ def run_episode(
             return None
         try:
             return sensor.read_frame()
-        except Exception:
-            counts["sensor_error"] += 1
+        except Exception as exc:
+            caught("sensor_error", exc)
             return None
 
     if features is not None:
@@ -230,8 +228,8 @@ def run_episode(
             if ref is None:
                 raise InputError("no reference frame")
             features.reset(ref)
-        except Exception:
-            counts["features_reset_error"] += 1
+        except Exception as exc:
+            caught("features_reset_error", exc)
             features = None
 
     t_start = clock.now_s()
@@ -244,8 +242,8 @@ def run_episode(
     deadline_misses = 0
     overruns = 0
     k = 0
-    diagnostics_fn = getattr(controller, "diagnostics", None)
     while k < n_ticks:
+        incidents.tick = k
         now = clock.now_s()
         state = read_state()
         frame = read_frame()
@@ -260,6 +258,7 @@ def run_episode(
                 try:
                     feats = features.update(frame.image, frame.time_s)
                 except Exception as exc:
+                    caught("perception_error", exc)
                     feats = TactileFeatures(_NAN, _NAN, valid=False, reason=f"perception error: {exc}")
             last_features = feats
         p1 = time.perf_counter()
@@ -267,27 +266,26 @@ def run_episode(
         p2 = time.perf_counter()
         try:
             gripper.command(decision.command)
-        except Exception:
-            counts["gripper_command_error"] += 1
+        except Exception as exc:
+            caught("gripper_command_error", exc)
         diag: dict[str, float] = {}
-        if callable(diagnostics_fn):
-            try:
-                diag = status_scalars(diagnostics_fn())
-            except Exception:
-                diag = {}
+        try:
+            diag = status_scalars(controller.diagnostics())
+        except Exception as exc:
+            caught("diagnostics_error", exc)
         world: dict[str, float] = {}
         if world_status is not None:
             try:
                 world = status_scalars(world_status())
-            except Exception:
-                counts["world_status_error"] += 1
+            except Exception as exc:
+                caught("world_status_error", exc)
         plan: PlannedTrajectory | None = None
         asked = decision.requested is not None or "controller_error" in decision.events
         if asked and isinstance(controller, PlanningController):
             try:
                 plan = controller.planned_trajectory()
-            except Exception:
-                plan = None
+            except Exception as exc:
+                caught("plan_error", exc)
         tick_ms = (p2 - p0) * 1e3
         if tick_ms > period * 1e3:
             overruns += 1
@@ -327,16 +325,16 @@ def run_episode(
         if on_tick is not None:
             try:
                 on_tick(ticks[-1], frame)
-            except Exception:
-                counts["on_tick_error"] += 1
+            except Exception as exc:
+                caught("on_tick_error", exc)
         k += 1
         if stop_when is not None:
             try:
                 if stop_when():
                     clock.sleep_until(t_start + k * period)
                     break
-            except Exception:
-                counts["stop_when_error"] += 1
+            except Exception as exc:
+                caught("stop_when_error", exc)
         if late > 0.0 and k < n_ticks:
             deadline_misses += 1
             counts["deadline_miss"] += 1
@@ -352,5 +350,6 @@ def run_episode(
         deadline_misses=deadline_misses,
         compute_overruns=overruns,
         frames=frames,
+        errors=list(incidents.kept),
         meta=dict(meta or {}),
     )
