@@ -12,7 +12,14 @@ from typing import Protocol, TypeAlias, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from letac.types import GripperState, Observation, PlannedTrajectory, TactileFeatures, TactileFrame, WidthCommand
+from letac.types import (
+    GripperState,
+    Observation,
+    PlannedTrajectory,
+    TactileFeatures,
+    TactileFrame,
+    WidthCommand,
+)
 
 __all__ = [
     "Clock",
