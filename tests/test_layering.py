@@ -15,6 +15,7 @@ LAYER = {
     "interfaces": 0,
     "config": 0,
     "version": 0,
+    "outputs": 0,
     "ray_cluster": 0,
     "physics": 1,
     "tactile": 1,

@@ -64,3 +64,25 @@ def test_report_has_tables_paper_values_and_figures(tiny_run):
     assert set(data["summary"]["daily"]["cracker"]) == {"pd", "open-loop"}
     assert summary.cells[("daily", "cracker", "pd")].n_trials == 1
     assert "| pd |" in (run_dir / "summary.md").read_text()
+
+
+def test_force_replaces_a_letac_run_folder_and_refuses_any_other(tmp_path):
+    suite = Suite("tiny", 3, (Experiment("daily", "hold", ("cracker",), ("pd",), 1),))
+    config = RunConfig("tiny", 1, 3, ("pd",), None, None, "test")
+
+    def stub(spec, _config, _run_dir):
+        return {"spec": {"trial_id": spec.trial_id}, "metrics": {}}
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("my notes")
+    with pytest.raises(DataError, match="not a letac run folder"):
+        run_suite(suite, config, mine, stub, workers=1, progress=False, force=True)
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+    run = tmp_path / "run"
+    run_suite(suite, config, run, stub, workers=1, progress=False)
+    (run / "trials" / "stale.json").write_text("{}")
+    again = run_suite(suite, config, run, stub, workers=1, progress=False, force=True)
+    assert [r["spec"]["trial_id"] for r in again] == ["daily__cracker__pd__00"]
+    assert not (run / "trials" / "stale.json").exists()  # the old run folder was replaced

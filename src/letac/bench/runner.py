@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
@@ -20,9 +19,10 @@ from typing import Any
 from letac.bench.suites import Suite, TrialSpec
 from letac.config import atomic_write_text
 from letac.errors import ConfigError, DataError
+from letac.outputs import claim_output_dir
 from letac.ray_cluster import connect_ray
 
-__all__ = ["RunConfig", "load_finished", "run_suite"]
+__all__ = ["RunConfig", "is_run_dir", "load_finished", "run_suite"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,24 +55,27 @@ def load_finished(run_dir: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
+def is_run_dir(path: Path) -> bool:
+    """Whether ``path`` is a suite run folder letac made: its ``run.json`` is a saved
+    :class:`RunConfig` (a JSON object with at least the fields ``suite`` and ``code_version``)."""
+    try:
+        saved = json.loads((path / "run.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(saved, dict) and {"suite", "code_version"} <= saved.keys()
+
+
 def _prepare_dir(run_dir: Path, config: RunConfig, force: bool) -> None:
     cfg_path = run_dir / "run.json"
     wanted = json.loads(json.dumps(asdict(config)))
-    if run_dir.exists() and any(run_dir.iterdir()):
-        if force:
-            shutil.rmtree(run_dir)
-        elif not cfg_path.is_file():
+    if claim_output_dir(run_dir, force=force, is_ours=is_run_dir, what="letac run folder"):
+        have = json.loads(cfg_path.read_text())
+        if have != wanted:
+            diff = sorted(k for k in wanted if have.get(k) != wanted[k])
             raise DataError(
-                f"{run_dir} exists and is not a letac run folder; choose another --out or pass --force"
+                f"{run_dir} holds a run with different settings ({', '.join(diff)}); "
+                "use another --out, the same settings to resume, or --force to start over"
             )
-        else:
-            have = json.loads(cfg_path.read_text())
-            if have != wanted:
-                diff = sorted(k for k in wanted if have.get(k) != wanted[k])
-                raise DataError(
-                    f"{run_dir} holds a run with different settings ({', '.join(diff)}); "
-                    "use another --out, the same settings to resume, or --force to start over"
-                )
     (run_dir / "trials").mkdir(parents=True, exist_ok=True)
     (run_dir / "strips").mkdir(parents=True, exist_ok=True)
     atomic_write_text(cfg_path, json.dumps(wanted, indent=1, sort_keys=True))

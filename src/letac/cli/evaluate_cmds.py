@@ -75,7 +75,9 @@ def evaluate_cmd(
     ] = None,
     ray_address: Annotated[str | None, typer.Option("--ray-address", help="Run trials on Ray.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Base seed of the trial randomisation.")] = 0,
-    force: Annotated[bool, typer.Option("--force", help="Delete an existing run folder first.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace a letac run folder in --out (never any other folder).")
+    ] = False,
 ) -> None:
     """Run the paper's experiments in simulation and write results.json, summary.md, report.html."""
     from letac.bench.evaluate import evaluate
@@ -102,7 +104,9 @@ def demo_cmd(
     out: Annotated[Path, typer.Option("--out", help="Run folder.")] = Path("runs/demo"),
     full: Annotated[bool, typer.Option("--full", help="The whole paper suite (10 trials).")] = False,
     workers: Annotated[int | None, typer.Option("--workers", help="Process-pool size.")] = None,
-    force: Annotated[bool, typer.Option("--force", help="Start over in --out.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace a letac run folder in --out (never any other folder).")
+    ] = False,
 ) -> None:
     """The demo: the shipped simulated-data checkpoint on a reduced suite, tables and a report."""
     from letac.bench.evaluate import evaluate

@@ -51,6 +51,7 @@ from letac.config import require, to_mapping
 from letac.datasets.labels import fit_load_line
 from letac.datasets.records import FrameRecord, LabelKind
 from letac.errors import DataError, InputError
+from letac.outputs import claim_output_dir
 
 __all__ = [
     "FORMAT_NAME",
@@ -436,9 +437,7 @@ class DatasetWriter:
         if force and resume:
             raise InputError("--force and --resume exclude each other; pick one")
         meta = dict(metadata)
-        exists = self.root.exists() and (not self.root.is_dir() or any(self.root.iterdir()))
-        if exists and not is_letac_store(self.root):
-            raise DataError(f"{self.root}: exists and is not a letac dataset; choose a new output folder")
+        exists = claim_output_dir(self.root, force=force, is_ours=is_letac_store, what="letac dataset")
         if exists and resume:
             stored = read_store_metadata(self.root)
             if stored.get("config") != meta.get("config"):
@@ -446,13 +445,11 @@ class DatasetWriter:
                     f"{self.root}: was written with another config; resume with the same options or --force"
                 )
             shutil.rmtree(self.root / ".staging", ignore_errors=True)
-        elif exists and not force:
+        elif exists:
             raise DataError(
                 f"{self.root}: dataset exists; pass --force to replace it (or --resume, where offered)"
             )
         else:
-            if exists:
-                shutil.rmtree(self.root)
             self.root.mkdir(parents=True, exist_ok=True)
             root_group = zarr.open_group(str(self.root), mode="w")
             root_group.create_group("trials")
