@@ -16,6 +16,7 @@ LAYER = {
     "config": 0,
     "version": 0,
     "outputs": 0,
+    "parallel": 0,
     "ray_cluster": 0,
     "physics": 1,
     "tactile": 1,

@@ -16,6 +16,7 @@ __all__ = [
     "InputError",
     "LetacError",
     "ProtocolError",
+    "RunInterrupted",
     "SolverError",
     "TrackingLostError",
 ]
@@ -59,3 +60,11 @@ class DeviceTimeoutError(DeviceError, TimeoutError):
 
 class ProtocolError(DeviceError):
     """A device spoke something that does not follow its wire protocol (bad CRC, framing, ids)."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The user stopped a long command (Ctrl-C); the message says how far it got and how to resume.
+
+    A KeyboardInterrupt, not a :class:`LetacError`: code that catches letac's errors to carry on
+    must not swallow the user's stop.
+    """

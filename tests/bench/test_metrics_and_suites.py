@@ -63,6 +63,35 @@ def test_seeds_do_not_depend_on_controller_and_differ_by_trial():
         build_suite("nope")
 
 
+def test_narrowed_suites_keep_the_whole_suites_trials():
+    whole = {t.trial_id: t for t in build_suite("paper", trials=2, seed=7).trials()}
+    narrow = build_suite(
+        "paper", trials=2, seed=7, experiments=("daily", "shaking"), objects=("tomato", "box_of_beads")
+    )
+    assert [e.name for e in narrow.experiments] == ["daily", "shaking"]
+    assert [e.objects for e in narrow.experiments] == [("box_of_beads", "tomato"), ("box_of_beads",)]
+    assert all(whole[t.trial_id] == t for t in narrow.trials())
+    assert len(narrow.trials()) == 2 * 4 * 3
+    with pytest.raises(ConfigError, match=r"--experiments: no experiment 'dialy'.*choose from daily"):
+        build_suite("paper", experiments=("dialy",))
+    with pytest.raises(ConfigError, match="--objects: 'screwdriver' is in none"):
+        build_suite("paper", experiments=("daily",), objects=("screwdriver",))
+
+
+def test_demo_sizes_are_the_documented_ones():
+    from letac.bench.suites import DEMO_DAILY_TRIALS, DEMO_MAX_TRIALS, describe_suite
+    from letac.cli.evaluate_cmds import SUITE_HELP
+
+    demo = build_suite("demo", trials=10, controllers=("pd",))
+    sizes = {e.name: e.trials for e in demo.experiments}
+    assert sizes == {"daily": DEMO_DAILY_TRIALS, "shaking": DEMO_MAX_TRIALS, "collision": DEMO_MAX_TRIALS}
+    assert f"objects {DEMO_DAILY_TRIALS} trial each" in SUITE_HELP
+    assert f"min(--trials, {DEMO_MAX_TRIALS})" in SUITE_HELP
+    line = describe_suite(demo)
+    assert line.startswith(f"demo suite, {len(demo.trials())} trials (daily: ")
+    assert "shaking: 1 object x 1 controller x 2 trials" in line
+
+
 def test_summary_pools_successful_trials_and_counts_failures():
     def trial(ctrl, mean, std, ok=True, failure="none"):
         return {

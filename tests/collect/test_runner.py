@@ -172,6 +172,48 @@ def test_kill_minus_nine_then_resume_loses_at_most_the_trial_in_flight(tmp_path:
     assert resumed.fingerprint() == ref.fingerprint()
 
 
+def test_ctrl_c_on_a_pool_stops_at_once_and_says_how_to_resume(tmp_path: Path) -> None:
+    import dataclasses
+
+    config = dataclasses.replace(
+        TINY, objects=("rigid_block", "soft_rubber", "gel_block"), trials_per_object=4
+    )
+    cfg = tmp_path / "collect.toml"
+    cfg.write_text(dump_toml(config))
+    out = tmp_path / "stopped"
+    proc = subprocess.Popen(
+        _cli("collect", "--config", str(cfg), "--out", str(out), "--workers", "2", "--quiet"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # if the runner ignores it
+    )
+    trials_dir = out / "trials"
+    deadline = time.monotonic() + 120
+    while not (trials_dir.is_dir() and any(p.is_dir() for p in trials_dir.iterdir())):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no trial stored in 120 s"
+        time.sleep(0.02)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 5.0
+    assert proc.returncode == 130, err
+    n_planned = len(plan_trials(config))
+    n_stored = sum(1 for p in trials_dir.iterdir() if p.is_dir())
+    expected = (
+        f"letac: interrupted: {n_stored} of {n_planned} trials are in {out}; "
+        "rerun the same command with --resume to go on"
+    )
+    assert err.strip().splitlines() == [expected]
+
+
+def test_negative_workers_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="--workers must be 0 .one per CPU., 1 .serial. or more, got -1"):
+        collect_dataset(TINY, tmp_path / "ds", workers=-1)
+    assert not (tmp_path / "ds").exists()
+
+
 def test_cli_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from letac.cli.main import main
 

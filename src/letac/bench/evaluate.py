@@ -1,21 +1,21 @@
 """``letac evaluate`` and ``letac demo`` as library functions: build the suite, run it, report.
 
 Honesty rules (issue 7): object parameters come from the catalogue, controller parameters are the
-paper's, no per-object or per-experiment special case exists anywhere; a user's ``--objects`` file
+paper's, no per-object or per-experiment special case exists anywhere; a user's ``--objects-file``
 adds held-out objects that run through exactly the same code.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from letac.bench.report import SuiteSummary, write_report
 from letac.bench.runner import RunConfig, run_suite
-from letac.bench.suites import build_suite
+from letac.bench.suites import build_suite, describe_suite
 from letac.bench.trial import run_paper_trial
 from letac.errors import ConfigError
 from letac.version import code_version
@@ -57,13 +57,22 @@ def evaluate(
     seed: int = 0,
     controllers: Sequence[str] | None = None,
     objects_file: Path | None = None,
+    experiments: Sequence[str] | None = None,
+    objects: Sequence[str] | None = None,
     checkpoint: Path | None = None,
-    workers: int | None = None,
+    workers: int = 0,
     ray_address: str | None = None,
     force: bool = False,
     progress: bool = True,
+    on_plan: Callable[[str], None] | None = None,
 ) -> EvaluationResult:
-    """Run a suite (resuming a partial run in ``out_dir``) and write its report."""
+    """Run a suite (resuming a partial run in ``out_dir``) and write its report.
+
+    ``experiments`` / ``objects`` narrow the suite to those experiments / objects (the trials
+    kept are identical to the whole suite's, so narrowed runs and whole runs share results).
+    ``workers``: 0 = one process per CPU, 1 = serial. ``on_plan`` receives one line saying what
+    will run (experiments, objects, controllers, trials) before the first trial starts.
+    """
     from letac.control.registry import PAPER_CONTROLLERS
     from letac.runtime.sim_run import load_objects
 
@@ -79,7 +88,15 @@ def evaluate(
 
         extra = sorted(load_objects_toml(objects_file))
     known = load_objects(objects_file)
-    suite = build_suite(suite_name, trials=trials, seed=seed, controllers=ctrls, extra_objects=extra)
+    suite = build_suite(
+        suite_name,
+        trials=trials,
+        seed=seed,
+        controllers=ctrls,
+        extra_objects=extra,
+        experiments=experiments,
+        objects=objects,
+    )
     missing = sorted({s.object_name for s in suite.trials()} - set(known))
     if missing:
         raise ConfigError(f"object {missing[0]!r} is not in the catalogue; add it with --objects FILE")
@@ -97,6 +114,8 @@ def evaluate(
         objects_file=str(Path(objects_file).resolve()) if objects_file else None,
         code_version=code_version().removesuffix(".dirty"),
     )
+    if on_plan is not None:
+        on_plan(describe_suite(suite))
     t0 = time.perf_counter()
     results = run_suite(
         suite,
@@ -114,6 +133,8 @@ def evaluate(
     suite_objects = {s.object_name for s in suite.trials()}
     meta: dict[str, Any] = asdict(config) | {
         "controllers": list(ctrls),
+        "experiments": [exp.name for exp in suite.experiments],
+        "objects": sorted(suite_objects),
         "notes_md": NOTES_MD,
         "n_trials": len(results),
         "response": _letac_response(ckpt, suite, known) if ckpt is not None else None,

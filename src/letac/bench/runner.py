@@ -9,18 +9,16 @@ with a different configuration into the same folder is refused (use another --ou
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from letac.bench.suites import Suite, TrialSpec
 from letac.config import atomic_write_text
-from letac.errors import ConfigError, DataError
+from letac.errors import DataError, RunInterrupted
 from letac.outputs import claim_output_dir
-from letac.ray_cluster import connect_ray
+from letac.parallel import resolve_workers, run_jobs
 
 __all__ = ["RunConfig", "is_run_dir", "load_finished", "run_suite"]
 
@@ -81,7 +79,9 @@ def _prepare_dir(run_dir: Path, config: RunConfig, force: bool) -> None:
     atomic_write_text(cfg_path, json.dumps(wanted, indent=1, sort_keys=True))
 
 
-def _run_one(fn: TrialFunction, spec: TrialSpec, config: RunConfig, run_dir: Path) -> dict[str, Any]:
+def _run_one(job: tuple[TrialFunction, TrialSpec, RunConfig, Path]) -> dict[str, Any]:
+    """Worker entry point: run one trial, then write its JSON (the mark of a finished trial)."""
+    fn, spec, config, run_dir = job
     result = fn(spec, config, run_dir)
     atomic_write_text(run_dir / "trials" / f"{spec.trial_id}.json", json.dumps(result, sort_keys=True))
     return result
@@ -93,19 +93,25 @@ def run_suite(
     run_dir: Path,
     trial_fn: TrialFunction,
     *,
-    workers: int | None = None,
+    workers: int = 0,
     ray_address: str | None = None,
     force: bool = False,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run every unfinished trial of ``suite``; return all trial results in suite order."""
+    """Run every unfinished trial of ``suite``; return all trial results in suite order.
+
+    ``workers``: as ``--workers`` everywhere (:func:`letac.parallel.resolve_workers`: 0 = one
+    per CPU, 1 = serial).
+
+    On Ctrl-C the queued trials are cancelled and those in flight ended (letac.parallel), and
+    :class:`~letac.errors.RunInterrupted` says how many trials are done; rerunning the same
+    call resumes from them.
+    """
+    n_workers = resolve_workers(workers)
     _prepare_dir(run_dir, config, force)
     specs = suite.trials()
     done = load_finished(run_dir)
     todo: Sequence[TrialSpec] = [s for s in specs if s.trial_id not in done]
-    n_workers = workers if workers is not None else max(1, (os.cpu_count() or 1))
-    if n_workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {n_workers}")
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -117,42 +123,20 @@ def run_suite(
     )
     with Progress(*columns, disable=not progress, transient=False) as bar:
         task = bar.add_task(f"{suite.name} trials", total=len(specs), completed=len(specs) - len(todo))
-        if ray_address is not None:
-            _run_ray(todo, config, run_dir, trial_fn, ray_address, done, bar, task)
-        elif n_workers == 1 or len(todo) <= 1:
-            for spec in todo:
-                done[spec.trial_id] = _run_one(trial_fn, spec, config, run_dir)
-                bar.advance(task)
-        else:
-            with ProcessPoolExecutor(max_workers=n_workers) as pool:
-                pending: dict[Future[dict[str, Any]], TrialSpec] = {
-                    pool.submit(_run_one, trial_fn, s, config, run_dir): s for s in todo
-                }
-                while pending:
-                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        spec = pending.pop(fut)
-                        done[spec.trial_id] = fut.result()
-                        bar.advance(task)
-    return [done[s.trial_id] for s in specs]
 
-
-def _run_ray(
-    todo: Sequence[TrialSpec],
-    config: RunConfig,
-    run_dir: Path,
-    trial_fn: TrialFunction,
-    address: str,
-    done: dict[str, dict[str, Any]],
-    bar: Any,
-    task: Any,
-) -> None:
-    ray = connect_ray(address)
-    remote = ray.remote(_run_one)
-    refs = {remote.remote(trial_fn, s, config, run_dir): s for s in todo}
-    while refs:
-        ready, _ = ray.wait(list(refs), num_returns=1)
-        for ref in ready:
-            spec = refs.pop(ref)
-            done[spec.trial_id] = ray.get(ref)
+        def finished(job: tuple[TrialFunction, TrialSpec, RunConfig, Path], result: dict[str, Any]) -> None:
+            done[job[1].trial_id] = result
             bar.advance(task)
+
+        jobs = [(trial_fn, s, config, run_dir) for s in todo]
+        try:
+            run_jobs(_run_one, jobs, finished, workers=n_workers, ray_address=ray_address)
+        except KeyboardInterrupt:
+            bar.stop()
+            # Counted on disk: a worker may have written its trial before its result came back.
+            on_disk = load_finished(run_dir)
+            n_done = sum(1 for s in specs if s.trial_id in on_disk)
+            raise RunInterrupted(
+                f"{n_done} of {len(specs)} trials done; rerun the same command to resume"
+            ) from None
+    return [done[s.trial_id] for s in specs]

@@ -16,7 +16,16 @@ from letac.bench.paper_reference import DAILY_OBJECTS, PAPER_CONTROLLERS
 from letac.config import require
 from letac.errors import ConfigError
 
-__all__ = ["Experiment", "Suite", "TrialSpec", "build_suite", "trial_seed"]
+__all__ = [
+    "DEMO_DAILY_TRIALS",
+    "DEMO_MAX_TRIALS",
+    "Experiment",
+    "Suite",
+    "TrialSpec",
+    "build_suite",
+    "describe_suite",
+    "trial_seed",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,6 +98,13 @@ def trial_seed(base_seed: int, experiment: str, object_name: str, trial_index: i
     return int.from_bytes(digest[:8], "little") & 0x7FFF_FFFF_FFFF_FFFF
 
 
+#: Trials per object and controller of the ``demo`` suite: the daily objects once each, the
+#: shaking and collision experiments ``min(--trials, DEMO_MAX_TRIALS)`` times (the demo's budget is
+#: a few minutes; ``--suite paper`` runs every experiment ``--trials`` times).
+DEMO_DAILY_TRIALS = 1
+DEMO_MAX_TRIALS = 2
+
+
 def build_suite(
     name: str,
     *,
@@ -96,17 +112,22 @@ def build_suite(
     seed: int = 0,
     controllers: Sequence[str] | None = None,
     extra_objects: Sequence[str] = (),
+    experiments: Sequence[str] | None = None,
+    objects: Sequence[str] | None = None,
 ) -> Suite:
-    """The ``paper`` suite (Sec. V) or the reduced ``demo`` suite.
+    """The ``paper`` suite (Sec. V) or the reduced ``demo`` suite, optionally narrowed.
 
-    ``extra_objects`` (e.g. the objects of a user's ``--objects`` file) are added to the daily
+    ``extra_objects`` (e.g. the objects of a user's ``--objects-file``) are added to the daily
     grasping experiment and run through exactly the same code as the paper's objects.
+    ``experiments`` keeps only the named experiments, ``objects`` only the named objects in each
+    (an experiment left without objects is dropped); trial seeds do not depend on either, so a
+    narrowed run's trials are exactly those of the whole suite.
     """
     ctrls = tuple(controllers) if controllers else PAPER_CONTROLLERS
     daily = tuple(DAILY_OBJECTS) + tuple(o for o in extra_objects if o not in DAILY_OBJECTS)
-    experiments: tuple[Experiment, ...]
+    chosen: tuple[Experiment, ...]
     if name == "paper":
-        experiments = (
+        chosen = (
             Experiment("daily", "transport", daily, ctrls, trials),
             Experiment("shaking", "shake", ("box_of_beads",), ctrls, trials),
             Experiment("collision", "collision", ("screwdriver",), ctrls, trials),
@@ -115,12 +136,47 @@ def build_suite(
             ),
         )
     elif name == "demo":
-        n = max(1, min(trials, 2))
-        experiments = (
-            Experiment("daily", "transport", daily, ctrls, 1),
+        n = max(1, min(trials, DEMO_MAX_TRIALS))
+        chosen = (
+            Experiment("daily", "transport", daily, ctrls, DEMO_DAILY_TRIALS),
             Experiment("shaking", "shake", ("box_of_beads",), ctrls, n),
             Experiment("collision", "collision", ("screwdriver",), ctrls, n),
         )
     else:
         raise ConfigError(f"unknown suite {name!r}; use 'paper' or 'demo'")
-    return Suite(name=name, seed=seed, experiments=experiments)
+    if experiments is not None:
+        names = [e.name for e in chosen]
+        unknown = [e for e in experiments if e not in names]
+        if unknown:
+            raise ConfigError(
+                f"--experiments: no experiment {unknown[0]!r} in the {name} suite; "
+                f"choose from {', '.join(names)}"
+            )
+        chosen = tuple(e for e in chosen if e.name in experiments)
+    if objects is not None:
+        present = {o for e in chosen for o in e.objects}
+        unknown = [o for o in objects if o not in present]
+        if unknown:
+            raise ConfigError(
+                f"--objects: {unknown[0]!r} is in none of the chosen experiments; "
+                f"choose from {', '.join(sorted(present))} (or add it with --objects-file)"
+            )
+        chosen = tuple(
+            Experiment(e.name, e.trajectory, kept, e.controllers, e.trials)
+            for e in chosen
+            if (kept := tuple(o for o in e.objects if o in objects))
+        )
+    return Suite(name=name, seed=seed, experiments=chosen)
+
+
+def describe_suite(suite: Suite) -> str:
+    """One line of what a suite runs, e.g. ``daily: 10 objects x 2 controllers x 1 trial; ...``."""
+    parts = []
+    for e in suite.experiments:
+        s_obj = "object" if len(e.objects) == 1 else "objects"
+        s_ctrl = "controller" if len(e.controllers) == 1 else "controllers"
+        s_tr = "trial" if e.trials == 1 else "trials"
+        parts.append(
+            f"{e.name}: {len(e.objects)} {s_obj} x {len(e.controllers)} {s_ctrl} x {e.trials} {s_tr}"
+        )
+    return f"{suite.name} suite, {len(suite.trials())} trials ({'; '.join(parts)})"

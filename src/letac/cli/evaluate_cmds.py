@@ -8,6 +8,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption, WorkersOption, split_names
 
 __all__ = ["print_tables", "register"]
 
@@ -57,9 +58,22 @@ def print_tables(summary: Any) -> None:
         console.print(table)
 
 
+#: The sizes of the demo suite, as ``letac.bench.suites`` builds it (DEMO_DAILY_TRIALS,
+#: DEMO_MAX_TRIALS; tests/bench/test_metrics_and_suites.py ties the two). Literal here so the
+#: CLI starts without importing numpy.
+SUITE_HELP = (
+    "paper: Sec. V, every experiment --trials times per object and controller; demo: the daily "
+    "objects 1 trial each, shaking and collision min(--trials, 2) (a few minutes)."
+)
+
+
+def _announce(line: str) -> None:
+    typer.echo(f"running the {line}")
+
+
 def evaluate_cmd(
     out: Annotated[Path, typer.Option("--out", help="Run folder (resumed if it holds the same run).")],
-    suite: Annotated[str, typer.Option("--suite", help="paper | demo")] = "paper",
+    suite: Annotated[str, typer.Option("--suite", help=SUITE_HELP)] = "paper",
     trials: Annotated[int, typer.Option("--trials", help="Trials per object and controller.")] = 10,
     controllers: Annotated[
         list[str] | None,
@@ -68,33 +82,47 @@ def evaluate_cmd(
             help="Subset of letac, mpc, pd, open-loop (repeat the option or separate by commas).",
         ),
     ] = None,
-    objects: Annotated[Path | None, typer.Option("--objects", help="TOML file of extra objects.")] = None,
-    checkpoint: Annotated[Path | None, typer.Option("--checkpoint", help="LeTac-MPC checkpoint.")] = None,
-    workers: Annotated[
-        int | None, typer.Option("--workers", help="Process-pool size (default: cores).")
+    experiments: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--experiments",
+            help="Only these experiments (daily, shaking, collision, egg; commas or repeats).",
+        ),
     ] = None,
+    objects: Annotated[
+        list[str] | None,
+        typer.Option("--objects", help="Only these objects (catalogue names; commas or repeats)."),
+    ] = None,
+    objects_file: ObjectsFileOption = None,
+    checkpoint: Annotated[Path | None, typer.Option("--checkpoint", help="LeTac-MPC checkpoint.")] = None,
+    workers: WorkersOption = 0,
     ray_address: Annotated[str | None, typer.Option("--ray-address", help="Run trials on Ray.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Base seed of the trial randomisation.")] = 0,
     force: Annotated[
         bool, typer.Option("--force", help="Replace a letac run folder in --out (never any other folder).")
     ] = False,
 ) -> None:
-    """Run the paper's experiments in simulation and write results.json, summary.md, report.html."""
+    """Run the paper's experiments in simulation and write results.json, summary.md, report.html.
+
+    Objects of --objects-file join the daily experiment; --experiments and --objects narrow the
+    suite (its trials and seeds stay those of the whole suite, so a narrowed run resumes into a
+    whole one in the same --out only with the same selection)."""
     from letac.bench.evaluate import evaluate
 
-    if controllers is not None:
-        controllers = [c.strip() for item in controllers for c in item.split(",") if c.strip()]
     result = evaluate(
         suite_name=suite,
         out_dir=out,
         trials=trials,
         seed=seed,
-        controllers=controllers,
-        objects_file=objects,
+        controllers=split_names(controllers, "--controllers"),
+        objects_file=objects_file,
+        experiments=split_names(experiments, "--experiments"),
+        objects=split_names(objects, "--objects"),
         checkpoint=checkpoint,
         workers=workers,
         ray_address=ray_address,
         force=force,
+        on_plan=_announce,
     )
     print_tables(result.summary)
     typer.echo(f"{result.n_trials} trials in {result.wall_s:.0f} s; report: {out / 'report.html'}")
@@ -103,12 +131,15 @@ def evaluate_cmd(
 def demo_cmd(
     out: Annotated[Path, typer.Option("--out", help="Run folder.")] = Path("runs/demo"),
     full: Annotated[bool, typer.Option("--full", help="The whole paper suite (10 trials).")] = False,
-    workers: Annotated[int | None, typer.Option("--workers", help="Process-pool size.")] = None,
+    workers: WorkersOption = 0,
     force: Annotated[
         bool, typer.Option("--force", help="Replace a letac run folder in --out (never any other folder).")
     ] = False,
 ) -> None:
-    """The demo: the shipped simulated-data checkpoint on a reduced suite, tables and a report."""
+    """The demo: the shipped simulated-data checkpoint on a reduced suite, tables and a report.
+
+    The demo suite runs each daily object once and the shaking and collision experiments twice,
+    per controller (letac, mpc, pd, open-loop); --full runs the paper suite with 10 trials."""
     from letac.bench.evaluate import evaluate
 
     result = evaluate(
@@ -117,6 +148,7 @@ def demo_cmd(
         trials=10 if full else 2,
         workers=workers,
         force=force,
+        on_plan=_announce,
     )
     print_tables(result.summary)
     typer.echo(

@@ -4,7 +4,8 @@ Each module in :data:`COMMAND_MODULES` exposes ``register(groups: CliGroups) -> 
 its commands to the groups. Modules are imported when the CLI starts, so they must import heavy
 dependencies (torch, OpenCV-heavy work, matplotlib) inside the command functions.
 Errors derived from :class:`letac.errors.LetacError` are printed as one line on stderr and exit
-with status 2 (rule 6 of DESIGN.md).
+with status 2 (rule 6 of DESIGN.md); Ctrl-C exits with 130, printing how to resume where the
+command said (:class:`letac.errors.RunInterrupted`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 import typer
 
-from letac.errors import LetacError
+from letac.errors import LetacError, RunInterrupted
 
 __all__ = ["COMMAND_MODULES", "CliGroups", "build_app", "main"]
 
@@ -78,9 +79,29 @@ def main(argv: list[str] | None = None) -> None:
     except LetacError as exc:
         print(f"letac: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    except KeyboardInterrupt:
-        print("letac: interrupted; rerun with --resume where the command supports it", file=sys.stderr)
+    except (KeyboardInterrupt, SystemExit) as exc:
+        # Typer turns Ctrl-C into a silent exit 130; the command's own note (how far it got and
+        # how to resume) rides on the KeyboardInterrupt at the root of that exit.
+        if isinstance(exc, SystemExit) and exc.code != 130:
+            raise
+        note = _interrupt_note(exc)
+        print(f"letac: interrupted{': ' + note if note else ''}", file=sys.stderr)
         sys.exit(130)
+
+
+def _interrupt_note(exc: BaseException) -> str:
+    """The message of the :class:`RunInterrupted` behind ``exc`` (via its causes), or ""."""
+    seen: set[int] = set()
+    todo: list[BaseException | None] = [exc]
+    while todo:
+        cur = todo.pop()
+        if cur is None or id(cur) in seen:
+            continue
+        seen.add(id(cur))
+        if isinstance(cur, RunInterrupted):
+            return str(cur)
+        todo += [cur.__cause__, cur.__context__]
+    return ""
 
 
 if __name__ == "__main__":

@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from letac.collect.config import CollectionConfig
-from letac.collect.runner import clear_renderer_cache, collect_dataset, default_workers
+from letac.collect.runner import clear_renderer_cache, collect_dataset
+from letac.parallel import resolve_workers
 
 __all__ = ["bench_collect"]
 
@@ -33,7 +34,7 @@ def bench_collect(
     """One JSON-ready dict: frames_per_s (pool, median wall), serial figures, CPU-based figures."""
     from letac.datasets import open_dataset
 
-    n_workers = workers if workers > 0 else default_workers()
+    n_workers = resolve_workers(workers)
     config = CollectionConfig(
         trials_per_object=trials_per_object, frame_height_px=frame_shape[0], frame_width_px=frame_shape[1]
     )

@@ -22,7 +22,6 @@ import time
 import zlib
 from collections import OrderedDict
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -37,7 +36,8 @@ from letac.collect.world_rig import WorldCollectionRig
 from letac.config import to_mapping
 from letac.datasets.labels import contact_velocities_mm_s, empty_frame_labels
 from letac.datasets.store import DatasetWriter, StoredLabelKind, TrialData, code_version, write_trial
-from letac.errors import ConfigError
+from letac.errors import ConfigError, RunInterrupted
+from letac.parallel import resolve_workers, run_jobs
 from letac.physics.objects import ObjectSpec, load_catalogue, load_objects_toml
 from letac.ray_cluster import connect_ray
 from letac.tactile.render import GelSightRenderer, RenderConfig
@@ -50,7 +50,6 @@ __all__ = [
     "TrialSpec",
     "clear_renderer_cache",
     "collect_dataset",
-    "default_workers",
     "plan_trials",
     "randomised_block",
     "resolve_objects",
@@ -417,14 +416,6 @@ def store_metadata(config: CollectionConfig) -> dict[str, Any]:
     }
 
 
-def default_workers() -> int:
-    """Processes a pool uses by default: the CPUs this process may run on."""
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except AttributeError:  # not on Linux
-        return max(os.cpu_count() or 1, 1)
-
-
 def collect_dataset(
     config: CollectionConfig,
     out: str | os.PathLike[str],
@@ -442,13 +433,13 @@ def collect_dataset(
     ``out`` on a shared file system). ``on_trial(outcome, done, total)`` follows progress.
     """
     resolve_objects(config)
+    n_workers = resolve_workers(workers)
     if ray_address is not None:
         connect_ray(ray_address)  # fail before anything is written
     writer = DatasetWriter(out, store_metadata(config), force=force, resume=resume)
     plan = plan_trials(config)
     done_ids = writer.completed_trial_ids()
     todo = [s for s in plan if s.trial_id not in done_ids]
-    n_workers = workers if workers > 0 else default_workers()
     jobs = [(config, spec, str(Path(out))) for spec in todo]
     t0 = time.perf_counter()
     frames = 0
@@ -463,13 +454,22 @@ def collect_dataset(
         if on_trial is not None:
             on_trial(outcome, finished, len(jobs))
 
-    if ray_address is not None:
-        _run_on_ray(jobs, ray_address, record)
-    elif n_workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            record(_collect_one(job))
-    else:
-        _run_on_pool(jobs, n_workers, record)
+    try:
+        if ray_address is not None:
+            run_jobs(
+                _collect_one, jobs, lambda _job, outcome: record(outcome), workers=1, ray_address=ray_address
+            )
+        elif n_workers == 1 or len(jobs) <= 1:
+            run_jobs(_collect_one, jobs, lambda _job, outcome: record(outcome), workers=1)
+        else:
+            _run_on_pool(jobs, n_workers, record)
+    except KeyboardInterrupt:
+        # Counted on disk: a worker may have stored a trial before its outcome came back.
+        planned = {s.trial_id for s in plan}
+        have = len(writer.completed_trial_ids() & planned)
+        raise RunInterrupted(
+            f"{have} of {len(plan)} trials are in {out}; rerun the same command with --resume to go on"
+        ) from None
     serial = ray_address is None and (n_workers == 1 or len(jobs) <= 1)
     return CollectionReport(
         out=str(out),
@@ -496,25 +496,15 @@ def _run_on_pool(
     # I/O threads and progress-bar thread must not be forked).
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(["letac.collect.runner"])
-    pool = ProcessPoolExecutor(max_workers=min(n_workers, len(batches)), mp_context=ctx)
-    try:
-        futures = [pool.submit(_collect_batch, (config, batch, out)) for batch in batches]
-        for fut in as_completed(futures):
-            for outcome in fut.result():
-                record(outcome)
-    except BaseException:
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
 
+    def record_batch(_job: Any, outcomes: list[TrialOutcome]) -> None:
+        for outcome in outcomes:
+            record(outcome)
 
-def _run_on_ray(
-    jobs: list[tuple[CollectionConfig, TrialSpec, str]], address: str, record: Callable[[TrialOutcome], None]
-) -> None:
-    ray = connect_ray(address)
-    remote = ray.remote(_collect_one)
-    pending = [remote.remote(job) for job in jobs]
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        for ref in ready:
-            record(ray.get(ref))
+    run_jobs(
+        _collect_batch,
+        [(config, batch, out) for batch in batches],
+        record_batch,
+        workers=n_workers,
+        mp_context=ctx,
+    )

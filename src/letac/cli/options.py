@@ -1,0 +1,55 @@
+"""Options several commands share, defined once so each flag means one thing across the CLI.
+
+- ``--objects NAMES``: comma-separated catalogue object names (``rigid_block,tomato``), which
+  the command runs on; never a file.
+- ``--objects-file FILE``: an objects TOML (schema in docs/physics.md, e.g. from
+  ``letac sim objects``) whose objects join the catalogue.
+- ``--workers N``: processes; 0 = one per CPU (the default), 1 = serial in this process
+  (:func:`letac.parallel.resolve_workers`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from letac.errors import InputError
+
+__all__ = ["ObjectsFileOption", "WorkersOption", "split_names"]
+
+#: ``--objects-file FILE``: extra objects, the same on every command that has it.
+ObjectsFileOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--objects-file",
+        help="Objects TOML (schema: docs/physics.md; e.g. from `letac sim objects`) adding objects.",
+    ),
+]
+
+#: ``--workers N``: the same meaning on every command that runs a pool.
+WorkersOption = Annotated[
+    int,
+    typer.Option("--workers", help="Processes: 0 = one per CPU (default), 1 = serial, N = N."),
+]
+
+
+def split_names(values: str | Sequence[str] | None, flag: str) -> tuple[str, ...] | None:
+    """Names from a comma-separated option (repeatable): ``a,b`` or ``--flag a --flag b``.
+
+    None when the option was not given. A value that names a file (``x.toml``) is refused
+    with a hint: name lists and files have separate flags (``--objects`` / ``--objects-file``).
+    """
+    if values is None:
+        return None
+    items = [values] if isinstance(values, str) else list(values)
+    names = tuple(dict.fromkeys(n.strip() for item in items for n in item.split(",") if n.strip()))
+    if not names:
+        raise InputError(f"{flag} is empty; give comma-separated names, e.g. {flag} a,b")
+    for name in names:
+        if name.endswith(".toml") or "/" in name or "\\" in name:
+            hint = " --objects-file" if flag == "--objects" else " the option for files"
+            raise InputError(f"{flag} takes names, not a file ({name}); pass the file with{hint}")
+    return names

@@ -1,0 +1,76 @@
+"""Ctrl-C on a real ``letac evaluate``: it stops within seconds, says how far it got, and the same
+command resumes to exactly the results of an uninterrupted run."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+#: Three short trials (the collision experiment ends soon after the screwdriver is knocked out),
+#: on a two-process pool: two in flight, one queued when the first finishes.
+ARGS = (
+    "evaluate",
+    "--suite",
+    "paper",
+    "--experiments",
+    "collision",
+    "--controllers",
+    "pd,open-loop,mpc",
+    "--trials",
+    "1",
+    "--workers",
+    "2",
+)
+
+
+def _letac(out: Path) -> list[str]:
+    return [sys.executable, "-m", "letac.cli.main", *ARGS, "--out", str(out)]
+
+
+def _default_sigint() -> None:
+    # A test runner started in the background may have SIGINT ignored; the child must see Ctrl-C.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _trials(run: Path) -> dict[str, dict]:
+    out = {}
+    for path in sorted((run / "trials").glob("*.json")):
+        result = json.loads(path.read_text())
+        out[path.stem] = {"spec": result["spec"], "metrics": result["metrics"]}
+    return out
+
+
+def test_ctrl_c_stops_promptly_and_the_same_command_resumes(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    proc = subprocess.Popen(
+        _letac(run), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    )
+    deadline = time.monotonic() + 240
+    while not list((run / "trials").glob("*.json")):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no trial finished in 240 s"
+        time.sleep(0.05)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    took = time.monotonic() - sent
+    assert took < 5.0, f"took {took:.1f} s to stop"
+    assert proc.returncode == 130, err
+    note = re.search(r"letac: interrupted: (\d+) of 3 trials done; rerun the same command to resume", err)
+    assert note is not None, err
+    assert "Traceback" not in err, err
+    done = len(_trials(run))
+    assert int(note.group(1)) == done and 1 <= done < 3
+
+    again = subprocess.run(_letac(run), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    reference = tmp_path / "reference"
+    whole = subprocess.run(_letac(reference), capture_output=True, text=True, timeout=300)
+    assert whole.returncode == 0, whole.stderr
+    assert len(_trials(run)) == 3
+    assert _trials(run) == _trials(reference)
