@@ -138,7 +138,9 @@ def test_kill_minus_nine_then_resume_loses_at_most_the_trial_in_flight(tmp_path:
     written = {p.name for p in trials_dir.iterdir() if p.is_dir()}
     staged = list((out / ".staging").iterdir()) if (out / ".staging").exists() else []
     assert len(staged) <= 1  # at most the trial in flight is lost
-    partial = open_dataset(out)  # every completed trial is readable
+    with pytest.raises(DataError, match="partial store.*--resume"):
+        open_dataset(out)  # marked partial: training on it is refused
+    partial = open_dataset(out, allow_partial=True)  # every completed trial is readable
     assert len(partial.trial_ids()) == len(written) < len(plan_trials(config))
     done = subprocess.run(
         _cli(

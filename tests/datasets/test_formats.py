@@ -121,6 +121,7 @@ def test_store_roundtrip_and_pseudo_labels(tmp_path: Path, rng: np.random.Genera
     ]
     for t in trials:
         w.write(t)
+    w.finish()
     ds = open_dataset(out)
     assert isinstance(ds, ZarrGraspDataset)
     assert ds.trial_ids() == sorted(t.trial_id for t in trials)
@@ -155,11 +156,17 @@ def test_store_refusals_and_resume(tmp_path: Path, rng: np.random.Generator) -> 
         DatasetWriter(out, {"config": {"a": 2}}, resume=True)
     # Debris of a killed writer is ignored by readers and swept on resume.
     (out / ".staging" / "gel-00009.123.abc").mkdir(parents=True)
-    fp = open_dataset(out).fingerprint()
+    with pytest.raises(DataError, match=r"is a partial store \(1 trials.*--resume to finish it"):
+        open_dataset(out)  # the writer never finished
+    fp = open_dataset(out, allow_partial=True).fingerprint()
     again = DatasetWriter(out, meta, resume=True)
     assert again.completed_trial_ids() == {"gel-00000"}
     assert not (out / ".staging").exists()
+    again.finish()
     assert open_dataset(out).fingerprint() == fp
+    DatasetWriter(out, meta, resume=True)  # a resume marks the store partial until it finishes
+    with pytest.raises(DataError, match="partial store"):
+        open_dataset(out)
     fresh = DatasetWriter(out, meta, force=True)
     assert fresh.completed_trial_ids() == set()
     foreign = tmp_path / "photos"
@@ -173,7 +180,7 @@ def test_store_refusals_and_resume(tmp_path: Path, rng: np.random.Generator) -> 
 
 
 def test_empty_store_is_an_error(tmp_path: Path) -> None:
-    DatasetWriter(tmp_path / "ds", {"config": {}})
+    DatasetWriter(tmp_path / "ds", {"config": {}}).finish()
     with pytest.raises(DataError, match="no trials"):
         open_dataset(tmp_path / "ds")
 
@@ -249,6 +256,7 @@ def test_reader_fast_path_and_zarr_fallback_agree(tmp_path: Path, rng: np.random
     w = DatasetWriter(out, {"config": {}})
     for t in trials:
         w.write(t)
+    w.finish()
     # Rewrite one trial's frames and table with zarr's own defaults (other chunking, compression).
     tdir = out / "trials" / "gel-00001"
     for name, arr in (("frames", trials[1].frames), ("per_frame", None)):
@@ -271,3 +279,55 @@ def test_reader_fast_path_and_zarr_fallback_agree(tmp_path: Path, rng: np.random
     shard.write_bytes(bytes(data))
     with pytest.raises(DataError, match="checksum"):
         open_dataset(out).image(0)
+
+
+def test_an_interrupted_import_is_marked_refused_by_train_and_resumes(
+    tmp_path: Path, rng: np.random.Generator
+) -> None:
+    import json
+    import subprocess
+    import sys
+
+    from letac.datasets.convert import import_authors_dataset
+    from letac.errors import RunInterrupted
+
+    make_authors_folder(tmp_path / "src", rng)
+    dst = tmp_path / "dst"
+
+    def ctrl_c_after_two(done: int, total: int) -> None:
+        if done == 2:
+            raise KeyboardInterrupt  # what Ctrl-C raises between two trials
+
+    with pytest.raises(RunInterrupted, match=r"^2 of \d+ trials imported into .*rerun the same command"):
+        import_authors_dataset(tmp_path / "src", dst, seed=5, on_trial=ctrl_c_after_two)
+    with pytest.raises(
+        DataError, match="partial store .2 trials.*rerun the same `letac dataset import-letac`"
+    ):
+        open_dataset(dst)
+
+    def letac(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "letac.cli.main", *args], capture_output=True, text=True, timeout=300
+        )
+
+    info = letac("dataset", "info", str(dst), "--json")
+    assert info.returncode == 0, info.stderr
+    assert json.loads(info.stdout)["complete"] is False and json.loads(info.stdout)["trials"] == 2
+    assert "letac: warning:" in info.stderr and "partial store" in info.stderr
+    train = letac("train", "--data", str(dst), "--out", str(tmp_path / "run"), "--epochs", "1")
+    assert train.returncode == 2
+    assert train.stderr.strip().splitlines() == [
+        f"letac: error: {dst} is a partial store (2 trials; "
+        "the command writing it stopped early); rerun the same `letac dataset import-letac` command to finish it"
+    ]
+    assert not (tmp_path / "run").exists()
+    shipped = Path(__file__).resolve().parents[2] / "src" / "letac" / "checkpoints" / "letac-sim-blocks.pt"
+    offline = letac("eval-offline", "--data", str(dst), "--checkpoint", str(shipped))
+    assert offline.returncode == 2 and "is a partial store" in offline.stderr, offline.stderr
+
+    n = import_authors_dataset(tmp_path / "src", dst, seed=5)  # the same call resumes
+    import_authors_dataset(tmp_path / "src", tmp_path / "straight", seed=5)
+    resumed, straight = open_dataset(dst), open_dataset(tmp_path / "straight")
+    assert len(resumed.trial_ids()) == n
+    assert resumed.fingerprint() == straight.fingerprint()
+    assert json.loads(letac("dataset", "info", str(dst), "--json").stdout)["complete"] is True

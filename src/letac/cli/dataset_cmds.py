@@ -7,6 +7,7 @@ OpenCV, matplotlib, the simulator) happen inside the functions.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -61,11 +62,13 @@ def register(groups: CliGroups) -> None:
         from letac.datasets import open_dataset
         from letac.datasets.summary import dataset_summary
 
-        summary = dataset_summary(open_dataset(path, seed=seed))
+        summary = dataset_summary(open_dataset(path, seed=seed, allow_partial=True))
         if json_out:
             print(json.dumps(summary, sort_keys=False))
         else:
             _print_info(summary)
+        if "warning" in summary:
+            print(f"letac: warning: {summary['warning']}", file=sys.stderr)
 
     @groups.dataset.command("plot")
     def dataset_plot(
@@ -88,13 +91,18 @@ def register(groups: CliGroups) -> None:
     @groups.dataset.command("import-letac")
     def dataset_import(
         src: Annotated[Path, typer.Argument(help="The authors' dataset folder (LeTac-MPC/dataset layout).")],
-        dst: Annotated[Path, typer.Argument(help="New letac zarr store to write.")],
+        dst: Annotated[
+            Path, typer.Argument(help="New letac zarr store to write (a partial one from before is resumed).")
+        ],
         force: Annotated[
             bool, typer.Option("--force", help="Replace an existing letac store at DST.")
         ] = False,
         seed: Annotated[int, typer.Option(help="Seed of the random training velocities / empty labels.")] = 0,
     ) -> None:
-        """Convert the authors' released folders into a letac zarr store (labels resolved)."""
+        """Convert the authors' released folders into a letac zarr store (labels resolved).
+
+        The store is marked partial until the last trial is in (train and eval-offline refuse it);
+        after Ctrl-C or an error, the same command goes on from where it stopped."""
         from rich.progress import Progress
 
         from letac.datasets.convert import import_authors_dataset

@@ -470,6 +470,7 @@ def collect_dataset(
         raise RunInterrupted(
             f"{have} of {len(plan)} trials are in {out}; rerun the same command with --resume to go on"
         ) from None
+    writer.finish()
     serial = ray_address is None and (n_workers == 1 or len(jobs) <= 1)
     return CollectionReport(
         out=str(out),

@@ -10,12 +10,21 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from letac.config import to_mapping
 from letac.datasets.authors_format import AuthorsDataset, AuthorsLabelOptions
-from letac.datasets.store import DatasetWriter, TrialData, code_version
+from letac.datasets.store import (
+    DatasetWriter,
+    TrialData,
+    code_version,
+    is_letac_store,
+    partial_store_note,
+    read_store_metadata,
+)
+from letac.errors import DataError, RunInterrupted
 
 __all__ = ["import_authors_dataset"]
 
@@ -32,7 +41,10 @@ def import_authors_dataset(
     """Write every kept trial of the authors' folder ``src`` into a new store ``dst``; returns trials.
 
     ``on_trial(done, total)`` is called after each trial (for a progress bar). Refuses an
-    existing ``dst`` unless ``force``.
+    existing complete ``dst`` unless ``force``. Resumable: the store stays marked partial until
+    the last trial is written (readers refuse it), and the same call on a partial store made with
+    the same source and options writes only the missing trials. On Ctrl-C raises
+    :class:`~letac.errors.RunInterrupted` saying how far it got.
     """
     ds = AuthorsDataset(src, options, seed=seed)
     meta = {
@@ -45,13 +57,44 @@ def import_authors_dataset(
         "code_version": code_version(),
         "source_fingerprint": ds.fingerprint(),
     }
-    writer = DatasetWriter(dst, meta, force=force)
+    resume = not force and is_letac_store(dst) and partial_store_note(dst) is not None
+    if resume and read_store_metadata(dst).get("source_fingerprint") != meta["source_fingerprint"]:
+        raise DataError(
+            f"{dst}: a partial import of {src} as it was before (its files changed since); "
+            "pass --force to import it afresh"
+        )
+    writer = DatasetWriter(dst, meta, force=force, resume=resume)
     by_trial: dict[str, list[int]] = {}
     for i, r in enumerate(ds.records):
         by_trial.setdefault(r.trial_id, []).append(i)
     trials = {t.trial_id: t for t in ds.trials}
     total = len(by_trial)
+    try:
+        _write_trials(ds, writer, by_trial, trials, on_trial)
+    except KeyboardInterrupt:
+        n = len(writer.completed_trial_ids() & set(by_trial))
+        raise RunInterrupted(
+            f"{n} of {total} trials imported into {dst}; rerun the same command to finish the import"
+        ) from None
+    writer.finish()
+    return total
+
+
+def _write_trials(
+    ds: AuthorsDataset,
+    writer: DatasetWriter,
+    by_trial: dict[str, list[int]],
+    trials: dict[str, Any],
+    on_trial: Callable[[int, int], None] | None,
+) -> None:
+    """Write the trials not yet in the store, in the reader's order."""
+    have = writer.completed_trial_ids()
+    total = len(by_trial)
     for done, (tid, idx) in enumerate(by_trial.items(), start=1):
+        if tid in have:
+            if on_trial is not None:
+                on_trial(done, total)
+            continue
         recs = [ds.records[i] for i in idx]
         t = trials[tid]
         frames = np.stack([ds.image(i) for i in idx])
@@ -79,4 +122,3 @@ def import_authors_dataset(
         )
         if on_trial is not None:
             on_trial(done, total)
-    return total

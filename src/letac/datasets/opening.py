@@ -34,19 +34,21 @@ def open_dataset(
     *,
     options: AuthorsLabelOptions | StoreLabelOptions | None = None,
     seed: int = 0,
+    allow_partial: bool = False,
 ) -> GraspDataset:
     """Open a letac zarr store or the authors' released folders as a :class:`GraspDataset`.
 
     ``options`` are the labelling options of that format (:class:`AuthorsLabelOptions` or
     :class:`StoreLabelOptions`; None: the defaults). ``seed`` fixes the authors' reader's random
     draws (training velocities, no-contact labels); a letac store drew them when it was written
-    and ignores it.
+    and ignores it. A partial letac store (its collection or import stopped early) is refused
+    unless ``allow_partial`` (then its ``partial_note`` says so).
     """
     kind = detect_format(path)
     if kind == "letac":
         if options is not None and not isinstance(options, StoreLabelOptions):
             raise InputError(f"{path} is a letac store: pass StoreLabelOptions, not {type(options).__name__}")
-        return ZarrGraspDataset(path, options)
+        return ZarrGraspDataset(path, options, allow_partial=allow_partial)
     if options is not None and not isinstance(options, AuthorsLabelOptions):
         raise InputError(
             f"{path} is the authors' format: pass AuthorsLabelOptions, not {type(options).__name__}"

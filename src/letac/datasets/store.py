@@ -3,7 +3,9 @@
 Layout::
 
     DIR/zarr.json                  root group; attrs: format, format_version, metadata (the resolved
-                                   collection config, code version, source), created by the writer
+                                   collection config, code version, source), complete (false while
+                                   a collection or import is still writing; stores without the
+                                   key predate it and are complete), created by the writer
     DIR/trials/zarr.json           group holding the trials
     DIR/trials/<trial_id>/         one group per trial; attrs: trial_id, material, object_name,
                                    label_kind, p_slip_mm, load_r_mm, n_frames, digest,
@@ -23,7 +25,9 @@ one file system), so a reader sees a trial completely or not at all and a killed
 the trial in flight. Few arrays per trial on purpose: zarr 3 costs milliseconds per array and per
 chunk file, so a trial is three data files (frames as one shard, two small tables) plus metadata.
 Trials are never overwritten; a store is only replaced with ``force``. (No fsync: this guards
-against killed processes, not against power loss.)
+against killed processes, not against power loss.) A store is marked incomplete from its creation
+(or a resume) until :meth:`DatasetWriter.finish`; readers refuse an incomplete store unless asked
+for it (``open_dataset(..., allow_partial=True)``, as ``letac dataset info`` does, with a warning).
 
 Labels: ``label_kind`` is "measured" (slip seen), "pseudo" (already fitted, e.g. imported),
 "empty" (no-contact frames) or "no_slip" (pseudo-label fitted per material on read, from the
@@ -47,7 +51,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from letac.config import require, to_mapping
+from letac.config import atomic_write_text, require, to_mapping
 from letac.datasets.labels import fit_load_line
 from letac.datasets.records import FrameRecord, LabelKind
 from letac.errors import DataError, InputError
@@ -63,6 +67,7 @@ __all__ = [
     "ZarrGraspDataset",
     "code_version",
     "is_letac_store",
+    "partial_store_note",
     "read_store_metadata",
     "write_trial",
 ]
@@ -170,6 +175,34 @@ def is_letac_store(root: str | os.PathLike[str]) -> bool:
     except (OSError, ValueError):
         return False
     return bool(attrs.get("format") == FORMAT_NAME)
+
+
+def _root_attrs(root: Path) -> dict[str, Any]:
+    attrs: dict[str, Any] = json.loads((root / "zarr.json").read_text()).get("attributes", {})
+    return attrs
+
+
+def _set_complete(root: Path, complete: bool) -> None:
+    """Mark the store's root group complete or not (atomic rewrite of its ``zarr.json``)."""
+    meta = json.loads((root / "zarr.json").read_text())
+    meta.setdefault("attributes", {})["complete"] = complete
+    atomic_write_text(root / "zarr.json", json.dumps(meta, indent=2))
+
+
+def partial_store_note(root: str | os.PathLike[str]) -> str | None:
+    """None for a complete store; else one line saying it is partial and how to finish it."""
+    p = Path(root)
+    attrs = _root_attrs(p)
+    if attrs.get("complete", True) is not False:
+        return None
+    n = len(_list_trials(p))
+    source = attrs.get("metadata", {}).get("source")
+    fix = (
+        "rerun the same `letac dataset import-letac` command to finish it"
+        if source == "authors-import"
+        else "rerun the same `letac collect` command with --resume to finish it"
+    )
+    return f"{p} is a partial store ({n} trials; the command writing it stopped early); {fix}"
 
 
 def read_store_metadata(root: str | os.PathLike[str]) -> dict[str, Any]:
@@ -420,7 +453,8 @@ class DatasetWriter:
 
     ``metadata`` must be JSON-ready; it holds the resolved config and is compared on resume:
     resuming a store made with another config is refused. ``force`` replaces an existing store
-    (only if it is a letac store or an empty folder: a foreign folder is never deleted).
+    (only if it is a letac store or an empty folder: a foreign folder is never deleted). The store
+    is marked incomplete until :meth:`finish` (a resumed one again, until it finishes again).
     """
 
     def __init__(
@@ -445,6 +479,7 @@ class DatasetWriter:
                     f"{self.root}: was written with another config; resume with the same options or --force"
                 )
             shutil.rmtree(self.root / ".staging", ignore_errors=True)
+            _set_complete(self.root, False)
         elif exists:
             raise DataError(
                 f"{self.root}: dataset exists; pass --force to replace it (or --resume, where offered)"
@@ -454,9 +489,13 @@ class DatasetWriter:
             root_group = zarr.open_group(str(self.root), mode="w")
             root_group.create_group("trials")
             root_group.attrs.update(
-                {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "metadata": meta}
+                {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "metadata": meta, "complete": False}
             )
         self.metadata = meta
+
+    def finish(self) -> None:
+        """Mark the store complete: every trial the command planned is written."""
+        _set_complete(self.root, True)
 
     def completed_trial_ids(self) -> set[str]:
         """Ids of the trials already in the store (complete by construction)."""
@@ -520,15 +559,26 @@ class _TrialIndex:
 class ZarrGraspDataset:
     """A letac zarr store as a :class:`~letac.datasets.records.GraspDataset`.
 
-    ``metadata`` is the store's metadata; ``label_lines`` the per-material pseudo-label fits;
-    ``trial_paths`` maps trial ids to their group folders.
+    A partial store (a collection or import that stopped early) is refused unless
+    ``allow_partial``. ``metadata`` is the store's metadata; ``label_lines`` the per-material
+    pseudo-label fits; ``trial_paths`` maps trial ids to their group folders.
     """
 
-    def __init__(self, root: str | os.PathLike[str], options: StoreLabelOptions | None = None) -> None:
+    def __init__(
+        self,
+        root: str | os.PathLike[str],
+        options: StoreLabelOptions | None = None,
+        *,
+        allow_partial: bool = False,
+    ) -> None:
         self.root = Path(root)
         if not is_letac_store(self.root):
             raise DataError(f"{self.root}: not a letac dataset (no zarr.json with format {FORMAT_NAME!r})")
         self.metadata = read_store_metadata(self.root)
+        #: None, or the line saying this store is partial (see :func:`partial_store_note`).
+        self.partial_note = partial_store_note(self.root)
+        if self.partial_note is not None and not allow_partial:
+            raise DataError(self.partial_note)
         self.options = options or StoreLabelOptions()
         index: list[_TrialIndex] = []
         for trial_id, path in _list_trials(self.root):

@@ -58,6 +58,9 @@ def dataset_summary(dataset: GraspDataset) -> dict[str, Any]:
             for k, v in sorted(dataset.label_lines.items())
         }
     if isinstance(dataset, ZarrGraspDataset):
+        out["complete"] = dataset.partial_note is None
+        if dataset.partial_note is not None:
+            out["warning"] = dataset.partial_note
         out["code_version"] = dataset.metadata.get("code_version")
         out["source"] = dataset.metadata.get("source")
         out["pseudo_label_lines"] = {
