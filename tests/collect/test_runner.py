@@ -138,7 +138,7 @@ def test_kill_minus_nine_then_resume_loses_at_most_the_trial_in_flight(tmp_path:
     written = {p.name for p in trials_dir.iterdir() if p.is_dir()}
     staged = list((out / ".staging").iterdir()) if (out / ".staging").exists() else []
     assert len(staged) <= 1  # at most the trial in flight is lost
-    with pytest.raises(DataError, match="partial store.*--resume"):
+    with pytest.raises(DataError, match=r"partial store.*--resume"):
         open_dataset(out)  # marked partial: training on it is refused
     partial = open_dataset(out, allow_partial=True)  # every completed trial is readable
     assert len(partial.trial_ids()) == len(written) < len(plan_trials(config))
@@ -211,7 +211,9 @@ def test_ctrl_c_on_a_pool_stops_at_once_and_says_how_to_resume(tmp_path: Path) -
 
 
 def test_negative_workers_are_refused(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="--workers must be 0 .one per CPU., 1 .serial. or more, got -1"):
+    with pytest.raises(
+        ConfigError, match=r"--workers must be 0 \(one per CPU\), 1 \(serial\) or more, got -1$"
+    ):
         collect_dataset(TINY, tmp_path / "ds", workers=-1)
     assert not (tmp_path / "ds").exists()
 

@@ -301,7 +301,7 @@ def test_an_interrupted_import_is_marked_refused_by_train_and_resumes(
     with pytest.raises(RunInterrupted, match=r"^2 of \d+ trials imported into .*rerun the same command"):
         import_authors_dataset(tmp_path / "src", dst, seed=5, on_trial=ctrl_c_after_two)
     with pytest.raises(
-        DataError, match="partial store .2 trials.*rerun the same `letac dataset import-letac`"
+        DataError, match=r"partial store \(2 trials.*rerun the same `letac dataset import-letac`"
     ):
         open_dataset(dst)
 
@@ -318,7 +318,8 @@ def test_an_interrupted_import_is_marked_refused_by_train_and_resumes(
     assert train.returncode == 2
     assert train.stderr.strip().splitlines() == [
         f"letac: error: {dst} is a partial store (2 trials; "
-        "the command writing it stopped early); rerun the same `letac dataset import-letac` command to finish it"
+        "the command writing it stopped early); "
+        "rerun the same `letac dataset import-letac` command to finish it"
     ]
     assert not (tmp_path / "run").exists()
     shipped = Path(__file__).resolve().parents[2] / "src" / "letac" / "checkpoints" / "letac-sim-blocks.pt"
