@@ -168,3 +168,69 @@ def test_benchmark_encoder_reports_both_variants(tmp_path: Path) -> None:
     assert result["runtime_encode"]["median_ms"] > 0 and result["eager_encode"]["median_ms"] > 0
     assert result["max_abs_diff"] < 1e-5
     assert result["input_px"] == [24, 24]
+
+
+def _bad_model_files(tmp_path: Path, rng: np.random.Generator) -> list[tuple[str, Path]]:
+    """Files a user may pass as --checkpoint by mistake, each with the reason the message gives."""
+    import cv2
+
+    good = tmp_path / "good.pt"
+    _save(_trained_like_model(seed=1), good)
+    exported = tmp_path / "exported.pt"
+    export_runtime(good, exported)
+    cut = "a truncated or damaged zip archive"
+    files = [
+        ("not a torch file (unrecognised bytes)", rng.integers(0, 256, 4096, dtype=np.uint8).tobytes()),
+        ("a PNG image", cv2.imencode(".png", np.zeros((8, 8, 3), np.uint8))[1].tobytes()),
+        (cut, good.read_bytes()[: good.stat().st_size // 2]),
+        (cut, good.read_bytes()[:-30]),  # only the end cut off
+        (cut, exported.read_bytes()[: exported.stat().st_size // 2]),
+        ("an empty file", b""),
+    ]
+    out = []
+    for k, (why, data) in enumerate(files):
+        path = tmp_path / f"bad{k}.pt"
+        path.write_bytes(data)
+        out.append((why, path))
+    return out
+
+
+def test_files_that_are_not_checkpoints_get_one_plain_message(
+    tmp_path: Path, rng: np.random.Generator
+) -> None:
+    for why, path in _bad_model_files(tmp_path, rng):
+        for loader in (load_checkpoint, load_runtime_model):
+            with pytest.raises(CheckpointError) as info:
+                loader(path)
+            msg = str(info.value)
+            assert msg.startswith(f"not a letac checkpoint ({path}): {why}"), msg
+            assert "\n" not in msg
+            for torch_words in ("weights_only", "Weights only", "miniz", "Errno", "PytorchStreamReader"):
+                assert torch_words not in msg, msg
+
+
+def test_cli_says_not_a_letac_checkpoint(tmp_path: Path, rng: np.random.Generator) -> None:
+    import subprocess
+    import sys
+
+    png = next(path for why, path in _bad_model_files(tmp_path, rng) if why == "a PNG image")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "letac.cli.main",
+            "export",
+            "--checkpoint",
+            str(png),
+            "--out",
+            str(tmp_path / "x.pt"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        f"letac: error: not a letac checkpoint ({png}): a PNG image; "
+        "use a file written by `letac train` or `letac export`"
+    ]

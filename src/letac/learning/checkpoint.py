@@ -23,6 +23,7 @@ import hashlib
 import io
 import json
 import os
+import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +42,9 @@ __all__ = [
     "file_sha256",
     "load_checkpoint",
     "manifest_path",
+    "not_a_checkpoint",
     "save_checkpoint",
+    "unreadable_reason",
     "weights_sha256",
     "write_manifest",
 ]
@@ -123,6 +126,50 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
+_MAGIC: tuple[tuple[bytes, str], ...] = (
+    (b"\x89PNG\r\n\x1a\n", "a PNG image"),
+    (b"\xff\xd8\xff", "a JPEG image"),
+    (b"\x1f\x8b", "a gzip file"),
+    (b"\x80", "a pickle, not a torch zip archive"),
+)
+
+
+def unreadable_reason(path: Path) -> str | None:
+    """Why ``path`` cannot be a torch file (zip archive) at all, from its bytes; None if it may be.
+
+    Looked at before handing the file to torch, so the user hears what the file is (an image,
+    empty, cut short) rather than torch's internals.
+    """
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as fh:
+            head = fh.read(8)
+    except OSError as exc:
+        return f"unreadable: {exc.strerror or exc}"
+    if size == 0:
+        return "an empty file"
+    if zipfile.is_zipfile(path):
+        try:
+            with zipfile.ZipFile(path) as zf:
+                bad = zf.testzip()
+        except (zipfile.BadZipFile, OSError, EOFError):
+            return "a damaged zip archive"
+        return None if bad is None else f"a damaged zip archive ({bad} fails its CRC)"
+    if head.startswith(b"PK"):
+        return "a truncated or damaged zip archive (cut short while copying?)"
+    for magic, what in _MAGIC:
+        if head.startswith(magic):
+            return what
+    return "not a torch file (unrecognised bytes)"
+
+
+def not_a_checkpoint(path: Path, why: str) -> CheckpointError:
+    """The one message for a file that is not a usable letac model file."""
+    return CheckpointError(
+        f"not a letac checkpoint ({path}): {why}; use a file written by `letac train` or `letac export`"
+    )
+
+
 def load_checkpoint(path: str | os.PathLike[str], *, verify_manifest: bool = True) -> Checkpoint:
     """Load and verify a checkpoint written by :func:`save_checkpoint`.
 
@@ -144,19 +191,17 @@ def load_checkpoint(path: str | os.PathLike[str], *, verify_manifest: bool = Tru
                 f"checkpoint {p} does not match the SHA-256 in its manifest (tampered or replaced); "
                 "restore it"
             )
+    why = unreadable_reason(p)
+    if why is not None:
+        raise not_a_checkpoint(p, why)
     try:
         payload = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise CheckpointError(
-            f"{p} is not a letac checkpoint or is corrupt ({reason[:160]}); "
-            "use a file written by `letac train`"
-        ) from None
+    except Exception:
+        # torch's own text is left out on purpose: it suggests weights_only=False, i.e. letting
+        # the file run code, which is never the fix for a file that is not ours.
+        raise not_a_checkpoint(p, "a torch file holding more than tensors and plain data") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(
-            f"{p} is not a letac checkpoint (no '{CHECKPOINT_FORMAT}' format tag); "
-            "use a file written by `letac train`"
-        )
+        raise not_a_checkpoint(p, f"no '{CHECKPOINT_FORMAT}' format tag")
     version = payload.get("format_version")
     if version != CHECKPOINT_FORMAT_VERSION:
         raise CheckpointError(

@@ -189,9 +189,13 @@ class ResNetEncoder(nn.Module):
             try:
                 state = torch.load(path, map_location="cpu", weights_only=True)
                 backbone.load_state_dict(state)
-            except Exception as exc:
+            except Exception:
+                # Not torch's text: it would suggest weights_only=False (running the file's code).
+                from letac.learning.checkpoint import unreadable_reason  # (it imports this module)
+
+                reason = unreadable_reason(Path(path)) or f"not a plain state dict of {config.kind}"
                 raise CheckpointError(
-                    f"could not load ImageNet weights from {path} ({exc}); fetch a fresh copy"
+                    f"could not load ImageNet weights from {path} ({reason}); fetch a fresh copy"
                 ) from None
         backbone.fc = nn.Identity()
         self.backbone = backbone

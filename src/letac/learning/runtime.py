@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from letac.control.mpc_problem import LayerMPCConfig
 from letac.errors import CheckpointError, InputError
-from letac.learning.checkpoint import load_checkpoint
+from letac.learning.checkpoint import load_checkpoint, not_a_checkpoint, unreadable_reason
 from letac.learning.model import LeTacModel, ModelConfig
 from letac.learning.preprocessing import PreprocessConfig, resize_image
 
@@ -157,18 +157,19 @@ def load_runtime_model(path: str | os.PathLike[str], *, num_threads: int | None 
         raise CheckpointError(f"model file {p} not found; check the path")
     if num_threads is not None:
         torch.set_num_threads(num_threads)
+    why = unreadable_reason(p)
+    if why is not None:
+        raise not_a_checkpoint(p, why)
     if _is_runtime_file(p):
         extra = {RUNTIME_META_FILE: ""}
         try:
             with quiet_torchscript():
                 module = torch.jit.load(str(p), map_location="cpu", _extra_files=extra)
             meta = json.loads(extra[RUNTIME_META_FILE])
-        except Exception as exc:
-            raise CheckpointError(f"{p} is not a readable letac runtime file ({exc}); re-export it") from None
+        except Exception:
+            raise not_a_checkpoint(p, "a TorchScript file this torch cannot read; re-export it") from None
         if not isinstance(meta, dict) or meta.get("format") != RUNTIME_FORMAT:
-            raise CheckpointError(
-                f"{p} is not a letac runtime file (no '{RUNTIME_FORMAT}' tag); re-export it"
-            )
+            raise not_a_checkpoint(p, f"no '{RUNTIME_FORMAT}' tag in its metadata")
         if meta.get("sha256") != runtime_metadata_sha256(meta):
             raise CheckpointError(f"{p} fails its metadata SHA-256 check (edited after export); re-export it")
         model_config = ModelConfig.from_json(meta["model_config"])
