@@ -70,3 +70,32 @@ def test_controller_benchmark_reports_every_controller() -> None:
         assert {"qp_us_p50", "qp_us_p99", "ratio_vs_osqp"} <= set(r[name])
         assert r[name]["max_abs_diff_daqp"] < 1e-8
     assert "stand-in" in r["meta"]["encoder"]
+
+
+def test_the_readme_run_says_how_it_ended(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The README's `letac run` example: the first line of the summary is the outcome, and it is
+    the one the records show (first tick with the object dropped or broken, and its phase)."""
+    out = tmp_path / "run"
+    args = ["run", "--sim", "--object", "tomato", "--controller", "letac", "--trajectory", "shake"]
+    assert _cli([*args, "--out", str(out), "--no-video"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    meta = json.loads((out / "episode.json").read_text())
+    rows = [json.loads(r) for r in (out / "ticks.jsonl").read_text().splitlines()]
+    failed = [r for r in rows if r["world"]["dropped"] > 0.5 or r["world"]["broken"] > 0.5]
+    if not failed:
+        assert first == "held: no drop or breakage"
+        return
+    t = failed[0]["time_s"]
+    verb = "dropped" if failed[0]["world"]["dropped"] > 0.5 else "broke"
+    release, start = meta["release_time_s"], meta["trajectory_start_s"]
+    phase = (
+        "closing"
+        if t < release
+        else "hand-over"
+        if start is None or t < start
+        else "shake"
+        if t < start + meta["trajectory_duration_s"]
+        else "settling"
+    )
+    assert first == f"FAILED: {verb} at t = {t:.1f} s ({phase})"
+    assert (out / "plot.png").stat().st_size > 0

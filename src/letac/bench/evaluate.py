@@ -99,7 +99,7 @@ def evaluate(
     )
     missing = sorted({s.object_name for s in suite.trials()} - set(known))
     if missing:
-        raise ConfigError(f"object {missing[0]!r} is not in the catalogue; add it with --objects FILE")
+        raise ConfigError(f"object {missing[0]!r} is not in the catalogue; add it with --objects-file FILE")
     ckpt: Path | None = None
     if "letac" in ctrls:
         ckpt = Path(checkpoint) if checkpoint is not None else default_checkpoint()

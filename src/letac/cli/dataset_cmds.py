@@ -14,6 +14,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption, WorkersOption, in_flag_words, split_names
 
 __all__ = ["register"]
 
@@ -125,13 +126,7 @@ def register(groups: CliGroups) -> None:
                 "--objects", help="Comma-separated catalogue names (default: the four training blocks)."
             ),
         ] = "",
-        objects_file: Annotated[
-            Path | None,
-            typer.Option(
-                "--objects-file",
-                help="Objects TOML (e.g. from `letac sim objects`); without --objects: blocks + all of it.",
-            ),
-        ] = None,
+        objects_file: ObjectsFileOption = None,
         trials: Annotated[
             int | None, typer.Option("--trials", help="Contact trials per object (default: config's, 20).")
         ] = None,
@@ -140,7 +135,7 @@ def register(groups: CliGroups) -> None:
             int | None,
             typer.Option("--seed", help="Master seed (default: config's, 0); trial seeds derive from it."),
         ] = None,
-        workers: Annotated[int, typer.Option("--workers", help="Processes (0: one per CPU; 1: serial).")] = 0,
+        workers: WorkersOption = 0,
         resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted collection.")] = False,
         force: Annotated[bool, typer.Option("--force", help="Replace an existing store.")] = False,
         ray_address: Annotated[
@@ -149,28 +144,29 @@ def register(groups: CliGroups) -> None:
         ] = None,
         quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
     ) -> None:
-        """Simulated release-until-slip data collection (paper Sec. III-D) into a letac store."""
-        from letac.collect.cli_support import run_collect_command
+        """Simulated release-until-slip data collection (paper Sec. III-D) into a letac store.
 
+        With --objects-file and no --objects: the four training blocks plus every object of the file."""
+        from letac.collect.cli_support import build_collection_config, run_collect_command
+
+        names = ",".join(split_names(objects or None, "--objects") or ())
+        with in_flag_words(trials_per_object="--trials", objects="--objects", objects_file="--objects-file"):
+            collection = build_collection_config(config, names, trials, seed, objects_file)
         run_collect_command(
+            config=collection,
             out=out,
-            objects=objects,
-            trials=trials,
-            config_path=config,
-            seed=seed,
             workers=workers,
             resume=resume,
             force=force,
             ray_address=ray_address,
             quiet=quiet,
-            objects_file=objects_file,
         )
 
     @groups.bench.command("collect")
     def bench_collect(
         json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always JSON).")] = True,
         trials: Annotated[int, typer.Option("--trials", help="Trials per object in the timed run.")] = 6,
-        workers: Annotated[int, typer.Option("--workers", help="Pool processes (0: one per CPU).")] = 0,
+        workers: WorkersOption = 0,
         repeats: Annotated[int, typer.Option("--repeats", help="Timed repeats (median reported).")] = 3,
     ) -> None:
         """frames_per_s of simulated collection with the process pool vs serial, same process."""

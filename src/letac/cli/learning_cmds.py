@@ -16,6 +16,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import in_flag_words
 from letac.errors import InputError
 
 __all__ = ["register"]
@@ -65,7 +66,8 @@ def train_cmd(
     if threads is not None:
         overrides["num_threads"] = threads
     if overrides:
-        cfg = dataclasses.replace(cfg, **overrides)
+        with in_flag_words(epochs="--epochs", seed="--seed", num_threads="--threads"):
+            cfg = dataclasses.replace(cfg, **overrides)
     distributed = init_distributed_from_env()
     try:
         dataset = open_dataset(data, seed=cfg.seed)
@@ -89,7 +91,9 @@ def train_cmd(
             {
                 "run_dir": str(result.run_dir),
                 "best_checkpoint": str(result.best_path),
-                "best_epoch": result.best_epoch,
+                # Counted from 1, as the log's "epoch 3/10" and "best (epoch 2)" count; the files
+                # (history.json, checkpoint info) keep the 0-based index under "epoch".
+                "best_epoch": result.best_epoch + 1,
                 "epochs_run": len(result.history),
                 "val_mae_terminal_mm": best_val.get("mae_terminal_mm"),
                 "val_mae_horizon_mm": best_val.get("mae_horizon_mm"),

@@ -10,15 +10,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import re
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from letac.errors import InputError
+from letac.errors import ConfigError, InputError
 
-__all__ = ["ObjectsFileOption", "WorkersOption", "split_names"]
+__all__ = ["ObjectsFileOption", "WorkersOption", "in_flag_words", "split_names"]
 
 #: ``--objects-file FILE``: extra objects, the same on every command that has it.
 ObjectsFileOption = Annotated[
@@ -53,3 +55,17 @@ def split_names(values: str | Sequence[str] | None, flag: str) -> tuple[str, ...
             hint = " --objects-file" if flag == "--objects" else " the option for files"
             raise InputError(f"{flag} takes names, not a file ({name}); pass the file with{hint}")
     return names
+
+
+@contextmanager
+def in_flag_words(**flags: str) -> Iterator[None]:
+    """Re-word config and input errors raised inside the block in the user's terms: each config field name
+    (``trials_per_object="--trials"``) becomes the flag that sets it. Wrap only the code that
+    builds configs from the flags, so no other message is touched."""
+    try:
+        yield
+    except (ConfigError, InputError) as exc:
+        msg = str(exc)
+        for field, flag in flags.items():
+            msg = re.sub(rf"(?<![\w-]){re.escape(field)}(?![\w-])", flag, msg)
+        raise type(exc)(msg) from None

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption, split_names
 from letac.errors import DataError, InputError
 
 if TYPE_CHECKING:
@@ -41,12 +42,9 @@ def select_objects(names_text: str | None, objects_file: Path | None) -> dict[st
     pool = dict(load_catalogue())
     extra = load_objects_toml(objects_file) if objects_file is not None else {}
     pool.update(extra)
-    if names_text is not None:
-        names = [n.strip() for n in names_text.split(",") if n.strip()]
-        if not names:
-            raise InputError("--objects is empty; give comma-separated object names, e.g. rigid_block,tomato")
-    else:
-        names = list(extra) if extra else list(DEFAULT_RESPONSE_OBJECTS)
+    given = split_names(names_text, "--objects")
+    default = list(extra) if extra else list(DEFAULT_RESPONSE_OBJECTS)
+    names = list(given) if given is not None else default
     unknown = [n for n in names if n not in pool]
     if unknown:
         raise InputError(
@@ -98,10 +96,7 @@ def eval_response_cmd(
         str | None,
         typer.Option("--objects", help="Comma-separated object names (default: blocks, daily, screwdriver)."),
     ] = None,
-    objects_file: Annotated[
-        Path | None,
-        typer.Option("--objects-file", help="Objects TOML; without --objects, its objects are used."),
-    ] = None,
+    objects_file: ObjectsFileOption = None,
     forces: Annotated[
         str, typer.Option("--forces", help="Comma-separated grip forces, N.")
     ] = "0.5,1,2,4,8,15",
@@ -114,7 +109,9 @@ def eval_response_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out.")] = False,
 ) -> None:
-    """Predicted terminal travel of a model vs grip force per object, at rest in the simulator."""
+    """Predicted terminal travel of a model vs grip force per object, at rest in the simulator.
+
+    With --objects-file and no --objects, the objects of the file are used."""
     from letac.learning.response import model_response, plot_response
     from letac.learning.runtime import shipped_checkpoint
 

@@ -14,6 +14,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption, in_flag_words
 
 __all__ = ["register"]
 
@@ -63,8 +64,10 @@ def _write_outputs(episode: Any, out: Path, force: bool, title: str, video: bool
     return paths
 
 
-def _print_summary(summary: dict[str, Any], paths: list[Path]) -> None:
+def _print_summary(summary: dict[str, Any], paths: list[Path], outcome: str | None = None) -> None:
     world = summary.get("final_world") or {}
+    if outcome is not None:
+        print(outcome)
     line = (
         f"{summary['controller']}: {summary['ticks']} ticks at {summary['rate_hz']:g} Hz, "
         f"final width {summary.get('final_width_mm', float('nan')):.2f} mm, "
@@ -101,9 +104,7 @@ def register(groups: CliGroups) -> None:
             typer.Option(help="Model for --controller letac (default: the shipped letac-sim-blocks.pt)."),
         ] = None,
         seed: Annotated[int, typer.Option(help="Seed of the episode (object jitter, noise).")] = 0,
-        objects: Annotated[
-            Path | None, typer.Option(help="TOML file with more objects (with --sim).")
-        ] = None,
+        objects_file: ObjectsFileOption = None,
         force: Annotated[bool, typer.Option("--force", help="Overwrite existing outputs in --out.")] = False,
         duration: Annotated[
             float | None, typer.Option(help="Episode length in s (default: the trajectory's).")
@@ -133,40 +134,42 @@ def register(groups: CliGroups) -> None:
         if sim:
             if object_name is None or out is None:
                 raise ConfigError("letac run --sim needs --object NAME and --out DIR")
-            from letac.runtime.sim_run import SimEpisodeSpec, run_sim_episode
+            from letac.runtime.sim_run import SimEpisodeSpec, episode_outcome, run_sim_episode
 
-            spec = SimEpisodeSpec(
-                object_name=object_name,
-                controller=controller,
-                trajectory=trajectory,
-                seed=seed,
-                duration_s=duration,
-                preset=preset,
-                keep_frames_every=1 if video else 0,
-                rate_hz=rate,
-            )
-            _prepare_out(out, force)
-            model = _letac_model(checkpoint, controller)
-            episode = run_sim_episode(spec, model=model, objects_file=objects)
-            title = f"{controller} on {object_name} ({trajectory}, seed {seed})"
-            paths = _write_outputs(episode, out, force, title, video)
-            _print_summary(episode.summary(), paths)
+            with in_flag_words(duration_s="--duration", rate_hz="--rate"):
+                spec = SimEpisodeSpec(
+                    object_name=object_name,
+                    controller=controller,
+                    trajectory=trajectory,
+                    seed=seed,
+                    duration_s=duration,
+                    preset=preset,
+                    keep_frames_every=1 if video else 0,
+                    rate_hz=rate,
+                )
+                _prepare_out(out, force)
+                model = _letac_model(checkpoint, controller)
+                episode = run_sim_episode(spec, model=model, objects_file=objects_file)
+                title = f"{controller} on {object_name} ({trajectory}, seed {seed})"
+                paths = _write_outputs(episode, out, force, title, video)
+            _print_summary(episode.summary(), paths, episode_outcome(episode).line())
             return
         if gripper is None or sensor is None:
             raise ConfigError("letac run needs --sim, or --gripper URL and --sensor SPEC for hardware")
         from letac.runtime.hardware_run import HardwareRunSpec, run_hardware_episode
 
-        hw_spec = HardwareRunSpec(
-            gripper_url=gripper,
-            sensor_spec=sensor,
-            controller=controller,
-            duration_s=duration if duration is not None else 20.0,
-            rate_hz=rate,
-            preset=preset,
-            dry_run=dry_run,
-            force_max_n=force_max,
-            keep_frames_every=1 if (video and out is not None) else 0,
-        )
+        with in_flag_words(duration_s="--duration", rate_hz="--rate", force_max_n="--force-max"):
+            hw_spec = HardwareRunSpec(
+                gripper_url=gripper,
+                sensor_spec=sensor,
+                controller=controller,
+                duration_s=duration if duration is not None else 20.0,
+                rate_hz=rate,
+                preset=preset,
+                dry_run=dry_run,
+                force_max_n=force_max,
+                keep_frames_every=1 if (video and out is not None) else 0,
+            )
         if out is not None:
             _prepare_out(out, force)
         episode = run_hardware_episode(hw_spec, model=_letac_model(checkpoint, controller))

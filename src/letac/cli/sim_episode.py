@@ -10,12 +10,13 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption, in_flag_words
 
 TRAJECTORY_CHOICES = ("transport", "shake", "collision", "hold")
 
 
 def sim_episode(
-    object_name: Annotated[str, typer.Option("--object", help="Object name (catalogue or --objects FILE).")],
+    object_name: Annotated[str, typer.Option("--object", help="Object name (catalogue or --objects-file).")],
     out: Annotated[Path, typer.Option("--out", help="Output folder (must be empty unless --force).")],
     trajectory: Annotated[
         str, typer.Option("--trajectory", help="transport, shake, collision or hold.")
@@ -24,9 +25,7 @@ def sim_episode(
         str, typer.Option("--controller", help="hold: close to contact, squeeze, hold.")
     ] = "hold",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the hand-over, noise and jitter.")] = 0,
-    objects: Annotated[
-        Path | None, typer.Option("--objects", help="Extra objects (TOML, docs/physics.md).")
-    ] = None,
+    objects_file: ObjectsFileOption = None,
     duration_s: Annotated[
         float | None, typer.Option("--duration", help="Seconds (default: until settled).")
     ] = None,
@@ -45,9 +44,10 @@ def sim_episode(
         raise ConfigError(f"--trajectory {trajectory!r}: choose one of {', '.join(TRAJECTORY_CHOICES)}")
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
         raise DataError(f"{out} is not empty; pass --force to overwrite or choose another --out")
-    summary = run_scripted_episode(
-        object_name, trajectory, out, seed=seed, objects_file=objects, duration_s=duration_s, gif=gif
-    )
+    with in_flag_words(duration_s="--duration"):
+        summary = run_scripted_episode(
+            object_name, trajectory, out, seed=seed, objects_file=objects_file, duration_s=duration_s, gif=gif
+        )
     typer.echo(json.dumps(summary, indent=2))
 
 
@@ -79,7 +79,7 @@ def run_scripted_episode(
     if object_name not in catalogue:
         raise ConfigError(
             f"unknown object {object_name!r}; choose one of {', '.join(sorted(catalogue))} "
-            "or add it with --objects FILE"
+            "or add it with --objects-file FILE"
         )
     factories: dict[str, Callable[[], traj_mod.ArmTrajectory]] = {
         "transport": traj_mod.transport,

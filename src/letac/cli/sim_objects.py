@@ -1,7 +1,7 @@
 """``letac sim objects``: write procedurally generated training objects as an objects TOML file.
 
 ``letac sim objects --procedural 60 --seed 0 --out runs/procedural-objects.toml`` writes 60
-seeded random objects (:mod:`letac.physics.procedural`) in the ``--objects FILE`` schema, for
+seeded random objects (:mod:`letac.physics.procedural`) in the ``--objects-file FILE`` schema, for
 ``letac collect --objects-file``; ``--list`` prints the shipped catalogue instead.
 """
 

@@ -15,12 +15,15 @@ from typing import Annotated
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption
 
 __all__ = ["register"]
 
 
 def _render(
-    object_name: Annotated[str, typer.Option("--object", help="Catalogue object name (see --objects).")],
+    object_name: Annotated[
+        str, typer.Option("--object", help="Catalogue object name (or one of --objects-file).")
+    ],
     width_mm: Annotated[
         float, typer.Option("--width-mm", help="Finger distance, mm (object squeezed below its width).")
     ],
@@ -40,9 +43,7 @@ def _render(
     truth: Annotated[
         bool, typer.Option("--truth", help="Also write FILE_truth.png and FILE_truth.npz.")
     ] = False,
-    objects: Annotated[
-        Path | None, typer.Option("--objects", help="Extra objects TOML (schema: docs/physics.md).")
-    ] = None,
+    objects_file: ObjectsFileOption = None,
     render_config: Annotated[Path | None, typer.Option("--render-config", help="RenderConfig TOML.")] = None,
     size_224: Annotated[
         bool, typer.Option("--dataset-224", help="224x224 frames like the authors' data set.")
@@ -59,8 +60,8 @@ def _render(
     from letac.tactile.render_truth import save_frame_png, save_truth
 
     catalogue = load_catalogue()
-    if objects is not None:
-        catalogue.update(load_objects_toml(objects))
+    if objects_file is not None:
+        catalogue.update(load_objects_toml(objects_file))
     if object_name not in catalogue:
         raise InputError(f"unknown object {object_name!r}; choose one of {', '.join(sorted(catalogue))}")
     if out.suffix.lower() != ".png":

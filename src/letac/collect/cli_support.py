@@ -46,22 +46,18 @@ def build_collection_config(
 
 def run_collect_command(
     *,
+    config: CollectionConfig,
     out: Path,
-    objects: str,
-    trials: int | None,
-    config_path: Path | None,
-    seed: int | None,
     workers: int,
     resume: bool,
     force: bool,
     ray_address: str | None,
     quiet: bool,
-    objects_file: Path | None = None,
 ) -> CollectionReport:
-    """Run ``letac collect``: a rich progress bar unless ``quiet``; prints a one-line summary."""
+    """Run ``letac collect`` with ``config`` (from :func:`build_collection_config`): a rich
+    progress bar unless ``quiet``; prints a one-line summary."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    config = build_collection_config(config_path, objects, trials, seed, objects_file)
     with Progress(
         TextColumn("collecting"),
         BarColumn(),

@@ -11,6 +11,7 @@ import os
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -63,12 +64,52 @@ def plot_episode(episode: EpisodeRecord, path: str | Path, *, force: bool = Fals
     if held.any():
         axes[0].plot(t[held], episode.column("sent_width_mm")[held], "x", color="k", ms=3, label="held")
     axes[2].set_xlabel("time (s)")
+    _mark_phases_and_failure(axes, episode, float(t[-1]))
     fig.suptitle(title or f"{episode.controller} at {episode.rate_hz:g} Hz")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
     atomic_write_bytes(out, buf.getvalue())
     return out
+
+
+def _mark_phases_and_failure(axes: Any, episode: EpisodeRecord, end_s: float) -> None:
+    """Shade the phases of a simulated episode (closing, hand-over, the trajectory, settling) and
+    draw a red line where the object dropped or broke; hardware episodes carry no phases."""
+    from letac.runtime.sim_run import episode_outcome, episode_phases
+
+    if "release_time_s" not in episode.meta:
+        return
+    shades = ("#f2f2f2", "#ffffff")
+    for k, (name, t0, t1) in enumerate(episode_phases(episode.meta, end_s)):
+        for ax in axes:
+            ax.axvspan(t0, t1, color=shades[k % 2], zorder=0)
+            if k:
+                ax.axvline(t0, color="0.5", lw=0.8, ls=":")
+        axes[0].annotate(
+            name,
+            (t0, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -10),
+            textcoords="offset points",
+            fontsize=8,
+            color="0.35",
+        )
+    outcome = episode_outcome(episode)
+    if outcome.time_s is not None:
+        for ax in axes:
+            ax.axvline(outcome.time_s, color="tab:red", lw=1.5)
+        axes[1].annotate(
+            outcome.line(),
+            (outcome.time_s, 0.9),
+            xycoords=("data", "axes fraction"),
+            xytext=(-4, 0),
+            textcoords="offset points",
+            ha="right",
+            fontsize=9,
+            color="tab:red",
+            bbox={"fc": "white", "ec": "none", "alpha": 0.85},
+        )
 
 
 def write_frames_video(

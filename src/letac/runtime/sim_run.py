@@ -18,7 +18,16 @@ from letac.errors import ConfigError
 from letac.runtime.loop import EpisodeRecord, run_episode
 from letac.runtime.safety import SafetyLimits
 
-__all__ = ["TRAJECTORIES", "SimEpisodeSpec", "load_objects", "make_trajectory", "run_sim_episode"]
+__all__ = [
+    "TRAJECTORIES",
+    "EpisodeOutcome",
+    "SimEpisodeSpec",
+    "episode_outcome",
+    "episode_phases",
+    "load_objects",
+    "make_trajectory",
+    "run_sim_episode",
+]
 
 TRAJECTORIES: tuple[str, ...] = ("transport", "shake", "collision", "hold")
 
@@ -90,7 +99,7 @@ def run_sim_episode(
     if spec.object_name not in objects:
         raise ConfigError(
             f"unknown object {spec.object_name!r}; choose one of {', '.join(sorted(objects))} "
-            "or add it with --objects FILE"
+            "or add it with --objects-file FILE"
         )
     trajectory = make_trajectory(spec.trajectory)
     world = GraspWorld(objects[spec.object_name], trajectory, seed=spec.seed)
@@ -157,7 +166,66 @@ def run_sim_episode(
     episode.meta["final_status"] = to_mapping(final)
     episode.meta["release_time_s"] = world.release_time_s
     episode.meta["trajectory_start_s"] = world.trajectory_start_s
+    episode.meta["trajectory_duration_s"] = traj_len
     return episode
+
+
+def episode_phases(meta: dict[str, Any], end_s: float) -> list[tuple[str, float, float]]:
+    """The phases of a simulated episode as (name, start s, end s), from its meta and last time.
+
+    ``closing`` until the hand lets go (``release_time_s``), ``hand-over`` until the arm starts,
+    then the trajectory (e.g. ``shake``), then ``settling``. Phases that never began are left out.
+    """
+    release = meta.get("release_time_s")
+    start = meta.get("trajectory_start_s")
+    length = meta.get("trajectory_duration_s")
+    name = str(meta.get("trajectory", "trajectory"))
+    marks: list[tuple[str, float]] = [("closing", 0.0)]
+    if release is not None:
+        marks.append(("hand-over", float(release)))
+    if start is not None:
+        marks.append((name, float(start)))
+        if length is not None:
+            marks.append(("settling", float(start) + float(length)))
+    phases = []
+    for k, (label, t0) in enumerate(marks):
+        t1 = marks[k + 1][1] if k + 1 < len(marks) else end_s
+        if t0 < end_s:
+            phases.append((label, t0, min(t1, end_s)))
+    return phases
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """How a simulated grasp ended: ``failure`` "none", "drop" or "broken", when and in which phase."""
+
+    failure: str
+    time_s: float | None
+    phase: str | None
+
+    def line(self) -> str:
+        """``held: no drop or breakage`` or ``FAILED: dropped at t = 8.1 s (hand-over)``."""
+        if self.failure == "none":
+            return "held: no drop or breakage"
+        verb = "dropped" if self.failure == "drop" else "broke"
+        return f"FAILED: {verb} at t = {self.time_s:.1f} s ({self.phase})"
+
+
+def episode_outcome(episode: EpisodeRecord) -> EpisodeOutcome:
+    """The first drop or breakage of a simulated episode (its ``world.dropped/broken`` columns)."""
+    if not episode.ticks:
+        return EpisodeOutcome("none", None, None)
+    t = episode.column("time_s")
+    events = []
+    for failure, column in (("drop", "world.dropped"), ("broken", "world.broken")):
+        hit = episode.column(column) > 0.5
+        if hit.any():
+            events.append((float(t[int(hit.argmax())]), failure))
+    if not events:
+        return EpisodeOutcome("none", None, None)
+    at, failure = min(events)
+    phase = next((n for n, a, b in episode_phases(episode.meta, float("inf")) if a <= at < b), None)
+    return EpisodeOutcome(failure, at, phase)
 
 
 def _config_of(controller: Any) -> Any:
