@@ -22,3 +22,11 @@ def test_help_lists_groups():
 def test_unknown_command_exits_2():
     out = run_cli("no-such-command")
     assert out.returncode == 2
+
+
+def test_version_is_the_code_version_the_manifests_record():
+    from letac.version import code_version
+
+    out = run_cli("--version")
+    assert out.returncode == 0
+    assert out.stdout.strip() == f"letac {code_version()}"

@@ -55,6 +55,26 @@ def build_app() -> typer.Typer:
         )
 
     root = group("Tactile-reactive grasping with a learned MPC (LeTac-MPC).")
+
+    def show_version(value: bool) -> None:
+        if value:
+            from letac.version import code_version
+
+            typer.echo(f"letac {code_version()}")
+            raise typer.Exit()
+
+    @root.callback()
+    def _root(
+        version: bool = typer.Option(
+            False,
+            "--version",
+            callback=show_version,
+            is_eager=True,
+            help="Print letac's version (as the manifests record it: package + git commit) and exit.",
+        ),
+    ) -> None:
+        """Tactile-reactive grasping with a learned MPC (LeTac-MPC)."""
+        del version
     groups = CliGroups(
         root=root,
         sim=group("The built-in GelSight and grasp simulator."),
