@@ -81,11 +81,44 @@ def test_eval_offline_json(trained_run: tuple[Path, Path], capsys: pytest.Captur
     for key in ("mae_terminal_mm", "mae_horizon_mm", "per_material", "n_frames", "n_trials"):
         assert key in result
     assert result["n_frames"] > 0 and result["mae_terminal_mm"] >= 0.0
-    assert set(result["per_material"]) <= {"gel", "soft_rubber_1"}
     assert sum(m["n_frames"] for m in result["per_material"].values()) == result["n_frames"]
+    assert run_cli(["dataset", "info", str(data), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert set(result["per_material"]) <= set(info["materials"])  # one set of names
+    # Default split on the training data: the held-out trials, the same as --split val.
     assert run_cli(["eval-offline", "--data", str(data), "--checkpoint", str(run / "best.pt"), "--json"]) == 0
-    everything = json.loads(capsys.readouterr().out)
+    default = json.loads(capsys.readouterr().out)
+    assert default["split"] == "val" and default["n_frames"] == result["n_frames"]
+    assert default["warnings"] == []
+    args = ["eval-offline", "--data", str(data), "--checkpoint", str(run / "best.pt"), "--json"]
+    assert run_cli([*args, "--split", "all"]) == 0
+    captured = capsys.readouterr()
+    everything = json.loads(captured.out)
     assert everything["n_frames"] > result["n_frames"]
+    assert "scores frames the model was trained on" in captured.err
+
+
+def test_eval_offline_warns_on_another_frame_size(
+    trained_run: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2
+
+    data, run = trained_run
+    other = tmp_path / "bigger"
+    import shutil
+
+    shutil.copytree(data, other)
+    for jpg in other.rglob("*.jpg"):
+        cv2.imwrite(str(jpg), cv2.resize(cv2.imread(str(jpg)), (64, 48)))
+    capsys.readouterr()
+    assert (
+        run_cli(["eval-offline", "--data", str(other), "--checkpoint", str(run / "best.pt"), "--json"]) == 0
+    )
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["split"] == "all"  # not the training data: every frame is held out
+    assert result["training_image_shape"] == [48, 48] and result["image_shape"] == [48, 64]
+    assert "the model was trained on 48x48 frames, these are 48x64" in captured.err
 
 
 def test_export_cli(trained_run: tuple[Path, Path], tmp_path: Path) -> None:

@@ -108,8 +108,13 @@ def eval_offline_cmd(
         Path, typer.Option("--checkpoint", help="Checkpoint (.pt) written by letac train.")
     ],
     split: Annotated[
-        str, typer.Option("--split", help="all | val | train: which side of the seeded trial split.")
-    ] = "all",
+        str,
+        typer.Option(
+            "--split",
+            help="auto (default): the held-out trials on the training data set, all of any other; "
+            "or all | val | train of the seeded trial split.",
+        ),
+    ] = "auto",
     seed: Annotated[
         int | None, typer.Option("--seed", help="Split and data seed (default: the checkpoint's).")
     ] = None,
@@ -122,15 +127,17 @@ def eval_offline_cmd(
     from letac.datasets import open_dataset
     from letac.learning.offline import evaluate_checkpoint
 
-    if split not in ("all", "val", "train"):
-        raise InputError(f"--split must be all, val or train, got {split!r}")
+    if split not in ("auto", "all", "val", "train"):
+        raise InputError(f"--split must be auto, all, val or train, got {split!r}")
     result = evaluate_checkpoint(
         data, checkpoint, split=split, seed=seed, val_fraction=val_fraction, opener=open_dataset
     )
+    for warning in result["warnings"]:
+        print(f"letac: warning: {warning}", file=sys.stderr)
     if as_json:
         _print_json(result)
         return
-    print(f"{checkpoint}: {result['n_frames']} frames of {result['n_trials']} trials ({split})")
+    print(f"{checkpoint}: {result['n_frames']} frames of {result['n_trials']} trials ({result['split']})")
     print(
         f"  mae_terminal_mm {result['mae_terminal_mm']:.4f}   mae_horizon_mm {result['mae_horizon_mm']:.4f}"
     )

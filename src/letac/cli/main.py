@@ -75,6 +75,7 @@ def build_app() -> typer.Typer:
     ) -> None:
         """Tactile-reactive grasping with a learned MPC (LeTac-MPC)."""
         del version
+
     groups = CliGroups(
         root=root,
         sim=group("The built-in GelSight and grasp simulator."),

@@ -38,6 +38,7 @@ class FrameTensors:
     scored: torch.Tensor  # (B,) bool: measured label and in contact
     record_index: torch.Tensor  # (B,) int64 into the data set's records
     groups: tuple[str, ...]  # (B,) object folder (or material) of each frame
+    materials: tuple[str, ...] = ()  # (B,) material of each frame, as `letac dataset info` names it
 
     def __len__(self) -> int:
         return int(self.images.shape[0])
@@ -100,4 +101,5 @@ def build_frame_tensors(
         scored=torch.tensor([r.label_kind == "measured" and r.in_contact for r in chosen], dtype=torch.bool),
         record_index=torch.tensor([int(i) for i in indices], dtype=torch.int64),
         groups=tuple(frame_group(r) for r in chosen),
+        materials=tuple(r.material for r in chosen),
     )

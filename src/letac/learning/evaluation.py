@@ -4,7 +4,8 @@ Metrics (mm), over the *scored* frames (measured label, in contact):
     mae_terminal_mm  mean |p*_{n+N} - p_slip|
     mae_horizon_mm   mean over the horizon k = 1..N of |p*_{n+k} - p_slip|
     rmse_terminal_mm root mean square of p*_{n+N} - p_slip
-    per_material     the same per object folder (or material), with its frame count
+    per_material     the same per material (the names `letac dataset info` uses), with frame counts
+    per_object       the same per object folder, where those differ from the materials
     n_frames         number of scored frames; n_trials their trials
 Also ``loss_mm2`` (the training loss over every labelled frame given, scored or not).
 """
@@ -64,16 +65,23 @@ def offline_metrics(
         "mae_horizon_mm": float(err[scored].mean()) if scored.any() else float("nan"),
         "rmse_terminal_mm": float(np.sqrt((terminal[scored] ** 2).mean())) if scored.any() else float("nan"),
     }
-    by_group: dict[str, list[int]] = defaultdict(list)
-    for i, (group, s) in enumerate(zip(frames.groups, scored, strict=True)):
-        if s:
-            by_group[group].append(i)
-    result["per_material"] = {
-        group: {
-            "mae_terminal_mm": float(terminal[idx].mean()),
-            "mae_horizon_mm": float(err[idx].mean()),
-            "n_frames": len(idx),
+
+    def grouped(names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+        by_group: dict[str, list[int]] = defaultdict(list)
+        for i, (group, s) in enumerate(zip(names, scored, strict=True)):
+            if s:
+                by_group[group].append(i)
+        return {
+            group: {
+                "mae_terminal_mm": float(terminal[idx].mean()),
+                "mae_horizon_mm": float(err[idx].mean()),
+                "n_frames": len(idx),
+            }
+            for group, idx in sorted(by_group.items())
         }
-        for group, idx in sorted(by_group.items())
-    }
+
+    materials = frames.materials if len(frames.materials) == len(frames) else frames.groups
+    result["per_material"] = grouped(materials)
+    if tuple(materials) != tuple(frames.groups):
+        result["per_object"] = grouped(frames.groups)
     return result

@@ -323,6 +323,7 @@ def train(
                 "command": command,
                 "code_version": code_version,
                 "data_fingerprint": fingerprint,
+                "image_shape": [int(v) for v in dataset.image_shape],  # (H, W) of the training frames
                 "seed": config.seed,
                 "n_train_frames": len(train_idx),
                 "n_val_frames": len(val_idx),
