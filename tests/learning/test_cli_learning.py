@@ -152,3 +152,42 @@ def test_export_shipped_writes_a_manifest(trained_run: tuple[Path, Path], tmp_pa
     manifest = json.loads(out.with_suffix(".json").read_text())
     assert manifest["command"] == "x" and manifest["data_fingerprint"]
     assert load_checkpoint(out).training_state is None
+
+
+def test_train_writes_curves_and_letac_curves_shows_them(
+    trained_run: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2
+
+    _, run = trained_run
+    history = json.loads((run / "history.json").read_text())
+    png = cv2.imread(str(run / "curves.png"))  # written by train after every epoch
+    assert png is not None and png.shape[0] > 100
+    capsys.readouterr()
+    assert run_cli(["curves", str(run), "--out", str(tmp_path / "c.png")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [ln.split() for ln in lines[1 : 1 + len(history)]]
+    assert [int(r[0]) for r in rows] == list(range(1, len(history) + 1))
+    for r, h in zip(rows, history, strict=True):
+        assert float(r[2]) == pytest.approx(h["val"]["mae_terminal_mm"], abs=1e-4)
+    best_row = next(r for r in rows if "best" in " ".join(r))
+    best = load_checkpoint(run / "best.pt")
+    assert int(best_row[0]) == best.info["epoch"] + 1  # the table counts epochs as the log does
+    assert (tmp_path / "c.png").stat().st_size > 0
+    assert run_cli(["curves", str(tmp_path)]) == 2
+
+
+def test_train_json_counts_epochs_as_its_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import re
+
+    from conftest_helpers import tiny_train_config
+
+    data = write_authors_folder(tmp_path / "data")
+    config = tmp_path / "train.toml"
+    config.write_text(dump_toml(tiny_train_config(epochs=2, val_fraction=0.34)))
+    args = ["train", "--data", str(data), "--out", str(tmp_path / "run"), "--config", str(config)]
+    assert run_cli([*args, "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    logged = re.findall(r"best [\d.]+ mm \(epoch (\d+)\)", captured.err)
+    assert logged, captured.err
+    assert json.loads(captured.out)["best_epoch"] == int(logged[-1])

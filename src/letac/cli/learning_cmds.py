@@ -102,6 +102,36 @@ def train_cmd(
         )
 
 
+def curves_cmd(
+    run: Annotated[Path, typer.Argument(help="A `letac train` run folder (holds history.json).")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="PNG to write (default: RUN/curves.png, redrawn).")
+    ] = None,
+) -> None:
+    """Training curves of a run: a table of loss and validation error per epoch, and the plot."""
+    from letac.errors import DataError
+    from letac.learning.training import CURVES_PNG, plot_history, selection_metric
+
+    path = run / "history.json"
+    try:
+        history = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DataError(f"{path} not found; give a run folder written by `letac train`") from None
+    except ValueError:
+        raise DataError(f"{path} is not valid JSON; the run folder is damaged") from None
+    if not history:
+        raise DataError(f"{path} holds no epoch yet; wait for the first epoch to finish")
+    best = min(range(len(history)), key=lambda i: selection_metric(history[i]["val"]))
+    print(f"{'epoch':>5}  {'train loss mm^2':>15}  {'val MAE terminal mm':>19}  {'val MAE horizon mm':>18}")
+    for i, h in enumerate(history):
+        mark = "  <- best (best.pt)" if i == best else ""
+        print(
+            f"{int(h['epoch']) + 1:>5}  {h['train_loss_mm2']:>15.4f}  {h['val']['mae_terminal_mm']:>19.4f}"
+            f"  {h['val']['mae_horizon_mm']:>18.4f}{mark}"
+        )
+    print(f"plot: {plot_history(history, out if out is not None else run / CURVES_PNG)}")
+
+
 def eval_offline_cmd(
     data: Annotated[Path, typer.Option("--data", help="Data set folder to evaluate on.")],
     checkpoint: Annotated[
@@ -223,8 +253,9 @@ def bench_encoder_cmd(
 
 
 def register(groups: CliGroups) -> None:
-    """Add ``train``, ``eval-offline``, ``export`` and ``bench encoder``."""
+    """Add ``train``, ``curves``, ``eval-offline``, ``export`` and ``bench encoder``."""
     groups.root.command("train")(train_cmd)
+    groups.root.command("curves")(curves_cmd)
     groups.root.command("eval-offline")(eval_offline_cmd)
     groups.root.command("export")(export_cmd)
     groups.bench.command("encoder")(bench_encoder_cmd)

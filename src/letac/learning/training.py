@@ -36,7 +36,7 @@ from typing import Any, Literal
 import torch
 from torch import nn
 
-from letac.config import atomic_write_text, dump_toml, require, to_mapping
+from letac.config import atomic_write_bytes, atomic_write_text, dump_toml, require, to_mapping
 from letac.datasets.records import GraspDataset
 from letac.errors import CheckpointError, DataError
 from letac.learning.checkpoint import load_checkpoint, save_checkpoint
@@ -46,7 +46,16 @@ from letac.learning.loss import LossConfig, letac_loss
 from letac.learning.model import LeTacModel, ModelConfig
 from letac.learning.preprocessing import augment_batch, uint8_batch_to_float
 
-__all__ = ["TrainConfig", "TrainResult", "init_distributed_from_env", "shutdown_distributed", "train"]
+__all__ = [
+    "CURVES_PNG",
+    "TrainConfig",
+    "TrainResult",
+    "init_distributed_from_env",
+    "plot_history",
+    "selection_metric",
+    "shutdown_distributed",
+    "train",
+]
 
 
 @dataclass(frozen=True)
@@ -111,6 +120,52 @@ class TrainResult:
     samples_per_s: float
 
 
+#: The training-curve plot ``train`` writes into the run folder after every epoch.
+CURVES_PNG = "curves.png"
+
+
+def plot_history(history: list[dict[str, Any]], path: Path) -> Path:
+    """Training curves of a run (its ``history.json`` entries) as a PNG, written atomically.
+
+    Top: the mean training loss per epoch (mm^2, log scale). Bottom: the validation error of
+    the predicted terminal width (``mae_terminal_mm``) and over the horizon (``mae_horizon_mm``),
+    mm, with the best epoch (by the metric training selects on: the one ``best.pt`` holds) marked. Epochs are
+    counted from 1, as the log counts them.
+    """
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    epochs = [int(h["epoch"]) + 1 for h in history]
+    loss = [float(h["train_loss_mm2"]) for h in history]
+    terminal = [float(h["val"]["mae_terminal_mm"]) for h in history]
+    horizon = [float(h["val"]["mae_horizon_mm"]) for h in history]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, constrained_layout=True)
+    top.plot(epochs, loss, "o-", ms=3, label="training loss")
+    top.set_yscale("log")
+    top.set_ylabel("loss (mm$^2$)")
+    top.legend(fontsize=8)
+    bottom.plot(epochs, terminal, "o-", ms=3, label="validation MAE, terminal width")
+    bottom.plot(epochs, horizon, "s--", ms=3, lw=1, label="validation MAE, over the horizon")
+    if history:
+        k = min(range(len(history)), key=lambda i: selection_metric(history[i]["val"]))
+        bottom.plot(
+            [epochs[k]], [terminal[k]], "*", ms=12, color="tab:red", label=f"best (epoch {epochs[k]})"
+        )
+    bottom.set_xlabel("epoch")
+    bottom.set_ylabel("error (mm)")
+    bottom.legend(fontsize=8)
+    fig.suptitle("letac train: loss and validation error per epoch")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
 def _split_indices(dataset: GraspDataset, val_fraction: float, seed: int) -> tuple[list[int], list[int]]:
     from letac.datasets import split_by_trial  # the DATA layer's trial-level split
 
@@ -173,7 +228,9 @@ def _dist_info() -> tuple[int, int]:
     return 0, 1
 
 
-def _selection_metric(metrics: dict[str, Any]) -> float:
+def selection_metric(metrics: dict[str, Any]) -> float:
+    """The validation number ``best.pt`` is chosen by (lower is better): the terminal MAE in mm,
+    or the root of the loss where no frame is scored."""
     mae = metrics.get("mae_terminal_mm", float("nan"))
     return float(mae) if math.isfinite(mae) else math.sqrt(max(0.0, float(metrics["loss_mm2"])))
 
@@ -446,7 +503,7 @@ def _train_loop(
                 val_trial_of_frame,
                 config.loss,
             )
-            value = _selection_metric(val)
+            value = selection_metric(val)
             improved = value < best_value
             if improved:
                 best_value, best_epoch, bad_epochs = value, epoch, 0
@@ -493,6 +550,7 @@ def _train_loop(
                     },
                 )
                 atomic_write_text(run / "history.json", json.dumps(history, indent=1) + "\n")
+                plot_history(history, run / CURVES_PNG)
                 if writer is not None:
                     writer.add_scalar("train/loss_mm2", entry["train_loss_mm2"], epoch)
                     writer.add_scalar("train/samples_per_s", samples_per_s, epoch)
