@@ -86,3 +86,28 @@ def test_force_replaces_a_letac_run_folder_and_refuses_any_other(tmp_path):
     again = run_suite(suite, config, run, stub, workers=1, progress=False, force=True)
     assert [r["spec"]["trial_id"] for r in again] == ["daily__cracker__pd__00"]
     assert not (run / "trials" / "stale.json").exists()  # the old run folder was replaced
+
+
+def test_report_reads_without_the_code(tiny_run):
+    """Settings as a table (not a JSON dump), the terms explained once, figures with captions,
+    and the drop/breakage ticks stored for the curves' marks."""
+    import html
+
+    import numpy as np
+
+    from letac.bench.report import TERMS_TEXT
+
+    _, config, run_dir, results = tiny_run
+    meta = {"suite": "tiny", "controllers": list(config.controllers), "seed": 3, "checkpoint": None}
+    write_report(run_dir, results, meta)
+    page = (run_dir / "report.html").read_text()
+    assert "<h2>Settings</h2>" in page and "<th>base seed (--seed)</th><td>3</td>" in page
+    assert "<th>controllers</th><td>pd, open-loop</td>" in page
+    assert '{"suite"' not in page
+    assert page.count(html.escape(TERMS_TEXT)) == 1
+    assert "daily, cracker: gripper width (top) and the simulator&#x27;s true grip force" in page
+    assert "daily, cracker, pd, trial 00: tactile frames at" in page
+    with np.load(run_dir / "trials" / "daily__cracker__pd__00.npz") as tr:
+        assert tr["dropped"].dtype == bool and tr["dropped"].shape == tr["time_s"].shape
+        dropped = results[0]["metrics"]["failure"] == "drop"
+        assert bool(tr["dropped"].any()) == dropped

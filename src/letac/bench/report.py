@@ -187,7 +187,8 @@ def _figure_png(fig: Any) -> bytes:
 
 
 def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
-    """Width and force vs time for trial 0 of every (experiment, object), one line per controller."""
+    """Width and force vs time for trial 0 of every (experiment, object), one line per controller;
+    an x (a cross in the line's colour) marks where the object dropped, a bold X where it broke."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -203,8 +204,15 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
                 if not path.is_file():
                     continue
                 with np.load(path) as tr:
-                    ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
+                    (line,) = ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
                     ax_f.plot(tr["time_s"], tr["force_n"], label=ctrl, lw=1.2)
+                    for key, marker in (("dropped", "x"), ("broken", "X")):
+                        if key in tr.files and tr[key].any():  # runs before these marks lack them
+                            k = int(np.argmax(tr[key]))
+                            for ax, col in ((ax_w, "width_mm"), (ax_f, "force_n")):
+                                ax.plot(
+                                    tr["time_s"][k], tr[col][k], marker, ms=9, mew=2, color=line.get_color()
+                                )
                 drew = True
             if not drew:
                 plt.close(fig)
@@ -219,6 +227,50 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
             figs[f"{exp}__{obj}"] = _figure_png(fig)
             plt.close(fig)
     return figs
+
+
+#: What the tables' terms mean, shown once above them.
+TERMS_TEXT = (
+    "How to read the tables. A force cell is the simulator's true grip force after the width "
+    "settles, mean ± std over the trials that held the object: the std pools the spread within "
+    "each trial and between trials, so with one trial it is the spread within that trial alone. "
+    "* / bold marks the lowest force among controllers that held every trial. 'drop k/n' and "
+    "'broken k/n' count trials that lost or crushed the object (red cells); 'not settled (held) "
+    "k/n' counts trials that held the object but whose width never settled, so their force is the "
+    "mean over the second half of the contact instead. Grey values under each cell are the paper's "
+    "(real hardware)."
+)
+
+#: Labels of the run settings in the report's settings table (others keep their key).
+_SETTING_LABELS = {
+    "suite": "suite",
+    "trials": "trials per object and controller (--trials)",
+    "seed": "base seed (--seed)",
+    "controllers": "controllers",
+    "experiments": "experiments",
+    "objects": "objects",
+    "checkpoint": "LeTac-MPC checkpoint",
+    "objects_file": "extra objects (--objects-file)",
+    "code_version": "letac code version",
+    "n_trials": "trials run",
+}
+
+
+def _html_settings(settings: Mapping[str, Any]) -> str:
+    """The run's settings as a two-column table (lists joined by commas, None as '-')."""
+    rows = []
+    for key, value in settings.items():
+        if isinstance(value, list | tuple):
+            text = ", ".join(str(v) for v in value) or "-"
+        elif value is None:
+            text = "-"
+        elif isinstance(value, dict):
+            text = json.dumps(value, sort_keys=True)
+        else:
+            text = str(value)
+        label = _SETTING_LABELS.get(key, key)
+        rows.append(f"<tr><th>{html.escape(label)}</th><td>{html.escape(text)}</td></tr>")
+    return "<h2>Settings</h2><table class='settings'>" + "".join(rows) + "</table>"
 
 
 def write_report(
@@ -261,26 +313,36 @@ def write_report(
     strips = sorted((run_dir / "strips").glob("*.png")) if (run_dir / "strips").is_dir() else []
     body = [f"<h1>letac evaluation: suite <code>{html.escape(meta['suite'])}</code></h1>"]
     settings = {k: v for k, v in meta.items() if k not in ("notes_md", "response")}
-    body.append(f"<p>{html.escape(json.dumps(settings))}</p>")
+    body.append(_html_settings(settings))
     if meta.get("notes_md"):
         body.append(
             "<div class='notes'>"
             + "".join(f"<p>{html.escape(p)}</p>" for p in meta["notes_md"].split("\n\n"))
             + "</div>"
         )
+    body.append(f"<div class='notes'><p>{html.escape(TERMS_TEXT)}</p></div>")
     body.append(_html_tables(summary))
     body.append(_html_differences(summary, differences))
     body.append("<h2>Gripper width and grip force (trial 0)</h2><div class='grid'>")
     for key, png in figs.items():
+        exp, obj = key.split("__", 1)
+        caption = (
+            f"{exp}, {obj}: gripper width (top) and the simulator's true grip force (bottom) against "
+            "time in trial 0, one line per controller; x: the object dropped, X: it broke."
+        )
         body.append(
             f"<figure><img alt='{html.escape(key)}' src='{_png_data_uri(png)}'>"
-            f"<figcaption>{html.escape(key)}</figcaption></figure>"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>"
         )
     body.append("</div><h2>Tactile image strips (contact, settled, peak load, end)</h2><div class='grid'>")
     for p in strips:
+        exp, obj, ctrl, k = [*p.stem.split("__"), "", "", "", ""][:4]
+        caption = (
+            f"{exp}, {obj}, {ctrl}, trial {k}: tactile frames at first contact, settling, peak load, end"
+        )
         body.append(
             f"<figure><img alt='{html.escape(p.stem)}' src='{_png_data_uri(p.read_bytes())}'>"
-            f"<figcaption>{html.escape(p.stem)}</figcaption></figure>"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>"
         )
     body.append("</div>")
     page = (
@@ -289,7 +351,8 @@ def write_report(
         "margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;font-size:13px;text-align:center}"
         ".paper{color:#777;font-size:11px}.best{font-weight:bold}.fail{color:#c00}"
         ".grid{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{max-width:560px}"
-        ".notes{background:#f6f6f6;padding:0.5em 1em}.diff td{text-align:left}</style></head><body>"
+        ".notes{background:#f6f6f6;padding:0.5em 1em}"
+        ".settings td,.settings th{text-align:left}.diff td{text-align:left}</style></head><body>"
         + "\n".join(body)
         + "</body></html>"
     )

@@ -117,6 +117,8 @@ def run_paper_trial(spec: TrialSpec, config: RunConfig, run_dir: Path) -> dict[s
         slip_mm=slip_mm,
         load_n=load_n,
         command_width_mm=episode.column("sent_width_mm"),
+        dropped=episode.column("world.dropped") > 0.5,  # per tick: for the report's drop marks
+        broken=episode.column("world.broken") > 0.5,
     )
     atomic_write_bytes(run_dir / "trials" / f"{spec.trial_id}.npz", buf.getvalue())
     if keep:
