@@ -5,10 +5,8 @@ from __future__ import annotations
 
 import json
 import re
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 #: Three short trials (the collision experiment ends soon after the screwdriver is knocked out),
@@ -32,11 +30,6 @@ def _letac(out: Path) -> list[str]:
     return [sys.executable, "-m", "letac.cli.main", *ARGS, "--out", str(out)]
 
 
-def _default_sigint() -> None:
-    # A test runner started in the background may have SIGINT ignored; the child must see Ctrl-C.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _trials(run: Path) -> dict[str, dict]:
     out = {}
     for path in sorted((run / "trials").glob("*.json")):
@@ -45,22 +38,13 @@ def _trials(run: Path) -> dict[str, dict]:
     return out
 
 
-def test_ctrl_c_stops_promptly_and_the_same_command_resumes(tmp_path: Path) -> None:
+def test_ctrl_c_stops_promptly_and_the_same_command_resumes(tmp_path: Path, ctrl_c_when) -> None:
     run = tmp_path / "run"
-    proc = subprocess.Popen(
-        _letac(run), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    code, err, took = ctrl_c_when(
+        [*ARGS, "--out", str(run)], lambda: bool(list((run / "trials").glob("*.json")))
     )
-    deadline = time.monotonic() + 240
-    while not list((run / "trials").glob("*.json")):
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "no trial finished in 240 s"
-        time.sleep(0.05)
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    took = time.monotonic() - sent
     assert took < 5.0, f"took {took:.1f} s to stop"
-    assert proc.returncode == 130, err
+    assert code == 130, err
     note = re.search(r"letac: interrupted: (\d+) of 3 trials done; rerun the same command to resume", err)
     assert note is not None, err
     assert "Traceback" not in err, err

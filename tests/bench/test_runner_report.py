@@ -111,3 +111,13 @@ def test_report_reads_without_the_code(tiny_run):
         assert tr["dropped"].dtype == bool and tr["dropped"].shape == tr["time_s"].shape
         dropped = results[0]["metrics"]["failure"] == "drop"
         assert bool(tr["dropped"].any()) == dropped
+
+
+def test_strips_have_one_size_and_four_tiles(tiny_run):
+    import cv2
+
+    _, _, run_dir, _ = tiny_run
+    shapes = {cv2.imread(str(p)).shape for p in (run_dir / "strips").glob("*.png")}
+    assert len(shapes) == 1
+    height, width, _ = shapes.pop()
+    assert height == 150 + 22 and width > 4 * height  # four tiles (4:3 frames) side by side

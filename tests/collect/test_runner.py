@@ -174,7 +174,7 @@ def test_kill_minus_nine_then_resume_loses_at_most_the_trial_in_flight(tmp_path:
     assert resumed.fingerprint() == ref.fingerprint()
 
 
-def test_ctrl_c_on_a_pool_stops_at_once_and_says_how_to_resume(tmp_path: Path) -> None:
+def test_ctrl_c_on_a_pool_stops_at_once_and_says_how_to_resume(tmp_path: Path, ctrl_c_when) -> None:
     import dataclasses
 
     config = dataclasses.replace(
@@ -183,24 +183,14 @@ def test_ctrl_c_on_a_pool_stops_at_once_and_says_how_to_resume(tmp_path: Path) -
     cfg = tmp_path / "collect.toml"
     cfg.write_text(dump_toml(config))
     out = tmp_path / "stopped"
-    proc = subprocess.Popen(
-        _cli("collect", "--config", str(cfg), "--out", str(out), "--workers", "2", "--quiet"),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # if the runner ignores it
-    )
     trials_dir = out / "trials"
-    deadline = time.monotonic() + 120
-    while not (trials_dir.is_dir() and any(p.is_dir() for p in trials_dir.iterdir())):
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "no trial stored in 120 s"
-        time.sleep(0.02)
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert time.monotonic() - sent < 5.0
-    assert proc.returncode == 130, err
+    code, err, took = ctrl_c_when(
+        ["collect", "--config", str(cfg), "--out", str(out), "--workers", "2", "--quiet"],
+        lambda: trials_dir.is_dir() and any(p.is_dir() for p in trials_dir.iterdir()),
+        wait_s=120,
+    )
+    assert took < 5.0
+    assert code == 130, err
     n_planned = len(plan_trials(config))
     n_stored = sum(1 for p in trials_dir.iterdir() if p.is_dir())
     expected = (

@@ -334,7 +334,10 @@ def write_report(
             f"<figure><img alt='{html.escape(key)}' src='{_png_data_uri(png)}'>"
             f"<figcaption>{html.escape(caption)}</figcaption></figure>"
         )
-    body.append("</div><h2>Tactile image strips (contact, settled, peak load, end)</h2><div class='grid'>")
+    body.append(
+        "</div><h2>Tactile image strips (contact, settled, peak load or last in contact, end)</h2>"
+        "<div class='grid'>"
+    )
     for p in strips:
         exp, obj, ctrl, k = [*p.stem.split("__"), "", "", "", ""][:4]
         caption = (

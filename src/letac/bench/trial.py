@@ -3,7 +3,8 @@
 Runs in a worker process. The LeTac runtime model is loaded once per process and reused.
 Traces are the simulator's truth (true grip force, width, slip) at the controller's tick times.
 For trial 0 of each (experiment, object, controller), a strip of tactile frames at key moments
-(first contact, settled, peak tangential load, end) is saved for the report.
+(first contact, settled, peak tangential load in contact, or the last frame in contact where the
+object was lost, end) is saved for the report, every strip the same size.
 """
 
 from __future__ import annotations
@@ -35,36 +36,55 @@ def _runtime_model(checkpoint: str) -> Any:
 
 
 def _key_frames(
-    episode: Any, time_s: np.ndarray, force_n: np.ndarray, load_n: np.ndarray, settle_s: float
-) -> list[tuple[str, np.ndarray]]:
+    episode: Any,
+    time_s: np.ndarray,
+    force_n: np.ndarray,
+    load_n: np.ndarray,
+    settle_s: float,
+    failed: bool,
+) -> list[tuple[str, np.ndarray | None]]:
+    """The strip's four tiles, always the same four slots so every strip has one size: first
+    contact, settled, peak tangential load while in contact (for a trial that dropped or broke
+    the object: the last frame in contact instead), end. A moment that never came (no contact,
+    never settled) is an empty tile saying so."""
     frames = episode.frames
     if not frames:
         return []
     frame_t = np.array([f.time_s for f in frames])
-    picks: list[tuple[str, float]] = []
     touching = np.flatnonzero(force_n > 0.3)
-    if touching.size:
-        picks.append(("contact", float(time_s[touching[0]])))
-    if np.isfinite(settle_s):
-        picks.append(("settled", float(time_s[0] + settle_s)))
-    if np.any(np.isfinite(load_n)):
-        picks.append(("peak load", float(time_s[int(np.nanargmax(load_n))])))
+    picks: list[tuple[str, float | None]] = [
+        ("contact", float(time_s[touching[0]]) if touching.size else None),
+        ("settled", float(time_s[0] + settle_s) if np.isfinite(settle_s) else None),
+    ]
+    if failed:
+        picks.append(("last in contact", float(time_s[touching[-1]]) if touching.size else None))
+    else:
+        in_contact = touching[np.isfinite(load_n[touching])] if touching.size else touching
+        peak = in_contact[int(np.argmax(load_n[in_contact]))] if in_contact.size else None
+        picks.append(("peak load", float(time_s[peak]) if peak is not None else None))
     picks.append(("end", float(frame_t[-1])))
-    out = []
+    out: list[tuple[str, np.ndarray | None]] = []
     for label, t in picks:
+        if t is None:
+            out.append((f"{label}: never", None))
+            continue
         i = int(np.argmin(np.abs(frame_t - t)))
         out.append((f"{label} t={frame_t[i]:.2f}s", frames[i].image))
     return out
 
 
-def _strip_png(tiles: list[tuple[str, np.ndarray]]) -> bytes:
+def _strip_png(tiles: list[tuple[str, np.ndarray | None]]) -> bytes:
     import cv2
 
     h = 150
+    shape = next(img.shape for _, img in tiles if img is not None)
+    w = round(shape[1] * h / shape[0])
     panels = []
     for label, img in tiles:
-        w = round(img.shape[1] * h / img.shape[0])
-        small = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        if img is None:
+            small = np.full((h, w, 3), 230, np.uint8)
+        else:
+            small = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
         bar = np.full((22, w, 3), 255, np.uint8)
         cv2.putText(bar, label, (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
         panels.append(np.vstack([bar, small]))
@@ -122,7 +142,8 @@ def run_paper_trial(spec: TrialSpec, config: RunConfig, run_dir: Path) -> dict[s
     )
     atomic_write_bytes(run_dir / "trials" / f"{spec.trial_id}.npz", buf.getvalue())
     if keep:
-        tiles = _key_frames(episode, time_s, force_n, load_n, metrics.settle_time_s)
+        failed = bool(final.get("dropped", False)) or bool(final.get("broken", False))
+        tiles = _key_frames(episode, time_s, force_n, load_n, metrics.settle_time_s, failed)
         if tiles:
             atomic_write_bytes(run_dir / "strips" / f"{spec.trial_id}.png", _strip_png(tiles))
     summary = episode.summary()
