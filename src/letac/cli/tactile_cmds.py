@@ -6,7 +6,9 @@ and the depth map (with ``--calibration`` or ``--sim-calibration``; else the dif
 for image files or folders of them; the first frame (or ``--reference``) is the no-contact
 reference. ``letac tactile calibrate`` fits a depth calibration from ball presses (simulated with
 ``--sim``, or your own frames). ``letac tactile pictures`` rebuilds the docs pictures.
-``letac bench tactile --json`` prints the latency/accuracy JSON.
+``letac tactile view --sensor uvc:0|video:FILE`` is a live look before a hardware grasp (a window,
+a refreshed PNG or an MP4) with a sensor health line. ``letac bench tactile --json`` prints the
+latency/accuracy JSON.
 """
 
 from __future__ import annotations
@@ -170,9 +172,87 @@ def _pictures(
     typer.echo(f"{path}: simulated frames with overlays and depth")
 
 
+def _view(
+    sensor: Annotated[str, typer.Option("--sensor", help="uvc:DEVICE (e.g. uvc:0) or video:FILE.")],
+    seconds: Annotated[float, typer.Option("--seconds", help="How long to look, s.")] = 5.0,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="FILE.png (refreshed in place) or FILE.mp4; default: a window."),
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out.")] = False,
+) -> None:
+    """A live look at a tactile sensor: markers, contact and the difference image on every frame,
+    and a health line (frame rate, dropped frames, lost markers). Keep the gel untouched at the
+    start: the first frame is the reference."""
+    import time
+
+    import numpy as np
+
+    from letac.config import atomic_write_bytes
+    from letac.errors import ConfigError, DataError
+    from letac.hardware import open_sensor
+    from letac.runtime.live_view import live_view
+    from letac.types import TactileFrame
+
+    if seconds <= 0:
+        raise ConfigError(f"--seconds must be > 0, got {seconds:g}")
+    if out is not None and out.suffix.lower() not in (".png", ".mp4"):
+        raise ConfigError(f"--out must name a .png or .mp4 file, got {out}")
+    if out is not None and out.exists() and not force:
+        raise DataError(f"{out} exists; pass --force to overwrite it or choose another --out")
+    import cv2
+
+    kept: list[TactileFrame] = []
+    last_write = [0.0]
+
+    def to_window(picture: np.ndarray, _features: object) -> None:
+        cv2.imshow("letac tactile view", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        cv2.waitKey(1)
+
+    def to_png(picture: np.ndarray, _features: object) -> None:
+        kept[:] = [TactileFrame(picture, 0.0, 0)]
+        if out is not None and time.monotonic() - last_write[0] > 0.5:  # refreshed twice a second
+            _write_png(picture, out)
+            last_write[0] = time.monotonic()
+
+    def to_mp4(picture: np.ndarray, _features: object) -> None:
+        kept.append(TactileFrame(picture, 0.0, len(kept)))
+
+    def _write_png(picture: np.ndarray, path: Path) -> None:
+        ok, buf = cv2.imencode(".png", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        if ok:
+            atomic_write_bytes(path, buf.tobytes())
+
+    if out is None:
+        import os
+
+        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            raise ConfigError("no display here; pass --out view.png (refreshed) or --out view.mp4")
+        sink = to_window
+    else:
+        sink = to_png if out.suffix.lower() == ".png" else to_mp4
+    source = open_sensor(sensor)
+    try:
+        health = live_view(source, seconds, sink, stop_at_end=sensor.startswith("video:"))
+    finally:
+        source.close()
+    if out is not None and not kept:
+        raise DataError(f"{sensor} gave no new frame after the reference; check the sensor")
+    if out is not None and out.suffix.lower() == ".png":
+        _write_png(kept[-1].image, out)
+    elif out is not None:
+        from letac.runtime.media import write_frames_video
+
+        write_frames_video(kept, out, fps=max(1.0, min(30.0, health.fps)), force=True)
+    typer.echo(health.line())
+    if out is not None:
+        typer.echo(f"wrote {out}")
+
+
 def register(groups: CliGroups) -> None:
     """Add ``letac tactile inspect``, ``calibrate``, ``pictures`` and ``letac bench tactile``."""
     groups.tactile.command("inspect")(_inspect)
     groups.tactile.command("calibrate")(_calibrate)
     groups.tactile.command("pictures")(_pictures)
+    groups.tactile.command("view")(_view)
     groups.bench.command("tactile")(_bench_tactile)

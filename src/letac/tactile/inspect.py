@@ -27,6 +27,7 @@ from letac.types import TactileFeatures
 
 __all__ = [
     "IMAGE_SUFFIXES",
+    "FrameInspector",
     "InspectedFrame",
     "inspect_frames",
     "load_frame_paths",
@@ -166,34 +167,41 @@ def _difference_panel(diff: NDArray[np.uint8], shape: tuple[int, int]) -> NDArra
     return panel
 
 
-def inspect_frames(
-    frames: Sequence[tuple[str, NDArray[np.uint8]]],
-    reference: NDArray[np.uint8],
-    *,
-    calibration: DepthCalibration | None = None,
-    config: FeatureConfig | None = None,
-    arrow_gain: float = 3.0,
-) -> list[InspectedFrame]:
-    """Run the streaming features over ``frames`` (in order) from ``reference`` and draw each one.
+class FrameInspector:
+    """Streaming inspection: the features of each frame from one reference, and its picture.
 
-    The third panel is the depth map when a ``calibration`` for this sensor size is given, else
-    the difference image the contact mask came from.
+    The one owner of "frame -> features + overlay picture" for ``letac tactile inspect`` (a list
+    of files) and ``letac tactile view`` (a live sensor). The third panel is the depth map when a
+    ``calibration`` for this sensor size is given, else the difference image the contact mask
+    came from.
     """
-    ref = check_image(reference, what="reference frame")
-    shape = (int(ref.shape[0]), int(ref.shape[1]))
-    if calibration is not None:
-        calibration.check_shape(shape)
-    stream = TactileFeatureStream(config)
-    stream.reset(ref)
-    recon = DepthReconstructor(calibration, ref) if calibration is not None else None
-    out: list[InspectedFrame] = []
-    for name, image in frames:
+
+    def __init__(
+        self,
+        reference: NDArray[np.uint8],
+        *,
+        calibration: DepthCalibration | None = None,
+        config: FeatureConfig | None = None,
+        arrow_gain: float = 3.0,
+    ) -> None:
+        ref = check_image(reference, what="reference frame")
+        self.shape = (int(ref.shape[0]), int(ref.shape[1]))
+        if calibration is not None:
+            calibration.check_shape(self.shape)
+        self.stream = TactileFeatureStream(config)
+        self.stream.reset(ref)
+        self.recon = DepthReconstructor(calibration, ref) if calibration is not None else None
+        self.arrow_gain = arrow_gain
+
+    def inspect(self, name: str, image: NDArray[np.uint8], time_s: float = 0.0) -> InspectedFrame:
+        """Features and picture of the next frame (the header line starts with ``name``)."""
+        stream, shape = self.stream, self.shape
         img = check_image(image, shape, what=f"frame {name}")
-        feats = stream.update(img)
+        feats = stream.update(img, time_s)
         tracking = stream.last_tracking
         mask = _full_mask(stream.last_contact_mask, shape) if feats.valid else None
-        if recon is not None:
-            third = _depth_panel(recon.depth_mm(img))
+        if self.recon is not None:
+            third = _depth_panel(self.recon.depth_mm(img))
         elif stream.last_difference is not None and feats.valid:
             third = _difference_panel(stream.last_difference, shape)
         else:
@@ -205,12 +213,25 @@ def inspect_frames(
         else:
             header = f"{name}  INVALID: {feats.reason}"
         picture = overlay_panels(
-            img, tracking, stream.tracker.reference_px, mask, third, header[:110], arrow_gain=arrow_gain
+            img, tracking, stream.tracker.reference_px, mask, third, header[:110], arrow_gain=self.arrow_gain
         )
-        out.append(
-            InspectedFrame(name=name, features=feats, tracking=tracking, contact_mask=mask, picture=picture)
+        return InspectedFrame(
+            name=name, features=feats, tracking=tracking, contact_mask=mask, picture=picture
         )
-    return out
+
+
+def inspect_frames(
+    frames: Sequence[tuple[str, NDArray[np.uint8]]],
+    reference: NDArray[np.uint8],
+    *,
+    calibration: DepthCalibration | None = None,
+    config: FeatureConfig | None = None,
+    arrow_gain: float = 3.0,
+) -> list[InspectedFrame]:
+    """Run the streaming features over ``frames`` (in order) from ``reference`` and draw each one
+    (:class:`FrameInspector`)."""
+    inspector = FrameInspector(reference, calibration=calibration, config=config, arrow_gain=arrow_gain)
+    return [inspector.inspect(name, image) for name, image in frames]
 
 
 #: Object folders of the authors' data shown in the docs picture, one row each.
