@@ -138,7 +138,9 @@ def test_kill_minus_nine_then_resume_loses_at_most_the_trial_in_flight(tmp_path:
     written = {p.name for p in trials_dir.iterdir() if p.is_dir()}
     staged = list((out / ".staging").iterdir()) if (out / ".staging").exists() else []
     assert len(staged) <= 1  # at most the trial in flight is lost
-    partial = open_dataset(out)  # every completed trial is readable
+    with pytest.raises(DataError, match=r"partial store.*--resume"):
+        open_dataset(out)  # marked partial: training on it is refused
+    partial = open_dataset(out, allow_partial=True)  # every completed trial is readable
     assert len(partial.trial_ids()) == len(written) < len(plan_trials(config))
     done = subprocess.run(
         _cli(
@@ -170,6 +172,40 @@ def test_kill_minus_nine_then_resume_loses_at_most_the_trial_in_flight(tmp_path:
     assert isinstance(ref, ZarrGraspDataset)
     assert resumed.trial_digests() == ref.trial_digests()
     assert resumed.fingerprint() == ref.fingerprint()
+
+
+def test_ctrl_c_on_a_pool_stops_at_once_and_says_how_to_resume(tmp_path: Path, ctrl_c_when) -> None:
+    import dataclasses
+
+    config = dataclasses.replace(
+        TINY, objects=("rigid_block", "soft_rubber", "gel_block"), trials_per_object=4
+    )
+    cfg = tmp_path / "collect.toml"
+    cfg.write_text(dump_toml(config))
+    out = tmp_path / "stopped"
+    trials_dir = out / "trials"
+    code, err, took = ctrl_c_when(
+        ["collect", "--config", str(cfg), "--out", str(out), "--workers", "2", "--quiet"],
+        lambda: trials_dir.is_dir() and any(p.is_dir() for p in trials_dir.iterdir()),
+        wait_s=120,
+    )
+    assert took < 5.0
+    assert code == 130, err
+    n_planned = len(plan_trials(config))
+    n_stored = sum(1 for p in trials_dir.iterdir() if p.is_dir())
+    expected = (
+        f"letac: interrupted: {n_stored} of {n_planned} trials are in {out}; "
+        "rerun the same command with --resume to go on"
+    )
+    assert err.strip().splitlines() == [expected]
+
+
+def test_negative_workers_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(
+        ConfigError, match=r"--workers must be 0 \(one per CPU\), 1 \(serial\) or more, got -1$"
+    ):
+        collect_dataset(TINY, tmp_path / "ds", workers=-1)
+    assert not (tmp_path / "ds").exists()
 
 
 def test_cli_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,21 +1,21 @@
 """``letac evaluate`` and ``letac demo`` as library functions: build the suite, run it, report.
 
 Honesty rules (issue 7): object parameters come from the catalogue, controller parameters are the
-paper's, no per-object or per-experiment special case exists anywhere; a user's ``--objects`` file
+paper's, no per-object or per-experiment special case exists anywhere; a user's ``--objects-file``
 adds held-out objects that run through exactly the same code.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from letac.bench.report import SuiteSummary, write_report
 from letac.bench.runner import RunConfig, run_suite
-from letac.bench.suites import build_suite
+from letac.bench.suites import build_suite, describe_suite
 from letac.bench.trial import run_paper_trial
 from letac.errors import ConfigError
 from letac.version import code_version
@@ -58,16 +58,24 @@ def evaluate(
     controllers: Sequence[str] | None = None,
     objects_file: Path | None = None,
     sensor_profile: str | None = None,
+    experiments: Sequence[str] | None = None,
+    objects: Sequence[str] | None = None,
     checkpoint: Path | None = None,
-    workers: int | None = None,
+    workers: int = 0,
     ray_address: str | None = None,
     force: bool = False,
     progress: bool = True,
+    on_plan: Callable[[str], None] | None = None,
 ) -> EvaluationResult:
     """Run a suite (resuming a partial run in ``out_dir``) and write its report.
 
     ``sensor_profile``: render on a real sensor's profile (a profile TOML, or "default" for the
-    shipped one); None: the synthetic sensor."""
+    shipped one); None: the synthetic sensor.
+    ``experiments`` / ``objects`` narrow the suite to those experiments / objects (the trials
+    kept are identical to the whole suite's, so narrowed runs and whole runs share results).
+    ``workers``: 0 = one process per CPU, 1 = serial. ``on_plan`` receives one line saying what
+    will run (experiments, objects, controllers, trials) before the first trial starts.
+    """
     from letac.control.registry import PAPER_CONTROLLERS
     from letac.runtime.sim_run import load_objects
 
@@ -83,10 +91,18 @@ def evaluate(
 
         extra = sorted(load_objects_toml(objects_file))
     known = load_objects(objects_file)
-    suite = build_suite(suite_name, trials=trials, seed=seed, controllers=ctrls, extra_objects=extra)
+    suite = build_suite(
+        suite_name,
+        trials=trials,
+        seed=seed,
+        controllers=ctrls,
+        extra_objects=extra,
+        experiments=experiments,
+        objects=objects,
+    )
     missing = sorted({s.object_name for s in suite.trials()} - set(known))
     if missing:
-        raise ConfigError(f"object {missing[0]!r} is not in the catalogue; add it with --objects FILE")
+        raise ConfigError(f"object {missing[0]!r} is not in the catalogue; add it with --objects-file FILE")
     ckpt: Path | None = None
     if "letac" in ctrls:
         ckpt = Path(checkpoint) if checkpoint is not None else default_checkpoint()
@@ -104,6 +120,8 @@ def evaluate(
         if sensor_profile in (None, "default")
         else str(Path(str(sensor_profile)).resolve()),
     )
+    if on_plan is not None:
+        on_plan(describe_suite(suite))
     t0 = time.perf_counter()
     results = run_suite(
         suite,
@@ -121,6 +139,8 @@ def evaluate(
     suite_objects = {s.object_name for s in suite.trials()}
     meta: dict[str, Any] = asdict(config) | {
         "controllers": list(ctrls),
+        "experiments": [exp.name for exp in suite.experiments],
+        "objects": sorted(suite_objects),
         "notes_md": NOTES_MD,
         "n_trials": len(results),
         "response": _letac_response(ckpt, suite, known) if ckpt is not None else None,

@@ -7,12 +7,14 @@ OpenCV, matplotlib, the simulator) happen inside the functions.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import ObjectsFileOption, WorkersOption, in_flag_words, split_names
 
 __all__ = ["register"]
 
@@ -61,11 +63,13 @@ def register(groups: CliGroups) -> None:
         from letac.datasets import open_dataset
         from letac.datasets.summary import dataset_summary
 
-        summary = dataset_summary(open_dataset(path, seed=seed))
+        summary = dataset_summary(open_dataset(path, seed=seed, allow_partial=True))
         if json_out:
             print(json.dumps(summary, sort_keys=False))
         else:
             _print_info(summary)
+        if "warning" in summary:
+            print(f"letac: warning: {summary['warning']}", file=sys.stderr)
 
     @groups.dataset.command("plot")
     def dataset_plot(
@@ -88,13 +92,18 @@ def register(groups: CliGroups) -> None:
     @groups.dataset.command("import-letac")
     def dataset_import(
         src: Annotated[Path, typer.Argument(help="The authors' dataset folder (LeTac-MPC/dataset layout).")],
-        dst: Annotated[Path, typer.Argument(help="New letac zarr store to write.")],
+        dst: Annotated[
+            Path, typer.Argument(help="New letac zarr store to write (a partial one from before is resumed).")
+        ],
         force: Annotated[
             bool, typer.Option("--force", help="Replace an existing letac store at DST.")
         ] = False,
         seed: Annotated[int, typer.Option(help="Seed of the random training velocities / empty labels.")] = 0,
     ) -> None:
-        """Convert the authors' released folders into a letac zarr store (labels resolved)."""
+        """Convert the authors' released folders into a letac zarr store (labels resolved).
+
+        The store is marked partial until the last trial is in (train and eval-offline refuse it);
+        after Ctrl-C or an error, the same command goes on from where it stopped."""
         from rich.progress import Progress
 
         from letac.datasets.convert import import_authors_dataset
@@ -117,13 +126,7 @@ def register(groups: CliGroups) -> None:
                 "--objects", help="Comma-separated catalogue names (default: the four training blocks)."
             ),
         ] = "",
-        objects_file: Annotated[
-            Path | None,
-            typer.Option(
-                "--objects-file",
-                help="Objects TOML (e.g. from `letac sim objects`); without --objects: blocks + all of it.",
-            ),
-        ] = None,
+        objects_file: ObjectsFileOption = None,
         trials: Annotated[
             int | None, typer.Option("--trials", help="Contact trials per object (default: config's, 20).")
         ] = None,
@@ -139,7 +142,7 @@ def register(groups: CliGroups) -> None:
             int | None,
             typer.Option("--seed", help="Master seed (default: config's, 0); trial seeds derive from it."),
         ] = None,
-        workers: Annotated[int, typer.Option("--workers", help="Processes (0: one per CPU; 1: serial).")] = 0,
+        workers: WorkersOption = 0,
         resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted collection.")] = False,
         force: Annotated[bool, typer.Option("--force", help="Replace an existing store.")] = False,
         ray_address: Annotated[
@@ -148,29 +151,29 @@ def register(groups: CliGroups) -> None:
         ] = None,
         quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
     ) -> None:
-        """Simulated release-until-slip data collection (paper Sec. III-D) into a letac store."""
-        from letac.collect.cli_support import run_collect_command
+        """Simulated release-until-slip data collection (paper Sec. III-D) into a letac store.
 
+        With --objects-file and no --objects: the four training blocks plus every object of the file."""
+        from letac.collect.cli_support import build_collection_config, run_collect_command
+
+        names = ",".join(split_names(objects or None, "--objects") or ())
+        with in_flag_words(trials_per_object="--trials", objects="--objects", objects_file="--objects-file"):
+            collection = build_collection_config(config, names, trials, seed, objects_file, sensor_profile)
         run_collect_command(
+            config=collection,
             out=out,
-            objects=objects,
-            trials=trials,
-            config_path=config,
-            seed=seed,
             workers=workers,
             resume=resume,
             force=force,
             ray_address=ray_address,
             quiet=quiet,
-            objects_file=objects_file,
-            sensor_profile=sensor_profile,
         )
 
     @groups.bench.command("collect")
     def bench_collect(
         json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always JSON).")] = True,
         trials: Annotated[int, typer.Option("--trials", help="Trials per object in the timed run.")] = 6,
-        workers: Annotated[int, typer.Option("--workers", help="Pool processes (0: one per CPU).")] = 0,
+        workers: WorkersOption = 0,
         repeats: Annotated[int, typer.Option("--repeats", help="Timed repeats (median reported).")] = 3,
     ) -> None:
         """frames_per_s of simulated collection with the process pool vs serial, same process."""

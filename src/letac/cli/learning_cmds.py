@@ -16,6 +16,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import in_flag_words
 from letac.errors import InputError
 
 __all__ = ["register"]
@@ -65,7 +66,8 @@ def train_cmd(
     if threads is not None:
         overrides["num_threads"] = threads
     if overrides:
-        cfg = dataclasses.replace(cfg, **overrides)
+        with in_flag_words(epochs="--epochs", seed="--seed", num_threads="--threads"):
+            cfg = dataclasses.replace(cfg, **overrides)
     distributed = init_distributed_from_env()
     try:
         dataset = open_dataset(data, seed=cfg.seed)
@@ -89,7 +91,9 @@ def train_cmd(
             {
                 "run_dir": str(result.run_dir),
                 "best_checkpoint": str(result.best_path),
-                "best_epoch": result.best_epoch,
+                # Counted from 1, as the log's "epoch 3/10" and "best (epoch 2)" count; the files
+                # (history.json, checkpoint info) keep the 0-based index under "epoch".
+                "best_epoch": result.best_epoch + 1,
                 "epochs_run": len(result.history),
                 "val_mae_terminal_mm": best_val.get("mae_terminal_mm"),
                 "val_mae_horizon_mm": best_val.get("mae_horizon_mm"),
@@ -98,14 +102,49 @@ def train_cmd(
         )
 
 
+def curves_cmd(
+    run: Annotated[Path, typer.Argument(help="A `letac train` run folder (holds history.json).")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="PNG to write (default: RUN/curves.png, redrawn).")
+    ] = None,
+) -> None:
+    """Training curves of a run: a table of loss and validation error per epoch, and the plot."""
+    from letac.errors import DataError
+    from letac.learning.training import CURVES_PNG, plot_history, selection_metric
+
+    path = run / "history.json"
+    try:
+        history = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DataError(f"{path} not found; give a run folder written by `letac train`") from None
+    except ValueError:
+        raise DataError(f"{path} is not valid JSON; the run folder is damaged") from None
+    if not history:
+        raise DataError(f"{path} holds no epoch yet; wait for the first epoch to finish")
+    best = min(range(len(history)), key=lambda i: selection_metric(history[i]["val"]))
+    print(f"{'epoch':>5}  {'train loss mm^2':>15}  {'val MAE terminal mm':>19}  {'val MAE horizon mm':>18}")
+    for i, h in enumerate(history):
+        mark = "  <- best (best.pt)" if i == best else ""
+        print(
+            f"{int(h['epoch']) + 1:>5}  {h['train_loss_mm2']:>15.4f}  {h['val']['mae_terminal_mm']:>19.4f}"
+            f"  {h['val']['mae_horizon_mm']:>18.4f}{mark}"
+        )
+    print(f"plot: {plot_history(history, out if out is not None else run / CURVES_PNG)}")
+
+
 def eval_offline_cmd(
     data: Annotated[Path, typer.Option("--data", help="Data set folder to evaluate on.")],
     checkpoint: Annotated[
         Path, typer.Option("--checkpoint", help="Checkpoint (.pt) written by letac train.")
     ],
     split: Annotated[
-        str, typer.Option("--split", help="all | val | train: which side of the seeded trial split.")
-    ] = "all",
+        str,
+        typer.Option(
+            "--split",
+            help="auto (default): the held-out trials on the training data set, all of any other; "
+            "or all | val | train of the seeded trial split.",
+        ),
+    ] = "auto",
     seed: Annotated[
         int | None, typer.Option("--seed", help="Split and data seed (default: the checkpoint's).")
     ] = None,
@@ -118,15 +157,17 @@ def eval_offline_cmd(
     from letac.datasets import open_dataset
     from letac.learning.offline import evaluate_checkpoint
 
-    if split not in ("all", "val", "train"):
-        raise InputError(f"--split must be all, val or train, got {split!r}")
+    if split not in ("auto", "all", "val", "train"):
+        raise InputError(f"--split must be auto, all, val or train, got {split!r}")
     result = evaluate_checkpoint(
         data, checkpoint, split=split, seed=seed, val_fraction=val_fraction, opener=open_dataset
     )
+    for warning in result["warnings"]:
+        print(f"letac: warning: {warning}", file=sys.stderr)
     if as_json:
         _print_json(result)
         return
-    print(f"{checkpoint}: {result['n_frames']} frames of {result['n_trials']} trials ({split})")
+    print(f"{checkpoint}: {result['n_frames']} frames of {result['n_trials']} trials ({result['split']})")
     print(
         f"  mae_terminal_mm {result['mae_terminal_mm']:.4f}   mae_horizon_mm {result['mae_horizon_mm']:.4f}"
     )
@@ -212,8 +253,9 @@ def bench_encoder_cmd(
 
 
 def register(groups: CliGroups) -> None:
-    """Add ``train``, ``eval-offline``, ``export`` and ``bench encoder``."""
+    """Add ``train``, ``curves``, ``eval-offline``, ``export`` and ``bench encoder``."""
     groups.root.command("train")(train_cmd)
+    groups.root.command("curves")(curves_cmd)
     groups.root.command("eval-offline")(eval_offline_cmd)
     groups.root.command("export")(export_cmd)
     groups.bench.command("encoder")(bench_encoder_cmd)

@@ -32,6 +32,7 @@ import torch
 
 from letac.config import atomic_write_bytes, atomic_write_text
 from letac.errors import CheckpointError, ConfigError
+from letac.learning.file_kind import unreadable_reason
 from letac.learning.model import ModelConfig
 
 __all__ = [
@@ -41,7 +42,9 @@ __all__ = [
     "file_sha256",
     "load_checkpoint",
     "manifest_path",
+    "not_a_checkpoint",
     "save_checkpoint",
+    "unreadable_reason",
     "weights_sha256",
     "write_manifest",
 ]
@@ -123,6 +126,13 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
+def not_a_checkpoint(path: Path, why: str) -> CheckpointError:
+    """The one message for a file that is not a usable letac model file."""
+    return CheckpointError(
+        f"not a letac checkpoint ({path}): {why}; use a file written by `letac train` or `letac export`"
+    )
+
+
 def load_checkpoint(path: str | os.PathLike[str], *, verify_manifest: bool = True) -> Checkpoint:
     """Load and verify a checkpoint written by :func:`save_checkpoint`.
 
@@ -144,19 +154,17 @@ def load_checkpoint(path: str | os.PathLike[str], *, verify_manifest: bool = Tru
                 f"checkpoint {p} does not match the SHA-256 in its manifest (tampered or replaced); "
                 "restore it"
             )
+    why = unreadable_reason(p)
+    if why is not None:
+        raise not_a_checkpoint(p, why)
     try:
         payload = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise CheckpointError(
-            f"{p} is not a letac checkpoint or is corrupt ({reason[:160]}); "
-            "use a file written by `letac train`"
-        ) from None
+    except Exception:
+        # torch's own text is left out on purpose: it suggests weights_only=False, i.e. letting
+        # the file run code, which is never the fix for a file that is not ours.
+        raise not_a_checkpoint(p, "a torch file holding more than tensors and plain data") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(
-            f"{p} is not a letac checkpoint (no '{CHECKPOINT_FORMAT}' format tag); "
-            "use a file written by `letac train`"
-        )
+        raise not_a_checkpoint(p, f"no '{CHECKPOINT_FORMAT}' format tag")
     version = payload.get("format_version")
     if version != CHECKPOINT_FORMAT_VERSION:
         raise CheckpointError(
