@@ -135,6 +135,7 @@ def write_store(root: Path, trials: list[SynthTrial], skip: str = "") -> None:
                 extra={"sensor_variant": 0},
             )
         )
+    writer.finish()
 
 
 @pytest.fixture(scope="module")

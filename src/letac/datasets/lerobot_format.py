@@ -741,4 +741,5 @@ def import_lerobot(
         )
         if on_trial is not None:
             on_trial(done, len(episodes))
+    writer.finish()  # complete: the store is no longer marked partial
     return len(episodes)
