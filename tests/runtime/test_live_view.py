@@ -50,3 +50,34 @@ def test_view_of_a_video_writes_the_overlay_and_a_health_line(tmp_path: Path) ->
     assert again.returncode == 2 and "--force" in again.stderr
     bad = _letac("tactile", "view", "--sensor", f"video:{video}", "--out", str(tmp_path / "v.gif"))
     assert bad.returncode == 2 and ".png or .mp4" in bad.stderr
+
+
+def test_the_health_line_reports_the_cameras_exposure() -> None:
+    """A camera that reports its exposure (as a UVC device does through OpenCV) shows it in the
+    health line; a video file reports none."""
+    from letac.runtime.live_view import live_view
+    from letac.tactile.render import SimulatedGelSight
+    from letac.types import TactileFrame
+
+    sim = SimulatedGelSight()
+
+    class _Camera:
+        exposure = 156.0  # V4L2 units of 100 us: 15.6 ms
+        frame_shape = sim.frame_shape
+
+        def __init__(self) -> None:
+            self.seq = 0
+
+        def read_frame(self) -> TactileFrame:
+            self.seq += 1
+            if self.seq > 4:
+                from letac.errors import DeviceError
+
+                raise DeviceError("end of the recording")
+            return sim.render(None, seq=self.seq)
+
+    ticks = iter(range(100))
+    health = live_view(_Camera(), 50.0, lambda *_: None, stop_at_end=True, clock=lambda: float(next(ticks)))
+    assert health.exposure == 156.0
+    assert "exposure 156" in health.line()
+    assert health.frames == 3

@@ -14,7 +14,13 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
-from letac.cli.options import ObjectsFileOption, WorkersOption, in_flag_words, split_names
+from letac.cli.options import (
+    ObjectsFileOption,
+    SensorProfileOption,
+    WorkersOption,
+    in_flag_words,
+    split_names,
+)
 
 __all__ = ["register"]
 
@@ -130,13 +136,7 @@ def register(groups: CliGroups) -> None:
         trials: Annotated[
             int | None, typer.Option("--trials", help="Contact trials per object (default: config's, 20).")
         ] = None,
-        sensor_profile: Annotated[
-            str | None,
-            typer.Option(
-                "--sensor-profile",
-                help="Render on a real sensor's profile: a TOML from `letac sensor calibrate`, or 'default'.",
-            ),
-        ] = None,
+        sensor_profile: SensorProfileOption = None,
         config: Annotated[Path | None, typer.Option("--config", help="Collection config TOML.")] = None,
         seed: Annotated[
             int | None,

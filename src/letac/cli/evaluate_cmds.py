@@ -8,7 +8,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
-from letac.cli.options import ObjectsFileOption, WorkersOption, split_names
+from letac.cli.options import ObjectsFileOption, SensorProfileOption, WorkersOption, split_names
 
 __all__ = ["print_tables", "register"]
 
@@ -95,13 +95,7 @@ def evaluate_cmd(
     ] = None,
     objects_file: ObjectsFileOption = None,
     checkpoint: Annotated[Path | None, typer.Option("--checkpoint", help="LeTac-MPC checkpoint.")] = None,
-    sensor_profile: Annotated[
-        str | None,
-        typer.Option(
-            "--sensor-profile",
-            help="Render on a real sensor's profile: a TOML from `letac sensor calibrate`, or 'default'.",
-        ),
-    ] = None,
+    sensor_profile: SensorProfileOption = None,
     workers: WorkersOption = 0,
     ray_address: Annotated[str | None, typer.Option("--ray-address", help="Run trials on Ray.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Base seed of the trial randomisation.")] = 0,

@@ -4,6 +4,8 @@
   the command runs on; never a file.
 - ``--objects-file FILE``: an objects TOML (schema in docs/physics.md, e.g. from
   ``letac sim objects``) whose objects join the catalogue.
+- ``--sensor-profile PROFILE``: a sensor profile TOML (``letac sensor calibrate``) or
+  ``default`` (the shipped one, the authors' GelSight); the simulated sensor renders on it.
 - ``--workers N``: processes; 0 = one per CPU (the default), 1 = serial in this process
   (:func:`letac.parallel.resolve_workers`).
 """
@@ -20,7 +22,7 @@ import typer
 
 from letac.errors import ConfigError, InputError
 
-__all__ = ["ObjectsFileOption", "WorkersOption", "in_flag_words", "split_names"]
+__all__ = ["ObjectsFileOption", "SensorProfileOption", "WorkersOption", "in_flag_words", "split_names"]
 
 #: ``--objects-file FILE``: extra objects, the same on every command that has it.
 ObjectsFileOption = Annotated[
@@ -28,6 +30,15 @@ ObjectsFileOption = Annotated[
     typer.Option(
         "--objects-file",
         help="Objects TOML (schema: docs/physics.md; e.g. from `letac sim objects`) adding objects.",
+    ),
+]
+
+#: ``--sensor-profile PROFILE``: render on a real sensor's profile (docs/sensor.md).
+SensorProfileOption = Annotated[
+    str | None,
+    typer.Option(
+        "--sensor-profile",
+        help="Render on a real sensor's profile: a TOML from `letac sensor calibrate`, or 'default'.",
     ),
 ]
 

@@ -286,6 +286,19 @@ class OpenCVTactileCamera:
             return frame
 
     # ------------------------------------------------------------------ extras
+    @property
+    def exposure(self) -> float | None:
+        """The camera's exposure as its driver reports it (OpenCV ``CAP_PROP_EXPOSURE``: on
+        V4L2 the manual exposure time in units of 100 us; other backends use their own units),
+        for the health line of ``letac tactile view``; None for a video file, or where the driver
+        reports nothing (0 or not finite)."""
+        if self.is_file:
+            return None
+        import cv2
+
+        value = float(self._cap.get(cv2.CAP_PROP_EXPOSURE))
+        return value if math.isfinite(value) and value != 0.0 else None
+
     def stats(self) -> CameraStats:
         """Counters since opening (see the module docstring)."""
         with self._lock:
