@@ -164,3 +164,10 @@ def test_jpeg_quality_is_read_from_the_quantisation_table(tmp_path: Path) -> Non
     png = tmp_path / "f.png"
     cv2.imwrite(str(png), img)
     assert jpeg_quality_of(png) == 0
+
+
+def test_a_renderer_of_another_size_is_refused() -> None:
+    from letac.tactile.render import GelSightRenderer
+
+    with pytest.raises(ConfigError, match="profile_render_config"):
+        SimulatedGelSight(profile=(_profile(), _bank()), renderer=GelSightRenderer())

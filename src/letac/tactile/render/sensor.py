@@ -102,6 +102,13 @@ class SimulatedGelSight:
             config = profile_render_config(self.profile, config)
         self._renderer = renderer if renderer is not None else GelSightRenderer(config)
         self.config: RenderConfig = self._renderer.config
+        if self.profile is not None:
+            size = (self.config.height_px, self.config.width_px)
+            require(
+                size == (self.profile.height_px, self.profile.width_px),
+                f"the renderer draws {size[1]}x{size[0]} frames but sensor profile {self.profile.name} is "
+                f"{self.profile.width_px}x{self.profile.height_px}; build it with profile_render_config",
+            )
         self.recording = int(recording)
         if self._bank is not None:
             self._init_profile()
