@@ -53,7 +53,7 @@ from letac.errors import DataError
 from letac.physics.objects import TRAINING_BLOCKS
 from letac.sensor.compare import CompareOptions, SideMeasurement, measure_recording
 from letac.sensor.measure import marker_lattice, mean_frame, temporal_noise
-from letac.sensor.recording import open_recording
+from letac.sensor.recording import open_recording, sample_evenly
 from letac.tactile.render.profile import BackgroundBank, SensorProfile, save_profile
 
 __all__ = ["CalibrationOptions", "CalibrationResult", "calibrate_profile", "jpeg_quality_of"]
@@ -151,9 +151,7 @@ def _bank(data_dir: Path, n: int, say: Say) -> tuple[BackgroundBank, int]:
         raise DataError(
             f"{data_dir} has no no-contact trials; record the sensor untouched first (docs/sensor.md)"
         )
-    chosen = sorted(rows)
-    if len(chosen) > n:
-        chosen = [chosen[round(k * (len(chosen) - 1) / (n - 1))] for k in range(n)] if n > 1 else chosen[:1]
+    chosen = sample_evenly(sorted(rows), n)
     say(f"background bank: {len(chosen)} no-contact recordings")
     encoded: list[bytes] = []
     group: list[int] = []

@@ -15,9 +15,10 @@ so its trials are keyed by the ``sensor_variant`` the collector stores in each t
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +27,8 @@ from letac.datasets import open_dataset
 from letac.datasets.records import GraspDataset
 from letac.datasets.store import ZarrGraspDataset
 from letac.errors import InputError
+
+T = TypeVar("T")
 
 __all__ = ["DEFAULT_SENSOR_KEY", "RecordedTrial", "SensorRecording", "open_recording", "sample_evenly"]
 
@@ -121,7 +124,7 @@ def open_recording(path: str | os.PathLike[str]) -> SensorRecording:
     return SensorRecording(path, open_dataset(path))
 
 
-def sample_evenly(trials: list[RecordedTrial], limit: int) -> list[RecordedTrial]:
+def sample_evenly(trials: Sequence[T], limit: int) -> list[T]:
     """At most ``limit`` of ``trials``, evenly spaced over their order (deterministic; all when
     there are no more than ``limit``). Spreads a capped sample over a whole collection session
     rather than taking its first trials."""
