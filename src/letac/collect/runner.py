@@ -40,8 +40,8 @@ from letac.errors import ConfigError, RunInterrupted
 from letac.parallel import resolve_workers, run_jobs
 from letac.physics.objects import ObjectSpec, load_catalogue, load_objects_toml
 from letac.ray_cluster import connect_ray
-from letac.tactile.render import GelSightRenderer, RenderConfig, SimulatedGelSight, load_profile
-from letac.tactile.render.profile import BackgroundBank, SensorProfile
+from letac.tactile.render import RenderConfig, SimulatedGelSight
+from letac.tactile.render.profile import BackgroundBank, SensorProfile, shared_profile
 from letac.types import TactileFrame
 
 __all__ = [
@@ -181,47 +181,33 @@ def sensor_config(config: CollectionConfig, variant: int) -> RenderConfig:
     )
 
 
-_RENDERERS: OrderedDict[RenderConfig, GelSightRenderer] = OrderedDict()
+#: This process's sensors, per sensor variant's optics and profile: built once (the tables, the
+#: profile's clean reference and warp grids), shared by the trials of that variant.
+_SENSORS: OrderedDict[tuple[RenderConfig, str | None], SimulatedGelSight] = OrderedDict()
 
 
 def clear_renderer_cache() -> None:
-    """Forget this process's renderers (benchmarks start every run cold)."""
-    _RENDERERS.clear()
+    """Forget this process's sensors and their renderers (benchmarks start every run cold)."""
+    _SENSORS.clear()
 
 
-_PROFILES: dict[str, tuple[SensorProfile, BackgroundBank]] = {}
-
-
-def _profile(path: str | None) -> tuple[SensorProfile, BackgroundBank] | None:
-    """The sensor profile named by a collection (read once per process; "default": shipped)."""
-    if path is None:
-        return None
-    if path not in _PROFILES:
-        _PROFILES[path] = load_profile(None if path == "default" else path)
-    return _PROFILES[path]
-
-
-def _renderer(cfg: RenderConfig) -> GelSightRenderer:
-    r = _RENDERERS.get(cfg)
-    if r is None:
-        r = GelSightRenderer(cfg)
-        _RENDERERS[cfg] = r
-        if len(_RENDERERS) > 16:
-            _RENDERERS.popitem(last=False)
-    return r
+def _profile(name: str | None) -> tuple[SensorProfile, BackgroundBank] | None:
+    """The sensor profile a collection names (None: the synthetic sensor)."""
+    return None if name is None else shared_profile(name)
 
 
 def trial_sensor(config: CollectionConfig, variant: int, recording: int) -> SimulatedGelSight:
     """The simulated sensor of a trial: variant ``variant``'s optics, on the profile's
     no-contact recording ``recording`` when the collection names a profile."""
     profile = _profile(config.sensor_profile)
-    cfg = sensor_config(config, variant)
-    if profile is None:
-        return SimulatedGelSight(renderer=_renderer(cfg))
-    from letac.tactile.render.sensor import profile_render_config
-
-    sensor = SimulatedGelSight(profile=profile, renderer=_renderer(profile_render_config(profile[0], cfg)))
-    return sensor.with_recording(recording)
+    key = (sensor_config(config, variant), config.sensor_profile)
+    sensor = _SENSORS.get(key)
+    if sensor is None:
+        sensor = SimulatedGelSight(key[0], profile)
+        _SENSORS[key] = sensor
+        if len(_SENSORS) > 16:
+            _SENSORS.popitem(last=False)
+    return sensor if profile is None else sensor.with_recording(recording)
 
 
 def randomised_block(obj: ObjectSpec, config: CollectionConfig, rng: np.random.Generator) -> ObjectSpec:

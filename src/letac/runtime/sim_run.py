@@ -88,11 +88,12 @@ _PROFILED: dict[str, Any] = {}
 def profiled_sensor(profile: str | Path, seed: int) -> Any:
     """The simulated sensor on a profile ("default": the shipped one), on the recording that
     ``seed`` picks; built once per process and profile (the tables are shared)."""
-    from letac.tactile.render import SimulatedGelSight, load_profile
+    from letac.tactile.render import SimulatedGelSight
+    from letac.tactile.render.profile import shared_profile
 
     key = str(profile)
     if key not in _PROFILED:
-        _PROFILED[key] = SimulatedGelSight(profile=load_profile(None if key == "default" else key))
+        _PROFILED[key] = SimulatedGelSight(profile=shared_profile(key))
     return _PROFILED[key].with_recording(seed)
 
 

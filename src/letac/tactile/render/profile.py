@@ -33,6 +33,7 @@ q             ``jpeg_quality``             1-100 (0: no re-compression)
 
 from __future__ import annotations
 
+import functools
 import io
 from dataclasses import dataclass, field
 from importlib import resources
@@ -60,6 +61,7 @@ __all__ = [
     "default_profile_path",
     "load_profile",
     "save_profile",
+    "shared_profile",
 ]
 
 _RGB = tuple[float, float, float]
@@ -205,6 +207,13 @@ def load_profile(path: str | Path | None = None) -> tuple[SensorProfile, Backgro
             f"profile says {profile.width_px}x{profile.height_px}; recalibrate"
         )
     return profile, bank
+
+
+@functools.lru_cache(maxsize=8)
+def shared_profile(name: str) -> tuple[SensorProfile, BackgroundBank]:
+    """The profile named on a command line or in a config (a TOML path, or "default" for the
+    shipped one), read once per process and shared read-only by every sensor built on it."""
+    return load_profile(None if name == "default" else name)
 
 
 def save_profile(path: str | Path, profile: SensorProfile, bank: BackgroundBank) -> None:
