@@ -485,9 +485,14 @@ class GelSightRenderer:
         return self._grid_origin_out
 
     # ------------------------------------------------------------------ frame assembly
+    @staticmethod
+    def dents(patch: ContactPatch | None) -> bool:
+        """Whether ``patch`` presses the gel at all (a positive gel depth and approach)."""
+        return patch is not None and patch.gel_depth_mm > 0.0 and patch.squeeze_mm > 0.0
+
     def _touching_contact(self, patch: ContactPatch | None) -> _Contact | None:
         """The contact of a patch that dents the gel inside the view, else None."""
-        if patch is None or patch.gel_depth_mm <= 0.0 or patch.squeeze_mm <= 0.0:
+        if patch is None or not self.dents(patch):
             return None
         return self._contact(patch)
 

@@ -177,7 +177,7 @@ class SimulatedGelSight:
     def _compose(self, synthetic: TactileFrame, patch: ContactPatch | None, seq: int) -> TactileFrame:
         assert self.profile is not None
         background = self._background(seq)
-        if patch is None or not self._touching(patch):
+        if patch is None or not self._renderer.dents(patch):
             return dataclasses.replace(synthetic, image=background.copy())
         profile = self.profile
         field = self._renderer.marker_field_px(patch) * np.float32(profile.marker_gain)
@@ -222,6 +222,3 @@ class SimulatedGelSight:
         depth = self._renderer.depth_preview_mm(patch, _DEPTH_STEP_PX)
         pressed = float(np.count_nonzero(depth > np.float32(self.profile.darkening_depth_mm))) / depth.size
         return min(pressed / self.profile.darkening_cover_fraction, 1.0)
-
-    def _touching(self, patch: ContactPatch) -> bool:
-        return patch.gel_depth_mm > 0.0 and patch.squeeze_mm > 0.0
