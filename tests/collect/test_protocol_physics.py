@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from letac.collect.config import CollectionConfig, ProtocolConfig
+from letac.collect.config import CollectionConfig, ProtocolConfig, ProtocolOverride
 from letac.collect.protocol import draw_leader_offsets_mm, force_before_slip, run_release_trial
 from letac.collect.runner import TrialSpec, randomised_block, sensor_config, simulate_trial
 from letac.collect.sim_rig import DualArmSimRig, FollowerArm
+from letac.errors import ConfigError
 from letac.physics.objects import TRAINING_BLOCKS, load_catalogue
 from letac.tactile.render import GelSightRenderer
 
@@ -156,3 +157,59 @@ def test_start_margin_and_still_frames_follow_the_protocol(name: str, renderer: 
     assert rec.time_s[6] == pytest.approx(0.0, abs=1e-9)  # times count from the opening
     margin = rec.p_slip_mm - widths[0]
     assert margin == pytest.approx(0.8, abs=2 * FRAME_STEP_MM + 0.05)
+
+
+@pytest.mark.parametrize("margin_mm", [0.2, 1.6])
+def test_recorded_frames_keep_the_first_frames_and_the_true_slip_label(
+    margin_mm: float, renderer: GelSightRenderer
+) -> None:
+    """A protocol that keeps 20 frames records exactly the first 20 of the unlimited trial (same
+    seeds), and labels the trial with the same slip width even when the slip comes after them."""
+    obj = load_catalogue()["rigid_block"]
+    full = ProtocolConfig(start_margin_mm=(margin_mm, margin_mm), still_frames=6)
+    short = ProtocolConfig(start_margin_mm=(margin_mm, margin_mm), still_frames=6, recorded_frames=20)
+    recs = []
+    for protocol in (full, short):
+        rig = DualArmSimRig(obj, renderer, rng=np.random.default_rng(7), with_truth=False)
+        recs.append(run_release_trial(rig, protocol, np.random.default_rng(3)))
+    unlimited, kept = recs
+    assert len(unlimited.frames) > 20
+    assert len(kept.frames) == 20
+    assert kept.width_mm == unlimited.width_mm[:20]
+    assert all(np.array_equal(a, b) for a, b in zip(kept.frames, unlimited.frames[:20], strict=True))
+    assert kept.slipped and kept.p_slip_mm == unlimited.p_slip_mm
+    slip_seen = unlimited.slip_index is not None and unlimited.slip_index < 20
+    assert (kept.slip_index == unlimited.slip_index) if slip_seen else (kept.slip_index is None)
+    # the large margin slips only after the 20 kept frames (6 still + 14 x 0.075 mm < 1.6 mm)
+    assert slip_seen == (margin_mm < 1.0)
+
+
+def test_per_object_protocol_overrides_only_the_named_object() -> None:
+    protocol = ProtocolConfig(
+        still_frames=6,
+        start_margin_mm=(0.3, 1.35),
+        per_object={"gel_block": ProtocolOverride(start_margin_mm=(0.6, 1.9), recorded_frames=20)},
+    )
+    gel = protocol.for_object("gel_block")
+    assert gel.start_margin_mm == (0.6, 1.9) and gel.recorded_frames == 20 and gel.still_frames == 6
+    assert protocol.for_object("rigid_block") is protocol
+
+
+def test_per_object_protocol_must_name_collected_objects() -> None:
+    protocol = ProtocolConfig(per_object={"gel_blok": ProtocolOverride(recorded_frames=20)})
+    with pytest.raises(ConfigError, match="gel_blok"):
+        CollectionConfig(protocol=protocol)
+
+
+def test_shipped_calibrated_collection_follows_the_authors_protocol() -> None:
+    """The shipped calibrated-sensor collection config records as AUTHORS_PROTOCOL / AUTHORS_RIG
+    (the one statement of the authors' protocol, also used by `letac sensor calibrate`)."""
+    from pathlib import Path
+
+    import letac
+    from letac.collect.config import AUTHORS_PROTOCOL, AUTHORS_RIG, load_collection_config
+
+    path = Path(letac.__file__).parent / "checkpoints" / "letac-sim-profile-collect.toml"
+    config = load_collection_config(path)
+    assert config.protocol == AUTHORS_PROTOCOL
+    assert config.rig == AUTHORS_RIG

@@ -16,8 +16,8 @@ no-contact trials and contact trials of known materials, the fit takes:
    marker shift, the shading gain by the square root of the ratio of imprint areas (the area
    above a threshold grows faster than linearly with the gain), both as geometric means over the
    materials, and the darkening per channel by the ratio of the summed brightness changes;
-   ``iterations`` rounds. The simulated rounds record as the authors' rig did (``REAL_PROTOCOL``,
-   ``REAL_RIG``).
+   ``iterations`` rounds. The simulated rounds record as the authors' rig did (``AUTHORS_PROTOCOL``,
+   ``AUTHORS_RIG``).
 
 Only real frames are fitted: object and collection parameters stay as catalogued.
 
@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from letac.collect.config import CollectionConfig, ProtocolConfig, RigConfig
+from letac.collect.config import AUTHORS_PROTOCOL, AUTHORS_RIG, CollectionConfig
 from letac.collect.runner import collect_dataset
 from letac.config import require
 from letac.datasets import open_dataset
@@ -67,13 +67,6 @@ _STD_LUMINANCE = np.array(
 )  # fmt: skip
 
 Say = Callable[[str], None]
-
-#: The authors' recording protocol as their recordings show it (``ProtocolConfig`` docstring):
-#: start 0.3-1.35 mm before slip, 6 still frames. The simulated rounds follow it.
-REAL_PROTOCOL = ProtocolConfig(start_margin_mm=(0.3, 1.35), still_frames=6)
-#: Where the block's face lands on the pad in the authors' recordings: the imprints lie 40-64 px
-#: (3-5 mm) off the pad centre, with one rim of the block crossing the view (``RigConfig``).
-REAL_RIG = RigConfig(contact_centre_x_mm=(-2.0, 2.0), contact_centre_y_mm=(-4.0, 4.0))
 
 
 @dataclass(frozen=True)
@@ -215,8 +208,8 @@ def _simulated(
         trials_per_object=options.sim_trials_per_material,
         seed=options.seed,
         sensor_profile=str(path),
-        protocol=dataclasses.replace(REAL_PROTOCOL, empty_trial_fraction=0.25),
-        rig=REAL_RIG,
+        protocol=dataclasses.replace(AUTHORS_PROTOCOL, empty_trial_fraction=0.25),
+        rig=AUTHORS_RIG,
     )
     store = workdir / f"round{round_index}" / "sim.zarr"
     collect_dataset(config, store, workers=options.workers, force=True)

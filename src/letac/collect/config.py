@@ -9,12 +9,14 @@ Symbols (paper -> code -> unit):
     4.5 mm/s    -> open_speed_mm_s                         -> mm/s
     60 Hz       -> frame_rate_hz                           -> Hz
     5 mm/s      -> slip_speed_mm_s                         -> mm/s (follower speed = slip)
+    T_rec       -> recorded_frames                         -> frames kept per trial (None: all)
     0.2 s       -> post_slip_s                             -> s
     K           -> impedance_stiffness_n_per_mm            -> N/mm (load = K * offset, 0-12 N)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -27,10 +29,13 @@ from letac.physics.objects import TRAINING_BLOCKS
 from letac.tactile.contact import VISIBLE_CONTACT_FRACTION
 
 __all__ = [
+    "AUTHORS_PROTOCOL",
+    "AUTHORS_RIG",
     "DEFAULT_TRAINING_BLOCKS",
     "BlockRandomisation",
     "CollectionConfig",
     "ProtocolConfig",
+    "ProtocolOverride",
     "RigConfig",
     "SensorRandomisation",
     "load_collection_config",
@@ -51,6 +56,28 @@ def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.in
 
 
 @dataclass(frozen=True)
+class ProtocolOverride:
+    """Per-object changes to the trial protocol (None keeps the protocol's value).
+
+    The authors' rig starts each block at its own width and keeps a fixed number of frames per
+    block, so how far before slip a recording starts and how many frames it keeps differ by block
+    (measured on ``letac-real-dev`` by ``letac sensor compare``; see docs/sensor.md).
+    """
+
+    start_margin_mm: Range | None = None
+    still_frames: int | None = None
+    recorded_frames: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.start_margin_mm is not None:
+            _check_range("start_margin_mm", self.start_margin_mm, 0.0, 20.0)
+        if self.still_frames is not None:
+            require(0 <= self.still_frames <= 600, "still_frames must be in [0, 600]")
+        if self.recorded_frames is not None:
+            require(1 <= self.recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
+
+
+@dataclass(frozen=True)
 class ProtocolConfig:
     """The trial protocol of the paper (defaults are its numbers; see the module symbol table).
 
@@ -66,6 +93,11 @@ class ProtocolConfig:
     authors' recordings start 0.3-1.35 mm before slip (10th-90th percentile over the four blocks
     of ``letac-real-dev``, median 0.82) with 5-8 still frames (median 6), which
     ``(0.3, 1.35)`` and 6 reproduce (``letac sensor compare`` measures both).
+    ``recorded_frames`` (None: every frame to the end of the post-slip window) keeps only the
+    first that many frames of a trial, as the authors' recordings do (20 frames, 30 for the 3D
+    print, whether or not the block has slipped by then); the trial still runs until slip, so
+    its label is the slip width either way. ``per_object`` overrides the margin, still frames
+    and recorded frames for named objects (:class:`ProtocolOverride`; :meth:`for_object`).
     ``visible_contact_dn`` > 0 marks a frame ``in_contact`` only when the camera shows the
     contact: more than ``visible_contact_fraction`` of the 4x area-reduced frame differs from the
     sensor's no-contact frame by over ``visible_contact_dn`` grey levels
@@ -92,6 +124,8 @@ class ProtocolConfig:
     empty_frames: int = 10
     start_margin_mm: Range | None = None
     still_frames: int = 0
+    recorded_frames: int | None = None
+    per_object: dict[str, ProtocolOverride] = field(default_factory=dict)
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
 
     def __post_init__(self) -> None:
@@ -111,6 +145,20 @@ class ProtocolConfig:
         if self.start_margin_mm is not None:
             _check_range("start_margin_mm", self.start_margin_mm, 0.0, 20.0)
         require(0 <= self.still_frames <= 600, "still_frames must be in [0, 600]")
+        if self.recorded_frames is not None:
+            require(1 <= self.recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
+
+    def for_object(self, name: str) -> ProtocolConfig:
+        """This protocol with the overrides of ``per_object[name]`` applied (itself if none)."""
+        override = self.per_object.get(name)
+        if override is None:
+            return self
+        changes = {
+            f.name: getattr(override, f.name)
+            for f in dataclasses.fields(override)
+            if getattr(override, f.name) is not None
+        }
+        return dataclasses.replace(self, per_object={}, **changes)
 
 
 @dataclass(frozen=True)
@@ -226,6 +274,12 @@ class CollectionConfig:
             all(o and o != "empty" for o in self.objects), "object names must be non-empty and not 'empty'"
         )
         require(self.trials_per_object >= 1, "trials_per_object must be >= 1")
+        unknown = sorted(set(self.protocol.per_object) - set(self.objects))
+        require(
+            not unknown,
+            f"protocol.per_object names {', '.join(unknown)}, not among the collected objects "
+            f"({', '.join(self.objects)}); fix the table name or add the object",
+        )
         require(
             16 <= self.frame_height_px <= 2048 and 16 <= self.frame_width_px <= 2048, "frame size 16..2048 px"
         )
@@ -234,6 +288,29 @@ class CollectionConfig:
     def n_empty_trials(self) -> int:
         """Number of no-contact trials: round(fraction x all contact trials)."""
         return round(self.protocol.empty_trial_fraction * self.trials_per_object * len(self.objects))
+
+
+#: The authors' recording protocol as their recordings show it, measured on ``letac-real-dev``
+#: (labelled trials; docs/sensor.md). Their rig starts each block at one width, so the margin
+#: before slip follows the block's spread of slip widths: we draw it uniformly between the real
+#: 10th percentile and the value that keeps the real median (p10, 2 p50 - p10), per block
+#: (3D print 0.37 / 0.83, hard rubber 0.53 / 0.83, soft rubber 0.22 / 0.49, gel 0.60 / 1.28 mm).
+#: 6 still frames (5-8), then 20 recorded frames (30 for the 3D print) whether or not the block
+#: has slipped by then.
+AUTHORS_PROTOCOL = ProtocolConfig(
+    start_margin_mm=(0.3, 1.35),
+    still_frames=6,
+    recorded_frames=20,
+    per_object={
+        "rigid_block": ProtocolOverride(start_margin_mm=(0.37, 1.29), recorded_frames=30),
+        "hard_rubber": ProtocolOverride(start_margin_mm=(0.53, 1.13)),
+        "soft_rubber": ProtocolOverride(start_margin_mm=(0.22, 0.76)),
+        "gel_block": ProtocolOverride(start_margin_mm=(0.60, 1.96)),
+    },
+)
+#: Where the block's face lands on the pad in the authors' recordings: the imprints lie 40-64 px
+#: (3-5 mm) off the pad centre, with one rim of the block crossing the view.
+AUTHORS_RIG = RigConfig(contact_centre_x_mm=(-2.0, 2.0), contact_centre_y_mm=(-4.0, 4.0))
 
 
 def load_collection_config(path: str | os.PathLike[str]) -> CollectionConfig:

@@ -79,7 +79,12 @@ class CollectionRig(Protocol):
 
 @dataclass
 class TrialRecording:
-    """What one trial recorded (T frames). ``slip_index`` is the first frame with slip (None: none)."""
+    """What one trial recorded (T frames).
+
+    ``slip_width_mm`` is the gripper width when the follower first slipped (nan: no slip);
+    ``slip_index`` the recorded frame of that moment (None without slip, or when the slip came
+    after the last recorded frame of a protocol with ``recorded_frames``).
+    """
 
     frames: list[NDArray[np.uint8]] = field(default_factory=list)
     time_s: list[float] = field(default_factory=list)
@@ -89,6 +94,7 @@ class TrialRecording:
     in_contact: list[bool] = field(default_factory=list)
     truth: dict[str, list[float]] = field(default_factory=dict)
     slip_index: int | None = None
+    slip_width_mm: float = math.nan
     offset_x_mm: float = 0.0
     offset_y_mm: float = 0.0
     grasp_force_n: float = 0.0
@@ -98,12 +104,12 @@ class TrialRecording:
     @property
     def slipped(self) -> bool:
         """True when slip was seen."""
-        return self.slip_index is not None
+        return math.isfinite(self.slip_width_mm)
 
     @property
     def p_slip_mm(self) -> float:
-        """Width at the first slipping frame (nan without slip)."""
-        return self.width_mm[self.slip_index] if self.slip_index is not None else math.nan
+        """Width at the first slip (nan without slip)."""
+        return self.slip_width_mm
 
 
 def force_before_slip(
@@ -169,21 +175,23 @@ def run_release_trial(
         if not touching and lost_time is None:
             lost_time = t
         state = rig.gripper.read_state()
-        frame = rig.sensor.read_frame()
         speed = rig.follower_speed_mm_s()
-        rec.frames.append(frame.image)
-        rec.time_s.append(t)
-        rec.width_mm.append(state.width_mm)
-        rec.follower_speed_mm_s.append(speed)
-        rec.load_n.append(rig.external_load_n())
-        rec.in_contact.append(touching)
-        for name, value in rig.ground_truth().items():
-            rec.truth.setdefault(name, []).append(value)
+        recording = protocol.recorded_frames is None or k < protocol.recorded_frames
+        if recording:
+            rec.frames.append(rig.sensor.read_frame().image)
+            rec.time_s.append(t)
+            rec.width_mm.append(state.width_mm)
+            rec.follower_speed_mm_s.append(speed)
+            rec.load_n.append(rig.external_load_n())
+            rec.in_contact.append(touching)
+            for name, value in rig.ground_truth().items():
+                rec.truth.setdefault(name, []).append(value)
         if slip_time is None and speed > protocol.slip_speed_mm_s:
             slip_time = t
-            rec.slip_index = len(rec.frames) - 1
-        if slip_time is not None and t - slip_time >= window:
-            rec.end_reason = "post-slip window recorded"
+            rec.slip_width_mm = state.width_mm
+            rec.slip_index = len(rec.frames) - 1 if recording else None
+        if slip_time is not None and (t - slip_time >= window or not recording):
+            rec.end_reason = "post-slip window recorded" if recording else "slipped after the recorded frames"
             break
         if slip_time is None and lost_time is not None and t - lost_time >= window:
             rec.end_reason = "released without slip"

@@ -320,7 +320,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 rng=np.random.default_rng(grip_ss),
                 with_truth=config.image_truth,
             )
-        rec = run_release_trial(rig, config.protocol, rng)
+        rec = run_release_trial(rig, config.protocol.for_object(spec.object_name), rng)
         if config.protocol.visible_contact_dn > 0.0:
             rec.in_contact = visible_contact_flags(rec, renderer.reference_frame().image, config.protocol)
         n = len(rec.frames)
@@ -336,6 +336,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
             grasp_force_n=rec.grasp_force_n,
             contact_centre_mm=list(centre),
             slip_index=rec.slip_index,
+            slip_width_mm=_none_if_nan(rec.slip_width_mm),
             end_reason=rec.end_reason,
             opening_start_time_s=rec.opening_start_time_s,
             slip_onset_time_s=_none_if_nan(rig.slip_onset_time_s),
