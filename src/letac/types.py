@@ -8,6 +8,7 @@ the pad centre with the same axes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -72,7 +73,10 @@ class SurfaceSpec:
     (x, y extent) for boxes and flats and the length of a cylinder; ``fillet_mm`` the edge
     rounding of a box; ``axis_deg`` the in-plane orientation of a cylinder axis or box edge;
     ``texture_amplitude_mm`` and ``texture_wavelength_mm`` a random surface texture drawn from
-    ``texture_seed`` (0 amplitude: smooth).
+    ``texture_seed`` (0 amplitude: smooth). ``reflectance_rgb`` is how much light the object
+    returns through the sensor's coating, per channel, relative to the coating itself: 0 for a
+    black object (the default; the darkening a sensor profile measures is a black block's),
+    1 for one as bright as the coating (no darkening), above 1 for a brighter one.
     """
 
     kind: SurfaceKind
@@ -84,6 +88,7 @@ class SurfaceSpec:
     texture_amplitude_mm: float = 0.0
     texture_wavelength_mm: float = 1.0
     texture_seed: int = 0
+    reflectance_rgb: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +104,8 @@ class ContactPatch:
     surface; ``stick_ratio`` in [0, 1] the radius of the stick zone over the contact radius
     (Cattaneo-Mindlin: 1 = full stick, 0 = gross slip); ``slip_mm`` the accumulated gross slip of
     the object over the gel (moves its texture). Forces are those the gel carries.
+    ``gel_dome_radius_mm`` is the curvature radius of a domed gel pad (inf: flat): the gap
+    between pad and object is the object's height plus the dome's sag about the contact point.
     """
 
     surface: SurfaceSpec
@@ -111,6 +118,7 @@ class ContactPatch:
     slip_mm: tuple[float, float] = (0.0, 0.0)
     normal_force_n: float = 0.0
     shear_force_n: tuple[float, float] = (0.0, 0.0)
+    gel_dome_radius_mm: float = math.inf
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -23,9 +23,13 @@ def test_the_shipped_profile_loads_and_matches_the_authors_frames() -> None:
     assert (profile.height_px, profile.width_px) == (224, 224)
     assert bank.frames.shape[1:] == (224, 224, 3)
     assert len(bank.groups) >= 8 and all(len(g) == 10 for g in bank.groups)
-    # the Mini's 240 x 320 view squeezed to 224 x 224 (DESIGN.md section 8: about 0.063 mm/px)
-    assert profile.mm_per_px == pytest.approx(240 * 0.063 / 224, rel=0.03)
-    assert profile.mm_per_px_y == pytest.approx(320 * 0.063 / 224, rel=0.03)
+    # the Mini's 1.42 mm marker pitch over the lattice's 21.3 px columns; square pixels, as the
+    # round imprints of the authors' domed pad say (the rows are 15.9 px apart: a 1.06 mm pitch)
+    assert profile.mm_per_px == pytest.approx(1.42 / 21.3, rel=0.01)
+    assert profile.mm_per_px_y == profile.mm_per_px
+    # the pad is domed (the fit kept one of its candidates)
+    assert profile.gel_dome_radius_mm is not None and 10.0 <= profile.gel_dome_radius_mm <= 30.0
+    assert profile.gel.dome_radius_mm == profile.gel_dome_radius_mm
     assert profile.jpeg_quality == 95
     assert profile.measured["lattice_cols"] == 10 and profile.measured["lattice_rows"] == 14
 

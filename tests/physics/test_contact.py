@@ -150,3 +150,77 @@ def test_structural_compliance_adds_in_series_and_leaves_the_sensor_side_alone(n
 def test_structural_compliance_must_be_non_negative() -> None:
     with pytest.raises(ValueError, match="structural_compliance_mm_per_n"):
         ContactLaw(load_catalogue()["egg"], structural_compliance_mm_per_n=-0.1)
+
+
+def _block(modulus_mpa: float, size_mm: float = 16.0) -> ObjectSpec:
+    return ObjectSpec(
+        name="block",
+        width_mm=18.0,
+        surface=SurfaceSpec(SurfaceKind.FLAT, size_mm=(size_mm, size_mm), fillet_mm=1.0),
+        mass_kg=0.02,
+        elastic_modulus_mpa=modulus_mpa,
+        mu_gel=0.8,
+        mu_dummy=0.6,
+    )
+
+
+@pytest.mark.parametrize("force_n", [0.5, 5.0, 15.0])
+def test_rigid_flat_face_on_a_domed_pad_dents_it_as_a_sphere_of_the_domes_radius(force_n: float) -> None:
+    """Contact geometry is symmetric in the two surfaces' curvatures: a rigid flat face on a pad
+    domed with radius R dents the gel as a rigid sphere of radius R on a flat pad, while the disc
+    stays inside the face."""
+    dome = GelSpec(dome_radius_mm=25.0)
+    on_dome = ContactLaw(_block(1e6, size_mm=40.0), dome).point_at_force(force_n)
+    sphere = ContactLaw(_sphere(1e6, radius_mm=25.0), GelSpec()).point_at_force(force_n)
+    assert on_dome.gel_depth_mm == pytest.approx(sphere.gel_depth_mm, rel=1e-3)
+    assert on_dome.contact_radius_mm == pytest.approx(sphere.contact_radius_mm, rel=1e-3)
+
+
+def test_a_domed_pad_adds_its_curvature_to_a_spheres() -> None:
+    """A sphere of radius R_o on a pad domed with R_d touches as one of 1 / (1/R_o + 1/R_d)."""
+    on_dome = ContactLaw(_sphere(1e6, radius_mm=30.0), GelSpec(dome_radius_mm=60.0)).point_at_force(3.0)
+    equivalent = ContactLaw(_sphere(1e6, radius_mm=20.0), GelSpec()).point_at_force(3.0)
+    assert on_dome.gel_depth_mm == pytest.approx(equivalent.gel_depth_mm, rel=1e-9)
+
+
+def test_a_flat_faces_disc_on_a_dome_grows_with_load_up_to_the_face() -> None:
+    dome = GelSpec(dome_radius_mm=20.0)
+    law = ContactLaw(_block(1e6, size_mm=10.0), dome)
+    radii = [law.point_at_force(f).contact_radius_mm for f in (0.2, 1.0, 5.0, 50.0, 500.0)]
+    assert all(b > a for a, b in itertools.pairwise(radii[:3]))
+    face_radius = math.sqrt(10.0 * 10.0 / math.pi)
+    assert max(radii) == pytest.approx(face_radius, rel=1e-9)
+    # a dome concentrates the load: the gel is dented deeper than under the same face on a flat pad
+    flat = ContactLaw(_block(1e6, size_mm=10.0), GelSpec()).point_at_force(5.0)
+    assert law.point_at_force(5.0).gel_depth_mm > 2.0 * flat.gel_depth_mm
+
+
+def test_softer_blocks_flatten_the_dome_less() -> None:
+    """On a domed pad the object takes a share of the dome's dent: the softer the block, the
+    larger its share (conformity) and the shallower the gel's dent, at equal force."""
+    dome = GelSpec(dome_radius_mm=25.0)
+    points = [ContactLaw(_block(e), dome).point_at_force(8.0) for e in (2400.0, 6.0, 2.0, 1.0)]
+    conformity = [p.conformity for p in points]
+    depth = [p.gel_depth_mm for p in points]
+    assert all(b > a for a, b in itertools.pairwise(conformity))
+    assert all(b < a for a, b in itertools.pairwise(depth))
+
+
+def test_dome_radius_must_be_a_length() -> None:
+    from letac.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="dome_radius_mm"):
+        GelSpec(dome_radius_mm=0.0)
+
+
+def test_the_gels_share_of_the_tangential_displacement_follows_the_compliances() -> None:
+    """A rigid object leaves the whole Mindlin displacement to the gel; an object of the gel's
+    own material takes half of it (equal tangential compliances (2 - nu) / G)."""
+    gel = GelSpec()
+    rigid = ContactLaw(_sphere(1e6), gel)
+    twin = ContactLaw(replace(_sphere(gel.modulus_mpa), poisson_ratio=gel.poisson_ratio), gel)
+    assert rigid.gel_shear_share == pytest.approx(1.0, abs=1e-5)
+    assert twin.gel_shear_share == pytest.approx(0.5, rel=1e-12)
+    # the displacement the renderer is given is the gel's: its share of 3 mu F / (16 G* a)
+    pair = 3.0 * twin.obj.mu_gel * 2.0 / (16.0 * twin.shear_modulus_mpa * 3.0)
+    assert twin.shear_compliance_max_mm(2.0, 3.0) == pytest.approx(0.5 * pair, rel=1e-12)

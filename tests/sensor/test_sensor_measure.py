@@ -230,3 +230,31 @@ def test_mean_frame_refuses_mixed_sizes() -> None:
         mean_frame([a, np.zeros((4, 6, 3), dtype=np.uint8)])
     with pytest.raises(InputError):
         mean_frame([])
+
+
+def test_shading_response_recovers_a_linear_colour_ramp() -> None:
+    """An imprint whose colour changes linearly across it (a flattened dome seen through a linear
+    shading response) gives back the ramp's slopes per channel, whatever its offset."""
+    from letac.sensor.measure import contact_appearance, shading_response
+
+    h, w = 120, 160
+    reference = np.full((h, w, 3), 120.0, dtype=np.float32)
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    inside = (xx - 90.0) ** 2 + (yy - 50.0) ** 2 < 35.0**2
+    slopes = np.array([[0.4, -0.2], [0.0, 0.3], [-0.3, 0.1]], dtype=np.float32)  # DN/px: (x, y)
+    frame = reference.copy()
+    for c in range(3):
+        ramp = slopes[c, 0] * (xx - 90.0) + slopes[c, 1] * (yy - 50.0) - 9.0
+        frame[..., c] += np.where(inside, ramp, 0.0)
+    image = np.clip(frame + 0.5, 0, 255).astype(np.uint8)
+    look = contact_appearance(image, reference, threshold_dn=2.0)
+    # the imprint is where the grey change exceeds the threshold: the disc (offset 9 DN plus ramps)
+    found = shading_response(image, reference, look)
+    assert found is not None
+    np.testing.assert_allclose(found, slopes, atol=0.02)
+    assert (
+        shading_response(
+            reference.astype(np.uint8), reference, contact_appearance(reference.astype(np.uint8), reference)
+        )
+        is None
+    )

@@ -171,3 +171,27 @@ def test_a_renderer_of_another_size_is_refused() -> None:
 
     with pytest.raises(ConfigError, match="profile_render_config"):
         SimulatedGelSight(profile=(_profile(), _bank()), renderer=GelSightRenderer())
+
+
+def test_the_objects_reflectance_scales_the_darkening_per_channel() -> None:
+    """D = k_d (1 - rho) cover: a black object darkens by k_d cover, one that returns half the
+    light by half of it, one as bright as the coating not at all (per channel)."""
+    bank = _bank(recordings=1, frames=1)
+    profile = _profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, darkening_dn=(12.0, 12.0, 12.0))
+    sensor = SimulatedGelSight(profile=(profile, bank))
+    base = SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0)
+    patch = ContactPatch(surface=base, gel_depth_mm=0.4, squeeze_mm=0.4, conformity=0.0)
+    cover = sensor.cover(patch)
+    tinted = dataclasses.replace(patch, surface=dataclasses.replace(base, reflectance_rgb=(0.5, 1.0, 0.0)))
+    change = sensor.render(tinted).image.astype(np.float32) - bank.frames[0].astype(np.float32)
+    corner = change[:8, :8].reshape(-1, 3).mean(axis=0)
+    assert corner == pytest.approx([-6.0 * cover, 0.0, -12.0 * cover], abs=0.6)
+
+
+def test_a_profile_with_a_dome_gives_the_mechanics_a_domed_gel() -> None:
+    flat, domed = _profile(), _profile(gel_dome_radius_mm=20.0)
+    assert flat.gel.dome_radius_mm == float("inf")
+    assert domed.gel.dome_radius_mm == 20.0
+    assert SimulatedGelSight(profile=(domed, _bank(1, 1))).gel.dome_radius_mm == 20.0
+    with pytest.raises(ConfigError, match="gel_dome_radius_mm"):
+        _profile(gel_dome_radius_mm=0.5)

@@ -327,3 +327,24 @@ def test_texture_presses_in_with_the_load(renderer: GelSightRenderer) -> None:
         areas.append(int(np.count_nonzero(truth.contact_mask)))
     assert areas[0] < 0.01 * truth.contact_mask.size
     assert areas[0] < areas[1] < areas[2]
+
+
+def test_a_flat_face_on_a_domed_pad_prints_the_domes_cap(renderer: GelSightRenderer) -> None:
+    """A flat face pressed into a pad domed with radius R prints what a sphere of radius R prints
+    on a flat pad (the gap is the sum of both surfaces' sags): the same contact disc and depth."""
+    flat_face = SurfaceSpec(kind=SurfaceKind.FLAT, size_mm=(60.0, 60.0), fillet_mm=2.0)
+    on_dome = ContactPatch(
+        surface=flat_face, gel_depth_mm=0.4, squeeze_mm=0.4, conformity=0.0, gel_dome_radius_mm=15.0
+    )
+    dome = renderer.render(on_dome, seq=2).truth
+    sphere = renderer.render(_sphere(radius_mm=15.0, depth_mm=0.4), seq=2).truth
+    assert dome is not None and sphere is not None
+    area_mm2 = dome.contact_mask.sum() * renderer.config.mm_per_px**2
+    assert area_mm2 == pytest.approx(np.pi * (2 * 15.0 * 0.4), rel=0.05)
+    assert int(np.count_nonzero(dome.contact_mask ^ sphere.contact_mask)) <= 0.03 * sphere.contact_mask.sum()
+    assert np.abs(dome.depth_mm - sphere.depth_mm).max() < 0.01
+    # the face's own edge bounds the print once the dome's cap outgrows it
+    small = dataclasses.replace(on_dome, surface=dataclasses.replace(flat_face, size_mm=(4.0, 4.0)))
+    edge = renderer.render(small, seq=2).truth
+    assert edge is not None
+    assert edge.contact_mask.sum() * renderer.config.mm_per_px**2 < 4.0 * 4.0 * 1.05

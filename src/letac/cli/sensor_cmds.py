@@ -139,6 +139,21 @@ def _calibrate(
     workers: Annotated[
         int, typer.Option("--workers", help="Processes for the simulated rounds (0: one per CPU).")
     ] = 0,
+    dome_mm: Annotated[
+        list[float] | None,
+        typer.Option(
+            "--dome-mm",
+            help="Candidate radius of a domed gel pad, mm (0: flat; repeat to try several, the best "
+            "fit is kept). Default: flat.",
+        ),
+    ] = None,
+    square_pixels: Annotated[
+        bool,
+        typer.Option(
+            "--square-pixels/--lattice-pixels",
+            help="Square pixels (pitch from the lattice's x spacing) or the pitch per axis from the lattice.",
+        ),
+    ] = True,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing profile.")] = False,
 ) -> None:
     """Fit a sensor profile (background bank, lattice, noise, JPEG, darkening, gains) to real frames."""
@@ -157,6 +172,8 @@ def _calibrate(
         iterations=iterations,
         sim_trials_per_material=sim_trials,
         workers=workers,
+        square_pixels=square_pixels,
+        dome_candidates_mm=tuple(dome_mm) if dome_mm else (0.0,),
     )
     result = calibrate_profile(data, name or out.stem, options, progress=lambda m: print(m, file=sys.stderr))
     save_profile(out, result.profile, result.bank)
@@ -165,7 +182,15 @@ def _calibrate(
         f"wrote {out} and {bank_path(out).name}: {prof.width_px}x{prof.height_px} px, "
         f"{prof.mm_per_px:.4f} x {prof.mm_per_px_y:.4f} mm/px, {len(result.bank.groups)} recordings, "
         f"JPEG quality {prof.jpeg_quality}, marker gain {prof.marker_gain:.3f}, "
-        f"shading gain {prof.shading_gain[0]:.3f}"
+        f"shading gain {prof.shading_gain[0]:.3f}, "
+        + ("flat pad" if prof.gel_dome_radius_mm is None else f"domed pad R {prof.gel_dome_radius_mm:g} mm")
+        + (
+            " (largest deviation per candidate: "
+            + ", ".join(f"{r:g} mm {s:.2f}" for r, s in result.dome_scores.items())
+            + ")"
+            if result.dome_scores
+            else ""
+        )
     )
 
 

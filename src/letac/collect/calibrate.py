@@ -17,7 +17,16 @@ no-contact trials and contact trials of known materials, the fit takes:
    above a threshold grows faster than linearly with the gain), both as geometric means over the
    materials, and the darkening per channel by the ratio of the summed brightness changes;
    ``iterations`` rounds. The simulated rounds record as the authors' rig did (``AUTHORS_PROTOCOL``,
-   ``AUTHORS_RIG``).
+   ``AUTHORS_RIG``);
+4. **the pad's dome**: the gain fit runs once per candidate dome radius (``dome_candidates_mm``,
+   0 for a flat pad), and the candidate whose final simulated collection deviates least from the
+   real frames (the largest of max(r, 1/r) over the materials' marker shift, imprint area and
+   imprint centroid offset) is kept. A domed pad prints a flat block as a disc that grows with
+   the load, with the flattened dome's shading inside it; the authors' frames show exactly that.
+
+Pixels are taken as square by default (``square_pixels``): the marker pitch then sets the pixel
+pitch along x, and y takes the same; the authors' imprints of the (round) dome are round in the
+frames, so their marker grid is rectangular (1.42 x 1.06 mm) rather than their pixels.
 
 Only real frames are fitted: object and collection parameters stay as catalogued.
 
@@ -78,11 +87,14 @@ class CalibrationOptions:
     counts as covered (``SimulatedGelSight.cover``); ``iterations`` and
     ``sim_trials_per_material``: the simulator loop (0 iterations: gains 1);
     ``measure_trials_per_material``: real and simulated trials measured per material; ``seed``:
-    the simulated collections' seed.
+    the simulated collections' seed; ``square_pixels`` and ``dome_candidates_mm`` (mm, 0: flat)
+    see the module docstring.
     """
 
     recordings: int = 12
     marker_pitch_mm: float = 1.42
+    square_pixels: bool = True
+    dome_candidates_mm: tuple[float, ...] = (0.0,)
     darkening_depth_mm: float = 0.01
     iterations: int = 2
     sim_trials_per_material: int = 8
@@ -97,6 +109,11 @@ class CalibrationOptions:
         require(0 <= self.iterations <= 10, "iterations must be in [0, 10]")
         require(self.sim_trials_per_material >= 1, "sim_trials_per_material must be >= 1")
         require(self.measure_trials_per_material >= 1, "measure_trials_per_material must be >= 1")
+        require(
+            len(self.dome_candidates_mm) >= 1
+            and all(r == 0.0 or 1.0 <= r <= 10_000.0 for r in self.dome_candidates_mm),
+            "dome_candidates_mm must list at least one radius, each 0 (flat) or in [1, 10000] mm",
+        )
 
 
 @dataclass
@@ -108,6 +125,7 @@ class CalibrationResult:
     bank: BackgroundBank
     real: SideMeasurement
     history: list[dict[str, Any]]
+    dome_scores: dict[float, float] = dataclasses.field(default_factory=dict)
 
 
 def jpeg_quality_of(path: str | Path) -> int:
@@ -254,47 +272,95 @@ def calibrate_profile(
     for mat, fig in real.materials.items():
         measured[f"{mat}_marker_shift_px"] = float(fig.marker_shift_px)
         measured[f"{mat}_imprint_area_fraction"] = float(fig.imprint_area_fraction)
+    pitch_y_px = lattice.spacing_x_px if opts.square_pixels else lattice.spacing_y_px
     profile = SensorProfile(
         name=name,
         source=str(src.name),
         height_px=h,
         width_px=w,
         mm_per_px=opts.marker_pitch_mm / float(lattice.spacing_x_px),
-        mm_per_px_y=opts.marker_pitch_mm / float(lattice.spacing_y_px),
+        mm_per_px_y=opts.marker_pitch_mm / float(pitch_y_px),
         darkening_dn=(float(darkening[0]), float(darkening[1]), float(darkening[2])),
         darkening_depth_mm=opts.darkening_depth_mm,
         jpeg_quality=quality,
         measured={k: v for k, v in measured.items() if math.isfinite(v)},
     )
-    history: list[dict[str, Any]] = []
+    base = profile
+    best: tuple[float, SensorProfile, list[dict[str, Any]]] | None = None
+    scores: dict[float, float] = {}
     with tempfile.TemporaryDirectory(prefix="letac-calibrate-") as tmp:
-        for k in range(opts.iterations):
-            say(f"gain fit, round {k + 1} of {opts.iterations}: simulating the blocks")
-            sim = _simulated(profile, bank, opts, Path(tmp), k)
-            shift_ratio, shifts = _geometric_ratio(real, sim, "marker_shift_px")
-            area_ratio, areas = _geometric_ratio(real, sim, "imprint_area_fraction")
-            history.append(
-                {
-                    "marker_gain": profile.marker_gain,
-                    "shading_gain": list(profile.shading_gain),
-                    "sim_marker_shift_px": shifts,
-                    "sim_imprint_area_fraction": areas,
-                    "shift_ratio": shift_ratio,
-                    "area_ratio": area_ratio,
-                }
-            )
-            say(
-                f"round {k + 1}: marker gain {profile.marker_gain:.3f} gives real/sim shift "
-                f"{shift_ratio:.3f}; shading gain {profile.shading_gain[0]:.3f} gives real/sim area "
-                f"{area_ratio:.3f}"
-            )
-            g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
-            dark = _darkening_update(real, sim, profile.darkening_dn)
-            history[-1]["darkening_dn"] = list(profile.darkening_dn)
-            profile = dataclasses.replace(
-                profile,
-                marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
-                shading_gain=(g_s, g_s, g_s),
-                darkening_dn=dark,
-            )
-    return CalibrationResult(profile=profile, bank=bank, real=real, history=history)
+        for radius in opts.dome_candidates_mm:
+            dome = radius if radius > 0.0 else None
+            say(f"pad {'flat' if dome is None else f'domed, R = {radius:g} mm'}")
+            start = dataclasses.replace(base, gel_dome_radius_mm=dome)
+            fitted, history = _fit_gains(start, bank, real, opts, Path(tmp) / f"dome{radius:g}", say)
+            if len(opts.dome_candidates_mm) == 1:
+                return CalibrationResult(profile=fitted, bank=bank, real=real, history=history)
+            sim = _simulated(fitted, bank, opts, Path(tmp) / f"dome{radius:g}", opts.iterations)
+            scores[radius] = _dome_score(real, sim)
+            say(f"pad R = {radius:g} mm: largest deviation {scores[radius]:.2f}")
+            if best is None or scores[radius] < best[0]:
+                best = (scores[radius], fitted, history)
+    assert best is not None
+    return CalibrationResult(profile=best[1], bank=bank, real=real, history=best[2], dome_scores=scores)
+
+
+#: The figures a dome candidate is judged by (the shape and strength of the contact signal).
+_DOME_FIGURES = ("marker_shift_px", "imprint_area_fraction", "centroid_offset_px")
+
+
+def _dome_score(real: SideMeasurement, sim: SideMeasurement) -> float:
+    """Largest max(r, 1/r) over the shared materials' :data:`_DOME_FIGURES` (inf if none)."""
+    worst = 0.0
+    for name, fig in real.materials.items():
+        other = sim.materials.get(name)
+        if other is None:
+            continue
+        for key in _DOME_FIGURES:
+            r, s = float(getattr(fig, key)), float(getattr(other, key))
+            if math.isfinite(r) and math.isfinite(s) and r > 0.0 and s > 0.0:
+                worst = max(worst, r / s, s / r)
+    return worst if worst > 0.0 else math.inf
+
+
+def _fit_gains(
+    profile: SensorProfile,
+    bank: BackgroundBank,
+    real: SideMeasurement,
+    opts: CalibrationOptions,
+    workdir: Path,
+    say: Say,
+) -> tuple[SensorProfile, list[dict[str, Any]]]:
+    """The simulator-in-the-loop fit of the marker and shading gains and the darkening (module
+    docstring, step 3), from ``profile``; the fitted profile and the rounds' history."""
+    history: list[dict[str, Any]] = []
+    for k in range(opts.iterations):
+        say(f"gain fit, round {k + 1} of {opts.iterations}: simulating the blocks")
+        sim = _simulated(profile, bank, opts, workdir, k)
+        shift_ratio, shifts = _geometric_ratio(real, sim, "marker_shift_px")
+        area_ratio, areas = _geometric_ratio(real, sim, "imprint_area_fraction")
+        history.append(
+            {
+                "marker_gain": profile.marker_gain,
+                "shading_gain": list(profile.shading_gain),
+                "sim_marker_shift_px": shifts,
+                "sim_imprint_area_fraction": areas,
+                "shift_ratio": shift_ratio,
+                "area_ratio": area_ratio,
+            }
+        )
+        say(
+            f"round {k + 1}: marker gain {profile.marker_gain:.3f} gives real/sim shift "
+            f"{shift_ratio:.3f}; shading gain {profile.shading_gain[0]:.3f} gives real/sim area "
+            f"{area_ratio:.3f}"
+        )
+        g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
+        dark = _darkening_update(real, sim, profile.darkening_dn)
+        history[-1]["darkening_dn"] = list(profile.darkening_dn)
+        profile = dataclasses.replace(
+            profile,
+            marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
+            shading_gain=(g_s, g_s, g_s),
+            darkening_dn=dark,
+        )
+    return profile, history

@@ -310,6 +310,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 contact_centre_mm=centre,
                 seed=int(grip_ss.generate_state(1)[0]),
                 image_truth=config.image_truth,
+                gel=renderer.gel,
             )
         else:
             rig = DualArmSimRig(
@@ -319,6 +320,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 contact_centre_mm=centre,
                 rng=np.random.default_rng(grip_ss),
                 with_truth=config.image_truth,
+                gel=renderer.gel,
             )
         rec = run_release_trial(rig, config.protocol.for_object(spec.object_name), rng)
         if config.protocol.visible_contact_dn > 0.0:

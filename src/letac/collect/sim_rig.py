@@ -33,7 +33,7 @@ import numpy as np
 
 from letac.collect.protocol import force_before_slip
 from letac.config import require
-from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, mindlin_gel_shear
+from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, GelSpec, mindlin_gel_shear
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.tactile.render import SimulatedGelSight
@@ -142,9 +142,10 @@ class DualArmSimRig:
         contact_centre_mm: tuple[float, float] = (0.0, 0.0),
         rng: np.random.Generator | None = None,
         with_truth: bool = True,
+        gel: GelSpec | None = None,
     ) -> None:
         self.obj = obj
-        self.law = ContactLaw(obj, center_mm=contact_centre_mm)
+        self.law = ContactLaw(obj, gel, center_mm=contact_centre_mm)
         self.renderer = renderer
         self.arm = arm or FollowerArm()
         self.contact_centre_mm = contact_centre_mm
@@ -321,4 +322,5 @@ class DualArmSimRig:
             slip_mm=(-self.slide_mm * ux, -self.slide_mm * uy),
             normal_force_n=force,
             shear_force_n=(gel_load * ux, gel_load * uy),
+            gel_dome_radius_mm=self.law.gel.dome_radius_mm,
         )

@@ -21,7 +21,7 @@ import math
 from letac.collect.protocol import force_before_slip
 from letac.collect.sim_rig import FollowerArm
 from letac.errors import DeviceError
-from letac.physics.contact import ContactLaw
+from letac.physics.contact import ContactLaw, GelSpec
 from letac.physics.objects import ObjectSpec
 from letac.sim.world import STEP_S, GraspWorld, SimGripper, SimTactileSensor, TrialSetup
 from letac.tactile.render import SimulatedGelSight
@@ -58,8 +58,10 @@ class WorldCollectionRig:
         contact_centre_mm: tuple[float, float] = (0.0, 0.0),
         seed: int = 0,
         image_truth: bool = False,
+        gel: GelSpec | None = None,
     ) -> None:
         self.obj = obj
+        self.gel = gel if gel is not None else GelSpec()
         self.arm = arm or FollowerArm(finger_compliance_mm_per_n=0.0)
         self.renderer = renderer
         self.contact_centre_mm = contact_centre_mm
@@ -98,9 +100,10 @@ class WorldCollectionRig:
         """Build the world with the follower squeezing the block at ``force_n``, at rest."""
         follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
         setup = TrialSetup(contact_center_mm=self.contact_centre_mm)
-        # The world's own law (same object, default gel, same contact centre) gives the width.
+        # The world's own law (same object, gel and contact centre) gives the width.
         law = ContactLaw(
             follower,
+            self.gel,
             center_mm=setup.contact_center_mm,
             structural_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
         )
@@ -115,6 +118,7 @@ class WorldCollectionRig:
             hand_over=False,
             initial_width_mm=width,
             finger_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
+            gel=self.gel,
         )
         world.gripper.set_force_limit(max(force_n, world.gripper_dynamics.limits.min_force_n))
         world.gripper_dynamics.set_target(width)
@@ -127,6 +131,7 @@ class WorldCollectionRig:
         follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
         law = ContactLaw(
             follower,
+            self.gel,
             center_mm=self.contact_centre_mm,
             structural_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
         )

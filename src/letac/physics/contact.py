@@ -8,7 +8,13 @@ combined modulus E* = 1 / ((1 - nu_g^2)/E_g + (1 - nu_o^2)/E_o); in a Hertz cont
 approaches split in proportion to their compliances, so the gel's share is delta_s E*/E_g' and the
 rest is the object flattening against the gel (``conformity``). Flat faces (box, flat) press the
 thin gel layer like a Winkler foundation (F = E_g' A delta_g / h) and compress the object through its
-width (F = E_o A delta_o / W0). The object's total compression saturates at ``compressible_fraction``
+width (F = E_o A delta_o / W0). A domed pad (``GelSpec.dome_radius_mm`` R_d finite, as on the
+authors' sensor) adds its curvature to the object's: a sphere of radius R_o meets it as one of
+R = 1 / (1 / R_o + 1 / R_d), and a flat face as a sphere of R_d (the flat face flattens the dome)
+until the contact disc fills the face; the object then also takes the dome's local dent (its
+Hertz share of the pair's approach, on the sensor side) besides its compression through the width.
+Cylinders ignore the dome (an estimate: their line contact is set by the cylinder's own radius).
+The object's total compression saturates at ``compressible_fraction``
 of its width (densification: delta_eff = d_max (1 - exp(-delta / d_max))), or follows a measured
 force-deformation curve. All laws are evaluated once, on a force grid, into a table of squeeze
 versus force, so the 1 kHz step only interpolates (pure Python, no numpy per step).
@@ -36,6 +42,7 @@ Symbols (paper / DESIGN.md section 6 -> code name -> unit):
     E*       reduced_modulus      combined Hertz modulus                         MPa
     G*       shear_modulus        combined Mindlin shear modulus                 MPa
     h        gel.thickness_mm     gel layer thickness                            mm
+    R_d      gel.dome_radius_mm   curvature radius of a domed pad (inf: flat)    mm
     T        load_n               tangential load on the object (pad plane)      N
     mu       mu_gel, mu_dummy     static friction coefficients                   -
     c_s      structural_compliance_mm_per_n  fingers + mount + drive, in series  mm/N
@@ -87,13 +94,15 @@ class GelSpec:
     maker's data sheet and a Shore-to-modulus conversion). ``poisson_ratio`` 0.49: silicone
     elastomers are nearly incompressible (estimate). ``thickness_mm`` 2.5: typical GelSight gel
     layer (estimate). ``pad_size_mm`` (x, y) 18.6 x 14.3 mm: GelSight Mini sensing area (maker's
-    data sheet).
+    data sheet). ``dome_radius_mm``: curvature radius of a domed pad, inf for a flat one (the
+    default; a sensor profile that measured a dome sets it, see docs/sensor.md).
     """
 
     modulus_mpa: float = 0.9942
     poisson_ratio: float = 0.49
     thickness_mm: float = 2.5
     pad_size_mm: tuple[float, float] = (18.6, 14.3)
+    dome_radius_mm: float = math.inf
 
     def __post_init__(self) -> None:
         require(self.modulus_mpa > 0.0, f"gel modulus_mpa must be > 0, got {self.modulus_mpa}")
@@ -105,6 +114,10 @@ class GelSpec:
         require(
             all(v > 0.0 for v in self.pad_size_mm),
             f"gel pad_size_mm must be positive, got {self.pad_size_mm}",
+        )
+        require(
+            self.dome_radius_mm >= 1.0 and not math.isnan(self.dome_radius_mm),
+            f"gel dome_radius_mm must be >= 1 mm (inf: a flat pad), got {self.dome_radius_mm}",
         )
 
     @property
@@ -161,16 +174,18 @@ class _ContactShape:
     r_eq_mm: float
     length_mm: float = 0.0
     area_mm2: float = 0.0
+    max_radius_mm: float = math.inf
 
     def radius_mm(self, sensor_squeeze_mm: FloatArray) -> FloatArray:
-        """Equivalent contact radius a (mm) at the sensor's squeeze delta_s (mm)."""
+        """Equivalent contact radius a (mm) at the sensor's squeeze delta_s (mm), at most
+        ``max_radius_mm`` (a flat face on a domed pad: the face's own equivalent radius)."""
         if math.isinf(self.r_eq_mm):
             return np.full_like(sensor_squeeze_mm, math.sqrt(self.area_mm2 / math.pi))
         if self.length_mm > 0.0:
             # equivalent radius of the strip 2 b x L, b = sqrt(2 R delta_s) (geometric overlap)
             strip = np.sqrt(2.0 * self.r_eq_mm * sensor_squeeze_mm)
             return np.asarray(np.sqrt(2.0 * strip * self.length_mm / math.pi))
-        return np.asarray(np.sqrt(self.r_eq_mm * sensor_squeeze_mm))
+        return np.asarray(np.minimum(np.sqrt(self.r_eq_mm * sensor_squeeze_mm), self.max_radius_mm))
 
 
 class ContactLaw:
@@ -214,6 +229,10 @@ class ContactLaw:
         g_o = obj.elastic_modulus_mpa / (2.0 * (1.0 + obj.poisson_ratio))
         #: Mindlin combined shear modulus G* = 1 / ((2 - nu_g)/G_g + (2 - nu_o)/G_o), MPa.
         self.shear_modulus_mpa = 1.0 / ((2.0 - g.poisson_ratio) / g_g + (2.0 - obj.poisson_ratio) / g_o)
+        #: The gel's share of the pair's tangential displacement, ((2 - nu_g)/G_g) G*: each body's
+        #: surface moves in proportion to its own tangential compliance (Johnson, Contact
+        #: Mechanics, 1985, sec. 7.1), so a block as soft as the gel carries half of it.
+        self.gel_shear_share = (2.0 - g.poisson_ratio) / g_g * self.shear_modulus_mpa
         self.reduced_modulus_mpa = e_star
         force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
         gel_depth, obj_side, contact = self._gel_and_object_laws(force, e_o, e_star, center_mm)
@@ -254,9 +273,12 @@ class ContactLaw:
         pad_x, pad_y = g.pad_size_mm
         h = g.thickness_mm
         e_g = g.reduced_modulus_mpa
+        dome = g.dome_radius_mm
         with np.errstate(divide="ignore", invalid="ignore"):
             if kind in (SurfaceKind.SPHERE, SurfaceKind.ELLIPSOID):
-                r_eq = math.sqrt(s.radius_mm * s.radius2_mm) if kind is SurfaceKind.ELLIPSOID else s.radius_mm
+                ellipsoid = kind is SurfaceKind.ELLIPSOID
+                r_obj = math.sqrt(s.radius_mm * s.radius2_mm) if ellipsoid else s.radius_mm
+                r_eq = 1.0 / (1.0 / r_obj + 1.0 / dome)
                 shape = _ContactShape(r_eq)
                 # object against a rigid flat, per side (Hertz: F = 4/3 E' sqrt(R) delta^(3/2))
                 obj_side = (3.0 * force / (4.0 * e_o * math.sqrt(r_eq))) ** (2.0 / 3.0)
@@ -283,6 +305,20 @@ class ContactLaw:
                 gel_layer_rigid = (3.0 * force * h / (4.0 * e_g * length * math.sqrt(2.0 * r_eq))) ** (
                     2.0 / 3.0
                 )
+            elif math.isfinite(dome):  # BOX, FLAT on a domed pad: the face flattens the dome
+                area = self._flat_overlap_mm2(s.size_mm, center_mm, s.axis_deg)
+                shape = _ContactShape(dome, max_radius_mm=math.sqrt(area / math.pi))
+                pair = (3.0 * force / (4.0 * e_star * math.sqrt(dome))) ** (2.0 / 3.0)
+                gel_half_space = pair * e_star / e_g
+                # the dome's dent in the object (its Hertz share of the pair's approach)
+                local_dent = pair - gel_half_space
+                a_obj_sq = dome * np.maximum(local_dent, 1e-300)
+                p_peak = 3.0 * force / (2.0 * math.pi * a_obj_sq)
+                # a conforming face cannot spread the load beyond the face itself
+                gel_layer_soft = np.maximum(p_peak, force / area) * h / e_g
+                gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * dome))
+                # through the width (uniaxial), half per side, plus half the local dent per side
+                obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area) + 0.5 * local_dent
             else:  # BOX, FLAT: flat face on the thin gel layer
                 area = self._flat_overlap_mm2(s.size_mm, center_mm, s.axis_deg)
                 shape = _ContactShape(math.inf, area_mm2=area)
@@ -375,7 +411,9 @@ class ContactLaw:
         )
 
     def shear_compliance_max_mm(self, force_n: float, contact_radius_mm: float) -> float:
-        """Mindlin gel displacement at full slip, 3 mu_g F / (16 G* a), mm."""
+        """The gel surface's Mindlin displacement at full slip, mm: the pair's relative
+        displacement 3 mu_g F / (16 G* a) times the gel's share of it, :attr:`gel_shear_share`."""
         if force_n <= 0.0 or contact_radius_mm <= 0.0:
             return 0.0
-        return 3.0 * self.obj.mu_gel * force_n / (16.0 * self.shear_modulus_mpa * contact_radius_mm)
+        pair = 3.0 * self.obj.mu_gel * force_n / (16.0 * self.shear_modulus_mpa * contact_radius_mm)
+        return pair * self.gel_shear_share

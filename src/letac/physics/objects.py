@@ -233,6 +233,11 @@ class ObjectSpec:
             f"surface.texture_wavelength_mm must be > 0, got {s.texture_wavelength_mm}",
         )
         require(math.isfinite(s.axis_deg), f"surface.axis_deg must be finite, got {s.axis_deg}")
+        require(
+            len(s.reflectance_rgb) == 3
+            and all(math.isfinite(v) and 0.0 <= v <= 2.0 for v in s.reflectance_rgb),
+            f"surface.reflectance_rgb must be three values in [0, 2] (0: black), got {s.reflectance_rgb}",
+        )
 
     # ------------------------------------------------------------------ helpers
     @property

@@ -49,6 +49,7 @@ from letac.sensor.measure import (
     marker_mask,
     mean_frame,
     reference_tracker,
+    shading_response,
     squeeze_window,
     temporal_noise,
     track_markers,
@@ -145,6 +146,7 @@ class MaterialFigures:
     brightness_change_dn: tuple[float, float, float] = (math.nan, math.nan, math.nan)
     centroid_offset_px: float = math.nan
     elongation: float = math.nan
+    shading_dn_per_px: tuple[float, float, float, float, float, float] = (math.nan,) * 6
     margin_mm: float = math.nan
     n_frames: float = math.nan
     still_frames: float = math.nan
@@ -270,6 +272,7 @@ def measure_recording(
         bright: list[tuple[float, float, float]] = []
         offsets: list[float] = []
         elong: list[float] = []
+        slopes: list[NDArray[np.float64]] = []
         where: list[tuple[float, str, int]] = []
         for t in sample_evenly(trials, n_max):
             reference = references.get(t.sensor_key)
@@ -295,6 +298,9 @@ def measure_recording(
                 areas.append(look.area_fraction)
                 bright.append(look.brightness_change_dn)
                 shape = imprint_shape(look.excess_dn)
+                response = shading_response(frames[k], reference, look, mask)
+                if response is not None:
+                    slopes.append(response)
                 offsets.append(shape.centroid_offset_px)
                 elong.append(shape.elongation)
                 where.append((look.area_fraction, t.trial_id, k))
@@ -310,6 +316,16 @@ def measure_recording(
             fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
         fig.centroid_offset_px = _nanmedian(offsets)
         fig.elongation = _nanmedian(elong)
+        if slopes:
+            m = np.median(np.stack(slopes), axis=0).reshape(-1)
+            fig.shading_dn_per_px = (
+                float(m[0]),
+                float(m[1]),
+                float(m[2]),
+                float(m[3]),
+                float(m[4]),
+                float(m[5]),
+            )
         materials[name] = fig
         if where:
             where.sort()
@@ -496,6 +512,11 @@ _MATERIAL_FIGURES: tuple[tuple[str, str, float], ...] = (
 )
 
 
+#: The colour response to surface slope (:func:`letac.sensor.measure.shading_response`), per
+#: channel along x and y, reported beside the table (signed: a ratio says little of a slope).
+_SHADING_FIGURES = tuple(f"shading_{c}_{axis}_dn_per_px" for c in "rgb" for axis in "xy")
+
+
 def _material_value(fig: MaterialFigures, name: str) -> float:
     values = {
         "marker_shift_px": fig.marker_shift_px,
@@ -561,6 +582,19 @@ def compare_sides(
             if fa is None or fb is None:
                 why = f"no {mat} trials on the {'real' if fa is None else 'sim'} side"
             add(name, mat, unit, a, b, floor, True, why)
+        for i, key in enumerate(_SHADING_FIGURES):
+            a = fa.shading_dn_per_px[i] if fa else math.nan
+            b = fb.shading_dn_per_px[i] if fb else math.nan
+            add(
+                key,
+                mat,
+                "DN/px",
+                a,
+                b,
+                0.02,
+                False,
+                why or "a signed slope of the colour response, side by side",
+            )
     return FidelityReport(real=real, sim=sim, rows=rows, materials=used)
 
 

@@ -20,6 +20,10 @@ The figures (one function each):
 * :func:`brightness_change_dn` - per-channel mean change against the reference, markers masked.
   (:func:`contact_appearance` gives these three in one pass.)
 * :func:`imprint_shape` - centroid offset of the imprint from the pad centre and its elongation.
+* :func:`shading_response` - how each channel of the imprint changes across it: the 3 x 2 slope
+  (DN per px along x and y) of the frame's difference from the reference over the imprint. A
+  domed pad flattened by a block shows its own slopes, which grow linearly from the disc's
+  centre, so this is the sensor's colour response to surface slope up to the dome's curvature.
 * :func:`squeeze_window` - a trial's start margin before slip (mm), frame count, still frames.
 """
 
@@ -63,6 +67,7 @@ __all__ = [
     "marker_shift_px",
     "mean_frame",
     "reference_tracker",
+    "shading_response",
     "squeeze_window",
     "temporal_noise",
     "track_markers",
@@ -434,6 +439,31 @@ def contact_appearance(
         excess_dn=excess,
         brightness_change_dn=(float(mean[0]), float(mean[1]), float(mean[2])),
     )
+
+
+def shading_response(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    appearance: ContactAppearance,
+    masked: NDArray[np.bool_] | None = None,
+    min_px: int = 200,
+) -> NDArray[np.float64] | None:
+    """(3, 2) slopes, DN per px, of ``frame - reference`` per channel (rows R, G, B) along x and y
+    over the imprint of ``appearance`` (its ``excess_dn`` as weights; markers of ``masked`` left
+    out): the weighted least-squares plane ``D_c = a_c + A_c . (p - p0)`` about the imprint's
+    weighted centroid p0. None when fewer than ``min_px`` pixels are in the imprint."""
+    img, ref, keep = _check_pair(frame, reference, masked)
+    weight = appearance.excess_dn * keep
+    ys, xs = np.nonzero(weight > 0.0)
+    if xs.size < min_px:
+        return None
+    w = weight[ys, xs].astype(np.float64)
+    diff = img[ys, xs].astype(np.float64) - ref[ys, xs].astype(np.float64)
+    x = xs - np.average(xs, weights=w)
+    y = ys - np.average(ys, weights=w)
+    design = np.stack([np.ones_like(x), x, y], axis=1) * np.sqrt(w)[:, None]
+    coef, *_ = np.linalg.lstsq(design, diff * np.sqrt(w)[:, None], rcond=None)
+    return np.ascontiguousarray(coef[1:].T)
 
 
 def imprint_map(

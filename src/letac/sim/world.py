@@ -572,6 +572,7 @@ class GraspWorld:
             slip_mm=(self._u_x, -self._u_z),
             normal_force_n=force,
             shear_force_n=(tx, -tz),
+            gel_dome_radius_mm=self.gel.dome_radius_mm,
         )
 
     def mechanical_energy_j(self) -> float:

@@ -54,6 +54,7 @@ from letac.config import (
     to_mapping,
 )
 from letac.errors import ConfigError, DataError
+from letac.physics.contact import GelSpec
 
 __all__ = [
     "BackgroundBank",
@@ -75,7 +76,9 @@ class SensorProfile:
 
     ``render_overrides`` are :class:`~letac.tactile.render.config.RenderConfig` fields for the
     physics-driven part (gel mechanics as the optics see it); geometry, markers and noise come
-    from the bank and are not overridable there.
+    from the bank and are not overridable there. ``gel_dome_radius_mm`` (None: a flat pad) is the
+    curvature radius of the sensor's domed gel, a physical property of the pad that the contact
+    mechanics and the renderer both use (:attr:`gel`).
     """
 
     name: str
@@ -90,6 +93,7 @@ class SensorProfile:
     darkening_depth_mm: float = 0.01
     darkening_cover_fraction: float = 0.5
     jpeg_quality: int = 0
+    gel_dome_radius_mm: float | None = None
     render_overrides: dict[str, float] = field(default_factory=dict)
     measured: dict[str, float] = field(default_factory=dict)
 
@@ -131,6 +135,20 @@ class SensorProfile:
             0 <= self.jpeg_quality <= 100,
             f"SensorProfile.jpeg_quality must be in [0, 100] (0: none), got {self.jpeg_quality}",
         )
+        if self.gel_dome_radius_mm is not None:
+            require(
+                1.0 <= self.gel_dome_radius_mm <= 10_000.0,
+                f"SensorProfile.gel_dome_radius_mm must be in [1, 10000] mm (omit it for a flat pad), "
+                f"got {self.gel_dome_radius_mm}",
+            )
+
+    @property
+    def gel(self) -> GelSpec:
+        """The sensor's gel pad for the contact mechanics: the default XP-565 layer, domed as
+        this profile measured (flat without a dome radius)."""
+        if self.gel_dome_radius_mm is None:
+            return GelSpec()
+        return GelSpec(dome_radius_mm=self.gel_dome_radius_mm)
 
 
 @dataclass(frozen=True)

@@ -604,6 +604,11 @@ class GelSightRenderer:
     def _contact_box(self, patch: ContactPatch, approach_mm: float, sigma_mm: float) -> _Box | None:
         """Optics-grid box covering the contact and its skirt, clipped to the image; None if outside."""
         ext_x, ext_y = footprint_half_extent_mm(patch.surface, approach_mm)
+        if math.isfinite(patch.gel_dome_radius_mm):
+            # the dome's sag alone closes the gap beyond sqrt(2 R_d approach) (texture peaks aside)
+            depth = approach_mm + 3.0 * patch.surface.texture_amplitude_mm
+            reach = math.sqrt(2.0 * patch.gel_dome_radius_mm * depth)
+            ext_x, ext_y = min(ext_x, reach), min(ext_y, reach)
         margin = 3.0 * sigma_mm + 2.0 * self._work_pitch_mm
         cx, cy = patch.center_mm
         wp = self._work_pitch_mm
@@ -633,10 +638,11 @@ class GelSightRenderer:
         """
         surface = patch.surface
         cx, cy = patch.center_mm
+        dome = patch.gel_dome_radius_mm
         if surface.texture_amplitude_mm > 0.0:
-            key: tuple[Any, ...] = (surface, cx, cy, patch.slip_mm, box)
+            key: tuple[Any, ...] = (surface, cx, cy, dome, patch.slip_mm, box)
         else:
-            pose = (surface, cx, cy, None)
+            pose = (surface, cx, cy, dome, None)
             whole = self._height_cache.get(pose)
             if whole is None and self._height_box.get(pose, box) != box:
                 whole = self._height_on(patch, _Box(0, self._work_w, 0, self._work_h))
@@ -644,7 +650,7 @@ class GelSightRenderer:
             if whole is not None:
                 return whole[box.y0 : box.y1, box.x0 : box.x1]
             self._height_box[pose] = box
-            key = (surface, cx, cy, box)
+            key = (surface, cx, cy, dome, box)
         cached = self._height_cache.get(key)
         if cached is None:
             cached = self._height_on(patch, box)
@@ -672,6 +678,11 @@ class GelSightRenderer:
             u = xs[None, :] * np.float32(cos_t) + ys[:, None] * np.float32(sin_t)
             v = ys[:, None] * np.float32(cos_t) - xs[None, :] * np.float32(sin_t)
         height = surface_height_mm(surface, u, v)
+        dome_r = patch.gel_dome_radius_mm
+        if math.isfinite(dome_r):
+            # a domed pad: the gap grows by the dome's sag r^2 / (2 R_d) about the contact point
+            sag = (xs[None, :] * xs[None, :] + ys[:, None] * ys[:, None]) * np.float32(0.5 / dome_r)
+            height = height + sag
         if surface.texture_amplitude_mm > 0.0:
             sx, sy = patch.slip_mm
             origin = (float(xs[0]) - sx, float(ys[0]) - sy)
@@ -701,7 +712,7 @@ class GelSightRenderer:
         surface = patch.surface
         cx, cy = patch.center_mm
         slip = patch.slip_mm if surface.texture_amplitude_mm > 0.0 else None
-        key = (surface, cx, cy, slip, box, level, kappa_level)
+        key = (surface, cx, cy, patch.gel_dome_radius_mm, slip, box, level, kappa_level)
         geometry = self._geometry_cache.get(key)
         if geometry is None:
             geometry = self._geometry(patch, box, math.exp(level * _APPROACH_STEP), sigma_mm, kappa)

@@ -73,6 +73,7 @@ def _shear_patch(
         stick_ratio=stick,
         normal_force_n=force_n,
         shear_force_n=(gel_load * ux, gel_load * uy),
+        gel_dome_radius_mm=law.gel.dome_radius_mm,
     )
     return StaticGrasp(patch=patch, normal_force_n=force_n, gel_load_n=gel_load, gross_slip=gross)
 

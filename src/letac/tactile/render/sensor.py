@@ -16,8 +16,10 @@ it is example-based, as Taxim builds its images on real frames:
   fitted gain ``g_m``), applied as a backward warp, so the real dots move as the gel does;
 * ``S``: the synthetic slope shading of the contact (the synthetic renderer's image minus its
   no-contact image, markers off and noise off), scaled per channel by ``g_s``;
-* ``D``: the darkening of the view in contact, uniform: ``k_d`` per channel times the cover
-  ``min(A / A_sat, 1)``, ``A`` the fraction of the view pressed deeper than ``d_max``. The real
+* ``D``: the darkening of the view in contact, uniform: ``k_d`` per channel (a black object's)
+  times ``1 - rho`` (``rho``: the object's ``surface.reflectance_rgb``, the light it sends back
+  through the coating) times the cover ``min(A / A_sat, 1)``, ``A`` the fraction of the view
+  pressed deeper than ``d_max``. The real
   frames darken almost uniformly under a block (3D print: 10.4 DN in red at the centre, 8.1 DN
   in the top and bottom rows), also where the block's rim has left the gel, so the darkening is
   of the whole view as the object covers it (the light it keeps from the gel), not local to the
@@ -38,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.config import require
+from letac.physics.contact import GelSpec
 from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.profile import BackgroundBank, SensorProfile
 from letac.tactile.render.renderer import GelSightRenderer
@@ -125,6 +128,12 @@ class SimulatedGelSight:
         """(height, width) of the frames, px."""
         return int(self.config.height_px), int(self.config.width_px)
 
+    @property
+    def gel(self) -> GelSpec:
+        """The gel pad the contact mechanics must use with this sensor (its profile's; the
+        default flat XP-565 layer for the synthetic sensor)."""
+        return self.profile.gel if self.profile is not None else GelSpec()
+
     def with_recording(self, recording: int) -> SimulatedGelSight:
         """The same sensor on another recording of the bank (sharing the precomputed tables)."""
         clone = self.__class__.__new__(self.__class__)
@@ -194,7 +203,8 @@ class SimulatedGelSight:
         shading = synthetic.image.astype(np.float32) - self._clean
         warped += shading * self._gain
         if np.any(self._dark != 0.0):
-            warped -= self._dark * np.float32(self.cover(patch))
+            seen = np.float32(1.0) - np.asarray(patch.surface.reflectance_rgb, dtype=np.float32)
+            warped -= self._dark * seen * np.float32(self.cover(patch))
         image = np.clip(warped + np.float32(0.5), 0.0, 255.0).astype(np.uint8)
         if profile.jpeg_quality > 0:
             ok, data = cv2.imencode(
