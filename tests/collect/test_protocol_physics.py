@@ -213,3 +213,29 @@ def test_shipped_calibrated_collection_follows_the_authors_protocol() -> None:
     config = load_collection_config(path)
     assert config.protocol == AUTHORS_PROTOCOL
     assert config.rig == AUTHORS_RIG
+
+
+@pytest.mark.parametrize("backend", ["dual_arm", "world"])
+def test_the_pad_rotation_turns_the_load_in_the_image(backend: str, renderer: GelSightRenderer) -> None:
+    """The gel's shear follows the leader's offset turned by the rig's pad rotation: along it at
+    0 degrees, against it at 180 (the authors' mounting), across it at 90; the same in both rigs."""
+    from letac.collect.world_rig import WorldCollectionRig
+
+    obj = load_catalogue()["rigid_block"]
+    directions = {}
+    for angle in (0.0, 90.0, 180.0):
+        rig: DualArmSimRig | WorldCollectionRig
+        if backend == "dual_arm":
+            rig = DualArmSimRig(obj, renderer, rng=np.random.default_rng(1), pad_rotation_deg=angle)
+        else:
+            rig = WorldCollectionRig(obj, renderer, pad_rotation_deg=angle)
+        rig.grasp(20.0)
+        rig.load_block(20.0, 5.0, 0.3)
+        patch = rig.contact_patch() if backend == "dual_arm" else rig.world.contact_patch()
+        assert patch is not None
+        sx, sy = patch.shear_mm
+        directions[angle] = np.array([sx, sy]) / math.hypot(sx, sy)
+    along = np.array([20.0, 5.0]) / math.hypot(20.0, 5.0)
+    np.testing.assert_allclose(directions[0.0], along, atol=1e-6)
+    np.testing.assert_allclose(directions[180.0], -along, atol=1e-6)
+    np.testing.assert_allclose(directions[90.0], [-along[1], along[0]], atol=1e-6)

@@ -46,3 +46,23 @@ def test_env_checker_passes() -> None:
     from letac.sim.env import TactileGraspEnv
 
     check_env(TactileGraspEnv(object_name="tomato", trajectory="hold"), skip_render_check=True)
+
+
+def test_env_on_the_shipped_sensor_profile() -> None:
+    """``sensor_profile="default"``: the authors' 224 x 224 frames (a no-contact observation is
+    one of the profile's recorded frames) and the profile's domed pad in the world's mechanics."""
+    from gymnasium.utils.env_checker import check_env
+
+    from letac.sim.env import TactileGraspEnv
+    from letac.tactile.render import load_profile
+
+    env = TactileGraspEnv(object_name="tomato", trajectory="hold", sensor_profile="default")
+    obs, _info = env.reset(seed=3)
+    assert obs["tactile"].shape == (224, 224, 3)
+    profile, bank = load_profile(None)
+    assert any(np.array_equal(obs["tactile"], frame) for frame in bank.frames)
+    assert env.world is not None and env.world.gel.dome_radius_mm == profile.gel_dome_radius_mm
+    check_env(
+        TactileGraspEnv(object_name="tomato", trajectory="hold", sensor_profile="default"),
+        skip_render_check=True,
+    )

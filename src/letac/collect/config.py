@@ -216,7 +216,9 @@ class RigConfig:
     in series) or "world" (:mod:`letac.collect.world_rig`: the same protocol on the physics
     helper's ``GraspWorld`` with the same finger compliance).
     ``contact_centre_x_mm``/``contact_centre_y_mm``: where the block's face centre lands on the
-    pad, drawn per trial. The impedance stiffness is the protocol's.
+    pad, drawn per trial. ``pad_rotation_deg``: how the sensor is mounted, the turn from the
+    leader's offset axes to the pad image's axes (the load along the offset (dx, dy) shows in the
+    image along that offset turned by it). The impedance stiffness is the protocol's.
     """
 
     backend: Literal["dual_arm", "world"] = "dual_arm"
@@ -225,6 +227,7 @@ class RigConfig:
     finger_compliance_mm_per_n: float = FINGER_COMPLIANCE_MM_PER_N
     contact_centre_x_mm: Range = (-1.5, 1.5)
     contact_centre_y_mm: Range = (-1.5, 1.5)
+    pad_rotation_deg: float = 0.0
 
     def __post_init__(self) -> None:
         require(
@@ -235,6 +238,10 @@ class RigConfig:
         require(self.finger_compliance_mm_per_n >= 0, "finger_compliance_mm_per_n must be >= 0")
         _check_range("contact_centre_x_mm", self.contact_centre_x_mm)
         _check_range("contact_centre_y_mm", self.contact_centre_y_mm)
+        require(
+            math.isfinite(self.pad_rotation_deg) and -360.0 <= self.pad_rotation_deg <= 360.0,
+            f"rig.pad_rotation_deg must be in [-360, 360], got {self.pad_rotation_deg}",
+        )
 
 
 @dataclass(frozen=True)
@@ -309,8 +316,12 @@ AUTHORS_PROTOCOL = ProtocolConfig(
     },
 )
 #: Where the block's face lands on the pad in the authors' recordings: the imprints lie 40-64 px
-#: (3-5 mm) off the pad centre, with one rim of the block crossing the view.
-AUTHORS_RIG = RigConfig(contact_centre_x_mm=(-2.0, 2.0), contact_centre_y_mm=(-4.0, 4.0))
+#: (3-5 mm) off the pad centre, with one rim of the block crossing the view. Their markers move
+#: against the leader's offsets (over 160 trials of letac-real-dev, the image displacement's
+#: correlation with the offset is -0.90 along x and -0.92 along y): a half turn.
+AUTHORS_RIG = RigConfig(
+    contact_centre_x_mm=(-2.0, 2.0), contact_centre_y_mm=(-4.0, 4.0), pad_rotation_deg=180.0
+)
 
 
 def load_collection_config(path: str | os.PathLike[str]) -> CollectionConfig:

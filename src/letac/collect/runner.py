@@ -311,6 +311,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 seed=int(grip_ss.generate_state(1)[0]),
                 image_truth=config.image_truth,
                 gel=renderer.gel,
+                pad_rotation_deg=config.rig.pad_rotation_deg,
             )
         else:
             rig = DualArmSimRig(
@@ -321,6 +322,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 rng=np.random.default_rng(grip_ss),
                 with_truth=config.image_truth,
                 gel=renderer.gel,
+                pad_rotation_deg=config.rig.pad_rotation_deg,
             )
         rec = run_release_trial(rig, config.protocol.for_object(spec.object_name), rng)
         if config.protocol.visible_contact_dn > 0.0:

@@ -11,6 +11,8 @@ follower slides with m s'' = K (d - s) - c s' - k_mu (mu_g + mu_d) F and sticks 
 to 0. The gel's share of T (in proportion to the friction capacities) drives Cattaneo-Mindlin
 partial slip (stick ratio, gel shear) in the ``ContactPatch`` the renderer (``letac.tactile.render``)
 draws. Everything runs in 1 ms steps; ``slip_onset_*`` records the physical stick-to-slip instant.
+The pad's image axes are the leader's offset axes turned by ``pad_rotation_deg`` (how the sensor
+is mounted: on the authors' rig the markers move against the offsets, a half turn).
 
 Symbols (paper / DESIGN.md -> code -> unit):
     K          stiffness_n_per_mm        impedance stiffness             N/mm
@@ -143,9 +145,13 @@ class DualArmSimRig:
         rng: np.random.Generator | None = None,
         with_truth: bool = True,
         gel: GelSpec | None = None,
+        pad_rotation_deg: float = 0.0,
     ) -> None:
         self.obj = obj
         self.law = ContactLaw(obj, gel, center_mm=contact_centre_mm)
+        theta = math.radians(pad_rotation_deg)
+        #: cos, sin of the turn from the leader's offset axes to the pad image's axes.
+        self._pad_turn = (math.cos(theta), math.sin(theta))
         self.renderer = renderer
         self.arm = arm or FollowerArm()
         self.contact_centre_mm = contact_centre_mm
@@ -300,7 +306,9 @@ class DualArmSimRig:
             return None
         cp = self.law.point_at_force(force)
         norm = self.offset_norm_mm
-        ux, uy = (self.offset_mm[0] / norm, self.offset_mm[1] / norm) if norm > 0 else (0.0, 0.0)
+        ox, oy = (self.offset_mm[0] / norm, self.offset_mm[1] / norm) if norm > 0 else (0.0, 0.0)
+        c, s = self._pad_turn
+        ux, uy = c * ox - s * oy, s * ox + c * oy  # the load's direction in the pad image
         load = self.tangential_load_n
         mu_g = self.obj.mu_gel
         gel_load = load * mu_g / self._mu_total if self._mu_total > 0 else 0.0

@@ -59,9 +59,14 @@ class WorldCollectionRig:
         seed: int = 0,
         image_truth: bool = False,
         gel: GelSpec | None = None,
+        pad_rotation_deg: float = 0.0,
     ) -> None:
         self.obj = obj
         self.gel = gel if gel is not None else GelSpec()
+        theta = math.radians(pad_rotation_deg)
+        #: cos, sin of the turn from the leader's offset axes to the pad image's axes (the world
+        #: has no gravity here, so the load is applied along the turned offset).
+        self._pad_turn = (math.cos(theta), math.sin(theta))
         self.arm = arm or FollowerArm(finger_compliance_mm_per_n=0.0)
         self.renderer = renderer
         self.contact_centre_mm = contact_centre_mm
@@ -139,7 +144,9 @@ class WorldCollectionRig:
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None:
         """Move the leader by the offsets: the impedance load builds up; wait ``settle_s``."""
-        self.offset_mm = (offset_x_mm, offset_y_mm)
+        c, s = self._pad_turn
+        # the world's x is the pad's x and its z the pad's -y
+        self.offset_mm = (c * offset_x_mm - s * offset_y_mm, -(s * offset_x_mm + c * offset_y_mm))
         self.advance_to(self.world.time_s + settle_s)
 
     def advance_to(self, t_s: float) -> None:

@@ -11,7 +11,10 @@ Pipeline (the same at training, evaluation and run time):
 2. ``Normalise`` (torch, inside the exported encoder): ``x / 255``, then ``(x - mean) / std`` per
    channel. The authors' code uses mean 0 and std 0.2 (``x / 255 / 0.2``); that is our default.
 3. ``augment_batch`` (torch, training only): colour jitter (brightness, contrast, saturation,
-   per-channel gain), Gaussian blur, additive pixel noise, small integer shifts. Drawn from a
+   per-channel gain), a low-frequency swap (part of each image's smooth component replaced by
+   another image's of the batch, so the model cannot lean on the sensor's shading and tint
+   alone and has to read the markers' motion, which is what transfers between sensors and from
+   simulation), Gaussian blur, additive pixel noise, small integer shifts. Drawn from a
    ``torch.Generator`` so a seeded run is reproducible.
 
 Units: pixel values are 0..255 before normalisation; ``noise_std`` is in those units;
@@ -50,7 +53,9 @@ class AugmentConfig:
     factors around 1; ``blur_prob`` is the chance a sample is blurred with a Gaussian of sigma
     drawn in (0, ``blur_sigma_max_px``]; ``noise_std`` is the std of additive Gaussian pixel noise
     (0..255 units); ``shift_max_px`` the largest integer translation in each axis (edges
-    replicated).
+    replicated). ``lowpass_swap`` (0: off) is the largest share beta, drawn uniformly per sample,
+    of the image's low-pass component (Gaussian of ``lowpass_sigma_px``) replaced by that of
+    another sample of the batch: x <- x - beta (G * x - G * x_other).
     """
 
     enabled: bool = False
@@ -62,6 +67,8 @@ class AugmentConfig:
     blur_sigma_max_px: float = 1.0
     noise_std: float = 2.0
     shift_max_px: int = 2
+    lowpass_swap: float = 0.0
+    lowpass_sigma_px: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("brightness", "contrast", "saturation", "channel_gain"):
@@ -71,6 +78,14 @@ class AugmentConfig:
         require(self.blur_sigma_max_px >= 0.0, "augment.blur_sigma_max_px must be >= 0")
         require(self.noise_std >= 0.0, "augment.noise_std must be >= 0")
         require(self.shift_max_px >= 0, "augment.shift_max_px must be >= 0")
+        require(
+            0.0 <= self.lowpass_swap <= 1.0,
+            f"augment.lowpass_swap must be in [0, 1], got {self.lowpass_swap}",
+        )
+        require(
+            0.5 <= self.lowpass_sigma_px <= 32.0,
+            f"augment.lowpass_sigma_px must be in [0.5, 32] px, got {self.lowpass_sigma_px}",
+        )
 
 
 @dataclass(frozen=True)
@@ -177,6 +192,16 @@ def augment_batch(x: torch.Tensor, config: AugmentConfig, generator: torch.Gener
         mean_grey = grey.mean(dim=(2, 3), keepdim=True)
         # contrast(saturation(x)) = m + c (g + s (x - g) - m) = c s x + c (1 - s) g + (1 - c) m
         out = (con * sat) * out + (con * (1.0 - sat)) * grey + (1.0 - con) * mean_grey
+    if config.lowpass_swap > 0.0 and b > 1:
+        radius = max(1, int(np.ceil(3.0 * config.lowpass_sigma_px)))
+        kernel = _gaussian_kernels(torch.tensor([config.lowpass_sigma_px]), radius)[0]  # (1, k, k)
+        weights = kernel.expand(3, 1, *kernel.shape[-2:])
+        smooth = torch.nn.functional.conv2d(
+            torch.nn.functional.pad(out, (radius,) * 4, mode="replicate"), weights, groups=3
+        )
+        other = torch.randperm(b, generator=generator)
+        beta = config.lowpass_swap * torch.rand(b, 1, 1, 1, generator=generator)
+        out = out - beta * (smooth - smooth[other])
     # Blur a random subset with per-sample sigma (grouped convolution, one kernel per sample).
     if config.blur_prob > 0.0 and config.blur_sigma_max_px > 0.0:
         radius = max(1, int(np.ceil(2.0 * config.blur_sigma_max_px)))

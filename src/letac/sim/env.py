@@ -5,7 +5,10 @@ float32 [width_mm, speed_mm_s, force_n] (the noisy force reading). Action: ``Box
 reference in mm, sent to the simulated WSG 50 with ``command_speed_mm_s`` as its speed cap.
 Each ``step`` advances the world by 1 / ``control_rate_hz`` seconds. The episode terminates on a
 drop or a breakage and is truncated once the arm trajectory has ended and ``settle_s`` passed
-(or at ``max_duration_s``).
+(or at ``max_duration_s``). ``sensor_profile`` renders the tactile frames on a real sensor's
+profile ("default": the shipped one, the authors' GelSight; a path: one of ``letac sensor
+calibrate``), each episode on one of its no-contact recordings, with the profile's gel pad in
+the contact mechanics; None (the default) is the synthetic sensor.
 
 Reward (a simple default; override by wrapping): +1 per step while the object is held (in
 contact, not dropped, not broken), minus ``force_penalty_per_n`` x the true grip force, and
@@ -60,6 +63,7 @@ class TactileGraspEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         force_penalty_per_n: float = 0.02,
         failure_reward: float = -100.0,
         render_mode: str | None = None,
+        sensor_profile: str | None = None,
     ) -> None:
         catalogue = objects if objects is not None else load_catalogue()
         if object_name not in catalogue:
@@ -80,10 +84,13 @@ class TactileGraspEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         self.force_penalty_per_n = force_penalty_per_n
         self.failure_reward = failure_reward
         self.render_mode = render_mode
-        from letac.tactile.render import GelSightRenderer
+        from letac.tactile.render import SimulatedGelSight
+        from letac.tactile.render.profile import shared_profile
 
-        self._renderer = GelSightRenderer()
-        h, w = self._renderer.config.height_px, self._renderer.config.width_px
+        self._sensor = SimulatedGelSight(
+            profile=shared_profile(sensor_profile) if sensor_profile is not None else None
+        )
+        h, w = self._sensor.frame_shape
         self.observation_space = spaces.Dict(
             {
                 "tactile": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
@@ -105,8 +112,13 @@ class TactileGraspEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(0, 2**31 - 1))
         obj = self.object.jittered(np.random.default_rng(episode_seed)) if self.jitter else self.object
+        sensor = self._sensor.with_recording(episode_seed)
         self.world = GraspWorld(
-            obj, _TRAJECTORIES[self.trajectory_name](), renderer=self._renderer, seed=episode_seed
+            obj,
+            _TRAJECTORIES[self.trajectory_name](),
+            renderer=sensor,
+            seed=episode_seed,
+            gel=sensor.gel,
         )
         self.world.sensor.with_truth = False
         del options
