@@ -118,3 +118,38 @@ def test_blur_preserves_a_constant_image_and_shift_moves_content() -> None:
     assert float(moved.sum()) == pytest.approx(float(spot.sum()))  # the spot stays whole (|shift| <= 2)
     y, x_ = divmod(int(moved[0, 0].argmax()), 12)
     assert abs(y - 6) <= 2 and abs(x_ - 6) <= 2
+
+
+def test_lowpass_swap_exchanges_smooth_content_and_keeps_fine_detail() -> None:
+    """Two images, each a smooth tint plus fine dots: a full swap (beta = 1) gives each the other's
+    tint with its own dots; the fine detail is untouched (a Gaussian of 3 px barely sees it)."""
+    h = w = 48
+    yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    dots = ((yy % 6 == 0) & (xx % 6 == 0)).float() * 60.0
+    tint_a = torch.full((3, h, w), 80.0)
+    tint_b = torch.full((3, h, w), 160.0)
+    x = torch.stack([tint_a + dots, tint_b + dots])
+    cfg = AugmentConfig(
+        enabled=True,
+        brightness=0.0,
+        contrast=0.0,
+        saturation=0.0,
+        channel_gain=0.0,
+        blur_prob=0.0,
+        noise_std=0.0,
+        shift_max_px=0,
+        lowpass_swap=1.0,
+        lowpass_sigma_px=3.0,
+    )
+    swapped = 0
+    for seed in range(6):
+        moved = augment_batch(x, cfg, torch.Generator().manual_seed(seed)) - x
+        # a sample moves towards the other's tint by a share in [0, 1] of the difference (80 DN)
+        assert 0.0 <= float(moved[0].mean()) <= 80.0 + 1e-3
+        assert -80.0 - 1e-3 <= float(moved[1].mean()) <= 0.0
+        # and smoothly: its spread is tiny against the dots' (the fine detail stays)
+        assert float(moved.std(dim=(1, 2, 3)).max()) < 0.05 * float(dots.std())
+        swapped += float(moved[0].mean()) > 5.0
+    assert swapped >= 2
+    with pytest.raises(Exception, match="lowpass_swap"):
+        AugmentConfig(lowpass_swap=1.5)
