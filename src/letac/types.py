@@ -170,6 +170,13 @@ class Observation:
 
     ``frame`` or ``features`` may be ``None`` when no (fresh) data is available; controllers must
     then hold or fall back safely.
+
+    ``frame_first_seen_s`` is the frame's freshness, decided once per tick by its one owner, the
+    control loop (:func:`letac.runtime.loop.run_episode`): the loop time (s) at which the loop first
+    saw this frame's ``seq``. It equals ``time_s`` on the tick a new frame arrives and stays the same
+    while the sensor repeats that frame (the watchdog holds on a frame repeated longer than it
+    allows; a controller reuses what it computed from that frame). None where the caller does not
+    track it: every frame then counts as new, and a repeated frame is not noticed.
     """
 
     time_s: float
@@ -177,6 +184,7 @@ class Observation:
     frame: TactileFrame | None = None
     features: TactileFeatures | None = None
     extras: dict[str, float] = field(default_factory=dict)
+    frame_first_seen_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -258,3 +258,83 @@ def test_baselines_close_and_settle_on_the_fake_spring_object(name: str) -> None
         assert abs(w[-1] - 38.5) < 0.3
     assert np.ptp(w[-60:]) < 0.15  # settling (the model MPC's K_c is far from this fake's 600 px/mm)
     assert np.ptp(w[-60:]) <= np.ptp(w[-120:-60]) + 1e-9
+
+
+def test_the_loop_owns_frame_freshness() -> None:
+    """The loop stamps each frame with the tick it first read it (``frame_first_seen_s``), computes
+    features once per new frame, and the watchdog's frozen-frame check reads that stamp."""
+    gripper, clock, sensor, _ = _setup()
+
+    class EveryThird:
+        """A camera slower than the loop: each frame is read three ticks in a row."""
+
+        frame_shape = sensor.frame_shape
+
+        def __init__(self) -> None:
+            self.reads = 0
+            self.frame = sensor.read_frame()
+
+        def read_frame(self):
+            if self.reads % 3 == 0:
+                self.frame = sensor.read_frame()
+            self.reads += 1
+            return self.frame
+
+    class Counting(SqueezeFeatures):
+        updates = 0
+
+        def update(self, image, time_s=0.0):
+            type(self).updates += 1
+            return super().update(image, time_s)
+
+    class Recorder:
+        name, rate_hz, uses_tactile, fallback_count = "recorder", 60.0, True, 0
+
+        def __init__(self) -> None:
+            self.seen: list[Observation] = []
+
+        def diagnostics(self):
+            return {}
+
+        def reset(self, gripper_state, seed=None):
+            del gripper_state, seed
+
+        def step(self, observation: Observation) -> WidthCommand:
+            self.seen.append(observation)
+            return WidthCommand(45.0, 1.0)
+
+    ctrl = Recorder()
+    ep = run_episode(
+        ctrl,
+        gripper,
+        EveryThird(),
+        clock,
+        features=Counting(gripper),
+        duration_s=0.2,
+        safety=SafetyLimits(),
+        reference_image=sensor.reference,
+    )
+    assert len(ep.ticks) == 12 and Counting.updates == 4  # 12 ticks, 4 frames
+    for k, obs in enumerate(ctrl.seen):
+        assert obs.frame_first_seen_s == pytest.approx(ctrl.seen[k - k % 3].time_s)
+    assert [obs.frame_first_seen_s == obs.time_s for obs in ctrl.seen[:4]] == [True, False, False, True]
+
+
+def test_the_watchdog_holds_on_a_frame_first_seen_too_long_ago() -> None:
+    from letac.runtime.watchdog import GuardedController
+    from letac.types import TactileFeatures, TactileFrame
+
+    guard = GuardedController(make_controller("pd"), SafetyLimits())
+    guard.reset(GripperState(0.0, 45.0, 0.0, 0.0))
+    image = np.full((48, 64, 3), 120, np.uint8)
+
+    def tick(t: float, first_seen_s: float | None) -> tuple[str, ...]:
+        frame = TactileFrame(image, t, seq=1)  # a fresh timestamp: only the stamp can tell
+        state = GripperState(t, 45.0, 0.0, 0.0)
+        obs = Observation(t, state, frame, TactileFeatures(0.0, 0.0), frame_first_seen_s=first_seen_s)
+        return guard.tick(obs).events
+
+    assert "frame_stale" not in tick(0.1, 0.0)
+    assert "frame_stale" in tick(0.3, 0.0)  # first seen 0.3 s ago > stale_frame_s 0.25 s
+    assert "frame_stale" not in tick(0.4, 0.4)
+    assert "frame_stale" not in tick(5.0, None)  # a caller that does not track freshness

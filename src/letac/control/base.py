@@ -25,6 +25,7 @@ __all__ = [
     "ApproachConfig",
     "ContactLatch",
     "HoldingController",
+    "ReachGoal",
     "finite_or_none",
     "planned_trajectory",
     "usable_features",
@@ -59,6 +60,17 @@ def width_command(width_mm: float, speed_mm_s: float, min_speed_mm_s: float = 0.
     """A position goal with a travel speed of at least ``min_speed_mm_s`` (the WSG 50 refuses
     zero-speed moves; a tiny floor also lets a hold goal correct small drifts)."""
     return WidthCommand(width_mm=float(width_mm), speed_mm_s=float(max(abs(speed_mm_s), min_speed_mm_s)))
+
+
+@dataclass(frozen=True, slots=True)
+class ReachGoal:
+    """A controller's goal to reach within ``within_s`` seconds (an MPC's next planned width, one
+    control period ahead): :meth:`HoldingController.step` takes ``width_mm`` into the controller's
+    width limits and sends the speed of that travel, |goal - measured width| / ``within_s``
+    (mm, s, mm/s)."""
+
+    width_mm: float
+    within_s: float
 
 
 #: How close (mm, mm/s, mm/s^2) a planned value must come to a box limit to count as touching it.
@@ -167,7 +179,10 @@ class HoldingController:
 
     ``width_limits_mm`` and ``speed_limit_mm_s`` state what the controller promises: every command
     lies in [width_limits_mm[0], max(width_limits_mm[1], measured width)] (it never opens past its
-    box, but may approach it from outside) at a speed in (0, speed_limit_mm_s].
+    box, but may approach it from outside) at a speed in (0, speed_limit_mm_s]. :meth:`step` is the
+    one place that holds the width to these limits (:meth:`width_within_limits`); the laws in
+    ``_control`` return their raw goal (a :class:`~letac.types.WidthCommand`, or a
+    :class:`ReachGoal` whose speed follows from the limited width).
     """
 
     name: str = "base"
@@ -199,25 +214,39 @@ class HoldingController:
         width = self.width_limits_mm[1] if self._last_width_mm is None else self._last_width_mm
         return WidthCommand(width_mm=width, speed_mm_s=self.min_speed_mm_s)
 
+    def width_within_limits(self, width_mm: float, measured_mm: float | None) -> float:
+        """``width_mm`` held to [width_limits_mm[0], max(width_limits_mm[1], min(measured, last
+        commanded width))] (mm): outside its box the controller may close, never open."""
+        lo, hi = self.width_limits_mm
+        if measured_mm is not None:
+            last = self._last_width_mm if self._last_width_mm is not None else measured_mm
+            hi = max(hi, min(measured_mm, last))
+        return min(max(width_mm, lo), hi)
+
     def step(self, observation: Observation) -> WidthCommand:
         """The next width command; holds on unusable input instead of raising."""
         try:
-            command = self._control(observation)
+            goal = self._control(observation)
         except (ValueError, ArithmeticError, LetacError):
-            command = None
-        if command is None or finite_or_none(command.width_mm) is None:
+            goal = None
+        if goal is None or finite_or_none(goal.width_mm) is None:
             self.fallback_count += 1
             return self.hold(observation)
-        lo, hi = self.width_limits_mm
         measured = finite_or_none(observation.gripper.width_mm)
-        if measured is not None:
-            hi = max(hi, min(measured, self._last_width_mm if self._last_width_mm is not None else measured))
-        width = min(max(float(command.width_mm), lo), hi)
+        width = self.width_within_limits(float(goal.width_mm), measured)
+        if not isinstance(goal, ReachGoal):
+            command = goal
+        elif measured is not None and goal.within_s > 0.0:
+            command = width_command(width, abs(width - measured) / goal.within_s, self.min_speed_mm_s)
+        else:  # a travel speed needs the measured width and a positive time
+            self.fallback_count += 1
+            return self.hold(observation)
         speed = finite_or_none(command.speed_mm_s)
         speed = self.min_speed_mm_s if speed is None or speed <= 0.0 else min(speed, self.speed_limit_mm_s)
         self._last_width_mm = width
         return WidthCommand(width, speed)
 
-    def _control(self, observation: Observation) -> WidthCommand | None:
-        """The controller's law; ``None`` means "hold"."""
+    def _control(self, observation: Observation) -> WidthCommand | ReachGoal | None:
+        """The controller's law: its raw goal (``step`` applies the width limits); ``None`` means
+        "hold"."""
         raise NotImplementedError

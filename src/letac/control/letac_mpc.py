@@ -32,14 +32,14 @@ from numpy.typing import NDArray
 from letac.config import require
 from letac.control.base import (
     HoldingController,
+    ReachGoal,
     finite_or_none,
     planned_trajectory,
     usable_features,
-    width_command,
 )
 from letac.control.mpc_problem import DeployedLeTacMPC, DeployedMPCConfig, LayerMPCConfig
 from letac.interfaces import Encoder
-from letac.types import GripperState, Observation, PlannedTrajectory, WidthCommand
+from letac.types import GripperState, Observation, PlannedTrajectory
 
 __all__ = ["LeTacMPCConfig", "LeTacMPCController", "RuntimeModelLike"]
 
@@ -93,8 +93,8 @@ class LeTacMPCController(HoldingController):
             np.asarray(model.l_f, dtype=np.float64),
         )
         self._planned_speed_mm_s = 0.0
-        self._encoded_seq: int | None = None
         self._f: NDArray[np.float64] | None = None
+        self._f_frame_seen_s: float | None = None  # the frame of _f, by the loop's freshness stamp
         self._marker: tuple[float, float] | None = None  # (time_s, d_px) of the last valid d
         self.last_solution: Any = None
         self._diag: dict[str, float] = {}
@@ -104,8 +104,8 @@ class LeTacMPCController(HoldingController):
         """Start an episode: forget the plan, the cached embedding and d; cold solver."""
         super().reset(gripper, seed)
         self._planned_speed_mm_s = 0.0
-        self._encoded_seq = None
         self._f = None
+        self._f_frame_seen_s = None
         self._marker = None
         self.last_solution = None
         self._diag = {}
@@ -128,15 +128,16 @@ class LeTacMPCController(HoldingController):
         frame = observation.frame
         if frame is None:
             return None
-        if self._f is not None and frame.seq == self._encoded_seq:
-            return self._f
+        seen_s = observation.frame_first_seen_s
+        if self._f is not None and seen_s is not None and seen_s == self._f_frame_seen_s:
+            return self._f  # the frame encoded last time, repeated (Observation.frame_first_seen_s)
         t0 = time.perf_counter()
         f = np.asarray(self.model.encoder.encode(frame.image), dtype=np.float64)
         self._diag["encode_ms"] = (time.perf_counter() - t0) * 1e3
         if f.shape != (self.layer_config.embedding_dim,) or not np.all(np.isfinite(f)):
             self._f = None
             return None
-        self._f, self._encoded_seq = f, frame.seq
+        self._f, self._f_frame_seen_s = f, seen_s
         return f
 
     def _marker_signal(self, observation: Observation) -> float | None:
@@ -153,7 +154,7 @@ class LeTacMPCController(HoldingController):
             return self._marker[1]
         return None
 
-    def _control(self, observation: Observation) -> WidthCommand | None:
+    def _control(self, observation: Observation) -> ReachGoal | None:
         self._diag = {}
         self._plan = None
         width = finite_or_none(observation.gripper.width_mm)
@@ -191,7 +192,6 @@ class LeTacMPCController(HoldingController):
             self._planned_speed_mm_s = 0.0
             return None
         self.last_solution = solution
-        target = min(max(float(widths[0]), box.width_min_mm), max(box.width_max_mm, width))
         self._planned_speed_mm_s = float(speeds[0])
         self._diag.update(
             qp_us=float(getattr(solution, "qp_us", float("nan"))),
@@ -200,5 +200,6 @@ class LeTacMPCController(HoldingController):
             marker_signal_px=d,
             planned_speed_mm_s=self._planned_speed_mm_s,
         )
-        speed = abs(target - width) / self.layer_config.dt_s
-        return width_command(target, speed, self.min_speed_mm_s)
+        # p*_{n+1}, one period ahead: step() holds it to the width limits and sends the speed of
+        # that travel, |p*_{n+1} - p_n| / dt, from the limited width
+        return ReachGoal(float(widths[0]), self.layer_config.dt_s)

@@ -41,6 +41,7 @@ from letac.control.base import (
     ApproachConfig,
     ContactLatch,
     HoldingController,
+    ReachGoal,
     finite_or_none,
     planned_trajectory,
     usable_features,
@@ -274,7 +275,7 @@ class ModelMPCController(HoldingController):
         status and the box limits it touches); None during the closing approach or a hold."""
         return self._plan
 
-    def _control(self, observation: Observation) -> WidthCommand | None:
+    def _control(self, observation: Observation) -> WidthCommand | ReachGoal | None:
         cfg = self.config
         self._diag = {}
         self._plan = None
@@ -284,7 +285,7 @@ class ModelMPCController(HoldingController):
         if not self._latch.update(observation):
             self._planned_speed_mm_s = -cfg.approach.closing_speed_mm_s
             ap = cfg.approach
-            target = max(cfg.width_min_mm, width - ap.closing_speed_mm_s * max(ap.lookahead_s, cfg.dt_s))
+            target = width - ap.closing_speed_mm_s * max(ap.lookahead_s, cfg.dt_s)  # step() limits it
             return width_command(target, cfg.approach.closing_speed_mm_s, self.min_speed_mm_s)
         cd = usable_features(observation.features)
         if cd is None:
@@ -293,7 +294,6 @@ class ModelMPCController(HoldingController):
         v0 = min(max(self._planned_speed_mm_s, -cfg.speed_max_mm_s), cfg.speed_max_mm_s)
         solution = self.solve(cd[0], cd[1], width, v0)
         self.last_solution = solution
-        target = min(max(float(solution.widths_mm[0]), cfg.width_min_mm), max(cfg.width_max_mm, width))
         self._planned_speed_mm_s = float(solution.speeds_mm_s[0])
-        speed = abs(target - width) / cfg.dt_s
-        return width_command(target, speed, self.min_speed_mm_s)
+        # the next planned width, one period ahead; step() limits it and sends that travel's speed
+        return ReachGoal(float(solution.widths_mm[0]), cfg.dt_s)

@@ -47,6 +47,7 @@ class OpenLoopController(HoldingController):
         super().__init__()
         self.config = config or OpenLoopConfig()
         self.rate_hz = 1.0 / self.config.dt_s
+        self.width_limits_mm = (self.config.width_min_mm, HoldingController.width_limits_mm[1])
         self.speed_limit_mm_s = max(self.config.closing_speed_mm_s, self.min_speed_mm_s)
         self.stopped_width_mm: float | None = None
 
@@ -66,5 +67,5 @@ class OpenLoopController(HoldingController):
         if force > cfg.force_threshold_n:
             self.stopped_width_mm = width
             return width_command(width, 0.0, self.min_speed_mm_s)
-        target = max(cfg.width_min_mm, width - cfg.closing_speed_mm_s * max(cfg.lookahead_s, cfg.dt_s))
+        target = width - cfg.closing_speed_mm_s * max(cfg.lookahead_s, cfg.dt_s)  # step() limits it
         return width_command(target, cfg.closing_speed_mm_s, self.min_speed_mm_s)

@@ -119,7 +119,7 @@ class PDController(HoldingController):
             return None
         if not self._latch.update(observation):
             ap = cfg.approach
-            target = max(cfg.width_min_mm, width - ap.closing_speed_mm_s * max(ap.lookahead_s, cfg.dt_s))
+            target = width - ap.closing_speed_mm_s * max(ap.lookahead_s, cfg.dt_s)  # step() limits it
             return width_command(target, cfg.approach.closing_speed_mm_s, self.min_speed_mm_s)
         cd = usable_features(observation.features)
         t = finite_or_none(observation.time_s)
@@ -135,7 +135,5 @@ class PDController(HoldingController):
         self._prev_c_px, self._prev_time_s = c, t
         v = cfg.k_p_mm_s_per_px * (c - cfg.c_ref_px - cfg.q_d * d) + cfg.k_d_mm_per_px * dc_dt
         v = min(max(v, -cfg.speed_max_mm_s), cfg.speed_max_mm_s)
-        target = min(
-            max(width + v * max(cfg.lookahead_s, cfg.dt_s), cfg.width_min_mm), max(cfg.width_max_mm, width)
-        )
+        target = width + v * max(cfg.lookahead_s, cfg.dt_s)  # step() holds it to the width limits
         return width_command(target, v, self.min_speed_mm_s)

@@ -5,7 +5,7 @@ One tick at time t_k = t_0 + k / rate_hz:
 
     state  = gripper.read_state()           (a failing read gives a NaN state: the watchdog holds)
     frame  = sensor.read_frame()            (features are computed once per new frame ``seq``)
-    decision = GuardedController.tick(Observation(t_k, state, frame, features))
+    decision = GuardedController.tick(Observation(t_k, state, frame, features, frame_first_seen_s=...))
     gripper.command(decision.command)
     clock.sleep_until(t_{k+1})              (SimClock: the world advances; WallClock: real sleep)
 
@@ -15,6 +15,11 @@ catch up). ``tick_ms`` in the records is wall time of perception + controller (e
 measured with ``time.perf_counter`` whatever the clock; ticks whose ``tick_ms`` exceed the period
 are counted as ``compute_overruns`` (with a SimClock they do not make a deadline miss, since
 simulated time stands still while the controller computes).
+
+Frame freshness has one owner, this loop: it decides per tick whether the frame is new (its
+``seq`` changed), computes features only then, and passes the time it first saw the frame as
+``Observation.frame_first_seen_s``; the watchdog (frozen frames) and the controllers (reuse of
+what they computed from a frame) read it there instead of tracking ``seq`` themselves.
 """
 
 from __future__ import annotations
@@ -237,6 +242,7 @@ def run_episode(
     ticks: list[TickRecord] = []
     frames: list[TactileFrame] = []
     last_seq: int | None = None
+    first_seen_s = _NAN  # loop time at which the frame with seq last_seq was first read
     last_features: TactileFeatures | None = None
     new_frames = 0
     deadline_misses = 0
@@ -251,6 +257,7 @@ def run_episode(
         feats = last_features
         if frame is not None and frame.seq != last_seq:
             last_seq = frame.seq
+            first_seen_s = now
             new_frames += 1
             if keep_frames_every and (new_frames - 1) % keep_frames_every == 0:
                 frames.append(frame)
@@ -262,7 +269,15 @@ def run_episode(
                     feats = TactileFeatures(_NAN, _NAN, valid=False, reason=f"perception error: {exc}")
             last_features = feats
         p1 = time.perf_counter()
-        decision = guard.tick(Observation(time_s=now, gripper=state, frame=frame, features=feats))
+        decision = guard.tick(
+            Observation(
+                time_s=now,
+                gripper=state,
+                frame=frame,
+                features=feats,
+                frame_first_seen_s=first_seen_s if frame is not None else None,
+            )
+        )
         p2 = time.perf_counter()
         try:
             gripper.command(decision.command)

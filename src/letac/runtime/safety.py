@@ -44,6 +44,11 @@ class SafetyLimits:
         )
         require(self.force_max_n > 0.0, "safety: force_max_n must be > 0")
 
+    def clamp_width(self, width_mm: float) -> float:
+        """``width_mm`` held to [width_min_mm, width_max_mm] (mm; NaN stays NaN): the one place the
+        safety limits clamp a width (the filter, its fallback, the force guard, the watchdog's hold)."""
+        return min(max(width_mm, self.width_min_mm), self.width_max_mm)
+
     def contains(self, command: WidthCommand) -> bool:
         """Whether a command satisfies the width and speed bounds."""
         speed = command.speed_mm_s
@@ -70,7 +75,7 @@ def apply_safety(
     """Clamp ``command`` into the limits; a missing or non-finite width becomes ``fallback_width_mm``
     (itself clamped). ``state`` (may be ``None`` or non-finite) supplies the force guard."""
     changes: list[str] = []
-    fallback = min(max(fallback_width_mm, limits.width_min_mm), limits.width_max_mm)
+    fallback = limits.clamp_width(fallback_width_mm)
     if not math.isfinite(fallback):
         fallback = limits.width_max_mm
     width = command.width_mm if command is not None else math.nan
@@ -78,7 +83,7 @@ def apply_safety(
         width = fallback
         changes.append("width_invalid")
     elif width < limits.width_min_mm or width > limits.width_max_mm:
-        width = min(max(width, limits.width_min_mm), limits.width_max_mm)
+        width = limits.clamp_width(width)
         changes.append("width_clamped")
     speed = command.speed_mm_s if command is not None else None
     if speed is None:
@@ -92,6 +97,6 @@ def apply_safety(
     if state is not None and math.isfinite(state.force_n) and state.force_n > limits.force_max_n:
         measured = state.width_mm
         if math.isfinite(measured) and width < measured:
-            width = min(max(measured, limits.width_min_mm), limits.width_max_mm)
+            width = limits.clamp_width(measured)
             changes.append("force_guard")
     return SafetyResult(WidthCommand(width_mm=float(width), speed_mm_s=float(speed)), tuple(changes))

@@ -8,14 +8,16 @@ Events (names used in the per-tick records and the episode counts):
     state_jump          width moved faster than ``max_width_rate_mm_s`` allows  -> hold
     frame_missing       no frame                                                -> hold (tactile controllers)
     frame_invalid       wrong shape/dtype or impossible timestamp               -> hold (tactile controllers)
-    frame_stale         frame older than ``stale_frame_s`` or seq frozen as long -> hold (tactile controllers)
+    frame_stale         frame older than ``stale_frame_s`` or repeated as long   -> hold (tactile controllers)
     features_invalid    features missing, flagged invalid or non-finite (counted; controller decides)
     controller_error    the controller raised                                   -> hold
     controller_fallback the controller held on its own (e.g. its solver failed) (counted)
     command_invalid     the controller returned a non-finite command            -> hold
     safety:<change>     the safety filter changed the command (see letac.runtime.safety)
 
-"Hold" sends the last width that left the safety filter, at the minimum speed.
+"Hold" sends the last width that left the safety filter, at the minimum speed. A frame is
+repeated as long as the loop says: it first saw it ``Observation.frame_first_seen_s`` (the loop
+owns frame freshness; the watchdog keeps no ``seq`` of its own).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from letac.config import require
 from letac.interfaces import Controller
 from letac.runtime.incidents import IncidentLog
 from letac.runtime.safety import SafetyLimits, apply_safety
-from letac.types import GripperState, Observation, TactileFrame, WidthCommand
+from letac.types import GripperState, Observation, WidthCommand
 
 __all__ = ["GuardedController", "TickDecision", "WatchdogConfig"]
 
@@ -107,8 +109,6 @@ class GuardedController:
         self.incidents = incidents if incidents is not None else IncidentLog()
         self._last_safe_width_mm = safety.width_max_mm
         self._last_width: tuple[float, float] | None = None  # (time_s, width_mm) of the last good state
-        self._last_seq: int | None = None
-        self._last_seq_change_s: float | None = None
         self._last_fallbacks = 0
 
     @property
@@ -121,14 +121,8 @@ class GuardedController:
         counted as ``controller_error`` and the episode goes on holding)."""
         self.counts.clear()
         self._last_width = None
-        self._last_seq = None
-        self._last_seq_change_s = None
         w = gripper.width_mm
-        self._last_safe_width_mm = (
-            min(max(w, self.safety.width_min_mm), self.safety.width_max_mm)
-            if _finite(w)
-            else self.safety.width_max_mm
-        )
+        self._last_safe_width_mm = self.safety.clamp_width(w) if _finite(w) else self.safety.width_max_mm
         events: list[str] = []
         try:
             self.controller.reset(gripper, seed)
@@ -139,7 +133,8 @@ class GuardedController:
         self.counts.update(events)
         return events
 
-    def _frame_events(self, frame: TactileFrame | None, now_s: float) -> list[str]:
+    def _frame_events(self, observation: Observation) -> list[str]:
+        frame, now_s = observation.frame, observation.time_s
         if frame is None:
             return ["frame_missing"]
         image = frame.image
@@ -158,14 +153,9 @@ class GuardedController:
             or (shared and frame.time_s > now_s + self.config.future_tolerance_s)
         ):
             return ["frame_invalid"]
-        if frame.seq != self._last_seq:
-            self._last_seq = frame.seq
-            self._last_seq_change_s = now_s
         stale_by_time = shared and now_s - frame.time_s > self.config.stale_frame_s
-        frozen = (
-            self._last_seq_change_s is not None
-            and now_s - self._last_seq_change_s > self.config.stale_frame_s
-        )
+        first_seen_s = observation.frame_first_seen_s
+        frozen = first_seen_s is not None and now_s - first_seen_s > self.config.stale_frame_s
         return ["frame_stale"] if stale_by_time or frozen else []
 
     def _state_events(self, state: GripperState, now_s: float) -> list[str]:
@@ -193,7 +183,7 @@ class GuardedController:
             hold = True
         else:
             events += self._state_events(state, now_s)
-            frame_events = self._frame_events(observation.frame, now_s)
+            frame_events = self._frame_events(observation)
             events += frame_events
             if frame_events:
                 observation = replace(observation, frame=None, features=None)
