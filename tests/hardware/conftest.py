@@ -8,14 +8,14 @@ from collections.abc import Callable, Iterator
 import pytest
 
 from letac.hardware.wsg50.client import WSG50
-from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimDevice, WSG50SimServer
 
 
 @pytest.fixture
 def sim_server() -> Iterator[WSG50SimServer]:
     """A simulated WSG 50 with a 40 mm, 5 N/mm spring between the fingers (script mode on)."""
     server = WSG50SimServer(
-        WSG50ServerConfig(port=0, seed=1), SpringObject(width_mm=40.0, stiffness_n_per_mm=5.0)
+        WSG50SimDevice(WSG50ServerConfig(port=0, seed=1), SpringObject(width_mm=40.0, stiffness_n_per_mm=5.0))
     )
     server.start()
     try:

@@ -73,7 +73,12 @@ def test_letac_run_end_to_end_with_the_simulated_server_and_a_video(tmp_path) ->
     import cv2
     import numpy as np
 
-    from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+    from letac.hardware.wsg50.sim_server import (
+        SpringObject,
+        WSG50ServerConfig,
+        WSG50SimDevice,
+        WSG50SimServer,
+    )
 
     video = tmp_path / "tactile.avi"
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, (400, 300))
@@ -81,7 +86,7 @@ def test_letac_run_end_to_end_with_the_simulated_server_and_a_video(tmp_path) ->
     for _ in range(30):
         writer.write(base)
     writer.release()
-    with WSG50SimServer(WSG50ServerConfig(port=0), SpringObject(30.0, 5.0)) as server:
+    with WSG50SimServer(WSG50SimDevice(WSG50ServerConfig(port=0), SpringObject(30.0, 5.0))) as server:
         host, port = server.address
         out = subprocess.run(
             letac_cmd(

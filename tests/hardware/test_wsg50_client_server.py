@@ -16,7 +16,7 @@ from letac.errors import DeviceError
 from letac.hardware.wsg50 import protocol as wp
 from letac.hardware.wsg50.client import WSG50
 from letac.hardware.wsg50.gripper import WSG50Gripper
-from letac.hardware.wsg50.sim_server import WSG50ServerConfig, WSG50SimServer
+from letac.hardware.wsg50.sim_server import WSG50ServerConfig, WSG50SimDevice, WSG50SimServer
 from letac.interfaces import Gripper
 from letac.types import WidthCommand
 
@@ -140,7 +140,7 @@ def test_server_answers_checksum_error_and_unknown_commands(sim_server: WSG50Sim
 
 def test_script_mode_absent_answers_cmd_unknown() -> None:
     with (
-        WSG50SimServer(WSG50ServerConfig(script_mode=False)) as server,
+        WSG50SimServer(WSG50SimDevice(WSG50ServerConfig(script_mode=False))) as server,
         WSG50(*server.address, timeout_s=2.0) as g,
     ):
         with pytest.raises(wp.WSG50CommandError) as err:
@@ -151,7 +151,7 @@ def test_script_mode_absent_answers_cmd_unknown() -> None:
 
 def test_unreferenced_gripper_needs_homing() -> None:
     with (
-        WSG50SimServer(WSG50ServerConfig(referenced=False)) as server,
+        WSG50SimServer(WSG50SimDevice(WSG50ServerConfig(referenced=False))) as server,
         WSG50(*server.address, timeout_s=2.0) as g,
     ):
         with pytest.raises(wp.WSG50CommandError) as err:
@@ -234,3 +234,12 @@ def test_move_into_the_object_ends_axis_blocked(client: WSG50) -> None:
     assert err.value.status is wp.Status.AXIS_BLOCKED
     assert client.read_width() == pytest.approx(40.0 - 10.0 / 5.0, abs=0.1)
     assert wp.StateBits.BLOCKED_MINUS in client.read_system_state()
+
+
+def test_the_server_serves_the_device_it_is_given() -> None:
+    """The TCP server takes the socket-free device whole (config, object, physics, clock): what a
+    client reads over the socket is that device's state."""
+    device = WSG50SimDevice(WSG50ServerConfig(initial_width_mm=62.5, seed=4))
+    with WSG50SimServer(device) as server, WSG50(*server.address, timeout_s=2.0) as g:
+        assert server.device is device and server.config is device.config
+        assert g.read_width() == pytest.approx(62.5, abs=0.05)

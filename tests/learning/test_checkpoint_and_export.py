@@ -155,7 +155,7 @@ def test_edited_runtime_file_and_slim_export(tmp_path: Path) -> None:
 
 
 def test_benchmark_encoder_reports_both_variants(tmp_path: Path) -> None:
-    from letac.learning.export import benchmark_encoder
+    from letac.bench.encoder import benchmark_encoder
 
     model = _trained_like_model()
     path = tmp_path / "m.pt"

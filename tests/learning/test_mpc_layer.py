@@ -295,7 +295,7 @@ def test_torch_layer_equals_deployed_controller_with_unit_gains_and_far_limits()
 
 def test_qpth_formulation_of_the_benchmark_solves_the_same_problem() -> None:
     pytest.importorskip("qpth", reason="qpth, the bench baseline, is installed by make venv (--no-deps)")
-    from letac.learning.perf_layer import QpthMPCLayer
+    from letac.learning.qpth_layer import QpthMPCLayer
 
     rng = np.random.default_rng(13)
     config = LayerMPCConfig(embedding_dim=6, horizon=6)

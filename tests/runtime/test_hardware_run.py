@@ -16,7 +16,7 @@ from letac.runtime.hardware_run import HardwareRunSpec, run_hardware_episode
 def grasp_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
     import imageio.v2 as imageio
 
-    from letac.runtime.controller_bench import bench_frames
+    from letac.bench.controller import bench_frames
 
     ref, frames = bench_frames(30)
     path = tmp_path_factory.mktemp("video") / "grasp.mp4"
@@ -29,9 +29,16 @@ def grasp_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _server(width_mm: float = 45.0):
-    from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+    from letac.hardware.wsg50.sim_server import (
+        SpringObject,
+        WSG50ServerConfig,
+        WSG50SimDevice,
+        WSG50SimServer,
+    )
 
-    return WSG50SimServer(WSG50ServerConfig(initial_width_mm=width_mm), SpringObject(40.0, 5.0))
+    return WSG50SimServer(
+        WSG50SimDevice(WSG50ServerConfig(initial_width_mm=width_mm), SpringObject(40.0, 5.0))
+    )
 
 
 def test_open_loop_grasps_the_spring_on_the_simulated_wsg50(grasp_video: Path) -> None:

@@ -175,9 +175,9 @@ def test_missing_rerun_names_the_install_command(monkeypatch: pytest.MonkeyPatch
 def test_view_of_an_evaluate_trial_resimulates_it(tmp_path: Path) -> None:
     """`letac view RUN --trial ID` on a (tiny) evaluate run: the trial is simulated again from its
     spec, matches the width trace the run saved, and is logged tick by tick."""
-    from letac.bench.runner import RunConfig, run_suite
-    from letac.bench.suites import Experiment, Suite
-    from letac.bench.trial import run_paper_trial
+    from letac.experiments.runner import RunConfig, run_suite
+    from letac.experiments.suites import Experiment, Suite
+    from letac.experiments.trial import run_paper_trial
     from letac.runtime.rerun_view import view_run_folder
 
     suite = Suite("tiny", 3, (Experiment("daily", "hold", ("cracker",), ("pd",), 1),))

@@ -41,7 +41,7 @@ def test_letac_run_sim_writes_records_plot_and_video(
 def test_letac_run_letac_without_checkpoint_names_the_flag(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from letac.runtime.controller_bench import DEFAULT_CHECKPOINT
+    from letac.bench.controller import DEFAULT_CHECKPOINT
 
     if DEFAULT_CHECKPOINT.is_file():
         pytest.skip("the shipped checkpoint exists")
@@ -56,18 +56,6 @@ def test_letac_run_letac_with_the_stand_in(tmp_path: Path) -> None:
     args = ["run", "--sim", "--object", "egg", "--controller", "letac", "--checkpoint", "standin"]
     assert _cli([*args, "--trajectory", "hold", "--duration", "0.8", "--out", str(out), "--no-video"]) == 0
     assert json.loads((out / "episode.json").read_text())["ticks"] == 20  # 25 Hz
-
-
-def test_controller_benchmark_reports_every_controller() -> None:
-    from letac.runtime.controller_bench import controller_benchmark
-
-    r = controller_benchmark(checkpoint="standin", ticks=30, warmup=5, n_frames=20, osqp_samples=20)
-    for name in ("letac", "mpc", "pd", "open-loop"):
-        assert r[name]["tick_ms_p50"] > 0 and r[name]["tick_ms_p99"] >= r[name]["tick_ms_p50"]
-    for name in ("letac", "mpc"):
-        assert {"qp_us_p50", "qp_us_p99", "ratio_vs_osqp"} <= set(r[name])
-        assert r[name]["max_abs_diff_daqp"] < 1e-8
-    assert "stand-in" in r["meta"]["encoder"]
 
 
 def test_the_readme_run_says_how_it_ended(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

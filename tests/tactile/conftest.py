@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from letac.tactile.perf import CALIBRATION_BALL_MM, CALIBRATION_PRESSES, simulated_calibration
-from letac.tactile.perf import ball_press_patch as ball_patch
+from letac.tactile.depth import CALIBRATION_BALL_MM, CALIBRATION_PRESSES, simulated_calibration
+from letac.tactile.depth import ball_press_patch as ball_patch
 from letac.tactile.render import GelSightRenderer
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 

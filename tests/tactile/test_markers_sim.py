@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from letac.bench.tactile import press_ramp
 from letac.tactile.markers import MarkerTracker, detect_markers, fit_grid, marker_signal_px
-from letac.tactile.perf import press_ramp
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 

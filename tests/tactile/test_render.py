@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from letac.bench.render import benchmark_patches, benchmark_render_fps
 from letac.config import from_mapping
 from letac.errors import ConfigError
-from letac.tactile.render import GelSightRenderer, RenderConfig, benchmark_patches, benchmark_render_fps
+from letac.tactile.render import GelSightRenderer, RenderConfig
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 

@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from letac.bench.sim import physics_patches
 from letac.physics.objects import load_catalogue
-from letac.sim.scenarios import physics_patches
 from letac.tactile.render import GelSightRenderer, GelSightStream
 from letac.tactile.render.dots import DotStamper
 from letac.tactile.render.optics import marker_stamp_table

@@ -1,4 +1,4 @@
-"""``letac dataset info/plot/import-letac``, ``letac collect`` and ``letac bench collect``.
+"""``letac dataset info/plot/import-letac`` and ``letac collect``.
 
 Each command parses its options, calls one library function, and prints; heavy imports (zarr,
 OpenCV, matplotlib, the simulator) happen inside the functions.
@@ -57,7 +57,7 @@ def _print_info(summary: dict[str, Any]) -> None:
 
 
 def register(groups: CliGroups) -> None:
-    """Add the dataset, collect and bench-collect commands."""
+    """Add the dataset and collect commands."""
 
     @groups.dataset.command("info")
     def dataset_info(
@@ -168,16 +168,3 @@ def register(groups: CliGroups) -> None:
             ray_address=ray_address,
             quiet=quiet,
         )
-
-    @groups.bench.command("collect")
-    def bench_collect(
-        json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always JSON).")] = True,
-        trials: Annotated[int, typer.Option("--trials", help="Trials per object in the timed run.")] = 6,
-        workers: WorkersOption = 0,
-        repeats: Annotated[int, typer.Option("--repeats", help="Timed repeats (median reported).")] = 3,
-    ) -> None:
-        """frames_per_s of simulated collection with the process pool vs serial, same process."""
-        from letac.collect.bench import bench_collect as run_bench
-
-        del json_out
-        print(json.dumps(run_bench(trials_per_object=trials, workers=workers, repeats=repeats)))

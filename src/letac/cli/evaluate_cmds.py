@@ -18,8 +18,8 @@ def print_tables(summary: Any) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from letac.bench.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
-    from letac.bench.report import is_success_experiment
+    from letac.experiments.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
+    from letac.experiments.report import is_success_experiment
 
     console = Console(width=200)
     for exp in summary.experiments():
@@ -58,8 +58,8 @@ def print_tables(summary: Any) -> None:
         console.print(table)
 
 
-#: The sizes of the demo suite, as ``letac.bench.suites`` builds it (DEMO_DAILY_TRIALS,
-#: DEMO_MAX_TRIALS; tests/bench/test_metrics_and_suites.py ties the two). Literal here so the
+#: The sizes of the demo suite, as ``letac.experiments.suites`` builds it (DEMO_DAILY_TRIALS,
+#: DEMO_MAX_TRIALS; tests/experiments/test_metrics_and_suites.py ties the two). Literal here so the
 #: CLI starts without importing numpy.
 SUITE_HELP = (
     "paper: Sec. V, every experiment --trials times per object and controller; demo: the daily "
@@ -108,7 +108,7 @@ def evaluate_cmd(
     Objects of --objects-file join the daily experiment; --experiments and --objects narrow the
     suite (its trials and seeds stay those of the whole suite, so a narrowed run resumes into a
     whole one in the same --out only with the same selection)."""
-    from letac.bench.evaluate import evaluate
+    from letac.experiments.evaluate import evaluate
 
     result = evaluate(
         suite_name=suite,
@@ -142,7 +142,7 @@ def demo_cmd(
 
     The demo suite runs each daily object once and the shaking and collision experiments twice,
     per controller (letac, mpc, pd, open-loop); --full runs the paper suite with 10 trials."""
-    from letac.bench.evaluate import evaluate
+    from letac.experiments.evaluate import evaluate
 
     result = evaluate(
         suite_name="paper" if full else "demo",
@@ -158,58 +158,7 @@ def demo_cmd(
     )
 
 
-#: The benchmarks ``letac bench all`` runs, one after the other so they do not compete for cores.
-ALL_BENCHES: tuple[str, ...] = (
-    "sim",
-    "tactile",
-    "mpc-layer",
-    "qp",
-    "controller",
-    "encoder",
-    "collect",
-    "wsg50",
-)
-
-
-def bench_all_cmd(
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always on).")] = True,
-    only: Annotated[list[str] | None, typer.Option("--only", help="Run only these benchmarks.")] = None,
-    timeout_s: Annotated[float, typer.Option("--timeout-s", help="Limit per benchmark.")] = 900.0,
-) -> None:
-    """Every benchmark in its own process, sequentially; one JSON object keyed by benchmark."""
-    import json
-    import subprocess
-    import sys
-
-    del json_out
-    names = tuple(only) if only else ALL_BENCHES
-    unknown = [n for n in names if n not in ALL_BENCHES]
-    if unknown:
-        from letac.errors import ConfigError
-
-        raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(ALL_BENCHES)}")
-    results: dict[str, Any] = {}
-    for name in names:
-        cmd = [sys.executable, "-m", "letac.cli.main", "bench", name, "--json"]
-        try:
-            done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            results[name] = {"error": f"timed out after {timeout_s:.0f} s"}
-            continue
-        if done.returncode != 0:
-            tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
-            results[name] = {"error": tail}
-            continue
-        text = done.stdout
-        try:
-            results[name] = json.loads(text[text.index("{") :])
-        except ValueError:
-            results[name] = {"error": "no JSON object in the output"}
-    print(json.dumps(results, indent=2, sort_keys=True))
-
-
 def register(groups: CliGroups) -> None:
-    """Add ``evaluate``, ``demo`` and ``bench all``."""
+    """Add ``evaluate`` and ``demo``."""
     groups.root.command("evaluate")(evaluate_cmd)
     groups.root.command("demo")(demo_cmd)
-    groups.bench.command("all")(bench_all_cmd)

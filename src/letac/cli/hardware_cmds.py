@@ -1,11 +1,9 @@
-"""CLI commands for real devices: ``letac sim wsg50-server`` and ``letac bench wsg50``.
+"""CLI commands for real devices: ``letac sim wsg50-server`` (its benchmark: ``letac bench wsg50``).
 
 Heavy imports happen inside the command functions (the CLI imports this module at start).
 """
 
 from __future__ import annotations
-
-import json
 
 import typer
 
@@ -16,7 +14,6 @@ from letac.errors import InputError
 def register(groups: CliGroups) -> None:
     """Add this module's commands to the CLI groups."""
     groups.sim.command("wsg50-server")(wsg50_server)
-    groups.bench.command("wsg50")(bench_wsg50)
 
 
 def wsg50_server(
@@ -45,7 +42,12 @@ def wsg50_server(
     """Run a protocol-exact simulated WSG 50 gripper on a TCP socket until Ctrl-C."""
     import threading
 
-    from letac.hardware.wsg50.sim_server import SpringObject, WSG50ServerConfig, WSG50SimServer
+    from letac.hardware.wsg50.sim_server import (
+        SpringObject,
+        WSG50ServerConfig,
+        WSG50SimDevice,
+        WSG50SimServer,
+    )
 
     config = WSG50ServerConfig(
         host=host,
@@ -56,7 +58,7 @@ def wsg50_server(
         seed=seed,
     )
     obj = SpringObject(object_width_mm, object_stiffness_n_mm) if object_width_mm is not None else None
-    server = WSG50SimServer(config, obj)
+    server = WSG50SimServer(WSG50SimDevice(config, obj))
     bound_host, bound_port = server.bind()
     if host not in ("127.0.0.1", "localhost", "::1"):
         typer.echo(f"warning: the simulated gripper is reachable from the network on {host}", err=True)
@@ -79,24 +81,3 @@ def wsg50_server(
         if timer is not None:
             timer.cancel()
         server.close()
-
-
-def bench_wsg50(
-    json_output: bool = typer.Option(False, "--json", help="Print one JSON object (the default output too)."),
-    goals: int = typer.Option(2000, "--goals", help="Script-mode goals timed one by one."),
-    stream_s: float = typer.Option(2.0, "--stream-s", help="Seconds of streaming per stream measurement."),
-    stream_target_hz: float = typer.Option(250.0, "--stream-hz", help="Target rate of the goal stream."),
-    in_process: bool = typer.Option(False, "--in-process", help="Run the simulated server as a thread."),
-) -> None:
-    """Loopback round trip and sustained script-mode stream rate against the simulated WSG 50."""
-    from letac.hardware.wsg50_bench import WSG50BenchConfig, run_wsg50_bench
-
-    if goals < 10 or stream_s <= 0 or stream_target_hz <= 0:
-        raise InputError("need --goals >= 10, --stream-s > 0 and --stream-hz > 0")
-    del json_output  # the output is always one JSON object
-    result = run_wsg50_bench(
-        WSG50BenchConfig(
-            goals=goals, stream_s=stream_s, stream_target_hz=stream_target_hz, server_in_process=in_process
-        )
-    )
-    typer.echo(json.dumps(result))

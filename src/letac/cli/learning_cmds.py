@@ -1,4 +1,4 @@
-"""CLI of the learned model: ``letac train``, ``eval-offline``, ``export`` and ``bench encoder``.
+"""CLI of the learned model: ``letac train``, ``curves``, ``eval-offline`` and ``export``.
 
 Each command parses its options, loads configs and calls one library function in
 :mod:`letac.learning`; torch is never imported here (only through letac.learning, inside the commands).
@@ -226,36 +226,9 @@ def export_cmd(
     print(str(out))
 
 
-def bench_encoder_cmd(
-    checkpoint: Annotated[
-        Path | None,
-        typer.Option("--checkpoint", help="Checkpoint or runtime file (default: letac-real-dev.pt)."),
-    ] = None,
-    repeats: Annotated[int, typer.Option("--repeats", help="Timed encodes per variant.")] = 300,
-    height_px: Annotated[int, typer.Option("--height", help="Raw frame height.")] = 224,
-    width_px: Annotated[int, typer.Option("--width", help="Raw frame width.")] = 224,
-    threads: Annotated[int, typer.Option("--threads", help="torch CPU threads.")] = 1,
-    train_steps: Annotated[
-        int, typer.Option("--train-steps", help="Also time this many training steps (batch 64); 0: skip.")
-    ] = 20,
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = True,
-) -> None:
-    """Single-image CPU latency of the runtime encoder (TorchScript vs eager), one JSON object."""
-    from letac.learning.export import benchmark_encoder
-    from letac.learning.runtime import shipped_checkpoint
-
-    path = checkpoint if checkpoint is not None else shipped_checkpoint("letac-real-dev")
-    result = benchmark_encoder(
-        path, repeats=repeats, frame_shape=(height_px, width_px), num_threads=threads, train_steps=train_steps
-    )
-    del as_json
-    _print_json(result)
-
-
 def register(groups: CliGroups) -> None:
-    """Add ``train``, ``curves``, ``eval-offline``, ``export`` and ``bench encoder``."""
+    """Add ``train``, ``curves``, ``eval-offline`` and ``export``."""
     groups.root.command("train")(train_cmd)
     groups.root.command("curves")(curves_cmd)
     groups.root.command("eval-offline")(eval_offline_cmd)
     groups.root.command("export")(export_cmd)
-    groups.bench.command("encoder")(bench_encoder_cmd)

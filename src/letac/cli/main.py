@@ -27,7 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "letac.cli.tactile_cmds",
     "letac.cli.dataset_cmds",
     "letac.cli.learning_cmds",
-    "letac.cli.mpc_cmds",
+    "letac.cli.bench_cmds",
     "letac.cli.run_cmds",
     "letac.cli.hardware_cmds",
     "letac.cli.evaluate_cmds",

@@ -1,4 +1,4 @@
-"""``letac run`` (one episode, simulated or on hardware) and ``letac bench controller``.
+"""``letac run``: one episode, simulated or on hardware.
 
 Each command parses its options, calls one library function (``letac.runtime``) and prints; heavy
 imports (the simulator, OpenCV, matplotlib, torch for a checkpoint) happen inside the functions.
@@ -6,8 +6,6 @@ imports (the simulator, OpenCV, matplotlib, torch for a checkpoint) happen insid
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -107,7 +105,7 @@ def _print_summary(summary: dict[str, Any], paths: list[Path], outcome: str | No
 
 
 def register(groups: CliGroups) -> None:
-    """Add ``letac run`` and ``letac bench controller``."""
+    """Add ``letac run``."""
 
     @groups.root.command("run")
     def run(
@@ -216,30 +214,3 @@ def register(groups: CliGroups) -> None:
         paths = _write_outputs(episode, out, force, f"{controller} on hardware", video) if out else []
         paths += _close_rerun(logger, episode)
         _print_summary(episode.summary(), paths)
-
-    @groups.bench.command("controller")
-    def bench_controller(
-        json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object (always on).")] = True,
-        checkpoint: Annotated[
-            str | None, typer.Option(help="Model for letac (default: shipped checkpoint, else the stand-in).")
-        ] = None,
-        ticks: Annotated[int, typer.Option(help="Timed ticks per controller.")] = 2000,
-        cpu: Annotated[int | None, typer.Option(help="Pin the process to this CPU core.")] = 1,
-    ) -> None:
-        """Per-tick time (perception + encoder + QP) of letac, mpc, pd and open-loop on simulator
-        frames, QP times, and the ratio to OSQP on the same QPs; one JSON object."""
-        del json_out
-        from letac.errors import ConfigError
-
-        if cpu is not None and hasattr(os, "sched_setaffinity"):
-            try:
-                os.sched_setaffinity(0, {cpu})
-            except OSError as exc:
-                raise ConfigError(
-                    f"cannot pin to CPU {cpu} ({exc}); pass --cpu with an existing core"
-                ) from None
-        from letac.runtime.controller_bench import controller_benchmark
-        from letac.runtime.records import json_ready
-
-        result = controller_benchmark(checkpoint=checkpoint, ticks=ticks)
-        print(json.dumps(json_ready(result)))

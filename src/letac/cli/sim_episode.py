@@ -1,4 +1,4 @@
-"""``letac sim episode`` (a scripted grasp episode: video, plot, records) and ``letac bench sim``."""
+"""``letac sim episode``: a scripted grasp episode (video, plot, records)."""
 
 from __future__ import annotations
 
@@ -175,20 +175,6 @@ def run_scripted_episode(
     return summary
 
 
-def bench_sim(
-    as_json: Annotated[
-        bool, typer.Option("--json/--no-json", help="One JSON line (default) or indented.")
-    ] = True,
-    repeats: Annotated[int, typer.Option("--repeats", help="Repeats of each timing (median reported).")] = 5,
-) -> None:
-    """Simulator speed: renderer frames/s at 240x320 and the episode real-time factor (JSON)."""
-    from letac.sim.benchmark import run_sim_benchmark
-
-    result = run_sim_benchmark(repeats=repeats)
-    typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
-
-
 def register(groups: CliGroups) -> None:
-    """Add ``sim episode`` and ``bench sim``."""
+    """Add ``sim episode``."""
     groups.sim.command("episode")(sim_episode)
-    groups.bench.command("sim")(bench_sim)

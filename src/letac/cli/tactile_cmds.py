@@ -1,5 +1,5 @@
 """Tactile perception commands: ``letac tactile inspect``, ``letac tactile calibrate``,
-``letac bench tactile``.
+``letac tactile pictures``, ``letac tactile view``.
 
 ``letac tactile inspect FRAMES... --out DIR`` draws tracked markers with arrows, the contact mask
 and the depth map (with ``--calibration`` or ``--sim-calibration``; else the difference image)
@@ -7,13 +7,12 @@ for image files or folders of them; the first frame (or ``--reference``) is the 
 reference. ``letac tactile calibrate`` fits a depth calibration from ball presses (simulated with
 ``--sim``, or your own frames). ``letac tactile pictures`` rebuilds the docs pictures.
 ``letac tactile view --sensor uvc:0|video:FILE`` is a live look before a hardware grasp (a window,
-a refreshed PNG or an MP4) with a sensor health line. ``letac bench tactile --json`` prints the
-latency/accuracy JSON.
+a refreshed PNG or an MP4) with a sensor health line. (``letac bench tactile --json``, the
+latency/accuracy figures, is in :mod:`letac.cli.bench_cmds`.)
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -60,7 +59,7 @@ def _inspect(
     if calibration is not None:
         calib = DepthCalibration.load(calibration, expected_shape=(int(ref.shape[0]), int(ref.shape[1])))
     elif sim_calibration:
-        from letac.tactile.perf import simulated_calibration
+        from letac.tactile.depth import simulated_calibration
         from letac.tactile.render import GelSightRenderer
 
         calib = simulated_calibration(GelSightRenderer())
@@ -111,7 +110,7 @@ def _calibrate(
     if out.exists() and not force:
         raise DataError(f"{out} exists; pass --force to overwrite it")
     if sim:
-        from letac.tactile.perf import simulated_calibration
+        from letac.tactile.depth import simulated_calibration
         from letac.tactile.render import GelSightRenderer
 
         calib = simulated_calibration(GelSightRenderer(), ball_radius_mm)
@@ -126,30 +125,6 @@ def _calibrate(
         f"{out}: depth calibration for {calib.image_shape[0]}x{calib.image_shape[1]} frames from "
         f"{calib.n_presses} presses, gradient RMS error {calib.fit_rmse:.4f}"
     )
-
-
-def _bench_tactile(
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object (the default form).")] = True,
-    repeats: Annotated[int, typer.Option("--repeats", help="Timing rounds (medians are reported).")] = 5,
-    frames_per_contact: Annotated[
-        int, typer.Option("--frames-per-contact", help="Frames per simulated grasp ramp.")
-    ] = 10,
-    accuracy: Annotated[
-        bool, typer.Option("--accuracy/--no-accuracy", help="Also measure accuracy against ground truth.")
-    ] = True,
-) -> None:
-    """Latency of the streaming features (markers + contact area + d) on 240x320 frames, and accuracy."""
-    from letac.errors import ConfigError
-    from letac.tactile.perf import benchmark_tactile
-
-    if repeats < 1 or frames_per_contact < 1:
-        raise ConfigError("bench tactile needs --repeats >= 1 and --frames-per-contact >= 1")
-    result = benchmark_tactile(repeats=repeats, frames_per_contact=frames_per_contact, accuracy=accuracy)
-    if as_json:
-        typer.echo(json.dumps(result))
-    else:
-        for key, value in result.items():
-            typer.echo(f"{key}: {value}")
 
 
 def _pictures(
@@ -250,9 +225,8 @@ def _view(
 
 
 def register(groups: CliGroups) -> None:
-    """Add ``letac tactile inspect``, ``calibrate``, ``pictures`` and ``letac bench tactile``."""
+    """Add ``letac tactile inspect``, ``calibrate``, ``pictures`` and ``view``."""
     groups.tactile.command("inspect")(_inspect)
     groups.tactile.command("calibrate")(_calibrate)
     groups.tactile.command("pictures")(_pictures)
     groups.tactile.command("view")(_view)
-    groups.bench.command("tactile")(_bench_tactile)

@@ -187,7 +187,8 @@ _SENSORS: OrderedDict[tuple[RenderConfig, str | None], SimulatedGelSight] = Orde
 
 
 def clear_renderer_cache() -> None:
-    """Forget this process's sensors and their renderers (benchmarks start every run cold)."""
+    """Forget this process's sensors and their renderers (the next trial builds them afresh, as
+    in a new process; ``letac bench collect`` starts every timed run cold with it)."""
     _SENSORS.clear()
 
 

@@ -1,7 +1,8 @@
 """Controllers by name: ``letac``, ``mpc``, ``pd``, ``open-loop``, ``hold``.
 
-``make_controller(name, ...)`` is what the CLI, the runtime and the bench call; the conformance
-suite (tests/control/test_conformance.py) is parametrised over :data:`CONTROLLER_NAMES`.
+``make_controller(name, ...)`` is what the CLI, the runtime, the experiments and the benchmarks
+call; the conformance suite (tests/control/test_conformance.py) is parametrised over
+:data:`CONTROLLER_NAMES`.
 """
 
 from __future__ import annotations

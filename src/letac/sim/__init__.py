@@ -1,8 +1,8 @@
 """Simulated devices and worlds (L2).
 
 Physics + tactile rendering behind the device interfaces (:mod:`.world`), scripted scenarios
-(:mod:`.scenarios`), the Gymnasium environment (:mod:`.env`) and the simulator benchmark
-(:mod:`.benchmark`).
+(:mod:`.scenarios`) and the Gymnasium environment (:mod:`.env`); the simulator's benchmark is
+:mod:`letac.bench.sim`.
 
 The environment id ``letac/TactileGrasp-v0`` is registered with Gymnasium by
 :func:`register_envs`, which this package calls on import only when Gymnasium is already imported

@@ -1,4 +1,4 @@
-"""Scripted scenarios: the 'hold' grasp of ``letac sim episode`` and realistic contact patches.
+"""Scripted scenarios: the 'hold' grasp of ``letac sim episode``.
 
 :class:`ScriptedGraspController` is the simplest grasp that exercises the whole simulator: close
 at a constant speed until the gripper's force reading passes a threshold, squeeze a fixed extra
@@ -14,11 +14,9 @@ import numpy as np
 
 from letac.config import require
 from letac.interfaces import ControllerDiagnostics
-from letac.physics.objects import ObjectSpec
-from letac.physics.trajectories import ArmTrajectory
-from letac.types import ContactPatch, GripperState, Observation, WidthCommand
+from letac.types import GripperState, Observation, WidthCommand
 
-__all__ = ["ScriptedGraspConfig", "ScriptedGraspController", "physics_patches"]
+__all__ = ["ScriptedGraspConfig", "ScriptedGraspController"]
 
 
 @dataclass(frozen=True)
@@ -78,35 +76,3 @@ class ScriptedGraspController:
         if self._hold_width_mm is not None:
             return WidthCommand(self._hold_width_mm, cfg.close_speed_mm_s)
         return WidthCommand(0.0, cfg.close_speed_mm_s)
-
-
-def physics_patches(
-    objects: dict[str, ObjectSpec],
-    forces_n: tuple[float, ...] = (2.0, 6.0, 15.0),
-    seed: int = 0,
-    trajectory: ArmTrajectory | None = None,
-) -> list[ContactPatch]:
-    """Contact patches the physics produces for each object at each grip force (seeded hand-over
-    poses, gravity loading the contact) - realistic input for renderer benchmarks."""
-    from letac.physics.gripper import GripperLimits
-    from letac.sim.world import GraspWorld
-
-    patches: list[ContactPatch] = []
-    for i, (_name, obj) in enumerate(sorted(objects.items())):
-        for j, force in enumerate(forces_n):
-            probe = GraspWorld(obj, trajectory, seed=seed + 97 * i + j, hand_over=False)
-            squeeze = probe.law.squeeze_at(force)
-            world = GraspWorld(
-                obj,
-                trajectory,
-                seed=seed + 97 * i + j,
-                hand_over=False,
-                initial_width_mm=max(obj.width_mm - squeeze, 0.0),
-                gripper_limits=GripperLimits(force_noise_n=0.0, min_force_n=0.5),
-                setup=probe.setup,
-            )
-            world.advance(0.002)
-            patch = world.contact_patch()
-            if patch is not None:
-                patches.append(patch)
-    return patches

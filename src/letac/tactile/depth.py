@@ -8,7 +8,8 @@ the marker-free colour change relative to the no-contact reference, fitted by le
 Depth then follows by solving the Poisson equation lap(z) = div(g) with z = 0 on the image
 border, diagonalised by the type-I discrete sine transform (exact for the 5-point Laplacian).
 Markers are removed from the colour before the map (``cv2.inpaint`` or a closing), so they do
-not leave pits in the depth.
+not leave pits in the depth. :func:`simulated_calibration` calibrates the simulated sensor the
+same way, from :data:`CALIBRATION_PRESSES` of a ball rendered at known depth.
 
 Symbols (paper / GelSight literature -> code -> unit):
     I(x, y), I_0(x, y)      -> ``image``, ``reference``                 grey levels 0-255
@@ -29,7 +30,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from itertools import combinations_with_replacement
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import cv2
 import numpy as np
@@ -46,15 +47,20 @@ from letac.tactile.contact import (
     remove_markers,
 )
 from letac.tactile.markers import as_u8, check_image
+from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 __all__ = [
+    "CALIBRATION_BALL_MM",
+    "CALIBRATION_PRESSES",
     "CALIBRATION_VERSION",
     "BallPress",
     "DepthCalibration",
     "DepthReconstructor",
+    "ball_press_patch",
     "calibrate_from_ball_presses",
     "locate_ball_press",
     "poisson_integrate",
+    "simulated_calibration",
     "sphere_gradients",
 ]
 
@@ -324,6 +330,49 @@ def calibrate_from_ball_presses(
         n_presses=len(presses),
         marker_removal=marker_removal,
     )
+
+
+#: (centre mm, depth mm) of the calibration presses of a ball; all well inside the view.
+CALIBRATION_PRESSES = (
+    ((0.0, 0.0), 0.3),
+    ((-3.0, -1.5), 0.5),
+    ((3.0, 1.5), 0.4),
+    ((2.0, -2.0), 0.25),
+    ((-2.0, 2.0), 0.6),
+    ((4.0, -1.0), 0.45),
+    ((-4.0, 1.0), 0.35),
+)
+
+
+#: Radius of the calibration ball, mm.
+CALIBRATION_BALL_MM = 4.0
+
+
+def ball_press_patch(
+    radius_mm: float, depth_mm: float, center_mm: tuple[float, float] = (0.0, 0.0)
+) -> ContactPatch:
+    """A rigid ball pressed ``depth_mm`` into the gel (conformity 0: the gel takes its shape)."""
+    return ContactPatch(
+        surface=SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=radius_mm),
+        gel_depth_mm=depth_mm,
+        squeeze_mm=depth_mm,
+        conformity=0.0,
+        center_mm=center_mm,
+    )
+
+
+def simulated_calibration(renderer: Any, ball_radius_mm: float = CALIBRATION_BALL_MM) -> DepthCalibration:
+    """Calibrate the simulated sensor as a user would a real one: seven presses of a ball of
+    ``ball_radius_mm`` at known depth, contact circles located in the images."""
+    ref = renderer.reference_frame().image
+    presses = [
+        locate_ball_press(
+            renderer.render(ball_press_patch(ball_radius_mm, d, c), seq=i + 1).image, ref, ball_radius_mm
+        )
+        for i, (c, d) in enumerate(CALIBRATION_PRESSES)
+    ]
+    flat = renderer.render(None, seq=len(CALIBRATION_PRESSES) + 2).image
+    return calibrate_from_ball_presses(ref, presses, renderer.config.mm_per_px, flat_frames=[flat])
 
 
 def poisson_integrate(gx: NDArray[np.floating], gy: NDArray[np.floating]) -> NDArray[np.floating]:

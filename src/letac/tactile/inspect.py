@@ -274,7 +274,7 @@ def real_overlays_picture(
 
 def simulated_overlays_picture(out: str | os.PathLike[str], *, force: bool = False) -> Path:
     """The docs picture of simulated frames (rigid sphere, box, soft object) with depth panels."""
-    from letac.tactile.perf import simulated_calibration
+    from letac.tactile.depth import simulated_calibration
     from letac.tactile.render import GelSightRenderer
     from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 

@@ -453,11 +453,11 @@ class WSG50:
         deadline_s = time.monotonic() + timeout
         what = f"the end of {command_name(command_id)}"
         with self._id_lock(command_id):
-            reply = self._wait(command_id, timeout, what, ignore_crc_loss=True)
-            while reply.pending:  # a late first answer: the final one follows
+            while True:  # a late first answer (pending) is followed by the final one
                 remaining_s = max(deadline_s - time.monotonic(), 1e-3)
                 reply = self._wait(command_id, remaining_s, what, ignore_crc_loss=True)
-        return self._check(reply).status
+                if not reply.pending:
+                    return self._check(reply).status
 
     def home(self, direction: int = 0, *, wait: bool = True, timeout_s: float | None = None) -> Status:
         """Reference the fingers (direction 0 default, 1 open, 2 close); waits for the end by default."""
@@ -474,8 +474,7 @@ class WSG50:
         timeout_s: float | None = None,
     ) -> Status:
         """Pre-position the fingers to ``width_mm`` at ``speed_mm_s`` (default speed if None)."""
-        speed = self.default_speed_mm_s if speed_mm_s is None else speed_mm_s
-        frame = encode_move(width_mm, speed, relative=relative, stop_on_block=stop_on_block)
+        frame = encode_move(width_mm, self._speed(speed_mm_s), relative=relative, stop_on_block=stop_on_block)
         return self._motion(Command.MOVE, frame, wait, timeout_s)
 
     def grasp(
@@ -487,8 +486,8 @@ class WSG50:
         timeout_s: float | None = None,
     ) -> Status:
         """Grasp a part of nominal ``width_mm`` with the current force limit."""
-        speed = self.default_speed_mm_s if speed_mm_s is None else speed_mm_s
-        return self._motion(Command.GRASP, encode_grasp(width_mm, speed), wait, timeout_s)
+        frame = encode_grasp(width_mm, self._speed(speed_mm_s))
+        return self._motion(Command.GRASP, frame, wait, timeout_s)
 
     def release(
         self,
@@ -499,8 +498,12 @@ class WSG50:
         timeout_s: float | None = None,
     ) -> Status:
         """Release the part, opening to ``width_mm``."""
-        speed = self.default_speed_mm_s if speed_mm_s is None else speed_mm_s
-        return self._motion(Command.RELEASE, encode_release(width_mm, speed), wait, timeout_s)
+        frame = encode_release(width_mm, self._speed(speed_mm_s))
+        return self._motion(Command.RELEASE, frame, wait, timeout_s)
+
+    def _speed(self, speed_mm_s: float | None) -> float:
+        """``speed_mm_s``, or the default speed when None (mm/s)."""
+        return self.default_speed_mm_s if speed_mm_s is None else speed_mm_s
 
     def stop(self) -> None:
         """Stop the fingers (a running motion ends with CMD_ABORTED)."""
@@ -620,8 +623,7 @@ class WSG50:
 
     def script_goal(self, width_mm: float, speed_mm_s: float | None = None) -> ScriptReply:
         """Send one script-mode position goal (0xB1) and return the gripper's answer."""
-        speed = self.default_speed_mm_s if speed_mm_s is None else speed_mm_s
-        return self._script(Command.SCRIPT_POSITION, width_mm, speed)
+        return self._script(Command.SCRIPT_POSITION, width_mm, self._speed(speed_mm_s))
 
     def script_speed(self, speed_mm_s: float) -> ScriptReply:
         """Send one script-mode speed goal (0xB2; positive opens)."""
@@ -637,9 +639,7 @@ class WSG50:
             raise WSG50Error(f"rate_hz must be in (0, 5000], got {rate_hz}")
         if self._stream is not None:
             self.stop_position_stream()
-        self._stream = _PositionStream(
-            self, rate_hz, self.default_speed_mm_s if speed_mm_s is None else speed_mm_s
-        )
+        self._stream = _PositionStream(self, rate_hz, self._speed(speed_mm_s))
         self._stream.start()
 
     def set_goal(self, width_mm: float, speed_mm_s: float | None = None) -> None:

@@ -16,8 +16,6 @@ import contextlib
 import selectors
 import socket
 import threading
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from letac.errors import DeviceError
@@ -30,7 +28,6 @@ from letac.hardware.wsg50.sim_device import (
     WSG50ServerConfig,
     WSG50SimDevice,
 )
-from letac.physics.gripper import GripperDynamics
 
 __all__ = [
     "Fault",
@@ -38,6 +35,7 @@ __all__ = [
     "ServerSnapshot",
     "SpringObject",
     "WSG50ServerConfig",
+    "WSG50SimDevice",
     "WSG50SimServer",
 ]
 
@@ -54,20 +52,15 @@ class _Connection:
 class WSG50SimServer:
     """The simulated WSG 50 on a TCP socket; ``start()`` runs it on a background thread.
 
-    Use as a context manager (``with WSG50SimServer(cfg) as srv: srv.address``) or call
-    :meth:`serve_forever` from the command line. ``obj`` is the part between the fingers;
-    ``dynamics`` replaces the default physics; ``clock`` (monotonic seconds) drives it.
+    ``device`` is the gripper it serves (:class:`WSG50SimDevice`: its config, the part between
+    the fingers, the physics and the clock; default: ``WSG50SimDevice()``); the server listens on
+    ``device.config.host`` and ``.port``. Use as a context manager
+    (``with WSG50SimServer(WSG50SimDevice(cfg, obj)) as srv: srv.address``) or call
+    :meth:`serve_forever` from the command line.
     """
 
-    def __init__(
-        self,
-        config: WSG50ServerConfig | None = None,
-        obj: SpringObject | None = None,
-        *,
-        dynamics: GripperDynamics | None = None,
-        clock: Callable[[], float] = time.monotonic,
-    ) -> None:
-        self.device = WSG50SimDevice(config, obj, dynamics=dynamics, clock=clock)
+    def __init__(self, device: WSG50SimDevice | None = None) -> None:
+        self.device = device if device is not None else WSG50SimDevice()
         self.config = self.device.config
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None

@@ -11,10 +11,10 @@
   uses (synthetic, or example-based on a profile);
 * helpers: ``shapes`` (object surfaces), ``optics`` (lights, background, stamps), ``dots``
   (marker stamping), ``scene`` (static grasps for ``letac sim render``), ``truth`` (saving
-  frames and ground truth), ``compare`` (the real-versus-simulated picture), ``benchmark``.
+  frames and ground truth), ``compare`` (the real-versus-simulated picture); its benchmark is
+  :mod:`letac.bench.render`.
 """
 
-from letac.tactile.render.benchmark import benchmark_patches, benchmark_render_fps
 from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.profile import BackgroundBank, SensorProfile, load_profile, save_profile
 from letac.tactile.render.renderer import GelSightRenderer
@@ -28,8 +28,6 @@ __all__ = [
     "RenderConfig",
     "SensorProfile",
     "SimulatedGelSight",
-    "benchmark_patches",
-    "benchmark_render_fps",
     "load_profile",
     "save_profile",
 ]

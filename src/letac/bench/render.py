@@ -8,8 +8,7 @@ import time
 
 import numpy as np
 
-from letac.tactile.render.config import RenderConfig
-from letac.tactile.render.renderer import GelSightRenderer
+from letac.tactile.render import GelSightRenderer, RenderConfig
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
 __all__ = ["benchmark_patches", "benchmark_render_fps"]

@@ -13,10 +13,10 @@ import subprocess
 
 import pytest
 
-from letac.bench.report import write_report
-from letac.bench.runner import RunConfig, run_suite
-from letac.bench.suites import Experiment, Suite
-from letac.bench.trial import run_paper_trial
+from letac.experiments.report import write_report
+from letac.experiments.runner import RunConfig, run_suite
+from letac.experiments.suites import Experiment, Suite
+from letac.experiments.trial import run_paper_trial
 
 pytestmark = pytest.mark.slow
 

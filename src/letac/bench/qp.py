@@ -24,7 +24,7 @@ import os
 import statistics
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,6 +46,8 @@ __all__ = [
     "benchmark_deployed_qp",
     "compare_qp_solvers",
     "compare_with_osqp",
+    "letac_tick_qp",
+    "model_mpc_qp_recorder",
     "realistic_letac_problems",
     "realistic_model_mpc_problems",
 ]
@@ -62,6 +64,41 @@ class QPProblemData:
     row_upper: FloatArray
     var_lower: FloatArray
     var_upper: FloatArray
+
+
+def letac_tick_qp(
+    mpc: DeployedLeTacMPC, f: FloatArray, width_mm: float, speed_mm_s: float, marker_signal: float
+) -> QPProblemData:
+    """The QP :meth:`DeployedLeTacMPC.solve` solves for one tick's inputs (f, p_n in mm, v_n in
+    mm/s, d in px): its linear term, row bounds (copied) and the acceleration box."""
+    lower, upper, _ = mpc.bounds(width_mm, speed_mm_s)
+    a_max, n = mpc.config.accel_max_mm_s2, mpc.maps.horizon
+    return QPProblemData(
+        mpc.linear_term(f, speed_mm_s, marker_signal),
+        lower.copy(),
+        upper.copy(),
+        np.full(n, -a_max),
+        np.full(n, a_max),
+    )
+
+
+def model_mpc_qp_recorder(problem: Any, sink: Callable[[QPProblemData], None]) -> Callable[[], None]:
+    """Make ``problem.qp`` (a ``ModelMPCProblem``'s, which the model MPC calls every tick) hand each
+    QP it builds to ``sink`` as well; returns the function that puts the original back."""
+    build = problem.qp
+    cond = problem.condensed
+
+    def recording_qp(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
+        g, lower, upper = build(c0_px, d_px, width_mm, speed_mm_s)
+        sink(QPProblemData(g.copy(), lower.copy(), upper.copy(), cond.input_lower, cond.input_upper))
+        return g, lower, upper
+
+    problem.qp = recording_qp
+
+    def undo() -> None:
+        problem.qp = build
+
+    return undo
 
 
 @contextlib.contextmanager
@@ -416,8 +453,6 @@ def realistic_letac_problems(
     a_f = mpc.a_f
     problems: list[QPProblemData] = []
     inputs: list[tuple[FloatArray, float, float, float]] = []
-    accel_max = mpc.config.accel_max_mm_s2
-    var_lower, var_upper = np.full(mpc.maps.horizon, -accel_max), np.full(mpc.maps.horizon, accel_max)
     while len(problems) < n_ticks:
         width, speed = rng.uniform(55.0, 70.0), 0.0
         p_eq = rng.uniform(15.0, 45.0)
@@ -434,9 +469,7 @@ def realistic_letac_problems(
             marker = max(marker, 0.0)
             residual = 0.9 * residual + rng.normal(0.0, 0.02, m)
             f = a_f * (width - p_eq) / dt + residual
-            linear = mpc.linear_term(f, speed, marker)
-            lower, upper, _ = mpc.bounds(width, speed)
-            problems.append(QPProblemData(linear, lower.copy(), upper.copy(), var_lower, var_upper))
+            problems.append(letac_tick_qp(mpc, f, width, speed, marker))
             inputs.append((f, width, speed, marker))
             plan = mpc.solve(f, width, speed, marker)
             width = float(plan.widths_mm[0]) + rng.normal(0.0, 0.02)

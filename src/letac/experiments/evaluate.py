@@ -13,11 +13,11 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from letac.bench.report import SuiteSummary, write_report
-from letac.bench.runner import RunConfig, run_suite
-from letac.bench.suites import build_suite, describe_suite
-from letac.bench.trial import run_paper_trial
 from letac.errors import ConfigError
+from letac.experiments.report import SuiteSummary, write_report
+from letac.experiments.runner import RunConfig, run_suite
+from letac.experiments.suites import build_suite, describe_suite
+from letac.experiments.trial import run_paper_trial
 from letac.version import code_version
 
 __all__ = ["EvaluationResult", "default_checkpoint", "evaluate"]
@@ -159,7 +159,7 @@ def _letac_response(ckpt: Path, suite: Any, known: dict[str, Any]) -> dict[str, 
     """The LeTac-MPC model's response (``letac.learning.response.model_response`` at its default
     forces, nominal objects) on the objects of the suite's force-table experiments: the evidence
     the report's differences section quotes. None when the suite has no such experiment."""
-    from letac.bench.report import is_success_experiment
+    from letac.experiments.report import is_success_experiment
     from letac.learning.response import DEFAULT_FORCES_N, model_response
 
     names: dict[str, None] = {}

@@ -49,9 +49,9 @@ class WSG50BenchConfig:
 def simulated_server_address(in_process: bool) -> Iterator[tuple[str, int]]:
     """Run a simulated WSG 50 (script mode) on an ephemeral loopback port; yield its address."""
     if in_process:
-        from letac.hardware.wsg50.sim_server import WSG50ServerConfig, WSG50SimServer
+        from letac.hardware.wsg50.sim_server import WSG50ServerConfig, WSG50SimDevice, WSG50SimServer
 
-        with WSG50SimServer(WSG50ServerConfig(port=0)) as server:
+        with WSG50SimServer(WSG50SimDevice(WSG50ServerConfig(port=0))) as server:
             yield server.address
         return
     cmd = [sys.executable, "-m", "letac.cli.main", "sim", "wsg50-server", "--port", "0"]

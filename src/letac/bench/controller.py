@@ -6,7 +6,7 @@ tracking follows it as in a grasp), is fed tick by tick. A tick is what the cont
 perception (``TactileFeatureStream.update``; not for open loop, which uses no tactile data) plus
 ``controller.step`` (encoder + QP for LeTac-MPC, QP for the model MPC). The QP's own time is the
 solver call as the controller's diagnostics report it (``qp_us``). ``ratio_vs_osqp`` comes from
-:mod:`letac.control.perf`, which solves the same QPs with OSQP side by side at equal accuracy.
+:mod:`letac.bench.qp`, which solves the same QPs with OSQP side by side at equal accuracy.
 
 Run it pinned to one core (``--cpu``); the encoder runs single-threaded. ``tick_ms_*`` is wall
 time (what a real-time loop lives with, inflated when other processes share the core);
@@ -37,7 +37,8 @@ DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "leta
 def bench_frames(n_frames: int = 200, seed: int = 0) -> tuple[TactileFrame, list[TactileFrame]]:
     """(reference frame, contact frames) from the renderer: one patch squeezed in and out with a
     slowly turning shear, the way a grasp under load looks to the sensor."""
-    from letac.tactile.render import GelSightRenderer, benchmark_patches
+    from letac.bench.render import benchmark_patches
+    from letac.tactile.render import GelSightRenderer
 
     renderer = GelSightRenderer()
     base = benchmark_patches(5, seed=seed)[0]
@@ -165,8 +166,8 @@ Captured = tuple[NDArray[np.float64], NDArray[np.float64], list[Any]]
 
 def _capture_letac(ctrl: Any) -> Callable[[], Captured]:
     """Record the inputs of every DeployedLeTacMPC.solve the controller makes; the returned
-    function turns them into the QPs (perf.QPProblemData) actually solved."""
-    from letac.control.perf import QPProblemData
+    function turns them into the QPs (letac.bench.qp.QPProblemData) actually solved."""
+    from letac.bench.qp import letac_tick_qp
 
     mpc = ctrl.mpc
     inputs: list[tuple[NDArray[np.float64], float, float, float]] = []
@@ -179,46 +180,24 @@ def _capture_letac(ctrl: Any) -> Callable[[], Captured]:
         return solve(f, width_mm, speed_mm_s, marker_signal)
 
     mpc.solve = recording_solve
-    a_max = mpc.config.accel_max_mm_s2
-    n = mpc.maps.horizon
 
     def problems() -> Captured:
         mpc.solve = solve
-        out = []
-        for f, w, v, d in inputs:
-            lower, upper, _ = mpc.bounds(w, v)
-            out.append(
-                QPProblemData(
-                    mpc.linear_term(f, v, d),
-                    lower.copy(),
-                    upper.copy(),
-                    np.full(n, -a_max),
-                    np.full(n, a_max),
-                )
-            )
-        return mpc.hessian, mpc.rows, out
+        return mpc.hessian, mpc.rows, [letac_tick_qp(mpc, f, w, v, d) for f, w, v, d in inputs]
 
     return problems
 
 
 def _capture_model_mpc(ctrl: Any) -> Callable[[], Captured]:
     """Record the QPs the model MPC builds (its ``problem.qp``) during the run."""
-    from letac.control.perf import QPProblemData
+    from letac.bench.qp import model_mpc_qp_recorder
 
     problem = ctrl.problem
-    build = problem.qp
     seen: list[Any] = []
-    cond = problem.condensed
-
-    def recording_qp(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
-        g, lower, upper = build(c0_px, d_px, width_mm, speed_mm_s)
-        seen.append(QPProblemData(g.copy(), lower.copy(), upper.copy(), cond.input_lower, cond.input_upper))
-        return g, lower, upper
-
-    problem.qp = recording_qp
+    undo = model_mpc_qp_recorder(problem, seen.append)
 
     def problems() -> Captured:
-        problem.qp = build
+        undo()
         return problem.hessian, problem.rows, seen
 
     return problems
@@ -243,25 +222,16 @@ class _InLoopOSQP:
 def _attach_osqp(name: str, ctrl: Any, shadow: _InLoopOSQP) -> Callable[[], None]:
     """Wrap the controller's MPC solve so every tick's QP is also solved by ``shadow``; returns the
     function that undoes the wrapping."""
-    from letac.control.perf import QPProblemData
+    from letac.bench.qp import letac_tick_qp, model_mpc_qp_recorder
 
     if name == "letac":
         mpc = ctrl.mpc
         solve = mpc.solve
-        a_max, n = mpc.config.accel_max_mm_s2, mpc.maps.horizon
-        var_lower, var_upper = np.full(n, -a_max), np.full(n, a_max)
 
         def letac_solve(f: Any, width_mm: float, speed_mm_s: float, marker_signal: float) -> Any:
             sol = solve(f, width_mm, speed_mm_s, marker_signal)
             if sol.status == "optimal":
-                lower, upper, _ = mpc.bounds(float(width_mm), float(speed_mm_s))
-                problem = QPProblemData(
-                    mpc.linear_term(f, float(speed_mm_s), float(marker_signal)),
-                    lower.copy(),
-                    upper.copy(),
-                    var_lower,
-                    var_upper,
-                )
+                problem = letac_tick_qp(mpc, f, float(width_mm), float(speed_mm_s), float(marker_signal))
                 shadow.check(problem, sol.accels_mm_s2)
             return sol
 
@@ -271,27 +241,23 @@ def _attach_osqp(name: str, ctrl: Any, shadow: _InLoopOSQP) -> Callable[[], None
             mpc.solve = solve
 
         return undo_letac
-    problem_builder = ctrl.problem
-    build = problem_builder.qp
-    cond = problem_builder.condensed
     last: list[Any] = []
-    model_solve = ctrl.solve
 
-    def recording_qp(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
-        g, lower, upper = build(c0_px, d_px, width_mm, speed_mm_s)
-        last[:] = [QPProblemData(g.copy(), lower.copy(), upper.copy(), cond.input_lower, cond.input_upper)]
-        return g, lower, upper
+    def keep_last(problem: Any) -> None:
+        last[:] = [problem]
+
+    undo_recorder = model_mpc_qp_recorder(ctrl.problem, keep_last)
+    model_solve = ctrl.solve
 
     def mpc_solve(c0_px: float, d_px: float, width_mm: float, speed_mm_s: float) -> Any:
         sol = model_solve(c0_px, d_px, width_mm, speed_mm_s)
         shadow.check(last[0], sol.accels_mm_s2)
         return sol
 
-    problem_builder.qp = recording_qp
     ctrl.solve = mpc_solve
 
     def undo_mpc() -> None:
-        problem_builder.qp = build
+        undo_recorder()
         del ctrl.solve  # back to the class's method
 
     return undo_mpc
@@ -309,7 +275,7 @@ def controller_benchmark(
     """One JSON-ready object: ``letac``, ``mpc``, ``pd``, ``open-loop`` (tick and QP timings) and
     ``meta`` (encoder used, CPU affinity, frame size, notes). ``in_loop_osqp`` reruns the two MPC
     loops with OSQP beside DAQP on every tick (``ratio_vs_osqp_in_loop``)."""
-    from letac.control.perf import OSQPConfig, OSQPTickSolver, compare_qp_solvers
+    from letac.bench.qp import OSQPConfig, OSQPTickSolver, compare_qp_solvers
 
     reference, frames = bench_frames(n_frames)
     model, model_desc = load_letac_model(checkpoint, reference.image)
@@ -360,7 +326,7 @@ def controller_benchmark(
                 row["in_loop_max_abs_diff_osqp"] = shadow.max_abs_diff
     osqp_note = (
         "ratio_vs_osqp: OSQP and DAQP side by side on the QPs of the timed ticks, both hot (tick after "
-        "tick; letac.control.perf.compare_qp_solvers: OSQP warm-started, polished, best of a "
+        "tick; letac.bench.qp.compare_qp_solvers: OSQP warm-started, polished, best of a "
         "formulation/eps/refinement grid at equal accuracy, osqp_config). qp_us_* is the solver "
         "call inside the loop, slower than side by side because perception and the encoder evict "
         "the solver's code and data from the caches between ticks; ratio_vs_osqp_in_loop reruns the "

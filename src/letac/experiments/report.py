@@ -22,15 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from letac.bench.differences import (
+from letac.config import atomic_write_bytes, atomic_write_text
+from letac.experiments.differences import (
     KNOWN_GAPS_MD,
     Difference,
     find_differences,
     lowest_force_tally,
     paper_lowest_force_tally,
 )
-from letac.bench.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
-from letac.config import atomic_write_bytes, atomic_write_text
+from letac.experiments.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
 from letac.physics.objects import ObjectSpec
 
 __all__ = ["CellSummary", "SuiteSummary", "is_success_experiment", "summarise", "write_report"]
@@ -285,7 +285,7 @@ def write_report(
 
     ``objects`` (name -> spec) and ``trajectories`` (experiment -> arm trajectory) and
     ``meta["response"]`` (the LeTac-MPC model's response table, if measured) feed the evidence
-    of the differences from the paper (:mod:`letac.bench.differences`).
+    of the differences from the paper (:mod:`letac.experiments.differences`).
     """
     controllers = tuple(meta["controllers"])
     summary = summarise(trials, controllers)

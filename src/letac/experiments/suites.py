@@ -12,9 +12,9 @@ import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from letac.bench.paper_reference import DAILY_OBJECTS, PAPER_CONTROLLERS
 from letac.config import require
 from letac.errors import ConfigError
+from letac.experiments.paper_reference import DAILY_OBJECTS, PAPER_CONTROLLERS
 
 __all__ = [
     "DEMO_DAILY_TRIALS",

@@ -31,63 +31,14 @@ from letac.tactile.contact import (
 from letac.tactile.depth import (
     DepthCalibration,
     DepthReconstructor,
-    calibrate_from_ball_presses,
-    locate_ball_press,
+    ball_press_patch,
+    simulated_calibration,
 )
 from letac.tactile.features import FeatureConfig, TactileFeatureStream
 from letac.tactile.markers import MarkerTracker, detect_markers
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
 
-__all__ = [
-    "CALIBRATION_BALL_MM",
-    "CALIBRATION_PRESSES",
-    "ball_press_patch",
-    "benchmark_tactile",
-    "press_ramp",
-    "simulated_calibration",
-]
-
-#: (centre mm, depth mm) of the calibration presses of a ball; all well inside the view.
-CALIBRATION_PRESSES = (
-    ((0.0, 0.0), 0.3),
-    ((-3.0, -1.5), 0.5),
-    ((3.0, 1.5), 0.4),
-    ((2.0, -2.0), 0.25),
-    ((-2.0, 2.0), 0.6),
-    ((4.0, -1.0), 0.45),
-    ((-4.0, 1.0), 0.35),
-)
-
-
-#: Radius of the calibration ball, mm.
-CALIBRATION_BALL_MM = 4.0
-
-
-def ball_press_patch(
-    radius_mm: float, depth_mm: float, center_mm: tuple[float, float] = (0.0, 0.0)
-) -> ContactPatch:
-    """A rigid ball pressed ``depth_mm`` into the gel (conformity 0: the gel takes its shape)."""
-    return ContactPatch(
-        surface=SurfaceSpec(kind=SurfaceKind.SPHERE, radius_mm=radius_mm),
-        gel_depth_mm=depth_mm,
-        squeeze_mm=depth_mm,
-        conformity=0.0,
-        center_mm=center_mm,
-    )
-
-
-def simulated_calibration(renderer: Any, ball_radius_mm: float = CALIBRATION_BALL_MM) -> DepthCalibration:
-    """Calibrate the simulated sensor as a user would a real one: seven presses of a ball of
-    ``ball_radius_mm`` at known depth, contact circles located in the images."""
-    ref = renderer.reference_frame().image
-    presses = [
-        locate_ball_press(
-            renderer.render(ball_press_patch(ball_radius_mm, d, c), seq=i + 1).image, ref, ball_radius_mm
-        )
-        for i, (c, d) in enumerate(CALIBRATION_PRESSES)
-    ]
-    flat = renderer.render(None, seq=len(CALIBRATION_PRESSES) + 2).image
-    return calibrate_from_ball_presses(ref, presses, renderer.config.mm_per_px, flat_frames=[flat])
+__all__ = ["benchmark_tactile", "press_ramp"]
 
 
 def press_ramp(patch: ContactPatch, n: int) -> list[ContactPatch]:
@@ -221,7 +172,8 @@ def benchmark_tactile(
     """Run the perception benchmark; returns the JSON-ready dict (see the module docstring)."""
     import cv2
 
-    from letac.tactile.render import GelSightRenderer, benchmark_patches
+    from letac.bench.render import benchmark_patches
+    from letac.tactile.render import GelSightRenderer
 
     cv2.setNumThreads(1)
     renderer = GelSightRenderer()

@@ -11,7 +11,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def report() -> dict:
-    from letac.runtime.controller_bench import controller_benchmark
+    from letac.bench.controller import controller_benchmark
 
     return controller_benchmark(checkpoint="standin", ticks=40, warmup=5, n_frames=10, osqp_samples=30)
 
@@ -40,3 +40,15 @@ def test_mpcs_compare_with_osqp_at_equal_accuracy(report: dict, name: str) -> No
     )
     # OSQP inside the loop, in the chosen configuration, agrees with the controller's own solutions
     assert row["in_loop_max_abs_diff_osqp"] <= 1e-4
+
+
+def test_controller_benchmark_reports_every_controller() -> None:
+    from letac.bench.controller import controller_benchmark
+
+    r = controller_benchmark(checkpoint="standin", ticks=30, warmup=5, n_frames=20, osqp_samples=20)
+    for name in ("letac", "mpc", "pd", "open-loop"):
+        assert r[name]["tick_ms_p50"] > 0 and r[name]["tick_ms_p99"] >= r[name]["tick_ms_p50"]
+    for name in ("letac", "mpc"):
+        assert {"qp_us_p50", "qp_us_p99", "ratio_vs_osqp"} <= set(r[name])
+        assert r[name]["max_abs_diff_daqp"] < 1e-8
+    assert "stand-in" in r["meta"]["encoder"]

@@ -22,12 +22,43 @@ import time
 from typing import Any
 
 from letac.physics import trajectories
-from letac.physics.objects import load_catalogue
-from letac.sim.scenarios import ScriptedGraspController, physics_patches
+from letac.physics.gripper import GripperLimits
+from letac.physics.objects import ObjectSpec, load_catalogue
+from letac.physics.trajectories import ArmTrajectory
+from letac.sim.scenarios import ScriptedGraspController
 from letac.sim.world import GraspWorld
 from letac.types import ContactPatch, Observation
 
-__all__ = ["episode_realtime_factor", "render_fps", "run_sim_benchmark"]
+__all__ = ["episode_realtime_factor", "physics_patches", "render_fps", "run_sim_benchmark"]
+
+
+def physics_patches(
+    objects: dict[str, ObjectSpec],
+    forces_n: tuple[float, ...] = (2.0, 6.0, 15.0),
+    seed: int = 0,
+    trajectory: ArmTrajectory | None = None,
+) -> list[ContactPatch]:
+    """Contact patches the physics produces for each object at each grip force (seeded hand-over
+    poses, gravity loading the contact) - realistic input for renderer benchmarks."""
+    patches: list[ContactPatch] = []
+    for i, (_name, obj) in enumerate(sorted(objects.items())):
+        for j, force in enumerate(forces_n):
+            probe = GraspWorld(obj, trajectory, seed=seed + 97 * i + j, hand_over=False)
+            squeeze = probe.law.squeeze_at(force)
+            world = GraspWorld(
+                obj,
+                trajectory,
+                seed=seed + 97 * i + j,
+                hand_over=False,
+                initial_width_mm=max(obj.width_mm - squeeze, 0.0),
+                gripper_limits=GripperLimits(force_noise_n=0.0, min_force_n=0.5),
+                setup=probe.setup,
+            )
+            world.advance(0.002)
+            patch = world.contact_patch()
+            if patch is not None:
+                patches.append(patch)
+    return patches
 
 
 def render_fps(n_frames: int = 300, repeats: int = 5) -> float:
@@ -134,7 +165,7 @@ def physics_step_us(steps: int = 20000) -> float:
 def run_sim_benchmark(repeats: int = 5) -> dict[str, Any]:
     """All simulator figures as one JSON-ready dict; every timing is the median of ``repeats``
     runs (episodes: after one untimed warm-up episode)."""
-    from letac.tactile.render import benchmark_render_fps
+    from letac.bench.render import benchmark_render_fps
 
     fps = render_fps(repeats=repeats)
     rt_render, sim_s = episode_realtime_factor(render=True, repeats=repeats)

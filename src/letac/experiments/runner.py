@@ -14,9 +14,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from letac.bench.suites import Suite, TrialSpec
 from letac.config import atomic_write_text
 from letac.errors import DataError, RunInterrupted
+from letac.experiments.suites import Suite, TrialSpec
 from letac.outputs import claim_output_dir
 from letac.parallel import resolve_workers, run_jobs
 

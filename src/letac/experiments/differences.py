@@ -34,7 +34,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from letac.bench.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
+from letac.experiments.paper_reference import PAPER_DAILY_FORCE, PAPER_SUCCESS
 from letac.physics.objects import ObjectSpec
 
 __all__ = [

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from letac.bench.differences import find_differences, hold_force_n, paper_lowest_force_tally
-from letac.bench.report import differences_markdown, summarise
+from letac.experiments.differences import find_differences, hold_force_n, paper_lowest_force_tally
+from letac.experiments.report import differences_markdown, summarise
 from letac.physics import trajectories
 from letac.physics.objects import load_catalogue
 

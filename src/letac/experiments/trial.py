@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from letac.bench.metrics import compute_metrics
-from letac.bench.runner import RunConfig
-from letac.bench.suites import TrialSpec
 from letac.config import atomic_write_bytes
+from letac.experiments.metrics import compute_metrics
+from letac.experiments.runner import RunConfig
+from letac.experiments.suites import TrialSpec
 
 __all__ = ["run_paper_trial"]
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from letac.bench.runner import RunConfig, run_suite
-from letac.bench.suites import Experiment, Suite
-from letac.bench.trial import run_paper_trial
+from letac.experiments.runner import RunConfig, run_suite
+from letac.experiments.suites import Experiment, Suite
+from letac.experiments.trial import run_paper_trial
 
 pytestmark = pytest.mark.slow
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from letac.bench.metrics import FailureKind, compute_metrics
-from letac.bench.report import summarise
-from letac.bench.suites import build_suite, trial_seed
 from letac.errors import ConfigError, InputError
+from letac.experiments.metrics import FailureKind, compute_metrics
+from letac.experiments.report import summarise
+from letac.experiments.suites import build_suite, trial_seed
 
 
 def ramp_then_hold(n: int = 600, dt: float = 1 / 60):
@@ -79,8 +79,8 @@ def test_narrowed_suites_keep_the_whole_suites_trials():
 
 
 def test_demo_sizes_are_the_documented_ones():
-    from letac.bench.suites import DEMO_DAILY_TRIALS, DEMO_MAX_TRIALS, describe_suite
     from letac.cli.evaluate_cmds import SUITE_HELP
+    from letac.experiments.suites import DEMO_DAILY_TRIALS, DEMO_MAX_TRIALS, describe_suite
 
     demo = build_suite("demo", trials=10, controllers=("pd",))
     sizes = {e.name: e.trials for e in demo.experiments}

@@ -6,11 +6,11 @@ import json
 
 import pytest
 
-from letac.bench.report import write_report
-from letac.bench.runner import RunConfig, run_suite
-from letac.bench.suites import Experiment, Suite
-from letac.bench.trial import run_paper_trial
 from letac.errors import DataError
+from letac.experiments.report import write_report
+from letac.experiments.runner import RunConfig, run_suite
+from letac.experiments.suites import Experiment, Suite
+from letac.experiments.trial import run_paper_trial
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +95,7 @@ def test_report_reads_without_the_code(tiny_run):
 
     import numpy as np
 
-    from letac.bench.report import TERMS_TEXT
+    from letac.experiments.report import TERMS_TEXT
 
     _, config, run_dir, results = tiny_run
     meta = {"suite": "tiny", "controllers": list(config.controllers), "seed": 3, "checkpoint": None}
