@@ -51,7 +51,8 @@ from numpy.typing import NDArray
 
 from letac.config import require
 from letac.tactile.render.config import RenderConfig
-from letac.tactile.render.renderer import GelSightRenderer, _Canvases, _Geometry
+from letac.tactile.render.gel_field import GelGeometry
+from letac.tactile.render.renderer import GelSightRenderer, _Canvases
 from letac.types import ContactPatch, TactileFrame
 
 __all__ = ["GelSightStream"]
@@ -64,7 +65,7 @@ class _KeptShading:
 
     map_x: NDArray[np.float32]
     map_y: NDArray[np.float32]
-    geometry: _Geometry
+    geometry: GelGeometry
     share: float
     offset_dn: float
 
@@ -143,7 +144,7 @@ class GelSightStream(GelSightRenderer):
         if contact is None or patch is None:
             # no contact: the plain frame; the canvases stay for when the contact returns
             return self._finish(self._clean_rest, patch, seq, time_s, self._zero_disp, None, with_truth)
-        disp = self._marker_displacement_px(patch, contact)
+        disp = self._gel.marker_displacement_px(patch, contact)
         geometry = contact.geometry
         canvases = self._canvases
         touched: tuple[int, int, int, int] | None = None
@@ -155,7 +156,7 @@ class GelSightStream(GelSightRenderer):
         return self._finish(canvases.marked, patch, seq, time_s, disp, contact, with_truth)
 
     @staticmethod
-    def _sobel_max(geometry: _Geometry) -> tuple[float, float]:
+    def _sobel_max(geometry: GelGeometry) -> tuple[float, float]:
         """Largest central differences of the geometry's phi along x and y (mm), computed once."""
         if geometry.sobel_max is None:
             phi = geometry.phi
@@ -166,7 +167,7 @@ class GelSightStream(GelSightRenderer):
         return geometry.sobel_max
 
     def _maps_if_shading_changed(
-        self, geometry: _Geometry, share: float
+        self, geometry: GelGeometry, share: float
     ) -> tuple[NDArray[np.float32], NDArray[np.float32]] | None:
         """New slope maps when the shading must be redone; None when the kept shading is within
         the tolerance of this frame's everywhere (module docstring)."""
