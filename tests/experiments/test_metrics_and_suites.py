@@ -111,3 +111,16 @@ def test_summary_pools_successful_trials_and_counts_failures():
     assert cell.force_mean_n == pytest.approx(5.0)
     assert cell.force_std_n == pytest.approx(np.sqrt(1.0 + 1.0))  # within 1 N, between-trial 1 N
     assert s.lowest_force_controller("daily", "tomato") == "mpc"
+
+
+def test_the_report_names_the_models_training_data() -> None:
+    """The notes say which data the LeTac-MPC model learnt from (its own record), so a report of
+    the real-data model does not claim it was trained in simulation."""
+    from letac.experiments.evaluate import checkpoint_note
+    from letac.learning.runtime import shipped_checkpoint
+
+    real = checkpoint_note(shipped_checkpoint("letac-real-dev"))
+    sim = checkpoint_note(shipped_checkpoint("letac-sim-blocks"))
+    assert "letac-real-dev.pt" in real and "letac-real-dev" in real.split("trained with", 1)[1]
+    assert "letac-sim-blocks.pt" in sim and "letac-real-dev" not in sim
+    assert checkpoint_note(None) == ""

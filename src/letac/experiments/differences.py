@@ -58,9 +58,10 @@ KNOWN_GAPS_MD = (
     "membrane (coating micro-texture flattening, marker spreading under uniform pressure) would "
     "make such contacts visible. (2) The object cannot rotate or lose part of its contact in the "
     "grasp, so a push on a long object (the collision) only slides it; a rotational degree of "
-    "freedom with partial contact would. (3) The shipped LeTac-MPC model was trained on simulated "
-    "data of the four training blocks only; objects whose frames it has not seen get answers "
-    "learnt on blocks (training on more shapes, see docs/training.md, changes which objects hold)."
+    "freedom with partial contact would. (3) The LeTac-MPC model learnt from the four training "
+    "blocks only (see the notes above for its data); objects whose frames it has not seen get "
+    "answers learnt on blocks (training on more shapes, see docs/training.md, changes which objects "
+    "hold)."
 )
 
 

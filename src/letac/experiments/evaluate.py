@@ -27,9 +27,28 @@ NOTES_MD = (
     "Forces are the simulator's true grip force, mean ± std over the trials after the width "
     "settles (or over the second half of the contact when it never settles). Paper values are "
     "from real hardware (Xu & She, T-RO 2024) and are shown for comparison only; nothing was tuned "
-    "to match them.\n\nThe LeTac-MPC checkpoint is the one named in the settings above; it was "
-    "trained on simulated release-until-slip data of the four training blocks only."
+    "to match them."
 )
+
+
+def checkpoint_note(ckpt: Path | None) -> str:
+    """The report's sentence on the LeTac-MPC model: its file and the command it was trained
+    with (from the checkpoint's own record), so a reader sees whether it learnt on real or
+    simulated frames."""
+    if ckpt is None:
+        return ""
+    from letac.errors import LetacError
+    from letac.learning.checkpoint import load_checkpoint
+
+    try:
+        info = load_checkpoint(ckpt).info
+    except LetacError:
+        return f"The LeTac-MPC checkpoint is {ckpt.name}."
+    command = str(info.get("command", "")).strip()
+    frames, trials = info.get("n_train_frames"), info.get("n_train_trials")
+    size = f" ({trials} trials, {frames} frames)" if frames and trials else ""
+    trained = f", trained with `{command}`{size}" if command else ""
+    return f"The LeTac-MPC checkpoint is {ckpt.name}{trained}."
 
 
 class EvaluationResult:
@@ -141,7 +160,7 @@ def evaluate(
         "controllers": list(ctrls),
         "experiments": [exp.name for exp in suite.experiments],
         "objects": sorted(suite_objects),
-        "notes_md": NOTES_MD,
+        "notes_md": "\n\n".join(p for p in (NOTES_MD, checkpoint_note(ckpt)) if p),
         "n_trials": len(results),
         "response": _letac_response(ckpt, suite, known) if ckpt is not None else None,
     }
