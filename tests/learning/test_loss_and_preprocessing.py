@@ -153,3 +153,28 @@ def test_lowpass_swap_exchanges_smooth_content_and_keeps_fine_detail() -> None:
     assert swapped >= 2
     with pytest.raises(Exception, match="lowpass_swap"):
         AugmentConfig(lowpass_swap=1.5)
+
+
+def test_hue_rotation_turns_colours_about_the_grey_axis() -> None:
+    """A rotation about (1, 1, 1): each pixel keeps its grey level (channel sum) and its distance
+    from black, grey pixels stay grey, and a half turn maps a colour's chroma to its opposite."""
+    x = 100.0 + 50.0 * torch.rand(3, 3, 8, 8, generator=torch.Generator().manual_seed(2))
+    x[0] = 120.0  # a grey sample
+    cfg = AugmentConfig(
+        enabled=True,
+        brightness=0.0,
+        contrast=0.0,
+        saturation=0.0,
+        channel_gain=0.0,
+        blur_prob=0.0,
+        noise_std=0.0,
+        shift_max_px=0,
+        hue_rotation_deg=180.0,
+    )
+    y = augment_batch(x, cfg, torch.Generator().manual_seed(0))
+    torch.testing.assert_close(y.sum(dim=1), x.sum(dim=1), atol=1e-3, rtol=0)
+    torch.testing.assert_close(y.norm(dim=1), x.norm(dim=1), atol=1e-3, rtol=0)
+    torch.testing.assert_close(y[0], x[0], atol=1e-3, rtol=0)
+    assert float((y[1:] - x[1:]).abs().max()) > 1.0
+    with pytest.raises(Exception, match="hue_rotation_deg"):
+        AugmentConfig(hue_rotation_deg=270.0)

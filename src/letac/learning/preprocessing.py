@@ -23,6 +23,7 @@ Units: pixel values are 0..255 before normalisation; ``noise_std`` is in those u
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -55,7 +56,10 @@ class AugmentConfig:
     (0..255 units); ``shift_max_px`` the largest integer translation in each axis (edges
     replicated). ``lowpass_swap`` (0: off) is the largest share beta, drawn uniformly per sample,
     of the image's low-pass component (Gaussian of ``lowpass_sigma_px``) replaced by that of
-    another sample of the batch: x <- x - beta (G * x - G * x_other).
+    another sample of the batch: x <- x - beta (G * x - G * x_other). ``hue_rotation_deg`` (0: off)
+    turns each sample's colours about the grey axis by an angle drawn uniformly within +- that
+    many degrees (a sensor whose LEDs sit elsewhere round the pad, or have other colours, shows
+    the same slopes in other hues).
     """
 
     enabled: bool = False
@@ -69,6 +73,7 @@ class AugmentConfig:
     shift_max_px: int = 2
     lowpass_swap: float = 0.0
     lowpass_sigma_px: float = 3.0
+    hue_rotation_deg: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("brightness", "contrast", "saturation", "channel_gain"):
@@ -81,6 +86,10 @@ class AugmentConfig:
         require(
             0.0 <= self.lowpass_swap <= 1.0,
             f"augment.lowpass_swap must be in [0, 1], got {self.lowpass_swap}",
+        )
+        require(
+            0.0 <= self.hue_rotation_deg <= 180.0,
+            f"augment.hue_rotation_deg must be in [0, 180], got {self.hue_rotation_deg}",
         )
         require(
             0.5 <= self.lowpass_sigma_px <= 32.0,
@@ -192,6 +201,15 @@ def augment_batch(x: torch.Tensor, config: AugmentConfig, generator: torch.Gener
         mean_grey = grey.mean(dim=(2, 3), keepdim=True)
         # contrast(saturation(x)) = m + c (g + s (x - g) - m) = c s x + c (1 - s) g + (1 - c) m
         out = (con * sat) * out + (con * (1.0 - sat)) * grey + (1.0 - con) * mean_grey
+    if config.hue_rotation_deg > 0.0:
+        # Rodrigues rotation about the unit grey axis k = (1, 1, 1) / sqrt 3, one angle per sample
+        angle = torch.deg2rad(config.hue_rotation_deg * (2.0 * torch.rand(b, generator=generator) - 1.0))
+        c, s = torch.cos(angle).view(b, 1, 1), torch.sin(angle).view(b, 1, 1)
+        k = torch.full((3,), 1.0 / math.sqrt(3.0))
+        cross = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+        outer = torch.outer(k, k)
+        rot = c * torch.eye(3) + s * cross + (1.0 - c) * outer  # (B, 3, 3)
+        out = torch.einsum("bij,bjhw->bihw", rot, out)
     if config.lowpass_swap > 0.0 and b > 1:
         radius = max(1, int(np.ceil(3.0 * config.lowpass_sigma_px)))
         kernel = _gaussian_kernels(torch.tensor([config.lowpass_sigma_px]), radius)[0]  # (1, k, k)
