@@ -209,10 +209,10 @@ def test_shipped_calibrated_collection_follows_the_authors_protocol() -> None:
     import letac
     from letac.collect.config import AUTHORS_PROTOCOL, AUTHORS_RIG, load_collection_config
 
-    path = Path(letac.__file__).parent / "checkpoints" / "letac-sim-profile-collect.toml"
-    config = load_collection_config(path)
-    assert config.protocol == AUTHORS_PROTOCOL
-    assert config.rig == AUTHORS_RIG
+    for name in ("letac-sim-profile-collect.toml", "letac-sim-profile-rand-collect.toml"):
+        config = load_collection_config(Path(letac.__file__).parent / "checkpoints" / name)
+        assert config.protocol == AUTHORS_PROTOCOL
+        assert config.rig == AUTHORS_RIG
 
 
 @pytest.mark.parametrize("backend", ["dual_arm", "world"])
