@@ -204,11 +204,11 @@ def augment_batch(x: torch.Tensor, config: AugmentConfig, generator: torch.Gener
     if config.hue_rotation_deg > 0.0:
         # Rodrigues rotation about the unit grey axis k = (1, 1, 1) / sqrt 3, one angle per sample
         angle = torch.deg2rad(config.hue_rotation_deg * (2.0 * torch.rand(b, generator=generator) - 1.0))
-        c, s = torch.cos(angle).view(b, 1, 1), torch.sin(angle).view(b, 1, 1)
-        k = torch.full((3,), 1.0 / math.sqrt(3.0))
-        cross = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-        outer = torch.outer(k, k)
-        rot = c * torch.eye(3) + s * cross + (1.0 - c) * outer  # (B, 3, 3)
+        cos_a, sin_a = torch.cos(angle).view(b, 1, 1), torch.sin(angle).view(b, 1, 1)
+        g = 1.0 / math.sqrt(3.0)
+        cross = torch.tensor([[0.0, -g, g], [g, 0.0, -g], [-g, g, 0.0]])  # [axis]_x
+        outer = torch.full((3, 3), g * g)  # axis axis^T
+        rot = cos_a * torch.eye(3) + sin_a * cross + (1.0 - cos_a) * outer  # (B, 3, 3)
         out = torch.einsum("bij,bjhw->bihw", rot, out)
     if config.lowpass_swap > 0.0 and b > 1:
         radius = max(1, int(np.ceil(3.0 * config.lowpass_sigma_px)))
