@@ -120,6 +120,21 @@ def test_blur_preserves_a_constant_image_and_shift_moves_content() -> None:
     assert abs(y - 6) <= 2 and abs(x_ - 6) <= 2
 
 
+def _only(**changes: object) -> AugmentConfig:
+    """An enabled augmentation with every perturbation off but ``changes``."""
+    off: dict[str, object] = {
+        "enabled": True,
+        "brightness": 0.0,
+        "contrast": 0.0,
+        "saturation": 0.0,
+        "channel_gain": 0.0,
+        "blur_prob": 0.0,
+        "noise_std": 0.0,
+        "shift_max_px": 0,
+    }
+    return AugmentConfig(**(off | changes))  # type: ignore[arg-type]
+
+
 def test_lowpass_swap_exchanges_smooth_content_and_keeps_fine_detail() -> None:
     """Two images, each a smooth tint plus fine dots: a full swap (beta = 1) gives each the other's
     tint with its own dots; the fine detail is untouched (a Gaussian of 3 px barely sees it)."""
@@ -129,18 +144,7 @@ def test_lowpass_swap_exchanges_smooth_content_and_keeps_fine_detail() -> None:
     tint_a = torch.full((3, h, w), 80.0)
     tint_b = torch.full((3, h, w), 160.0)
     x = torch.stack([tint_a + dots, tint_b + dots])
-    cfg = AugmentConfig(
-        enabled=True,
-        brightness=0.0,
-        contrast=0.0,
-        saturation=0.0,
-        channel_gain=0.0,
-        blur_prob=0.0,
-        noise_std=0.0,
-        shift_max_px=0,
-        lowpass_swap=1.0,
-        lowpass_sigma_px=3.0,
-    )
+    cfg = _only(lowpass_swap=1.0, lowpass_sigma_px=3.0)
     swapped = 0
     for seed in range(6):
         moved = augment_batch(x, cfg, torch.Generator().manual_seed(seed)) - x
@@ -160,17 +164,7 @@ def test_hue_rotation_turns_colours_about_the_grey_axis() -> None:
     from black, grey pixels stay grey, and a half turn maps a colour's chroma to its opposite."""
     x = 100.0 + 50.0 * torch.rand(3, 3, 8, 8, generator=torch.Generator().manual_seed(2))
     x[0] = 120.0  # a grey sample
-    cfg = AugmentConfig(
-        enabled=True,
-        brightness=0.0,
-        contrast=0.0,
-        saturation=0.0,
-        channel_gain=0.0,
-        blur_prob=0.0,
-        noise_std=0.0,
-        shift_max_px=0,
-        hue_rotation_deg=180.0,
-    )
+    cfg = _only(hue_rotation_deg=180.0)
     y = augment_batch(x, cfg, torch.Generator().manual_seed(0))
     torch.testing.assert_close(y.sum(dim=1), x.sum(dim=1), atol=1e-3, rtol=0)
     torch.testing.assert_close(y.norm(dim=1), x.norm(dim=1), atol=1e-3, rtol=0)

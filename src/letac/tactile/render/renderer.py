@@ -29,25 +29,16 @@ module shades, stamps the dots, adds the noise and makes the truth.
 :class:`letac.tactile.render.stream.GelSightStream` renders frame sequences incrementally on
 the same tables (within one grey level of :meth:`GelSightRenderer.render`).
 
-Symbol table (paper / DESIGN symbol -> code name -> unit):
+Symbol table (paper / DESIGN symbol -> code name -> unit); the gel's symbols (delta, d_g,
+kappa, R_d, sigma_s, u_t, c / a, L_t, q, beta, sigma_b) are :mod:`letac.tactile.render.gel_field`'s:
 
 =================  ===========================  ==========================================
 symbol             code name                    unit
 =================  ===========================  ==========================================
-delta              ``squeeze_mm``               mm, total approach of object and gel
-d_g                ``gel_depth_mm``             mm, deepest gel indentation
-kappa              ``conformity``               -, 0 rigid .. 1 softer than the gel
 d(x, y)            ``depth_mm``                 mm, gel indentation (truth)
-sigma_s            ``skirt_sigma_mm``           mm
-u_t                ``shear_mm``                 mm, tangential displacement of the stick zone
-c / a              ``stick_ratio``              -, stick radius over contact radius
-L_t                ``shear_decay_mm``           mm
-q                  ``slip_rim_fraction``        -, rim displacement / stick displacement at gross slip
-beta               ``bulge_gain_mm``            mm
-sigma_b            ``bulge_sigma_mm``           mm
 p                  ``mm_per_px``                mm per output pixel (x; ``mm_per_px_y`` for y)
 d_g / delta        ``share``                    -, the gel's share of the approach
-phi                ``GelGeometry.phi``            mm, gel surface depth at unit share
+phi                ``GelGeometry.phi``          mm, gel surface depth at unit share (shaded)
 =================  ===========================  ==========================================
 """
 
