@@ -235,11 +235,12 @@ class ContactLaw:
         self.gel_shear_share = (2.0 - g.poisson_ratio) / g_g * self.shear_modulus_mpa
         self.reduced_modulus_mpa = e_star
         force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
-        gel_depth, obj_side, contact = self._gel_and_object_laws(force, e_o, e_star, center_mm)
+        gel_depth, obj_side, local_dent, contact = self._gel_and_object_laws(force, e_o, e_star, center_mm)
         obj_eff = self._object_compression(force, obj_side)
         # The dummy finger presses the object by the same law as the sensor finger, so each side
-        # takes half of the object's compression.
-        sensor_obj_eff = 0.5 * obj_eff
+        # takes half of the object's compression; on a domed pad only the dome's local dent in the
+        # object shapes the contact (the block's compression through its width moves its face).
+        sensor_obj_eff = 0.5 * obj_eff if local_dent is None else np.minimum(local_dent, 0.5 * obj_eff)
         sensor_total = gel_depth + sensor_obj_eff
         total = gel_depth + obj_eff + self.structural_compliance_mm_per_n * force
         radius = contact.radius_mm(sensor_total)
@@ -264,9 +265,11 @@ class ContactLaw:
 
     def _gel_and_object_laws(
         self, force: FloatArray, e_o: float, e_star: float, center_mm: tuple[float, float]
-    ) -> tuple[FloatArray, FloatArray, _ContactShape]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None, _ContactShape]:
         """On the force grid (N): the gel's indentation (mm), the object's compression per side
-        against a rigid flat (mm, before densification) and the contact's shape, by surface kind."""
+        against a rigid flat (mm, before densification), the object's own dent at the sensor
+        contact where it differs from that (a flat face on a domed pad; None otherwise) and the
+        contact's shape, by surface kind."""
         obj, g = self.obj, self.gel
         s = obj.surface
         kind = s.kind
@@ -274,6 +277,7 @@ class ContactLaw:
         h = g.thickness_mm
         e_g = g.reduced_modulus_mpa
         dome = g.dome_radius_mm
+        dent_at_contact: FloatArray | None = None
         with np.errstate(divide="ignore", invalid="ignore"):
             if kind in (SurfaceKind.SPHERE, SurfaceKind.ELLIPSOID):
                 ellipsoid = kind is SurfaceKind.ELLIPSOID
@@ -319,6 +323,7 @@ class ContactLaw:
                 gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * dome))
                 # through the width (uniaxial), half per side, plus half the local dent per side
                 obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area) + 0.5 * local_dent
+                dent_at_contact = local_dent
             else:  # BOX, FLAT: flat face on the thin gel layer
                 area = self._flat_overlap_mm2(s.size_mm, center_mm, s.axis_deg)
                 shape = _ContactShape(math.inf, area_mm2=area)
@@ -329,7 +334,7 @@ class ContactLaw:
             # the stiffest description of the gel wins (harmonic blend of the three limits)
             gel_depth = (gel_half_space**-2 + gel_layer_soft**-2 + gel_layer_rigid**-2) ** -0.5
         gel_depth[0] = 0.0
-        return gel_depth, obj_side, shape
+        return gel_depth, obj_side, dent_at_contact, shape
 
     def _object_compression(self, force: FloatArray, obj_side: FloatArray) -> FloatArray:
         """The object's total compression (both sides, mm) on the force grid: the closed-form law
