@@ -231,7 +231,7 @@ class ContactLaw:
         self.shear_modulus_mpa = 1.0 / ((2.0 - g.poisson_ratio) / g_g + (2.0 - obj.poisson_ratio) / g_o)
         #: The gel's share of the pair's tangential displacement, ((2 - nu_g)/G_g) G*: each body's
         #: surface moves in proportion to its own tangential compliance (Johnson, Contact
-        #: Mechanics, 1985, sec. 7.1), so a block as soft as the gel carries half of it.
+        #: Mechanics, 1985, ch. 7), so a block as soft as the gel carries half of it.
         self.gel_shear_share = (2.0 - g.poisson_ratio) / g_g * self.shear_modulus_mpa
         self.reduced_modulus_mpa = e_star
         force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
