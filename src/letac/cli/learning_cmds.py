@@ -1,4 +1,4 @@
-"""CLI of the learned model: ``letac train``, ``curves``, ``eval-offline`` and ``export``.
+"""CLI of the learned model: ``letac train``, ``curves``, ``eval-offline``, ``eval-probe`` and ``export``.
 
 Each command parses its options, loads configs and calls one library function in
 :mod:`letac.learning`; torch is never imported here (only through letac.learning, inside the commands).
@@ -175,6 +175,38 @@ def eval_offline_cmd(
         print(f"  {name:16s} {m['mae_terminal_mm']:.4f} mm  ({m['n_frames']} frames)")
 
 
+def eval_probe_cmd(
+    data: Annotated[
+        Path, typer.Option("--data", help="Data set folder with no-contact and labelled frames.")
+    ],
+    checkpoint: Annotated[
+        Path, typer.Option("--checkpoint", help="Checkpoint (.pt) written by letac train.")
+    ],
+    frames: Annotated[int, typer.Option("--frames", help="Labelled contact frames per material.")] = 40,
+    sigma_px: Annotated[
+        float, typer.Option("--sigma-px", help="Gaussian (px) splitting a frame into smooth and fine parts.")
+    ] = 4.0,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the frame sample.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """What a checkpoint reads: its predicted travel on contact frames, their smooth parts and
+    their fine parts (each over the no-contact view), against the labels."""
+    from letac.learning.probe import ProbeOptions, frequency_probe
+
+    result = frequency_probe(data, checkpoint, ProbeOptions(frames, sigma_px, seed))
+    if as_json:
+        _print_json(result)
+        return
+    print(f"{checkpoint} on {data} (sigma {sigma_px:g} px): mean predicted travel, mm")
+    head = ("frames", "truth", "frame", "smooth", "fine", "no contact")
+    print(f"  {'material':16s} {head[0]:>6s} " + " ".join(f"{h:>7s}" for h in head[1:5]) + f" {head[5]:>10s}")
+    for name, m in result["materials"].items():
+        print(
+            f"  {name:16s} {m['frames']:6d} {m['truth_travel_mm']:+7.2f} {m['original_mm']:+7.2f} "
+            f"{m['low_only_mm']:+7.2f} {m['high_only_mm']:+7.2f} {m['no_contact_mm']:+10.2f}"
+        )
+
+
 def export_cmd(
     checkpoint: Annotated[
         Path, typer.Option("--checkpoint", help="Checkpoint (.pt) written by letac train.")
@@ -231,4 +263,5 @@ def register(groups: CliGroups) -> None:
     groups.root.command("train")(train_cmd)
     groups.root.command("curves")(curves_cmd)
     groups.root.command("eval-offline")(eval_offline_cmd)
+    groups.root.command("eval-probe")(eval_probe_cmd)
     groups.root.command("export")(export_cmd)
