@@ -142,8 +142,13 @@ def demo_cmd(
 
     The demo suite runs each daily object once and the shaking and collision experiments twice,
     per controller (letac, mpc, pd, open-loop); --full runs the paper suite with 10 trials."""
-    from letac.experiments.evaluate import evaluate
+    from letac.experiments.evaluate import default_checkpoint, evaluate
 
+    typer.echo(
+        f"LeTac-MPC model: {default_checkpoint().name}, the shipped model that holds the daily objects on "
+        "the demo's synthetic sensor (letac-real-dev.pt, trained on the authors' frames, drops every object "
+        "there, 0 of 14 demo trials held; docs/sensor.md)"
+    )
     result = evaluate(
         suite_name="paper" if full else "demo",
         out_dir=out,

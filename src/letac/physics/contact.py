@@ -12,7 +12,9 @@ width (F = E_o A delta_o / W0). A domed pad (``GelSpec.dome_radius_mm`` R_d fini
 authors' sensor) adds its curvature to the object's: a sphere of radius R_o meets it as one of
 R = 1 / (1 / R_o + 1 / R_d), and a flat face as a sphere of R_d (the flat face flattens the dome)
 until the contact disc fills the face; the object then also takes the dome's local dent (its
-Hertz share of the pair's approach, on the sensor side) besides its compression through the width.
+Hertz share of the pair's approach, on the sensor side) besides its compression through the width;
+only that local dent spreads the contact at the sensor (the compression through the width moves
+the face).
 Cylinders ignore the dome (an estimate: their line contact is set by the cylinder's own radius).
 The object's total compression saturates at ``compressible_fraction``
 of its width (densification: delta_eff = d_max (1 - exp(-delta / d_max))), or follows a measured
