@@ -145,9 +145,9 @@ def demo_cmd(
     from letac.experiments.evaluate import default_checkpoint, evaluate
 
     typer.echo(
-        f"LeTac-MPC model: {default_checkpoint().name}, the shipped model that holds the daily objects on "
-        "the demo's synthetic sensor (letac-real-dev.pt, trained on the authors' frames, drops every object "
-        "there, 0 of 14 demo trials held; docs/sensor.md)"
+        f"LeTac-MPC model: {default_checkpoint().name}, the shipped model that grasps on the demo's "
+        "synthetic sensor (7 of the 10 daily objects held in every paper-suite trial; letac-real-dev.pt, "
+        "trained on the authors' frames, holds 0 of the 14 demo trials there; docs/sensor.md)"
     )
     result = evaluate(
         suite_name="paper" if full else "demo",
