@@ -39,3 +39,14 @@ def test_unknown_object_is_a_one_line_error(tmp_path: Path, capsys: pytest.Captu
     assert _run(args) == 2
     err = capsys.readouterr().err
     assert "anvil" in err and "--objects" in err
+
+
+def test_episode_on_the_shipped_sensor_profile(tmp_path: Path) -> None:
+    import cv2
+
+    out = tmp_path / "ep"
+    args = ["sim", "episode", "--object", "tomato", "--trajectory", "hold", "--out", str(out)]
+    assert _run([*args, "--duration", "0.5", "--sensor-profile", "default", "--gif"]) == 0
+    gif = cv2.VideoCapture(str(out / "frames.gif"))
+    ok, frame = gif.read()
+    assert ok and frame.shape[:2] == (224, 224)

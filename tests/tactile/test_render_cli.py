@@ -84,3 +84,25 @@ def test_real_vs_sim_picture(real_dev_dir: Path, tmp_path: Path) -> None:
     assert picture is not None and picture.shape[0] > 600 and picture.shape[1] > 1600
     with pytest.raises(DataError, match="exists"):
         real_vs_sim_picture(real_dev_dir, out)
+
+
+def test_sim_render_on_the_shipped_sensor_profile(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--sensor-profile default``: the authors' 224 x 224 frame, and the contact on their domed
+    pad (the same squeeze of a rigid block takes far less force than on the flat synthetic pad,
+    whose whole face presses the gel at once); the frame flags conflict."""
+    base = ["sim", "render", "--object", "rigid_block", "--width-mm", "19.8"]
+    out = tmp_path / "profiled.png"
+    assert _run([*base, "--out", str(out), "--sensor-profile", "default"]) == 0
+    assert cv2.imread(str(out)).shape == (224, 224, 3)
+    domed = capsys.readouterr().out
+    assert _run([*base, "--out", str(tmp_path / "flat.png")]) == 0
+    flat = capsys.readouterr().out
+
+    def grip_force(text: str) -> float:
+        return float(text.split("grip force ")[1].split(" N")[0])
+
+    assert grip_force(domed) < 0.5 * grip_force(flat)
+    assert (
+        _run([*base, "--out", str(tmp_path / "x.png"), "--sensor-profile", "default", "--dataset-224"]) == 2
+    )
+    assert "--sensor-profile" in capsys.readouterr().err

@@ -10,7 +10,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
-from letac.cli.options import ObjectsFileOption, in_flag_words
+from letac.cli.options import ObjectsFileOption, SensorProfileOption, in_flag_words
 from letac.cli.view_cmds import RERUN_HELP
 
 TRAJECTORY_CHOICES = ("transport", "shake", "collision", "hold")
@@ -33,6 +33,7 @@ def sim_episode(
     gif: Annotated[bool, typer.Option("--gif", help="Write a GIF instead of an MP4.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite a non-empty output folder.")] = False,
     rerun: Annotated[str | None, typer.Option("--rerun", help=RERUN_HELP)] = None,
+    sensor_profile: SensorProfileOption = None,
 ) -> None:
     """Run one scripted grasp episode in the simulator; save frames (MP4/GIF), a plot and records."""
     from letac.errors import ConfigError, DataError
@@ -57,6 +58,7 @@ def sim_episode(
             gif=gif,
             rerun=rerun,
             force=force,
+            sensor_profile=sensor_profile,
         )
     typer.echo(json.dumps(summary, indent=2))
 
@@ -72,9 +74,11 @@ def run_scripted_episode(
     gif: bool = False,
     rerun: str | None = None,
     force: bool = False,
+    sensor_profile: str | None = None,
 ) -> dict[str, object]:
     """The body of ``letac sim episode`` (overwrites files in ``out``); ``rerun``: a Rerun target
-    (FILE.rrd, 'spawn', an address) that sees every tick (``force``: overwrite the .rrd)."""
+    (FILE.rrd, 'spawn', an address) that sees every tick (``force``: overwrite the .rrd);
+    ``sensor_profile``: render on a real sensor's profile, with its gel pad in the mechanics."""
     from letac.config import atomic_write_text, to_mapping
     from letac.errors import ConfigError
     from letac.physics import trajectories as traj_mod
@@ -101,7 +105,13 @@ def run_scripted_episode(
         "hold": traj_mod.hold,
     }
     traj = factories[trajectory]()
-    world = GraspWorld(catalogue[object_name], traj, seed=seed)
+    if sensor_profile is not None:
+        from letac.runtime.sim_run import profiled_sensor
+
+        sensor = profiled_sensor(sensor_profile, seed)
+        world = GraspWorld(catalogue[object_name], traj, seed=seed, renderer=sensor, gel=sensor.gel)
+    else:
+        world = GraspWorld(catalogue[object_name], traj, seed=seed)
     clock = SimClock(world)
     ctrl = ScriptedGraspController()
     setup = world.setup

@@ -15,7 +15,7 @@ from typing import Annotated
 import typer
 
 from letac.cli.main import CliGroups
-from letac.cli.options import ObjectsFileOption
+from letac.cli.options import ObjectsFileOption, SensorProfileOption
 
 __all__ = ["register"]
 
@@ -49,6 +49,7 @@ def _render(
         bool, typer.Option("--dataset-224", help="224x224 frames like the authors' data set.")
     ] = False,
     seq: Annotated[int, typer.Option("--seq", help="Frame sequence number (selects the noise frame).")] = 0,
+    sensor_profile: SensorProfileOption = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite existing output files.")] = False,
 ) -> None:
     """Render one GelSight frame of an object gripped at a width (and its ground truth)."""
@@ -72,6 +73,11 @@ def _render(
     for path in targets:
         if path.exists() and not force:
             raise DataError(f"{path}: exists; pass --force to overwrite")
+    if sensor_profile is not None and (render_config is not None or size_224):
+        raise InputError(
+            "--sensor-profile sets the frame (size, background, markers) itself; drop --render-config "
+            "and --dataset-224"
+        )
     if render_config is not None:
         config = from_mapping(RenderConfig, load_toml(render_config), str(render_config))
     elif size_224:
@@ -79,14 +85,21 @@ def _render(
     else:
         config = RenderConfig()
     obj = catalogue[object_name]
+    sensor = None
+    if sensor_profile is not None:
+        from letac.tactile.render import SimulatedGelSight
+        from letac.tactile.render.profile import shared_profile
+
+        sensor = SimulatedGelSight(profile=shared_profile(sensor_profile))
     grasp = patch_at_width(
         obj,
         width_mm,
         tangential_load_n=shear_n,
         direction_deg=shear_dir_deg,
         centre_mm=(centre_x_mm, centre_y_mm),
+        gel=sensor.gel if sensor is not None else None,
     )
-    renderer = GelSightRenderer(config)
+    renderer = sensor if sensor is not None else GelSightRenderer(config)
     frame = renderer.render(grasp.patch, seq=seq, with_truth=truth)
     save_frame_png(out, frame.image)
     message = f"{out}: {object_name} at {width_mm:g} mm, grip force {grasp.normal_force_n:.2f} N"

@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 
 from letac.errors import InputError
-from letac.physics.contact import ContactLaw, mindlin_gel_shear
+from letac.physics.contact import ContactLaw, GelSpec, mindlin_gel_shear
 from letac.physics.objects import ObjectSpec
 from letac.types import ContactPatch
 
@@ -85,8 +85,10 @@ def patch_at_force(
     tangential_load_n: float = 0.0,
     direction_deg: float = 90.0,
     centre_mm: tuple[float, float] = (0.0, 0.0),
+    gel: GelSpec | None = None,
 ) -> StaticGrasp:
-    """The gel contact of ``obj`` gripped with ``force_n`` under a side load along ``direction_deg``.
+    """The gel contact of ``obj`` gripped with ``force_n`` under a side load along ``direction_deg``
+    (on the gel pad ``gel``, default the flat XP-565 layer).
 
     ``direction_deg`` is measured in the pad frame (x right, y down): 90 points down, like gravity.
     """
@@ -94,7 +96,7 @@ def patch_at_force(
         raise InputError(f"grip force must be a finite value >= 0 N, got {force_n}")
     if force_n == 0.0:
         return StaticGrasp(patch=None, normal_force_n=0.0, gel_load_n=0.0, gross_slip=False)
-    law = ContactLaw(obj, center_mm=centre_mm)
+    law = ContactLaw(obj, gel, center_mm=centre_mm)
     return _shear_patch(obj, law, force_n, tangential_load_n, direction_deg, centre_mm)
 
 
@@ -105,15 +107,17 @@ def patch_at_width(
     tangential_load_n: float = 0.0,
     direction_deg: float = 90.0,
     centre_mm: tuple[float, float] = (0.0, 0.0),
+    gel: GelSpec | None = None,
 ) -> StaticGrasp:
-    """The gel contact of ``obj`` held at finger distance ``width_mm`` (no contact when wider).
+    """The gel contact of ``obj`` held at finger distance ``width_mm`` (no contact when wider),
+    on the gel pad ``gel`` (default the flat XP-565 layer).
 
     The grip force is the contact law's elastic force at squeeze ``obj.width_mm - width_mm``
     (gel, object and dummy finger in series).
     """
     if not math.isfinite(width_mm) or width_mm < 0.0:
         raise InputError(f"width must be a finite value >= 0 mm, got {width_mm}")
-    law = ContactLaw(obj, center_mm=centre_mm)
+    law = ContactLaw(obj, gel, center_mm=centre_mm)
     squeeze = obj.width_mm - width_mm
     force = law.force_at(squeeze) if squeeze > 0.0 else 0.0
     if force <= 0.0:
