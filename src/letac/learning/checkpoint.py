@@ -33,7 +33,7 @@ import torch
 from letac.config import atomic_write_bytes, atomic_write_text
 from letac.errors import CheckpointError, ConfigError
 from letac.learning.file_kind import unreadable_reason
-from letac.learning.model import ModelConfig
+from letac.learning.model import LeTacModel, ModelConfig
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -62,6 +62,13 @@ class Checkpoint:
     info: dict[str, Any]
     sha256: str
     training_state: dict[str, Any] | None = None
+
+    def eval_model(self) -> LeTacModel:
+        """The trained model (its config and weights) in eval mode."""
+        model = LeTacModel(self.model_config)
+        model.load_state_dict(self.state_dict)
+        model.eval()
+        return model
 
 
 def weights_sha256(model_config_json: str, state_dict: Mapping[str, torch.Tensor]) -> str:

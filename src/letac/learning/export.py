@@ -19,7 +19,6 @@ import torch
 
 from letac.config import atomic_write_bytes
 from letac.learning.checkpoint import load_checkpoint, save_checkpoint, write_manifest
-from letac.learning.model import LeTacModel
 from letac.learning.runtime import (
     RUNTIME_FORMAT,
     RUNTIME_META_FILE,
@@ -38,9 +37,7 @@ __all__ = [
 def export_runtime(checkpoint: str | os.PathLike[str], out: str | os.PathLike[str]) -> Path:
     """Write the TorchScript runtime file of ``checkpoint`` to ``out`` (atomically)."""
     ckpt = load_checkpoint(checkpoint)
-    model = LeTacModel(ckpt.model_config)
-    model.load_state_dict(ckpt.state_dict)
-    model.eval()
+    model = ckpt.eval_model()
     scripted = script_embedding_net(model)
     meta: dict[str, Any] = {
         "format": RUNTIME_FORMAT,

@@ -90,9 +90,7 @@ def evaluate_checkpoint(
             f"{shape[0]}x{shape[1]} (resized to its {ckpt.model_config.preprocess.height_px}x"
             f"{ckpt.model_config.preprocess.width_px} input); expect its accuracy not to carry over"
         )
-    model = LeTacModel(ckpt.model_config)
-    model.load_state_dict(ckpt.state_dict)
-    model.eval()
+    model = ckpt.eval_model()
     indices: list[int] | None = None
     if used_split != "all":
         train_idx, val_idx = split_by_trial(dataset, val_fraction=used_fraction, seed=used_seed)

@@ -98,9 +98,7 @@ def frequency_probe(
     model's answer on the no-contact view. JSON-ready."""
     opts = options or ProbeOptions()
     ckpt = load_checkpoint(checkpoint)
-    model = LeTacModel(ckpt.model_config)
-    model.load_state_dict(ckpt.state_dict)
-    model.eval()
+    model = ckpt.eval_model()
     dataset = open_dataset(data)
     records = dataset.records
     empty = [i for i, r in enumerate(records) if r.label_kind == "empty"]

@@ -186,9 +186,7 @@ def load_runtime_model(path: str | os.PathLike[str], *, num_threads: int | None 
             info=dict(meta.get("info", {})),
         )
     ckpt = load_checkpoint(p)
-    model = LeTacModel(ckpt.model_config)
-    model.load_state_dict(ckpt.state_dict)
-    model.eval()
+    model = ckpt.eval_model()
     a_f, l_f = _layer_arrays(model)
     encoder = TorchScriptEncoder(
         script_embedding_net(model), ckpt.model_config.preprocess, ckpt.model_config.encoder.embedding_dim
