@@ -23,25 +23,35 @@ from letac.learning.loss import LossConfig, letac_loss
 from letac.learning.model import LeTacModel
 from letac.learning.preprocessing import uint8_batch_to_float
 
-__all__ = ["offline_metrics", "predict_trajectories"]
+__all__ = ["offline_metrics", "predict_trajectories", "predict_widths"]
 
 
 @torch.no_grad()
-def predict_trajectories(model: LeTacModel, frames: FrameTensors, batch_size: int = 256) -> torch.Tensor:
-    """Predicted widths p* (B, N) in mm for every frame, the model in eval mode (restored after)."""
+def predict_widths(
+    model: LeTacModel,
+    images: torch.Tensor,
+    width_mm: torch.Tensor,
+    velocity_mm_s: torch.Tensor,
+    batch_size: int = 256,
+) -> torch.Tensor:
+    """Predicted widths p* (B, N) in mm for uint8 frames (B, H, W, 3) at the model's resolution
+    with their widths p_n and velocities v_n (B,), the model in eval mode (restored after)."""
     was_training = model.training
     model.eval()
     outputs = []
     try:
-        for start in range(0, len(frames), batch_size):
-            stop = min(start + batch_size, len(frames))
-            images = uint8_batch_to_float(frames.images[start:stop])
-            outputs.append(
-                model(images, frames.width_mm[start:stop], frames.velocity_mm_s[start:stop]).to(torch.float64)
-            )
+        for start in range(0, int(images.shape[0]), batch_size):
+            stop = min(start + batch_size, int(images.shape[0]))
+            batch = uint8_batch_to_float(images[start:stop])
+            outputs.append(model(batch, width_mm[start:stop], velocity_mm_s[start:stop]).to(torch.float64))
     finally:
         model.train(was_training)
     return torch.cat(outputs) if outputs else torch.empty(0, model.config.layer.horizon, dtype=torch.float64)
+
+
+def predict_trajectories(model: LeTacModel, frames: FrameTensors, batch_size: int = 256) -> torch.Tensor:
+    """Predicted widths p* (B, N) in mm for every frame of a split (:func:`predict_widths`)."""
+    return predict_widths(model, frames.images, frames.width_mm, frames.velocity_mm_s, batch_size)
 
 
 def offline_metrics(

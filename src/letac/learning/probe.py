@@ -35,8 +35,10 @@ from numpy.typing import NDArray
 from letac.datasets import open_dataset
 from letac.errors import DataError, InputError
 from letac.learning.checkpoint import load_checkpoint
+from letac.learning.data import select_frames
+from letac.learning.evaluation import predict_widths
 from letac.learning.model import LeTacModel
-from letac.learning.preprocessing import resize_image, uint8_batch_to_float
+from letac.learning.preprocessing import resize_image
 
 __all__ = ["ProbeOptions", "frequency_parts", "frequency_probe"]
 
@@ -82,12 +84,13 @@ def _travel_mm(
 ) -> NDArray[np.float64]:
     """The model's predicted terminal travel p*_{n+N} - p_n (mm) for each frame."""
     pre = model.config.preprocess
-    batch = torch.from_numpy(np.stack([resize_image(f, pre) for f in frames]))
-    p = torch.from_numpy(width_mm.astype(np.float32))
-    v = torch.from_numpy(velocity.astype(np.float32))
-    with torch.inference_mode():
-        out = model(uint8_batch_to_float(batch), p, v)
-    return np.asarray(out[:, -1].to(torch.float64).numpy() - width_mm, dtype=np.float64)
+    out = predict_widths(
+        model,
+        torch.from_numpy(np.stack([resize_image(f, pre) for f in frames])),
+        torch.from_numpy(width_mm.astype(np.float32)),
+        torch.from_numpy(velocity.astype(np.float32)),
+    )
+    return np.asarray(out[:, -1].numpy() - width_mm, dtype=np.float64)
 
 
 def frequency_probe(
@@ -106,9 +109,8 @@ def frequency_probe(
         raise DataError(f"{data} has no no-contact frames; the probe needs the sensor's untouched view")
     reference = np.mean(np.stack([dataset.image(i).astype(np.float32) for i in empty[:200]]), axis=0)
     by_material: dict[str, list[int]] = {}
-    for i, r in enumerate(records):
-        if r.label_kind == "measured" and r.in_contact and np.isfinite(r.p_slip_mm):
-            by_material.setdefault(r.material, []).append(i)
+    for i in select_frames(records, range(len(records)), ("measured",), contact_frames_only=True):
+        by_material.setdefault(records[i].material, []).append(i)
     if not by_material:
         raise DataError(f"{data} has no labelled contact frames to probe")
     reference_u8 = np.clip(np.rint(reference), 0, 255).astype(np.uint8)
