@@ -105,13 +105,12 @@ def run_scripted_episode(
         "hold": traj_mod.hold,
     }
     traj = factories[trajectory]()
+    sensor = None
     if sensor_profile is not None:
         from letac.runtime.sim_run import profiled_sensor
 
         sensor = profiled_sensor(sensor_profile, seed)
-        world = GraspWorld(catalogue[object_name], traj, seed=seed, renderer=sensor, gel=sensor.gel)
-    else:
-        world = GraspWorld(catalogue[object_name], traj, seed=seed)
+    world = GraspWorld(catalogue[object_name], traj, seed=seed, renderer=sensor)
     clock = SimClock(world)
     ctrl = ScriptedGraspController()
     setup = world.setup

@@ -311,7 +311,6 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 contact_centre_mm=centre,
                 seed=int(grip_ss.generate_state(1)[0]),
                 image_truth=config.image_truth,
-                gel=renderer.gel,
                 pad_rotation_deg=config.rig.pad_rotation_deg,
             )
         else:
@@ -322,7 +321,6 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 contact_centre_mm=centre,
                 rng=np.random.default_rng(grip_ss),
                 with_truth=config.image_truth,
-                gel=renderer.gel,
                 pad_rotation_deg=config.rig.pad_rotation_deg,
             )
         rec = run_release_trial(rig, config.protocol.for_object(spec.object_name), rng)

@@ -39,11 +39,26 @@ from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, GelSpe
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.tactile.render import SimulatedGelSight
+from letac.tactile.render.sensor import pad_gel
 from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand
 
-__all__ = ["DualArmSimRig", "FollowerArm", "SimRigClock"]
+__all__ = ["DualArmSimRig", "FollowerArm", "PadTurn", "SimRigClock"]
 
 _STEP_S = 1e-3
+
+
+@dataclass(frozen=True)
+class PadTurn:
+    """How the sensor is mounted: the turn, ``degrees``, from the leader's offset axes to the pad
+    image's axes (a load along the offset (dx, dy) shows in the image along :meth:`apply`)."""
+
+    degrees: float = 0.0
+
+    def apply(self, x: float, y: float) -> tuple[float, float]:
+        """(x, y) in the leader's axes turned into the pad image's axes."""
+        theta = math.radians(self.degrees)
+        c, s = math.cos(theta), math.sin(theta)
+        return c * x - s * y, s * x + c * y
 
 
 @dataclass(frozen=True)
@@ -148,10 +163,8 @@ class DualArmSimRig:
         pad_rotation_deg: float = 0.0,
     ) -> None:
         self.obj = obj
-        self.law = ContactLaw(obj, gel, center_mm=contact_centre_mm)
-        theta = math.radians(pad_rotation_deg)
-        #: cos, sin of the turn from the leader's offset axes to the pad image's axes.
-        self._pad_turn = (math.cos(theta), math.sin(theta))
+        self.law = ContactLaw(obj, gel if gel is not None else pad_gel(renderer), center_mm=contact_centre_mm)
+        self._pad_turn = PadTurn(pad_rotation_deg)
         self.renderer = renderer
         self.arm = arm or FollowerArm()
         self.contact_centre_mm = contact_centre_mm
@@ -307,8 +320,7 @@ class DualArmSimRig:
         cp = self.law.point_at_force(force)
         norm = self.offset_norm_mm
         ox, oy = (self.offset_mm[0] / norm, self.offset_mm[1] / norm) if norm > 0 else (0.0, 0.0)
-        c, s = self._pad_turn
-        ux, uy = c * ox - s * oy, s * ox + c * oy  # the load's direction in the pad image
+        ux, uy = self._pad_turn.apply(ox, oy)  # the load's direction in the pad image
         load = self.tangential_load_n
         mu_g = self.obj.mu_gel
         gel_load = load * mu_g / self._mu_total if self._mu_total > 0 else 0.0

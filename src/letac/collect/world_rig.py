@@ -19,12 +19,13 @@ import dataclasses
 import math
 
 from letac.collect.protocol import force_before_slip
-from letac.collect.sim_rig import FollowerArm
+from letac.collect.sim_rig import FollowerArm, PadTurn
 from letac.errors import DeviceError
 from letac.physics.contact import ContactLaw, GelSpec
 from letac.physics.objects import ObjectSpec
 from letac.sim.world import STEP_S, GraspWorld, SimGripper, SimTactileSensor, TrialSetup
 from letac.tactile.render import SimulatedGelSight
+from letac.tactile.render.sensor import pad_gel
 
 __all__ = ["WorldCollectionRig"]
 
@@ -62,11 +63,9 @@ class WorldCollectionRig:
         pad_rotation_deg: float = 0.0,
     ) -> None:
         self.obj = obj
-        self.gel = gel if gel is not None else GelSpec()
-        theta = math.radians(pad_rotation_deg)
-        #: cos, sin of the turn from the leader's offset axes to the pad image's axes (the world
-        #: has no gravity here, so the load is applied along the turned offset).
-        self._pad_turn = (math.cos(theta), math.sin(theta))
+        self.gel = gel if gel is not None else pad_gel(renderer)
+        #: the world has no gravity here, so the load is applied along the turned offset
+        self._pad_turn = PadTurn(pad_rotation_deg)
         self.arm = arm or FollowerArm(finger_compliance_mm_per_n=0.0)
         self.renderer = renderer
         self.contact_centre_mm = contact_centre_mm
@@ -105,14 +104,7 @@ class WorldCollectionRig:
         """Build the world with the follower squeezing the block at ``force_n``, at rest."""
         follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
         setup = TrialSetup(contact_center_mm=self.contact_centre_mm)
-        # The world's own law (same object, gel and contact centre) gives the width.
-        law = ContactLaw(
-            follower,
-            self.gel,
-            center_mm=setup.contact_center_mm,
-            structural_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
-        )
-        width = self.obj.width_mm - law.squeeze_at(force_n)
+        width = self.obj.width_mm - self._follower_law().squeeze_at(force_n)
         world = GraspWorld(
             follower,
             None,
@@ -133,20 +125,25 @@ class WorldCollectionRig:
     def grasp_force_for_margin(self, margin_mm: float, load_n: float) -> float:
         """Follower force that stands ``margin_mm`` before the width where the grip just carries
         ``load_n`` (the world's own law with the finger compliance, as in :meth:`grasp`)."""
+        law = self._follower_law()
+        return force_before_slip(law.squeeze_at, self.obj.mu_gel + self.obj.mu_dummy, margin_mm, load_n)
+
+    def _follower_law(self) -> ContactLaw:
+        """The world's own contact law of the follower (same object with the follower's mass,
+        gel, contact centre and finger compliance): the width :meth:`grasp` starts at and the
+        force :meth:`grasp_force_for_margin` needs come from it."""
         follower = dataclasses.replace(self.obj, mass_kg=self.arm.follower_mass_kg)
-        law = ContactLaw(
+        return ContactLaw(
             follower,
             self.gel,
             center_mm=self.contact_centre_mm,
             structural_compliance_mm_per_n=self.arm.finger_compliance_mm_per_n,
         )
-        return force_before_slip(law.squeeze_at, self.obj.mu_gel + self.obj.mu_dummy, margin_mm, load_n)
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None:
         """Move the leader by the offsets: the impedance load builds up; wait ``settle_s``."""
-        c, s = self._pad_turn
-        # the world's x is the pad's x and its z the pad's -y
-        self.offset_mm = (c * offset_x_mm - s * offset_y_mm, -(s * offset_x_mm + c * offset_y_mm))
+        pad_x, pad_y = self._pad_turn.apply(offset_x_mm, offset_y_mm)
+        self.offset_mm = (pad_x, -pad_y)  # the world's x is the pad's x and its z the pad's -y
         self.advance_to(self.world.time_s + settle_s)
 
     def advance_to(self, t_s: float) -> None:

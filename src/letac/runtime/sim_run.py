@@ -123,13 +123,7 @@ def run_sim_episode(
         )
     trajectory = make_trajectory(spec.trajectory)
     sensor = profiled_sensor(sensor_profile, spec.seed) if sensor_profile is not None else None
-    world = GraspWorld(
-        objects[spec.object_name],
-        trajectory,
-        seed=spec.seed,
-        renderer=sensor,
-        gel=sensor.gel if sensor is not None else None,
-    )
+    world = GraspWorld(objects[spec.object_name], trajectory, seed=spec.seed, renderer=sensor)
     world.sensor.with_truth = False  # controllers never see the truth; rendering is faster without
     clock = SimClock(world)
     reference = world.sensor.reference_frame().image

@@ -112,13 +112,11 @@ class TactileGraspEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(0, 2**31 - 1))
         obj = self.object.jittered(np.random.default_rng(episode_seed)) if self.jitter else self.object
-        sensor = self._sensor.with_recording(episode_seed)
         self.world = GraspWorld(
             obj,
             _TRAJECTORIES[self.trajectory_name](),
-            renderer=sensor,
+            renderer=self._sensor.with_recording(episode_seed),
             seed=episode_seed,
-            gel=sensor.gel,
         )
         self.world.sensor.with_truth = False
         del options

@@ -184,6 +184,10 @@ class GraspWorld:
         self.obj = obj
         self.trajectory = trajectory
         self.setup = setup if setup is not None else TrialSetup.sample(np.random.default_rng(seeds[0]))
+        if gel is None and renderer is not None:
+            from letac.tactile.render.sensor import pad_gel
+
+            gel = pad_gel(renderer)  # a profiled sensor brings its pad
         self.gel = gel if gel is not None else GelSpec()
         self.law = ContactLaw(
             obj,

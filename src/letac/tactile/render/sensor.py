@@ -47,7 +47,7 @@ from letac.tactile.render.renderer import GelSightRenderer
 from letac.tactile.render.stream import GelSightStream
 from letac.types import ContactPatch, TactileFrame
 
-__all__ = ["SimulatedGelSight", "profile_render_config"]
+__all__ = ["SimulatedGelSight", "pad_gel", "profile_render_config"]
 
 #: Grid step (internal px) of the depth view the darkening is computed on.
 _DEPTH_STEP_PX = 4
@@ -232,3 +232,11 @@ class SimulatedGelSight:
         depth = self._renderer.depth_preview_mm(patch, _DEPTH_STEP_PX)
         pressed = float(np.count_nonzero(depth > np.float32(self.profile.darkening_depth_mm))) / depth.size
         return min(pressed / self.profile.darkening_cover_fraction, 1.0)
+
+
+def pad_gel(renderer: object) -> GelSpec:
+    """The gel pad the contact mechanics must use with ``renderer``: a :class:`SimulatedGelSight`'s
+    own (its profile's, domed where measured); the default flat XP-565 layer for anything else
+    (a bare synthetic renderer, or none). The world and the collection rigs default to it, so a
+    profiled sensor always brings its pad with it."""
+    return renderer.gel if isinstance(renderer, SimulatedGelSight) else GelSpec()
