@@ -55,6 +55,19 @@ def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.in
     )
 
 
+def _check_recording_window(
+    start_margin_mm: Range | None, still_frames: int | None, recorded_frames: int | None
+) -> None:
+    """The bounds of a trial's recording window, for the protocol and its per-object overrides
+    alike (None: not set there)."""
+    if start_margin_mm is not None:
+        _check_range("start_margin_mm", start_margin_mm, 0.0, 20.0)
+    if still_frames is not None:
+        require(0 <= still_frames <= 600, "still_frames must be in [0, 600]")
+    if recorded_frames is not None:
+        require(1 <= recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
+
+
 @dataclass(frozen=True)
 class ProtocolOverride:
     """Per-object changes to the trial protocol (None keeps the protocol's value).
@@ -69,12 +82,7 @@ class ProtocolOverride:
     recorded_frames: int | None = None
 
     def __post_init__(self) -> None:
-        if self.start_margin_mm is not None:
-            _check_range("start_margin_mm", self.start_margin_mm, 0.0, 20.0)
-        if self.still_frames is not None:
-            require(0 <= self.still_frames <= 600, "still_frames must be in [0, 600]")
-        if self.recorded_frames is not None:
-            require(1 <= self.recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
+        _check_recording_window(self.start_margin_mm, self.still_frames, self.recorded_frames)
 
 
 @dataclass(frozen=True)
@@ -142,11 +150,7 @@ class ProtocolConfig:
         require(0 <= self.visible_contact_fraction < 1, "visible_contact_fraction must be in [0, 1)")
         require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
         require(self.empty_frames >= 1, "empty_frames must be >= 1")
-        if self.start_margin_mm is not None:
-            _check_range("start_margin_mm", self.start_margin_mm, 0.0, 20.0)
-        require(0 <= self.still_frames <= 600, "still_frames must be in [0, 600]")
-        if self.recorded_frames is not None:
-            require(1 <= self.recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
+        _check_recording_window(self.start_margin_mm, self.still_frames, self.recorded_frames)
 
     def for_object(self, name: str) -> ProtocolConfig:
         """This protocol with the overrides of ``per_object[name]`` applied (itself if none)."""
