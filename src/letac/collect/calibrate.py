@@ -60,7 +60,7 @@ from letac.config import require
 from letac.datasets import open_dataset
 from letac.errors import DataError
 from letac.physics.objects import TRAINING_BLOCKS
-from letac.sensor.compare import CompareOptions, SideMeasurement, measure_recording
+from letac.sensor.compare import CompareOptions, SideMeasurement, deviation, measure_recording
 from letac.sensor.measure import marker_lattice, mean_frame, temporal_noise
 from letac.sensor.recording import open_recording, sample_evenly
 from letac.tactile.render.profile import BackgroundBank, SensorProfile, save_profile
@@ -319,7 +319,7 @@ def _dome_score(real: SideMeasurement, sim: SideMeasurement) -> float:
         for key in _DOME_FIGURES:
             r, s = float(getattr(fig, key)), float(getattr(other, key))
             if math.isfinite(r) and math.isfinite(s) and r > 0.0 and s > 0.0:
-                worst = max(worst, r / s, s / r)
+                worst = max(worst, deviation(r, s, 0.0))
     return worst if worst > 0.0 else math.inf
 
 
