@@ -58,6 +58,7 @@ def _render(
     from letac.physics.objects import load_catalogue, load_objects_toml
     from letac.tactile.render import GelSightRenderer, RenderConfig
     from letac.tactile.render.scene import patch_at_width
+    from letac.tactile.render.sensor import pad_gel
     from letac.tactile.render.truth import save_frame_png, save_truth
 
     catalogue = load_catalogue()
@@ -87,17 +88,16 @@ def _render(
     obj = catalogue[object_name]
     sensor = None
     if sensor_profile is not None:
-        from letac.tactile.render import SimulatedGelSight
-        from letac.tactile.render.profile import shared_profile
+        from letac.runtime.sim_run import profiled_sensor
 
-        sensor = SimulatedGelSight(profile=shared_profile(sensor_profile))
+        sensor = profiled_sensor(sensor_profile, 0)  # the profile's first no-contact recording
     grasp = patch_at_width(
         obj,
         width_mm,
         tangential_load_n=shear_n,
         direction_deg=shear_dir_deg,
         centre_mm=(centre_x_mm, centre_y_mm),
-        gel=sensor.gel if sensor is not None else None,
+        gel=pad_gel(sensor),
     )
     renderer = sensor if sensor is not None else GelSightRenderer(config)
     frame = renderer.render(grasp.patch, seq=seq, with_truth=truth)
