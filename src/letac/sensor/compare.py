@@ -146,7 +146,7 @@ class MaterialFigures:
     brightness_change_dn: tuple[float, float, float] = (math.nan, math.nan, math.nan)
     centroid_offset_px: float = math.nan
     elongation: float = math.nan
-    shading_dn_per_px: tuple[float, float, float, float, float, float] = (math.nan,) * 6
+    shading_dn_per_px: tuple[float, ...] = (math.nan,) * 6
     margin_mm: float = math.nan
     n_frames: float = math.nan
     still_frames: float = math.nan
@@ -317,15 +317,7 @@ def measure_recording(
         fig.centroid_offset_px = _nanmedian(offsets)
         fig.elongation = _nanmedian(elong)
         if slopes:
-            m = np.median(np.stack(slopes), axis=0).reshape(-1)
-            fig.shading_dn_per_px = (
-                float(m[0]),
-                float(m[1]),
-                float(m[2]),
-                float(m[3]),
-                float(m[4]),
-                float(m[5]),
-            )
+            fig.shading_dn_per_px = tuple(float(v) for v in np.median(np.stack(slopes), axis=0).reshape(-1))
         materials[name] = fig
         if where:
             where.sort()
