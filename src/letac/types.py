@@ -106,6 +106,8 @@ class ContactPatch:
     the object over the gel (moves its texture). Forces are those the gel carries.
     ``gel_dome_radius_mm`` is the curvature radius of a domed gel pad (inf: flat): the gap
     between pad and object is the object's height plus the dome's sag about the contact point.
+    ``twist_rad`` is the turn of the gel surface's stuck region about the contact centre under
+    the torque the object puts on the pad (positive from pad x towards pad y, as the image's).
     """
 
     surface: SurfaceSpec
@@ -119,6 +121,7 @@ class ContactPatch:
     normal_force_n: float = 0.0
     shear_force_n: tuple[float, float] = (0.0, 0.0)
     gel_dome_radius_mm: float = math.inf
+    twist_rad: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -1,5 +1,7 @@
-"""GraspWorld invariants: friction capacity decides holding, energy never grows, breakage at the
-limit, relaxation follows its closed form, same seed same episode, the devices behind the interfaces."""
+"""GraspWorld (on MuJoCo) invariants: friction capacity decides holding, the grasp's limit surface
+decides pivoting, energy never grows, free flight keeps momentum and energy, no interpenetration,
+breakage at the limit, relaxation follows its closed form, the static force-width curve is the
+law's, the hand lets go over its ramp, same seed same episode, the devices behind the interfaces."""
 
 from __future__ import annotations
 
@@ -72,19 +74,110 @@ def test_no_contact_no_force_and_the_object_falls_out() -> None:
 
 
 def test_energy_never_grows_after_a_kick() -> None:
-    for name, squeeze in (("rigid_block", 0.02), ("box_of_beads", 0.2), ("tomato", 0.5)):
+    # squeezes whose kinetic friction stops a 0.36 m/s kick within the slip limit
+    for name, squeeze in (("rigid_block", 0.1), ("box_of_beads", 0.2), ("tomato", 3.0)):
         w = _squeezed(name, squeeze, gravity_m_s2=0.0)
         w.advance(0.05)
         m = w.obj.mass_kg
         w.apply_impulse(0.3 * m, -0.2 * m)  # 0.36 m/s
         energies = []
-        for _ in range(400):
+        for _ in range(600):
             w.advance(0.001)
             energies.append(w.mechanical_energy_j())
         e = np.array(energies)
-        assert np.all(np.diff(e) <= 1e-15), name
-        assert e[-1] < 1e-12  # friction stopped it
-        assert w.status.slip_mm > 0.0
+        # MuJoCo's constraint springs hold a little energy of their own: allow 0.1 % of the kick
+        assert np.all(np.diff(e) <= 1e-3 * e[0]), name
+        assert w.status.slip_speed_mm_s < 1e-2, name  # friction stopped it
+        assert e[-1] < 0.05 * e[0], name  # (without gravity, a few beads drift on in the box)
+        assert 0.0 < w.status.slip_mm < w.obj.slip_limit_mm and not w.dropped, name
+
+
+def test_free_flight_keeps_momentum_and_energy() -> None:
+    # fingers wide open, no gravity: a pushed object flies straight on at constant speed
+    obj = CAT["egg"]
+    w = GraspWorld(
+        obj, None, initial_width_mm=obj.width_mm + 10.0, setup=TrialSetup(), hand_over=False, gravity_m_s2=0.0
+    )
+    w.advance(0.01)
+    w.apply_impulse(0.2 * obj.mass_kg, 0.1 * obj.mass_kg)  # (0.2, 0.1) m/s
+    e0 = w.mechanical_energy_j()
+    x0, z0 = w.status.slip_x_mm, w.status.slip_z_mm
+    w.advance(0.05)
+    assert w.mechanical_energy_j() == pytest.approx(e0, rel=1e-9)
+    assert e0 == pytest.approx(0.5 * obj.mass_kg * (0.2**2 + 0.1**2), rel=1e-9)
+    st = w.status
+    assert st.slip_x_mm - x0 == pytest.approx(10.0, rel=1e-3) and st.slip_z_mm - z0 == pytest.approx(
+        5.0, rel=1e-3
+    )
+
+
+def test_free_fall_follows_the_closed_form() -> None:
+    obj = CAT["tomato"]
+    w = GraspWorld(obj, None, initial_width_mm=obj.width_mm + 10.0, setup=TrialSetup(), hand_over=False)
+    w.advance(0.05)
+    # semi-implicit Euler at 1 ms: z_n = -g h^2 n (n + 1) / 2
+    n = w.step_count
+    assert w.status.slip_z_mm == pytest.approx(-9.81 * 1e-6 * n * (n + 1) / 2 * 1e3, rel=1e-9)
+
+
+@pytest.mark.parametrize("lever", [0.5, 2.0])
+def test_an_object_grasped_off_its_centre_pivots_iff_the_limit_surface_says_so(lever: float) -> None:
+    """An egg grasped d beside its centre of mass: gravity loads the grasp with m g and m g d,
+    and it turns in the fingers iff (m g / f_max)^2 + (m g d / tau_max)^2 > 1. The grip is set
+    so that the weight alone takes a quarter of the limit; d is ``lever`` times the critical one."""
+    obj = replace(CAT["egg"], relaxation_fraction=0.0)
+    load = obj.mass_kg * 9.81
+    probe = GraspWorld(obj, None, setup=TrialSetup(), hand_over=False)
+    squeeze = probe.law.squeeze_at(2.0 * load / (obj.mu_gel + obj.mu_dummy))
+    probe = GraspWorld(
+        obj, None, setup=TrialSetup(), hand_over=False, initial_width_mm=obj.width_mm - squeeze
+    )
+    f_max, t_max = probe._limits()
+    d_crit_mm = t_max * math.sqrt(1.0 - (load / f_max) ** 2) / load * 1e3
+    setup = TrialSetup(grasp_offset_mm=(lever * d_crit_mm, 0.0))
+    w = GraspWorld(
+        obj, None, initial_width_mm=obj.width_mm - squeeze, setup=setup, hand_over=False, gripper_limits=QUIET
+    )
+    w.advance(0.3)
+    turned = abs(w.status.rotation_deg) > 1.0
+    assert turned is (lever > 1.0), w.status.rotation_deg
+    if not turned:
+        assert abs(w.status.rotation_deg) < 0.01 and abs(w.status.slip_z_mm) < 0.01
+
+
+def test_static_force_width_curve_is_the_laws() -> None:
+    obj = replace(CAT["tomato"], relaxation_fraction=0.0)
+    for squeeze in (0.5, 2.0, 5.0):
+        w = GraspWorld(
+            obj,
+            None,
+            initial_width_mm=obj.width_mm - squeeze,
+            setup=TrialSetup(),
+            hand_over=False,
+            gripper_limits=QUIET,
+            gravity_m_s2=0.0,
+        )
+        w.advance(0.2)
+        assert w.status.width_mm == pytest.approx(obj.width_mm - squeeze, abs=1e-9)
+        assert w.status.normal_force_n == pytest.approx(w.law.force_at(squeeze), rel=1e-9)
+
+
+def test_no_interpenetration_of_beads_and_shell() -> None:
+    w = GraspWorld(
+        CAT["box_of_beads"],
+        trajectories.shaking(cycles=2),
+        setup=TrialSetup(trajectory_delay_s=0.0),
+        hand_over=False,
+        initial_width_mm=CAT["box_of_beads"].width_mm - 3.0,
+    )
+    worst = 0.0
+    for _ in range(int(trajectories.shaking(cycles=2).duration_s / 0.01)):
+        w.advance(0.01)
+        d = w.data
+        for i in range(d.ncon):
+            worst = max(worst, -float(d.contact[i].dist))
+    assert worst < 1.0e-3  # m: under a millimetre, MuJoCo's soft contact at 8 m/s^2 shaking
+    assert len(w.scene.bead_bodies) > 0 and w.status.contents_force_n >= 0.0
 
 
 def test_contents_rattling_loses_energy() -> None:
@@ -206,9 +299,29 @@ def test_taper_loosens_when_the_obstacle_pushes_the_screwdriver_down() -> None:
         initial_width_mm=obj.width_mm - 0.3,
         gripper_limits=QUIET,
     )
-    w.advance(tr.duration_s)
+    struck = False
+    while w.time_s < tr.duration_s and not w.dropped:
+        w.advance(0.001)
+        struck = struck or w.status.obstacle_force_n > 0.0
     st = w.status
-    assert st.slip_mm > 9.0 and st.dropped  # pushed ~overtravel, loosened by the taper, fell out
+    # the shaft's tip strikes the plate, which pushes the handle down through the fingers; the
+    # handle narrows upwards, so the grip loosens and the screwdriver falls out
+    assert struck and st.dropped and st.slip_z_mm < -obj.slip_limit_mm + 1.0
+
+
+def test_handover_withdraws_the_support_over_its_ramp() -> None:
+    setup = TrialSetup(release_force_n=2.0, release_hold_s=0.2, release_ramp_s=0.4, trajectory_delay_s=0.5)
+    w = GraspWorld(CAT["tomato"], trajectories.transport(), setup=setup, gripper_limits=QUIET)
+    w.gripper.command(WidthCommand(CAT["tomato"].width_mm - 3.0, 20.0))
+    supports = []
+    while w.release_time_s is None:
+        w.advance(0.01)
+        supports.append(w.status.hand_support)
+    s = np.array(supports)
+    ramp = s[(s > 0.0) & (s < 1.0)]
+    assert len(ramp) == pytest.approx(40, abs=2) and np.all(np.diff(ramp) < 0)  # 0.4 s, falling
+    assert w.trajectory_start_s == pytest.approx(w.release_time_s + 0.5)
+    assert not w.status.hand_holding and w.status.hand_support == 0.0
 
 
 def test_devices_satisfy_the_interfaces_and_clock_advances() -> None:

@@ -34,6 +34,13 @@ def sim_episode(
     force: Annotated[bool, typer.Option("--force", help="Overwrite a non-empty output folder.")] = False,
     rerun: Annotated[str | None, typer.Option("--rerun", help=RERUN_HELP)] = None,
     sensor_profile: SensorProfileOption = None,
+    scene_video: Annotated[
+        bool,
+        typer.Option(
+            "--scene-video",
+            help="Also write scene.mp4, the MuJoCo scene (needs OpenGL: EGL or OSMesa; says why not).",
+        ),
+    ] = False,
 ) -> None:
     """Run one scripted grasp episode in the simulator; save frames (MP4/GIF), a plot and records."""
     from letac.errors import ConfigError, DataError
@@ -59,6 +66,7 @@ def sim_episode(
             rerun=rerun,
             force=force,
             sensor_profile=sensor_profile,
+            scene_video=scene_video,
         )
     typer.echo(json.dumps(summary, indent=2))
 
@@ -75,10 +83,17 @@ def run_scripted_episode(
     rerun: str | None = None,
     force: bool = False,
     sensor_profile: str | None = None,
+    scene_video: bool = False,
 ) -> dict[str, object]:
     """The body of ``letac sim episode`` (overwrites files in ``out``); ``rerun``: a Rerun target
     (FILE.rrd, 'spawn', an address) that sees every tick (``force``: overwrite the .rrd);
-    ``sensor_profile``: render on a real sensor's profile, with its gel pad in the mechanics."""
+    ``sensor_profile``: render on a real sensor's profile, with its gel pad in the mechanics;
+    ``scene_video``: also write ``scene.mp4`` of the MuJoCo scene, or say in the summary (and on
+    stderr) why it could not be made."""
+    from letac.sim.scene_video import prefer_headless_gl
+
+    if scene_video:
+        prefer_headless_gl()  # before mujoco is imported
     from letac.config import atomic_write_text, to_mapping
     from letac.errors import ConfigError
     from letac.physics import trajectories as traj_mod
@@ -132,6 +147,23 @@ def run_scripted_episode(
         from letac.runtime.rerun_log import RerunLogger
 
         logger = RerunLogger(rerun, name=f"hold-{object_name}-{trajectory}-{seed}", force=force)
+    recorder = None
+    scene_note = ""
+    if scene_video:
+        from letac.sim.scene_video import SceneRecorder, SceneVideoUnavailableError
+
+        try:
+            recorder = SceneRecorder(world)
+        except SceneVideoUnavailableError as exc:
+            scene_note = f"scene video not written: {exc}"
+            typer.echo(scene_note, err=True)
+
+    def on_tick(tick: Any, frame: Any) -> None:
+        if logger is not None:
+            logger.log_tick(tick, frame)
+        if recorder is not None:
+            recorder.capture()
+
     episode = run_episode(
         ctrl,
         world.gripper,
@@ -146,7 +178,7 @@ def run_scripted_episode(
         keep_frames_every=1,
         meta={"object": object_name, "trajectory": trajectory, "seed": seed, "controller": "hold"},
         stop_when=finished,
-        on_tick=logger.log_tick if logger is not None else None,
+        on_tick=on_tick if logger is not None or recorder is not None else None,
     )
     episode.meta["final_status"] = to_mapping(world.status)
     episode.meta["object_spec"] = to_mapping(world.obj)
@@ -167,6 +199,13 @@ def run_scripted_episode(
         tmp.replace(video)
     else:
         video = write_frames_video(episode.frames, out / "frames.mp4", fps=60.0, force=True)
+    scene: list[Path] = []
+    if recorder is not None:
+        from letac.runtime.media import write_images_video
+
+        if recorder.frames:
+            scene = [write_images_video(recorder.frames, out / "scene.mp4", fps=recorder.fps, force=True)]
+        recorder.close()
     rrd: list[Path] = []
     if logger is not None:
         from letac.runtime.rerun_log import log_outcome
@@ -176,10 +215,12 @@ def run_scripted_episode(
         rrd = [closed] if closed is not None else []
     summary = {
         "out": str(out),
-        "files": [str(p) for p in (*paths, plot, video, *rrd)],
+        "files": [str(p) for p in (*paths, plot, video, *scene, *rrd)],
         "final_status": json_ready(to_mapping(world.status)),
         "sim_time_s": world.time_s,
     }
+    if scene_note:
+        summary["scene_video"] = scene_note
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
     return summary
 

@@ -187,8 +187,10 @@ def _figure_png(fig: Any) -> bytes:
 
 
 def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
-    """Width and force vs time for trial 0 of every (experiment, object), one line per controller;
-    an x (a cross in the line's colour) marks where the object dropped, a bold X where it broke."""
+    """Width and force vs time for trial 0 of every (experiment, object), one line per controller,
+    and, where the run recorded them, the object's turn in the grasp and its slide along the pads
+    (the obstacle's strike shaded); an x (a cross in the line's colour) marks where the object
+    dropped, a bold X where it broke."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -197,15 +199,31 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
     figs: dict[str, bytes] = {}
     for exp in summary.experiments():
         for obj in summary.objects(exp):
-            fig, (ax_w, ax_f) = plt.subplots(2, 1, figsize=(6.0, 4.2), sharex=True)
+            paths = [run_dir / "trials" / f"{exp}__{obj}__{ctrl}__00.npz" for ctrl in summary.controllers]
+            posed = any(p.is_file() and "rotation_deg" in np.load(p).files for p in paths)
+            fig, axes = plt.subplots(4 if posed else 2, 1, figsize=(6.0, 7.6 if posed else 4.2), sharex=True)
+            ax_w, ax_f = axes[0], axes[1]
             drew = False
-            for ctrl in summary.controllers:
-                path = run_dir / "trials" / f"{exp}__{obj}__{ctrl}__00.npz"
+            for ctrl, path in zip(summary.controllers, paths, strict=True):
                 if not path.is_file():
                     continue
                 with np.load(path) as tr:
                     (line,) = ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
                     ax_f.plot(tr["time_s"], tr["force_n"], label=ctrl, lw=1.2)
+                    if posed and "rotation_deg" in tr.files:
+                        axes[2].plot(tr["time_s"], tr["rotation_deg"], lw=1.2, color=line.get_color())
+                        axes[3].plot(tr["time_s"], tr["slip_z_mm"], lw=1.2, color=line.get_color())
+                        struck = tr["obstacle_force_n"] > 0.0
+                        if struck.any():
+                            axes[3].fill_between(
+                                tr["time_s"],
+                                0,
+                                1,
+                                where=struck,
+                                color=line.get_color(),
+                                alpha=0.15,
+                                transform=axes[3].get_xaxis_transform(),
+                            )
                     for key, marker in (("dropped", "x"), ("broken", "X")):
                         if key in tr.files and tr[key].any():  # runs before these marks lack them
                             k = int(np.argmax(tr[key]))
@@ -219,11 +237,14 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
                 continue
             ax_w.set_ylabel("width (mm)")
             ax_f.set_ylabel("grip force (N)")
-            ax_f.set_xlabel("time (s)")
+            if posed:
+                axes[2].set_ylabel("turn in grasp (deg)")
+                axes[3].set_ylabel("slide, up (mm)")
+            axes[-1].set_xlabel("time (s)")
             ax_w.set_title(f"{exp}: {obj}")
             ax_w.legend(fontsize=7, ncol=4)
-            ax_w.grid(alpha=0.3)
-            ax_f.grid(alpha=0.3)
+            for ax in axes:
+                ax.grid(alpha=0.3)
             figs[f"{exp}__{obj}"] = _figure_png(fig)
             plt.close(fig)
     return figs

@@ -137,6 +137,9 @@ def run_paper_trial(spec: TrialSpec, config: RunConfig, run_dir: Path) -> dict[s
         force_n=force_n,
         slip_mm=slip_mm,
         load_n=load_n,
+        rotation_deg=episode.column("world.rotation_deg"),  # the object's turn in the grasp
+        slip_z_mm=episode.column("world.slip_z_mm"),  # its slide along the pads, up positive
+        obstacle_force_n=episode.column("world.obstacle_force_n"),
         command_width_mm=episode.column("sent_width_mm"),
         dropped=episode.column("world.dropped") > 0.5,  # per tick: for the report's drop marks
         broken=episode.column("world.broken") > 0.5,

@@ -44,6 +44,7 @@ __all__ = [
     "CATALOGUE_RESOURCE",
     "DAILY_OBJECTS",
     "TRAINING_BLOCKS",
+    "GeometrySpec",
     "ObjectSpec",
     "load_catalogue",
     "load_objects_toml",
@@ -71,6 +72,54 @@ DAILY_OBJECTS: tuple[str, ...] = (
 
 def _finite_positive(value: float) -> bool:
     return math.isfinite(value) and value > 0.0
+
+
+#: File endings MuJoCo reads as meshes.
+MESH_SUFFIXES = (".obj", ".stl")
+
+
+@dataclass(frozen=True)
+class GeometrySpec:
+    """An object's own 3-D shape for the rigid-body simulation, instead of one built from its
+    ``surface`` and ``width_mm``: a mesh file (OBJ or STL; ``mesh_scale`` converts its units to
+    metres, 0.001 for a file in mm) or an MJCF file with a ``<body name="object">`` holding the
+    geoms (metres, origin at the grasp point, x horizontal in the pad plane, y across the grasp,
+    z up). Paths are relative to the objects file. The contact mechanics and the sensor still
+    use ``surface`` and ``width_mm``, so keep them true to the part that meets the pad.
+    """
+
+    mesh: str = ""
+    mjcf: str = ""
+    mesh_scale: float = 0.001
+
+    def __post_init__(self) -> None:
+        require(
+            bool(self.mesh) != bool(self.mjcf),
+            "geometry needs exactly one of mesh (OBJ/STL) or mjcf (MJCF file); give one",
+        )
+        if self.mesh:
+            require(
+                Path(self.mesh).suffix.lower() in MESH_SUFFIXES,
+                f"geometry.mesh must be an .obj or .stl file, got {self.mesh!r}",
+            )
+        if self.mjcf:
+            require(
+                Path(self.mjcf).suffix.lower() == ".xml",
+                f"geometry.mjcf must be an .xml file, got {self.mjcf!r}",
+            )
+        require(_finite_positive(self.mesh_scale), f"geometry.mesh_scale must be > 0, got {self.mesh_scale}")
+
+    def resolved(self, base_dir: Path) -> GeometrySpec:
+        """A copy with the file path made absolute against ``base_dir``; the file must exist."""
+        name = "mesh" if self.mesh else "mjcf"
+        path = Path(getattr(self, name))
+        path = path if path.is_absolute() else base_dir / path
+        if not path.is_file():
+            raise ConfigError(
+                f"geometry.{name}: file {str(path)!r} not found; give a path relative to the objects file"
+            )
+        resolved = str(path.resolve())
+        return replace(self, mesh=resolved) if self.mesh else replace(self, mjcf=resolved)
 
 
 @dataclass(frozen=True)
@@ -116,6 +165,7 @@ class ObjectSpec:
     taper_mm_per_mm: float = 0.0
     slip_limit_mm: float = 20.0
     uncertainty: float = 0.1
+    geometry: GeometrySpec | None = None
     sources: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -276,8 +326,11 @@ class ObjectSpec:
         )
 
 
-def objects_from_mapping(data: dict[str, Any], where: str) -> dict[str, ObjectSpec]:
-    """Build objects from the parsed TOML of an objects file (``[objects.<name>]`` tables)."""
+def objects_from_mapping(
+    data: dict[str, Any], where: str, *, base_dir: Path | None = None
+) -> dict[str, ObjectSpec]:
+    """Build objects from the parsed TOML of an objects file (``[objects.<name>]`` tables);
+    geometry file paths are resolved against ``base_dir`` (default: the working directory)."""
     unknown = sorted(set(data) - {"schema_version", "objects"})
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys are objects, schema_version")
@@ -297,14 +350,22 @@ def objects_from_mapping(data: dict[str, Any], where: str) -> dict[str, ObjectSp
         table = {**table, "name": key}
         if isinstance(table.get("surface"), dict) and "kind" not in table["surface"]:
             raise ConfigError(f"{here}.surface: missing required key 'kind'")
-        out[key] = from_mapping(ObjectSpec, table, here)
+        spec = from_mapping(ObjectSpec, table, here)
+        if spec.geometry is not None:
+            try:
+                geometry = spec.geometry.resolved(base_dir if base_dir is not None else Path.cwd())
+            except ConfigError as exc:
+                raise ConfigError(f"{here}.{exc}") from None
+            spec = replace(spec, geometry=geometry)
+        out[key] = spec
     return out
 
 
 def load_objects_toml(path: str | Path) -> dict[str, ObjectSpec]:
-    """Objects from a user's TOML file (``--objects FILE``); errors name the file and field."""
+    """Objects from a user's TOML file (``--objects FILE``); errors name the file and field.
+    Geometry files (``geometry.mesh`` / ``geometry.mjcf``) are found relative to the file."""
     p = Path(path)
-    return objects_from_mapping(load_toml(p), str(p))
+    return objects_from_mapping(load_toml(p), str(p), base_dir=p.parent)
 
 
 def load_catalogue() -> dict[str, ObjectSpec]:
@@ -314,4 +375,5 @@ def load_catalogue() -> dict[str, ObjectSpec]:
 
     with ref.open("rb") as fh:
         data = tomllib.load(fh)
-    return objects_from_mapping(data, "catalogue objects.toml")
+    with resources.as_file(ref) as path:  # the package's folder: the catalogue's geometry files
+        return objects_from_mapping(data, "catalogue objects.toml", base_dir=Path(path).parent)

@@ -251,6 +251,14 @@ def objects_to_mapping(objects: dict[str, ObjectSpec]) -> dict[str, Any]:
                 if value:
                     table["sources"] = dict(value)
                 continue
+            if f.name == "geometry":
+                if value is not None:  # absolute paths (objects_from_mapping resolved them)
+                    table["geometry"] = {
+                        g.name: getattr(value, g.name)
+                        for g in fields(value)
+                        if getattr(value, g.name) != g.default
+                    }
+                continue
             if f.name in defaults and value == defaults[f.name]:
                 continue
             if value is None:

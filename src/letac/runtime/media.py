@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from letac.config import atomic_write_bytes
 from letac.errors import DataError, InputError
@@ -116,19 +117,30 @@ def write_frames_video(
     frames: Sequence[TactileFrame], path: str | Path, *, fps: float, force: bool = False
 ) -> Path:
     """MP4 (H.264 via imageio-ffmpeg) of the frames' images; sizes are padded to even numbers."""
+    if not frames:
+        raise InputError("no frames to write; run the episode with frames kept")
+    return write_images_video(
+        [np.asarray(f.image, dtype=np.uint8) for f in frames], path, fps=fps, force=force
+    )
+
+
+def write_images_video(
+    images: Sequence[NDArray[np.uint8]], path: str | Path, *, fps: float, force: bool = False
+) -> Path:
+    """MP4 (H.264 via imageio-ffmpeg) of RGB images (H, W, 3), written atomically (temp file +
+    rename); odd sizes are padded to even numbers. Refuses to replace a file without ``force``."""
     import imageio.v2 as imageio
 
     out = Path(path)
     _refuse(out, force)
-    if not frames:
-        raise InputError("no frames to write; run the episode with frames kept")
+    if not images:
+        raise InputError(f"no images to write to {out}")
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix or ".mp4", dir=out.parent)
     os.close(fd)
     try:
         with imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=2, quality=7) as writer:
-            for frame in frames:
-                img = np.asarray(frame.image, dtype=np.uint8)
+            for img in images:
                 h, w = img.shape[:2]
                 if h % 2 or w % 2:
                     img = np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")

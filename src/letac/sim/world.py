@@ -1,46 +1,61 @@
-"""The simulated grasp world: gripper + object + arm trajectory + GelSight renderer, 1 kHz inside.
+"""The simulated grasp world on MuJoCo: gripper + 6-DoF object + arm + GelSight renderer, 1 kHz.
 
-:class:`GraspWorld` owns the physics state and steps it in fixed 1 ms steps (time is an integer
-step count times 1 ms, so runs are bit-for-bit repeatable). It exposes the devices the runtime
-uses, behind the letac interfaces: ``world.gripper`` (:class:`SimGripper`, a
-:class:`~letac.interfaces.Gripper`), ``world.sensor`` (:class:`SimTactileSensor`, a
-:class:`~letac.interfaces.TactileSensor` that renders the current contact when read) and
-:class:`SimClock` (a :class:`~letac.interfaces.Clock` whose ``sleep_until`` advances the world).
+:class:`GraspWorld` steps a MuJoCo scene (:mod:`letac.sim.scene`) in fixed 1 ms steps (time is an
+integer step count times 1 ms, so runs are bit-for-bit repeatable) together with the parts that
+stay ours: the WSG 50's drive (:class:`~letac.physics.gripper.GripperDynamics`) and the object's
+squeeze law (:class:`~letac.physics.contact.ContactLaw`: gel, object and the fingers' structural
+compliance in series, stress relaxation, damping, damage). It exposes the devices the runtime uses,
+behind the letac interfaces: ``world.gripper`` (:class:`SimGripper`), ``world.sensor``
+(:class:`SimTactileSensor`, rendering the contact of the current pose when read) and
+:class:`SimClock` (whose ``sleep_until`` advances the world).
 
-One trial (DESIGN.md section 7): a 'hand' holds the object centred between the open fingers at a
-seeded pose (:class:`TrialSetup`); it lets go once the grip force has stayed above a seeded
-threshold for a while (or at a timeout), and the arm trajectory starts a seeded delay later.
+How the two are coupled (why: the grip force must follow the catalogue's laws, which MuJoCo's
+convex soft contacts do not - friction there draws extra normal force, see :mod:`letac.sim.scene`;
+everything else - the object's 6-DoF motion and rotation, the obstacle, the beads - is what
+MuJoCo does well):
 
-Per 1 ms step:
-
-1. the gripper moves (``GripperDynamics.step``) against the object's reaction
-   F(w) = (1 - r_f) F_el(delta) + M + c_n d delta / dt, delta = W0 + t_w u_z - w, where F_el is the
-   tabulated series law of :class:`~letac.physics.contact.ContactLaw` (gel, object and the
-   fingers' structural compliance ``finger_compliance_mm_per_n``, by default the value fitted to
-   the authors' data that the collection rig uses too) and M a Maxwell branch
-   (stress relaxation, exact exponential update) - both dissipative;
-2. loose contents (beads) move inside the shell: a mass in a clearance, hitting the walls through
-   a damped spring set from the restitution coefficient (semi-implicit Euler);
-3. the tangential load T = m (g - a_arm) + contents + external + obstacle is compared with the
-   friction capacity (mu_g + mu_d) F: stick while |T| <= capacity, otherwise the object slides
-   (kinetic friction k_mu (mu_g + mu_d) F, semi-implicit, stopping when the relative velocity
-   would reverse);
+1. the gripper's width w moves (``GripperDynamics.step``) against the law's reaction
+   F(w) = (1 - r_f) F_el(delta) + M + c_n d delta / dt, delta = W0 + t_w u_z - w (the normal model
+   as before): w and F are ours;
+2. MuJoCo runs in the fingers' frame (the arm's acceleration is part of its gravity vector and
+   the obstacle moves by minus the arm's displacement, see :mod:`letac.sim.scene`);
+3. the fingers hold the object by forces the world applies at the contact point P_c (the pad
+   point the object was handed to, fixed in the fingers' frame): Coulomb friction in the pad plane
+   and about the pad normal with a combined limit surface (f / f_max)^2 + (tau / tau_max)^2 <= 1,
+   f_max = (mu_g + mu_d) F and tau_max = (3 pi / 16) (mu_g + mu_d) a F (a Hertzian disc of the
+   law's contact radius a; Johnson, Contact Mechanics, 1985, sec. 7.2), k_mu times both while
+   sliding; an elastic stick state (elasto-plastic friction: the stuck contact's displacement
+   e integrates the material velocity at P_c, the force is -k e - c v, and slip is the return to
+   the limit surface); the pads' resistance to tilting the object out of the pad plane, up to 2 a F
+   (each patch's centre of pressure at its rim), and a stiff centring across the grasp;
 4. failures: ``broken`` when F or the object's compression reaches its damage limit; ``dropped``
-   when the slip exceeds ``slip_limit_mm`` (the object left the fingers; a grasp without normal
-   force has no friction, so the object falls out under gravity).
+   when the object's displacement relative to the fingers exceeds ``slip_limit_mm`` (it left the
+   fingers: they no longer act on it, and it falls).
 
-Symbols (DESIGN.md section 6 -> code name -> unit): u (``slip_vector_mm``, object displacement
-relative to the fingers in the pad plane, x horizontal and z up) mm; v (``slip_speed_mm_s``) mm/s;
-T (``tangential_load_n``) N; F (``normal_force_n``) N; M (``_maxwell_n``) N; r (``_contents_m``,
-contents position in the shell) m.
+The stick stiffness k is numerical (k = m omega^2 with ``GRASP_STICK_RAD_S``, stable in the explicit
+1 ms step): its elastic deflection (0.04 mm per g of load) is below the gel's own Mindlin shear,
+which the renderer shows from the law.
+
+The hand-over (:class:`TrialSetup`): a hand holds the object still at its seeded pose (a stiff
+spring-damper on its position and orientation). Once the grip force has stayed above a seeded
+threshold for a while (or at a timeout), the hand withdraws its support over a seeded time: the
+spring's stiffness and damping fall linearly to zero, so the fingers take the weight gradually and a
+controller must answer the slip the withdrawal causes. The arm starts a seeded delay later.
+
+Symbols (DESIGN.md section 6 -> code name -> unit): u (``slip_x_mm``, ``slip_z_mm``: the object's
+displacement relative to the fingers in the pad plane, x horizontal, z up) mm; v
+(``slip_speed_mm_s``) mm/s; T (``tangential_load_n``: the fingers' tangential force on the object)
+N; F (``normal_force_n``) N; M (``_maxwell_n``) N; theta (``rotation_deg``: the object's turn about
+the closing axis relative to the fingers, positive as in the pad image) deg.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from letac.config import require
@@ -48,7 +63,8 @@ from letac.physics.contact import FINGER_COMPLIANCE_MM_PER_N, ContactLaw, GelSpe
 from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.physics.trajectories import ArmTrajectory
-from letac.types import ContactPatch, GripperState, SurfaceSpec, TactileFrame, WidthCommand
+from letac.sim.scene import FINGER_PAD_HALF_MM, Scene, build_scene
+from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand
 
 if TYPE_CHECKING:
     from letac.tactile.render import GelSightRenderer, SimulatedGelSight
@@ -71,11 +87,18 @@ GRAVITY_M_S2 = 9.81
 #: smallest spread in the paper's Table III (1.22 N, PD on the egg in shell, a converged rigid
 #: grasp where the true force barely moves) is mostly reading noise.
 PAPER_FORCE_NOISE_N = 1.2
-#: Bead pile against the shell wall: the pile compacts over a few mm when it hits (estimate), N/m.
-_CONTENTS_WALL_STIFFNESS_N_M = 2000.0
-#: Obstacle (collision experiment): stiffness of the tip contact (estimate), N/m, damping ratio.
-_OBSTACLE_STIFFNESS_N_M = 5.0e4
-_OBSTACLE_DAMPING_RATIO = 0.7
+#: Stick stiffness and damping of the grasp's friction (and its centring and tilt resistance):
+#: natural frequency per unit mass or inertia, rad/s, and damping ratio. Numerical: stiff (0.04 mm
+#: of elastic deflection per g of load) yet stable in the explicit 1 ms step (omega dt = 0.5).
+GRASP_STICK_RAD_S = 500.0
+GRASP_DAMPING_RATIO = 1.0
+#: The hand's hold on the object: natural frequency of its spring-damper (rad/s, per unit mass
+#: and inertia) and damping ratio. Estimate: a firm hand; it sags 0.25 mm under the weight alone.
+HAND_HOLD_RAD_S = 200.0
+HAND_HOLD_DAMPING_RATIO = 1.0
+#: Torsional friction of a Hertzian contact disc of radius a: M_max = (3 pi / 16) mu F a
+#: (Johnson, Contact Mechanics, 1985, sec. 7.2 after Lubkin), MuJoCo's torsional length / mu / a.
+TORSION_PER_MU_RADIUS = 3.0 * math.pi / 16.0
 
 
 @dataclass(frozen=True)
@@ -83,17 +106,22 @@ class TrialSetup:
     """How the object is handed over in one trial (seeded by :meth:`sample`).
 
     ``contact_center_mm``: where on the pad (sensor frame, mm from the centre, y down) the object
-    touches; ``axis_deg``: in-plane rotation added to the surface's own axis; ``initial_gap_mm``:
-    open width above the object's width; the hand lets go once the grip force stayed above
-    ``release_force_n`` for ``release_hold_s`` (or at ``handover_timeout_s``); the arm trajectory
-    starts ``trajectory_delay_s`` after the release.
+    touches; ``grasp_offset_mm``: where on the object (x horizontal, z up, mm from its centre,
+    before ``axis_deg``) the fingers close - off its centre of mass, gravity and the arm's
+    acceleration turn it in the grasp; ``axis_deg``: in-plane rotation added to the object's
+    pose; ``initial_gap_mm``: open width above the object's width; the hand starts to
+    withdraw once the grip force stayed above ``release_force_n`` for ``release_hold_s`` (or at
+    ``handover_timeout_s``), and takes ``release_ramp_s`` to let go completely; the arm
+    trajectory starts ``trajectory_delay_s`` after the hand has let go.
     """
 
     contact_center_mm: tuple[float, float] = (0.0, 0.0)
     axis_deg: float = 0.0
+    grasp_offset_mm: tuple[float, float] = (0.0, 0.0)
     initial_gap_mm: float = 6.0
     release_force_n: float = 2.0
     release_hold_s: float = 0.5
+    release_ramp_s: float = 0.5
     handover_timeout_s: float = 8.0
     trajectory_delay_s: float = 1.5
 
@@ -101,6 +129,7 @@ class TrialSetup:
         require(self.initial_gap_mm >= 0.0, f"initial_gap_mm must be >= 0, got {self.initial_gap_mm}")
         require(self.release_force_n >= 0.0, f"release_force_n must be >= 0, got {self.release_force_n}")
         require(self.release_hold_s >= 0.0, f"release_hold_s must be >= 0, got {self.release_hold_s}")
+        require(self.release_ramp_s >= 0.0, f"release_ramp_s must be >= 0, got {self.release_ramp_s}")
         require(
             self.handover_timeout_s > 0.0, f"handover_timeout_s must be > 0, got {self.handover_timeout_s}"
         )
@@ -110,8 +139,14 @@ class TrialSetup:
 
     @classmethod
     def sample(cls, rng: np.random.Generator) -> TrialSetup:
-        """A seeded hand-over: contact within +-2 mm of the pad centre, +-10 deg, 4-8 mm gap,
-        release at 1.5-3 N held 0.3-0.8 s, arm start 1-2 s later (estimates of a person's hand-over)."""
+        """A seeded hand-over: contact within +-2 mm of the pad centre, +-10 deg, 4-8 mm gap, the
+        hand withdrawing after 1.5-3 N held 0.3-0.8 s, over 0.3-1.0 s, the arm starting 1-2 s
+        later, the fingers closing within +-3 mm of the object's centre.
+
+        Estimates of a person's hand-over: in human-to-human hand-overs the giver lets go while
+        the receiver's grip force rises, the load passing over in a few tenths of a second
+        (Chan et al., "Grip forces and load forces in handovers", HRI 2012).
+        """
         cx, cy = rng.uniform(-2.0, 2.0, size=2)
         return cls(
             contact_center_mm=(float(cx), float(cy)),
@@ -120,6 +155,8 @@ class TrialSetup:
             release_force_n=float(rng.uniform(1.5, 3.0)),
             release_hold_s=float(rng.uniform(0.3, 0.8)),
             trajectory_delay_s=float(rng.uniform(1.0, 2.0)),
+            release_ramp_s=float(rng.uniform(0.3, 1.0)),
+            grasp_offset_mm=(float(rng.uniform(-3.0, 3.0)), float(rng.uniform(-3.0, 3.0))),
         )
 
 
@@ -128,12 +165,13 @@ class WorldStatus:
     """Simulator truth at one instant (what a real robot would not know).
 
     ``normal_force_n`` (= ``true_force_n``, the noise-free grip force) is what both fingers carry;
-    ``tangential_load_n`` the magnitude of the load on the object in the pad plane and
-    ``friction_capacity_n`` = (mu_gel + mu_dummy) x normal force; ``slip_mm`` the accumulated
-    gross-slip path, ``slip_x_mm``/``slip_z_mm`` the object's displacement relative to the fingers
-    and ``slip_speed_mm_s`` its speed (the data-collection slip detector's follower speed);
-    ``squeeze_mm`` the total approach of the fingers into the object; ``failure`` is "", "drop"
-    or "broken" (the first that happened).
+    ``tangential_load_n`` the magnitude of the fingers' tangential force on the object (what the
+    grasp's friction carries) and ``friction_capacity_n`` = (mu_gel + mu_dummy) x normal force;
+    ``slip_mm`` the path slid while sliding, ``slip_x_mm``/``slip_z_mm`` the object's displacement
+    relative to the fingers and ``slip_speed_mm_s`` its speed; ``rotation_deg`` its turn about
+    the closing axis relative to the fingers; ``hand_support`` the share of the hand's hold left
+    (1 holding, 0 gone); ``squeeze_mm`` the total approach of the fingers into the object;
+    ``failure`` is "", "drop" or "broken" (the first that happened).
     """
 
     time_s: float
@@ -144,20 +182,34 @@ class WorldStatus:
     friction_capacity_n: float
     in_contact: bool
     hand_holding: bool
+    hand_support: float
     trajectory_started: bool
     sliding: bool
     slip_mm: float
     slip_speed_mm_s: float
     slip_x_mm: float
     slip_z_mm: float
+    rotation_deg: float
     squeeze_mm: float
     object_compression_mm: float
     gel_depth_mm: float
     stick_ratio: float
     contents_force_n: float
+    obstacle_force_n: float
     dropped: bool
     broken: bool
     failure: str
+
+
+@dataclass(frozen=True, slots=True)
+class _FingerForces:
+    """Forces on the object from the fingers at one instant (world frame, N and N m)."""
+
+    gel_tangential_n: tuple[float, float]  # x, z: the gel's friction on the object
+    gel_torsion_n_m: float  # about +y
+    total_tangential_n: tuple[float, float]
+    contents_n: float
+    obstacle_n: float
 
 
 class GraspWorld:
@@ -205,15 +257,47 @@ class GraspWorld:
         self.gripper_dynamics = GripperDynamics(limits, width_mm=width0, rng=np.random.default_rng(seeds[1]))
         self.gravity_m_s2 = float(gravity_m_s2)
         self._steps = 0
-        # object, tangential (mm, mm/s; pad plane x horizontal, z up)
-        self._m_kg = obj.mass_kg + (obj.contents_mass_kg if obj.contents_clearance_mm <= 0.0 else 0.0)
-        self._u_x = self._u_z = 0.0
-        self._v_x = self._v_z = 0.0
-        self._sliding = False
-        self._slip_mm = 0.0
-        self._load_x = self._load_z = 0.0
-        self._capacity_n = 0.0
-        # normal: relaxation branch and damping memory
+        # ---- the MuJoCo scene
+        self.scene: Scene = build_scene(
+            obj,
+            contact_center_mm=self.setup.contact_center_mm,
+            axis_deg=self.setup.axis_deg,
+            grasp_offset_mm=self.setup.grasp_offset_mm,
+            opening_mm=max(width0, obj.width_mm),
+            trajectory=trajectory,
+            gravity_m_s2=self.gravity_m_s2,
+            timestep_s=STEP_S,
+        )
+        sc = self.scene
+        self.model = sc.model
+        self.data = mujoco.MjData(self.model)
+        if obj.geometry is not None and sc.object_mass_kg > 0.0:
+            _rescale_mass(self.model, sc, obj.mass_kg)
+        mujoco.mj_forward(self.model, self.data)
+        self._pad_half_y_m = FINGER_PAD_HALF_MM[1] * 1e-3
+        self._finger_half_m = -1.0
+        self._oq, self._ov = sc.object_qpos, sc.object_qvel
+        require(sc.object_locks == tuple(range(6)), "the scene's object locks must be equalities 0-5")
+        self._locks = sc.object_locks
+        # the object's mass and inertia on its six joints (x, z, y slides; ty, tx, tz hinges)
+        full_m = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full_m)
+        self._dof_mass = tuple(float(v) for v in np.diag(full_m)[self._ov : self._ov + 6])
+        self._m_kg = self._dof_mass[0]
+        w_h = HAND_HOLD_RAD_S
+        self._hand_k = tuple(m * w_h * w_h for m in self._dof_mass)
+        self._hand_c = tuple(2.0 * HAND_HOLD_DAMPING_RATIO * m * w_h for m in self._dof_mass)
+        # the contact point P_c (fixed in the fingers' frame) is where the object's grasp point,
+        # its joints' origin, started: joint positions are displacements from it
+        self._mu_sum = obj.mu_gel + obj.mu_dummy
+        self._gel_share = obj.mu_gel / self._mu_sum if self._mu_sum > 0.0 else 0.5
+        self._radius_m = 0.0
+        self._radius_force_n = -1.0
+        self._held = False  # the locks on y and the tilts are on (the fingers touch the object)
+        self._stuck = False  # the locks on x, z and the turn are on (static friction holds)
+        self._slide_dir = (0.0, 0.0, 0.0)  # last generalized slip velocity (x, z m/s; ty rad/s)
+        self._grasp = (0.0, 0.0, 0.0)  # the fingers' friction on the object: x, z (N), about y (N m)
+        # ---- normal direction: relaxation branch and damping memory (as the law says)
         self._rf = obj.relaxation_fraction
         self._e1 = math.exp(-STEP_S / obj.relaxation_time_s)
         self._e2 = math.exp(-0.5 * STEP_S / obj.relaxation_time_s)
@@ -222,34 +306,22 @@ class GraspWorld:
         self._f_inst_n = 0.0
         self._delta_mm = 0.0
         self._force_n = 0.0
-        # the last (squeeze, elastic force) the reaction evaluated: the step's own update at the
-        # width the gripper ended on usually asks for the same squeeze again
         self._last_squeeze_mm = -1.0
         self._last_elastic_n = 0.0
-        # contents (m, m/s in the shell frame)
-        self._mc_kg = obj.contents_mass_kg if obj.contents_clearance_mm > 0.0 else 0.0
-        self._clear_m = obj.contents_clearance_mm * 1e-3
-        self._c_x = 0.0
-        self._c_z = -self._clear_m  # resting on the bottom wall
-        self._cv_x = self._cv_z = 0.0
-        self._contents_fx = 0.0
-        self._contents_fz = -self._mc_kg * self.gravity_m_s2
-        if self._mc_kg > 0.0:
-            e = obj.contents_restitution
-            zeta = -math.log(e) / math.sqrt(math.pi**2 + math.log(e) ** 2) if e > 0.0 else 1.0
-            self._cw_ns_m = 2.0 * zeta * math.sqrt(_CONTENTS_WALL_STIFFNESS_N_M * self._mc_kg)
-        else:
-            self._cw_ns_m = 0.0
-        # obstacle
-        self._obs_c_ns_m = 2.0 * _OBSTACLE_DAMPING_RATIO * math.sqrt(_OBSTACLE_STIFFNESS_N_M * self._m_kg)
-        self._obstacle_n = 0.0
-        # hand-over and trajectory
+        # ---- relative motion (mm, mm/s)
+        self._u_x = self._u_z = 0.0
+        self._slip_speed_mm_s = 0.0
+        self._sliding = False
+        self._slip_mm = 0.0
+        # ---- hand-over and trajectory
         self._hand = hand_over
+        self._support = 1.0 if hand_over else 0.0
+        self._ramp_start_s: float | None = None if hand_over else 0.0
         self._hold_timer_s = 0.0
         self._traj_start_s: float | None = None if hand_over else 0.0
         self._release_time_s: float | None = None if hand_over else 0.0
         self._arm = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        self._ext_x = self._ext_z = 0.0
+        self._ext = (0.0, 0.0)
         self.dropped = False
         self.broken = False
         self._failure = ""
@@ -260,9 +332,8 @@ class GraspWorld:
             self._f_inst_n = self.law.force_at(squeeze0)
             self._maxwell_n = self._rf * self._f_inst_n
             self._force_n = self._f_inst_n
-        # the object's surface in the pad frame (rotated by the hand-over pose), fixed per trial
-        s = obj.surface
-        self._contact_surface = s if self.setup.axis_deg == 0.0 else _rotated(s, self.setup.axis_deg)
+        self._place_fingers()
+        mujoco.mj_forward(self.model, self.data)
         self.gripper = SimGripper(self)
         self.sensor = SimTactileSensor(self, renderer=renderer, frame_rate_hz=frame_rate_hz)
 
@@ -301,29 +372,43 @@ class GraspWorld:
         scripted disturbances. It acts from the next step on, until changed.
         """
         require(math.isfinite(force_x_n) and math.isfinite(force_z_n), "external load must be finite")
-        self._ext_x, self._ext_z = float(force_x_n), float(force_z_n)
+        self._ext = (float(force_x_n), float(force_z_n))
 
     def apply_impulse(self, impulse_x_n_s: float, impulse_z_n_s: float = 0.0) -> None:
-        """A sudden push on the object (N s, pad plane): it starts sliding relative to the fingers
-        with velocity J / m, and friction decides how far it gets."""
+        """A sudden push on the object (N s, pad plane): its velocity jumps by J / m, and friction
+        decides how far it gets."""
         require(math.isfinite(impulse_x_n_s) and math.isfinite(impulse_z_n_s), "impulse must be finite")
         if self.dropped or self._hand:
             return
-        self._v_x += impulse_x_n_s / self._m_kg * 1e3
-        self._v_z += impulse_z_n_s / self._m_kg * 1e3
-        self._sliding = True
+        qvel = self.data.qvel
+        qvel[self._ov] += impulse_x_n_s / self._m_kg
+        qvel[self._ov + 1] += impulse_z_n_s / self._m_kg
+        if self._stuck:  # a blow the static friction cannot stop at once: it slides
+            self._stuck, self._sliding = False, True
+            self._set_locks(range(0, 2), False)
+            self._set_locks(range(3, 4), False)
+            self._slide_dir = (0.0, 0.0, 0.0)
 
     def release_hand(self) -> None:
-        """Let go of the object now (the hand-over ends; the trajectory clock starts)."""
-        if self._hand:
-            self._hand = False
-            self._release_time_s = self.time_s
-            self._traj_start_s = self.time_s + self.setup.trajectory_delay_s
+        """Start the hand's withdrawal now (it lets go over ``setup.release_ramp_s``)."""
+        if self._hand and self._ramp_start_s is None:
+            self._ramp_start_s = self.time_s
+            if self.setup.release_ramp_s == 0.0:
+                self._let_go()
+
+    def _let_go(self) -> None:
+        self._hand = False
+        self._support = 0.0
+        self._release_time_s = self.time_s
+        self._traj_start_s = self.time_s + self.setup.trajectory_delay_s
 
     # ------------------------------------------------------------------ physics
+    def _object_width_mm(self) -> float:
+        return self.obj.width_mm + self.obj.taper_mm_per_mm * self._u_z
+
     def _reaction(self, width_mm: float) -> float:
         """Force the object pushes back with at gripper width ``width_mm`` during this step, N."""
-        delta = self.obj.width_mm + self.obj.taper_mm_per_mm * self._u_z - width_mm
+        delta = self._object_width_mm() - width_mm
         if delta <= 0.0:
             return 0.0
         f_el = self.law.force_at(delta)
@@ -333,19 +418,141 @@ class GraspWorld:
         f += self._c_h * (delta - self._delta_mm)
         return f if f > 0.0 else 0.0
 
+    def _place_fingers(self) -> None:
+        """Both fingers (drawn only) at half the opening on either side of the grasp."""
+        w = self.gripper_dynamics.width_mm
+        half = 0.5e-3 * (max(w, self._object_width_mm()) if not self.dropped else w)
+        if half == self._finger_half_m:
+            return
+        self._finger_half_m = half
+        mocap = self.data.mocap_pos
+        mocap[self.scene.dummy_mocap, 1] = half + self._pad_half_y_m
+        mocap[self.scene.sensor_mocap, 1] = -(half + self._pad_half_y_m)
+
+    def _contact_radius_m(self, force_n: float) -> float:
+        """The law's contact radius at ``force_n``, m (refreshed when the force has moved by more
+        than 2 %: the radius goes as F^(1/3) or slower, so by less than 0.7 %)."""
+        if abs(force_n - self._radius_force_n) > 0.02 * force_n:
+            self._radius_force_n = force_n
+            self._radius_m = self.law.point_at_force(force_n).contact_radius_mm * 1e-3 if force_n > 0 else 0.0
+        return self._radius_m
+
+    def _set_locks(self, which: range, on: bool) -> None:
+        """Switch the joint locks ``which`` (indices into the object's joints) on, anchored at the
+        joints' present positions, or off."""
+        d = self.data
+        for i in which:
+            eq = self._locks[i]
+            if on:
+                self.model.eq_data[eq, 0] = d.qpos[self._oq + i]
+            d.eq_active[eq] = on
+
+    def _limits(self) -> tuple[float, float]:
+        """(f_max N, tau_max N m) of the grasp's friction now: (mu_g + mu_d) F and
+        (3 pi / 16) (mu_g + mu_d) a F."""
+        force = self._force_n
+        f_max = self._mu_sum * force
+        return f_max, TORSION_PER_MU_RADIUS * f_max * self._contact_radius_m(force)
+
+    def _grasp_before_step(self) -> None:
+        """Engage or release the fingers' hold for this step and apply kinetic friction while the
+        object slides (see the module docstring)."""
+        d = self.data
+        qfrc = d.qfrc_applied
+        ov = self._ov
+        touching = self._force_n > 0.0 and not self.dropped
+        if touching != self._held:
+            self._held = touching
+            # across the grasp (y) and the tilts out of the pad plane the pads hold the object
+            # whenever they touch it; x, z and the turn about y are friction's
+            for i in (2, 4, 5):
+                self._set_locks(range(i, i + 1), touching)
+            if touching:
+                self._stick()
+            else:
+                self._set_locks(range(0, 4), False)
+                self._stuck = self._sliding = False
+        for i in range(6):
+            qfrc[ov + i] = 0.0
+        if not touching:
+            self._grasp = (0.0, 0.0, 0.0)
+            return
+        if self._stuck:
+            return
+        # sliding: kinetic friction on the limit surface, against the slip velocity (maximum
+        # dissipation: w = -k_mu (f_max^2 v, tau_max^2 omega) / sqrt(f_max^2 |v|^2 + tau_max^2 omega^2))
+        vx, vz, _, wy = d.qvel[ov : ov + 4].tolist()
+        f_max, t_max = self._limits()
+        norm = math.sqrt(f_max * f_max * (vx * vx + vz * vz) + t_max * t_max * wy * wy)
+        prev = self._slide_dir
+        reversed_ = (
+            vx * prev[0] + vz * prev[1] + (t_max / f_max) ** 2 * wy * prev[2] < 0.0 if f_max > 0 else True
+        )
+        if norm == 0.0 or reversed_:
+            self._stick()  # friction has stopped the slide: static friction takes over
+            return
+        self._slide_dir = (vx, vz, wy)
+        k = self.obj.kinetic_friction_ratio / norm
+        fx, fz, ty = -k * f_max * f_max * vx, -k * f_max * f_max * vz, -k * t_max * t_max * wy
+        # the friction acts at P_c, which the slide has left behind by u: tau_o = tau + (P_c - o) x f
+        ux, uz = d.qpos[self._oq], d.qpos[self._oq + 1]
+        self._grasp = (fx, fz, ty)
+        qfrc[ov] = fx
+        qfrc[ov + 1] = fz
+        qfrc[ov + 3] = ty + (-uz) * fx - (-ux) * fz
+
+    def _stick(self) -> None:
+        self._stuck, self._sliding = True, False
+        self._slide_dir = (0.0, 0.0, 0.0)
+        self._set_locks(range(0, 2), True)
+        self._set_locks(range(3, 4), True)
+
+    def _grasp_after_step(self) -> None:
+        """Read the stuck grasp's holding wrench (the locks' forces this step) and release it
+        when it leaves the limit surface."""
+        if not self._stuck:
+            return
+        d = self.data
+        # all six locks are on while stuck, and MuJoCo puts equality rows first, in id order
+        # (the scene numbers the locks 0-5 in joint order): rows 0, 1, 3 are x, z and the turn
+        fx, fz, _, ty = d.efc_force[:4].tolist()
+        # the hold as a wrench at P_c (the locks act at the object's origin, u from P_c)
+        ux, uz = d.qpos[self._oq], d.qpos[self._oq + 1]
+        ty_c = ty - ((-uz) * fx - (-ux) * fz)
+        self._grasp = (fx, fz, ty_c)
+        f_max, t_max = self._limits()
+        ratio = (fx * fx + fz * fz) / (f_max * f_max) if f_max > 0.0 else math.inf
+        if t_max > 0.0:
+            ratio += ty_c * ty_c / (t_max * t_max)
+        if ratio > 1.0 and not self._hand:
+            self._stuck, self._sliding = False, True
+            self._set_locks(range(0, 2), False)
+            self._set_locks(range(3, 4), False)
+            self._slide_dir = (0.0, 0.0, 0.0)
+
+    def _hand_force(self) -> None:
+        """The hand's spring-damper on the object's six joints, scaled by its remaining support."""
+        d = self.data
+        s = self._support
+        qpos, qvel, qfrc, oq, ov = d.qpos, d.qvel, d.qfrc_applied, self._oq, self._ov
+        k, c = self._hand_k, self._hand_c
+        for i in range(6):
+            qfrc[ov + i] += s * (-k[i] * qpos[oq + i] - c[i] * qvel[ov + i])
+
     def _step(self) -> None:
         self._steps += 1
         t = self._steps * STEP_S
         obj = self.obj
         grip = self.gripper_dynamics
-        # 1. gripper against the object
+        d = self.data
+        # 1. gripper against the object (the law)
         if self.dropped:
             grip.advance(STEP_S, None)
             self._force_n = 0.0
         else:
             grip.advance(STEP_S, self._reaction)
             w = grip.width_mm
-            delta = obj.width_mm + obj.taper_mm_per_mm * self._u_z - w
+            delta = self._object_width_mm() - w
             if delta > 0.0:
                 f_el = self._last_elastic_n if delta == self._last_squeeze_mm else self.law.force_at(delta)
                 self._maxwell_n = self._maxwell_n * self._e1 + self._rf * (f_el - self._f_inst_n) * self._e2
@@ -356,41 +563,36 @@ class GraspWorld:
                 delta = 0.0
             self._delta_mm = delta
             self._force_n = grip.true_force_n
-        force = self._force_n
-        # 2. arm
+        # 2. arm: its acceleration in the gravity of the fingers' frame, the world moving past
         if self._traj_start_s is not None and self.trajectory is not None and t >= self._traj_start_s:
-            self._arm = self.trajectory.state_xz(t - self._traj_start_s)
-        ax, az = self._arm[4], self._arm[5]
-        g = self.gravity_m_s2
-        # 3. contents (shell frame, m): m_c r'' = m_c (g_vec - a_arm) + F_wall
-        if self._mc_kg > 0.0:
-            self._contents_step(ax, az)
-        # 4. tangential load on the object (N)
-        m = self._m_kg
-        lx = -m * ax + self._contents_fx + self._ext_x
-        lz = -m * (g + az) + self._contents_fz + self._ext_z
-        if self.trajectory is not None and self.trajectory.obstacle_height_m is not None and not self._hand:
-            # tip height relative to its height at the hand-over: arm z plus the object's slip
-            side = -1.0 if self.trajectory.obstacle_above else 1.0
-            pen = side * (self.trajectory.obstacle_height_m - (self._arm[1] + self._u_z * 1e-3))
-            if pen > 0.0:
-                rate = -side * (self._arm[3] + self._v_z * 1e-3)
-                fo = _OBSTACLE_STIFFNESS_N_M * pen + self._obs_c_ns_m * rate
-                self._obstacle_n = fo if fo > 0.0 else 0.0
-            else:
-                self._obstacle_n = 0.0
-            lz += side * self._obstacle_n
-        self._load_x, self._load_z = lx, lz
-        mu = obj.mu_gel + obj.mu_dummy
-        cap = mu * force
-        self._capacity_n = cap
-        if self.dropped:
-            return
+            arm = self.trajectory.state_xz(t - self._traj_start_s)
+            if arm != self._arm:
+                self._arm = arm
+                self.model.opt.gravity[0] = -arm[4]
+                self.model.opt.gravity[2] = -(self.gravity_m_s2 + arm[5])
+                if self.scene.obstacle_mocap >= 0:
+                    p = self.scene.obstacle_pos_m
+                    d.mocap_pos[self.scene.obstacle_mocap] = (p[0] - arm[0], p[1], p[2] - arm[1])
+        self._place_fingers()
+        # 3. the fingers', the hand's and external forces on the object
+        self._grasp_before_step()
         if self._hand:
-            self._hand_step(force, t)
-        else:
-            self._tangential_step(lx, lz, cap, cap * obj.kinetic_friction_ratio, m)
-        # 5. failures
+            self._hand_step(t)
+        if self._hand:
+            self._hand_force()
+        qfrc = d.qfrc_applied
+        qfrc[self._ov] += self._ext[0]
+        qfrc[self._ov + 1] += self._ext[1]
+        # 4. MuJoCo
+        mujoco.mj_step(self.model, d)
+        self._grasp_after_step()
+        # 5. relative motion, failures
+        oq = self._oq
+        ux, uz = d.qpos[oq] * 1e3, d.qpos[oq + 1] * 1e3
+        if self._sliding:
+            self._slip_mm += math.hypot(ux - self._u_x, uz - self._u_z)
+        self._u_x, self._u_z = float(ux), float(uz)
+        force = self._force_n
         if not self.broken and force > 0.0:
             if obj.damage_force_n is not None and force >= obj.damage_force_n:
                 self._fail_broken()
@@ -398,119 +600,112 @@ class GraspWorld:
                 comp = self.law.point_at_force(force).object_compression_mm
                 if comp >= obj.damage_deformation_mm:
                     self._fail_broken()
-        if self._u_x * self._u_x + self._u_z * self._u_z > obj.slip_limit_mm * obj.slip_limit_mm:
-            self.dropped = True
-            if not self._failure:
-                self._failure = "drop"
-            self._force_n = 0.0
-            self._sliding = False
-            self._v_x = self._v_z = 0.0
+        if not self.dropped and ux * ux + uz * uz > obj.slip_limit_mm * obj.slip_limit_mm:
+            self._drop()
+
+    def _drop(self) -> None:
+        """The object left the fingers: no more grip force, the fingers no longer act on it."""
+        self.dropped = True
+        if not self._failure:
+            self._failure = "drop"
+        self._force_n = 0.0
+        self._sliding = False
 
     def _fail_broken(self) -> None:
         self.broken = True
         if not self._failure:
             self._failure = "broken"
 
-    def _hand_step(self, force: float, t: float) -> None:
-        """The hand holds the object still until the fingers have it."""
-        self._v_x = self._v_z = 0.0
-        if force >= self.setup.release_force_n:
-            self._hold_timer_s += STEP_S
-        else:
-            self._hold_timer_s = 0.0
-        if self._hold_timer_s >= self.setup.release_hold_s or t >= self.setup.handover_timeout_s:
-            self.release_hand()
-
-    def _tangential_step(self, lx: float, lz: float, cap: float, cap_k: float, m: float) -> None:
-        """Coulomb stick/slip of the object relative to the fingers (semi-implicit)."""
-        vx, vz = self._v_x, self._v_z
-        load = math.sqrt(lx * lx + lz * lz)
-        if not self._sliding:
-            if load <= cap:
-                return
-            self._sliding = True
-        speed = math.sqrt(vx * vx + vz * vz)
-        if speed > 0.0:
-            fx, fz = -cap_k * vx / speed, -cap_k * vz / speed
-        else:
-            fx, fz = -cap_k * lx / load, -cap_k * lz / load
-        k = STEP_S * 1e3 / m  # N -> mm/s per step
-        nvx = vx + k * (lx + fx)
-        nvz = vz + k * (lz + fz)
-        along = nvx * vx + nvz * vz
-        if speed > 0.0 and along <= 0.0:
-            # friction stops the object within this step: it coasts to rest (distance v t_stop / 2,
-            # t_stop from the speed along v falling linearly) and sticks, or restarts next step
-            t_stop = STEP_S * speed / (speed - along / speed)
-            self._u_x += 0.5 * vx * t_stop
-            self._u_z += 0.5 * vz * t_stop
-            self._slip_mm += 0.5 * speed * t_stop
-            self._v_x = self._v_z = 0.0
-            self._sliding = load > cap
+    def _hand_step(self, t: float) -> None:
+        """The hand holds the object still until the fingers have it, then withdraws."""
+        setup = self.setup
+        if self._ramp_start_s is None:
+            if self._force_n >= setup.release_force_n:
+                self._hold_timer_s += STEP_S
+            else:
+                self._hold_timer_s = 0.0
+            if self._hold_timer_s >= setup.release_hold_s or t >= setup.handover_timeout_s:
+                self.release_hand()
             return
-        self._v_x, self._v_z = nvx, nvz
-        self._u_x += nvx * STEP_S
-        self._u_z += nvz * STEP_S
-        self._slip_mm += math.sqrt(nvx * nvx + nvz * nvz) * STEP_S
-
-    def _contents_step(self, ax: float, az: float) -> None:
-        """Beads inside the shell: free within the clearance, damped spring against the walls."""
-        mc = self._mc_kg
-        c = self._clear_m
-        k_w = _CONTENTS_WALL_STIFFNESS_N_M
-        cw = self._cw_ns_m
-        fx = fz = 0.0
-        x, z, vx, vz = self._c_x, self._c_z, self._cv_x, self._cv_z
-        if x > c:
-            fx = -k_w * (x - c) - cw * vx
-            fx = fx if fx < 0.0 else 0.0
-        elif x < -c:
-            fx = -k_w * (x + c) - cw * vx
-            fx = fx if fx > 0.0 else 0.0
-        if z > c:
-            fz = -k_w * (z - c) - cw * vz
-            fz = fz if fz < 0.0 else 0.0
-        elif z < -c:
-            fz = -k_w * (z + c) - cw * vz
-            fz = fz if fz > 0.0 else 0.0
-        if self._hand:
-            ax = az = 0.0
-        vx += STEP_S * (-ax + fx / mc)
-        vz += STEP_S * (-(self.gravity_m_s2 + az) + fz / mc)
-        self._c_x, self._c_z = x + STEP_S * vx, z + STEP_S * vz
-        self._cv_x, self._cv_z = vx, vz
-        # the shell feels the opposite of the wall force
-        self._contents_fx, self._contents_fz = -fx, -fz
+        ramp = setup.release_ramp_s
+        s = 1.0 - (t - self._ramp_start_s) / ramp if ramp > 0.0 else 0.0
+        if s <= 0.0:
+            self._let_go()
+        else:
+            self._support = s
 
     # ------------------------------------------------------------------ outputs
+    def _finger_forces(self) -> _FingerForces:
+        """Forces on the object now: the grasp's (the world's own, shared between the pads in
+        proportion to their friction), and the beads' and the obstacle's (MuJoCo contacts)."""
+        fx, fz, ty = self._grasp
+        share = self._gel_share
+        d, m, sc = self.data, self.model, self.scene
+        obj_geoms = set(sc.object_geoms)
+        f6 = np.zeros(6)
+        contents = obstacle = 0.0
+        for i in range(d.ncon):
+            con = d.contact[i]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            if g1 in obj_geoms:
+                other = g2
+            elif g2 in obj_geoms:
+                other = g1
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            size = float(np.linalg.norm(f6[:3]))
+            if int(m.geom_bodyid[other]) in sc.bead_bodies:
+                contents += size
+            else:
+                obstacle += size
+        return _FingerForces(
+            gel_tangential_n=(share * fx, share * fz),
+            gel_torsion_n_m=share * ty,
+            total_tangential_n=(fx, fz),
+            contents_n=contents,
+            obstacle_n=obstacle,
+        )
+
+    @property
+    def rotation_deg(self) -> float:
+        """The object's turn about the closing axis (+y) since the start, relative to the fingers
+        (which do not turn), deg; positive as a turn in the pad image."""
+        return math.degrees(float(self.data.qpos[self._oq + 3]))
+
     @property
     def status(self) -> WorldStatus:
         """Simulator truth now."""
         force = self._force_n
         point = self.law.point_at_force(force) if force > 0.0 else None
+        forces = self._finger_forces()
         stick = 1.0
         if point is not None:
-            stick = self._stick_and_shear(point.contact_radius_mm)[0]
+            stick = self._stick_and_shear(point.contact_radius_mm, forces)[0]
         return WorldStatus(
             time_s=self.time_s,
             width_mm=self.gripper_dynamics.width_mm,
             normal_force_n=force,
             true_force_n=force,
-            tangential_load_n=math.hypot(self._load_x, self._load_z),
-            friction_capacity_n=self._capacity_n,
+            tangential_load_n=math.hypot(*forces.total_tangential_n),
+            friction_capacity_n=(self.obj.mu_gel + self.obj.mu_dummy) * force,
             in_contact=force > 0.0,
             hand_holding=self._hand,
+            hand_support=self._support,
             trajectory_started=self._traj_start_s is not None and self.time_s >= self._traj_start_s,
             sliding=self._sliding,
             slip_mm=self._slip_mm,
-            slip_speed_mm_s=math.hypot(self._v_x, self._v_z),
+            slip_speed_mm_s=1e3
+            * math.hypot(float(self.data.qvel[self._ov]), float(self.data.qvel[self._ov + 1])),
             slip_x_mm=self._u_x,
             slip_z_mm=self._u_z,
+            rotation_deg=self.rotation_deg,
             squeeze_mm=self._delta_mm,
             object_compression_mm=point.object_compression_mm if point else 0.0,
             gel_depth_mm=point.gel_depth_mm if point else 0.0,
             stick_ratio=stick,
-            contents_force_n=math.hypot(self._contents_fx, self._contents_fz),
+            contents_force_n=forces.contents_n,
+            obstacle_force_n=forces.obstacle_n,
             dropped=self.dropped,
             broken=self.broken,
             failure=self._failure,
@@ -518,7 +713,7 @@ class GraspWorld:
 
     @property
     def release_time_s(self) -> float | None:
-        """When the hand let go (s), or None while it still holds the object."""
+        """When the hand had let go completely (s), or None while it still holds the object."""
         return self._release_time_s
 
     @property
@@ -526,24 +721,12 @@ class GraspWorld:
         """World time at which the arm trajectory starts (s), once known."""
         return self._traj_start_s
 
-    def _gel_load(self) -> tuple[float, float]:
-        """Tangential force the gel carries (N, pad plane x, z): its capacity share of the load."""
-        obj = self.obj
-        share = obj.mu_gel / (obj.mu_gel + obj.mu_dummy) if obj.mu_gel + obj.mu_dummy > 0 else 0.5
-        if self._hand:
-            return 0.0, 0.0
-        if self._sliding:
-            cap_g = obj.mu_gel * self._force_n * obj.kinetic_friction_ratio
-            speed = math.hypot(self._v_x, self._v_z)
-            if speed > 0.0:
-                return cap_g * self._v_x / speed, cap_g * self._v_z / speed
-            load = math.hypot(self._load_x, self._load_z)
-            return (cap_g * self._load_x / load, cap_g * self._load_z / load) if load > 0 else (0.0, 0.0)
-        return share * self._load_x, share * self._load_z
-
-    def _stick_and_shear(self, contact_radius_mm: float) -> tuple[float, float, float, float, float]:
-        """(stick ratio, shear x, shear z in mm, gel load x, z in N) at the gel."""
-        tx, tz = self._gel_load()
+    def _stick_and_shear(
+        self, contact_radius_mm: float, forces: _FingerForces
+    ) -> tuple[float, float, float, float, float]:
+        """(stick ratio, shear x, shear z in mm, gel load x, z in N) at the gel. The gel carries
+        the opposite of its friction on the object."""
+        tx, tz = -forces.gel_tangential_n[0], -forces.gel_tangential_n[1]
         t = math.hypot(tx, tz)
         cap_g = self.obj.mu_gel * self._force_n
         s_max = self.law.shear_compliance_max_mm(self._force_n, contact_radius_mm)
@@ -556,13 +739,22 @@ class GraspWorld:
         return stick, 0.0, 0.0, tx, tz
 
     def contact_patch(self) -> ContactPatch | None:
-        """What the renderer needs for the current contact (None when not touching)."""
+        """What the renderer needs for the current contact (None when not touching): the object's
+        surface turned by its pose in the pad frame, placed where it now touches."""
         force = self._force_n
         if force <= 0.0 or self.dropped:
             return None
         point = self.law.point_at_force(force)
-        stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm)
-        surface = self._contact_surface
+        forces = self._finger_forces()
+        stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm, forces)
+        s = self.obj.surface
+        surface = replace(s, axis_deg=s.axis_deg + self.setup.axis_deg + self.rotation_deg)
+        # the gel's turn under the torque it carries (it carries at most the limit surface's):
+        # a disc of radius a bonded to an elastic half-space of shear modulus G turns by
+        # theta = 3 M / (16 G a^3) (Lubkin 1951; Johnson, Contact Mechanics, 1985, sec. 7.2)
+        a = point.contact_radius_mm
+        torque_n_mm = -forces.gel_torsion_n_m * 1e3  # the object's torque on the gel
+        twist = 3.0 * torque_n_mm / (16.0 * self.gel.shear_modulus_mpa * a**3) if a > 0.0 else 0.0
         cx, cy = self.setup.contact_center_mm
         # pad frame: x right (= world x), y down (= -z); the contact moves with the object
         return ContactPatch(
@@ -577,26 +769,29 @@ class GraspWorld:
             normal_force_n=force,
             shear_force_n=(tx, -tz),
             gel_dome_radius_mm=self.gel.dome_radius_mm,
+            twist_rad=twist,
         )
 
     def mechanical_energy_j(self) -> float:
-        """Kinetic energy of the object's sliding and of the contents, plus the contents' wall
-        spring energy, J (relative to the fingers' frame). Friction and damping only remove it."""
-        e = 0.5 * self._m_kg * ((self._v_x * 1e-3) ** 2 + (self._v_z * 1e-3) ** 2)
-        if self._mc_kg > 0.0:
-            e += 0.5 * self._mc_kg * (self._cv_x**2 + self._cv_z**2)
-            c = self._clear_m
-            for q in (self._c_x, self._c_z):
-                pen = abs(q) - c
-                if pen > 0.0:
-                    e += 0.5 * _CONTENTS_WALL_STIFFNESS_N_M * pen * pen
-        return e
+        """Kinetic energy of the object relative to the fingers (its six joints) and of the loose
+        contents, J (0.5 qdot' M qdot). Friction and damping only remove it."""
+        full_m = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full_m)
+        qvel = self.data.qvel
+        return float(0.5 * qvel @ full_m @ qvel)
 
 
-def _rotated(surface: SurfaceSpec, extra_deg: float) -> SurfaceSpec:
-    from dataclasses import replace
-
-    return replace(surface, axis_deg=surface.axis_deg + extra_deg)
+def _rescale_mass(model: mujoco.MjModel, scene: Scene, mass_kg: float) -> None:
+    """Scale the masses and inertias of an object's own geometry (mesh, MJCF) to the catalogue's
+    ``mass_kg`` (the one owner of the object's mass)."""
+    factor = mass_kg / scene.object_mass_kg
+    for b in range(model.nbody):
+        if b == scene.object_body or (
+            model.body_rootid[b] == scene.object_body and b not in scene.bead_bodies
+        ):
+            model.body_mass[b] *= factor
+            model.body_inertia[b] *= factor
+    mujoco.mj_setConst(model, mujoco.MjData(model))
 
 
 class SimGripper:

@@ -26,6 +26,7 @@ kappa              ``conformity``               -, 0 rigid .. 1 softer than the 
 R_d                ``gel_dome_radius_mm``       mm, curvature radius of a domed pad (inf: flat)
 sigma_s            ``skirt_sigma_mm``           mm
 u_t                ``shear_mm``                 mm, tangential displacement of the stick zone
+theta              ``twist_rad``                rad, turn of the stick zone about the centre
 c / a              ``stick_ratio``              -, stick radius over contact radius
 L_t                ``shear_decay_mm``           mm
 q                  ``slip_rim_fraction``        -, rim displacement / stick displacement at gross slip
@@ -155,6 +156,11 @@ class GelField:
         work_y = (marker_ref_px[:, 1] - (ds - 1) / 2.0) / ds
         self._marker_field_x = np.ascontiguousarray((work_x / st).reshape(1, -1), dtype=np.float32)
         self._marker_field_y = np.ascontiguousarray((work_y / st).reshape(1, -1), dtype=np.float32)
+        # marker centres in pad mm (the frame of ContactPatch.center_mm), for the twist field
+        wp = grid.work_pitch_mm
+        self._marker_mm = np.stack(
+            [float(grid.work_x_mm[0]) + work_x * wp, float(grid.work_y_mm[0]) + work_y * wp], axis=1
+        ).astype(np.float32)
         self._init_marker_sampling()
         self._height_cache: dict[tuple[Any, ...], NDArray[np.float32]] = {}
         self._height_box: dict[tuple[Any, ...], _Box] = {}  # untextured pose -> box seen first
@@ -444,13 +450,20 @@ class GelField:
         return bulge
 
     def marker_displacement_px(self, patch: ContactPatch, contact: GelContact) -> NDArray[np.float32]:
-        """Marker displacement (K, 2) in internal pixels: shear (with partial slip) and bulge."""
+        """Marker displacement (K, 2) in internal pixels: shear and twist (with partial slip) and
+        bulge."""
         sx, sy = patch.shear_mm
+        twist = patch.twist_rad
         disp_mm: NDArray[np.float32] | None = None
-        shear_data = self.shear_data(contact.geometry) if (sx != 0.0 or sy != 0.0) else None
+        moving = sx != 0.0 or sy != 0.0 or twist != 0.0
+        shear_data = self.shear_data(contact.geometry) if moving else None
         if shear_data is not None:
             factor = self._shear_factor_at_markers(shear_data, patch.stick_ratio)
             disp_mm = factor[:, None] * np.array([sx, sy], dtype=np.float32)
+            if twist != 0.0:
+                # the stuck region turns about the contact centre: d = theta x r, carried as the shear
+                r = self._marker_mm - np.array(patch.center_mm, dtype=np.float32)
+                disp_mm += (np.float32(twist) * factor)[:, None] * np.stack([-r[:, 1], r[:, 0]], axis=1)
         bulge_unit = contact.geometry.bulge_unit
         if bulge_unit is not None:
             bulge = bulge_unit * np.float32(contact.share)
