@@ -211,12 +211,16 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
                     (line,) = ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
                     ax_f.plot(tr["time_s"], tr["force_n"], label=ctrl, lw=1.2)
                     if posed and "rotation_deg" in tr.files:
-                        axes[2].plot(tr["time_s"], tr["rotation_deg"], lw=1.2, color=line.get_color())
-                        axes[3].plot(tr["time_s"], tr["slip_z_mm"], lw=1.2, color=line.get_color())
-                        struck = tr["obstacle_force_n"] > 0.0
+                        # the object's pose until it left the fingers (its fall after says nothing)
+                        gone = tr["dropped"]
+                        end = int(np.argmax(gone)) + 1 if gone.any() else len(gone)
+                        t_held = tr["time_s"][:end]
+                        axes[2].plot(t_held, tr["rotation_deg"][:end], lw=1.2, color=line.get_color())
+                        axes[3].plot(t_held, tr["slip_z_mm"][:end], lw=1.2, color=line.get_color())
+                        struck = tr["obstacle_force_n"][:end] > 0.0
                         if struck.any():
                             axes[3].fill_between(
-                                tr["time_s"],
+                                t_held,
                                 0,
                                 1,
                                 where=struck,
@@ -239,7 +243,7 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
             ax_f.set_ylabel("grip force (N)")
             if posed:
                 axes[2].set_ylabel("turn in grasp (deg)")
-                axes[3].set_ylabel("slide, up (mm)")
+                axes[3].set_ylabel("slide, up (mm)\nshaded: obstacle")
             axes[-1].set_xlabel("time (s)")
             ax_w.set_title(f"{exp}: {obj}")
             ax_w.legend(fontsize=7, ncol=4)

@@ -96,6 +96,9 @@ GRASP_DAMPING_RATIO = 1.0
 #: and inertia) and damping ratio. Estimate: a firm hand; it sags 0.25 mm under the weight alone.
 HAND_HOLD_RAD_S = 200.0
 HAND_HOLD_DAMPING_RATIO = 1.0
+#: Decimals the object's pose is given to the renderer with: degrees of turn, mm of slide.
+POSE_DECIMALS_DEG = 2
+POSE_DECIMALS_MM = 3
 #: Torsional friction of a Hertzian contact disc of radius a: M_max = (3 pi / 16) mu F a
 #: (Johnson, Contact Mechanics, 1985, sec. 7.2 after Lubkin), MuJoCo's torsional length / mu / a.
 TORSION_PER_MU_RADIUS = 3.0 * math.pi / 16.0
@@ -748,7 +751,12 @@ class GraspWorld:
         forces = self._finger_forces()
         stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm, forces)
         s = self.obj.surface
-        surface = replace(s, axis_deg=s.axis_deg + self.setup.axis_deg + self.rotation_deg)
+        # the pose to the renderer's resolution (0.01 deg, 1 um; a pixel is 63 um): the stuck
+        # grasp's micro-motion in MuJoCo's locks then leaves the patch, and the renderer's
+        # cached gel geometry, unchanged from frame to frame
+        turn = round(self.setup.axis_deg + self.rotation_deg, POSE_DECIMALS_DEG)
+        surface = replace(s, axis_deg=s.axis_deg + turn)
+        ux, uz = round(self._u_x, POSE_DECIMALS_MM), round(self._u_z, POSE_DECIMALS_MM)
         # the gel's turn under the torque it carries (it carries at most the limit surface's):
         # a disc of radius a bonded to an elastic half-space of shear modulus G turns by
         # theta = 3 M / (16 G a^3) (Lubkin 1951; Johnson, Contact Mechanics, 1985, sec. 7.2)
@@ -762,10 +770,10 @@ class GraspWorld:
             gel_depth_mm=point.gel_depth_mm,
             squeeze_mm=point.sensor_squeeze_mm,
             conformity=min(max(point.conformity, 0.0), 1.0),
-            center_mm=(cx + self._u_x, cy - self._u_z),
+            center_mm=(cx + ux, cy - uz),
             shear_mm=(sx, -sz),
             stick_ratio=stick,
-            slip_mm=(self._u_x, -self._u_z),
+            slip_mm=(ux, -uz),
             normal_force_n=force,
             shear_force_n=(tx, -tz),
             gel_dome_radius_mm=self.gel.dome_radius_mm,
