@@ -224,3 +224,20 @@ def test_the_gels_share_of_the_tangential_displacement_follows_the_compliances()
     # the displacement the renderer is given is the gel's: its share of 3 mu F / (16 G* a)
     pair = 3.0 * twin.obj.mu_gel * 2.0 / (16.0 * twin.shear_modulus_mpa * 3.0)
     assert twin.shear_compliance_max_mm(2.0, 3.0) == pytest.approx(0.5 * pair, rel=1e-12)
+
+
+def test_torsion_arm_follows_the_contact_shape() -> None:
+    """M_max = mu F rho: rho = 3 pi a / 16 for a Hertzian disc (Johnson 1985, 7.2), L / 4 for a
+    line contact of length L, 2 a / 3 for a flat face pressing uniformly."""
+    cat = load_catalogue()
+    flat_pad = GelSpec()
+    tomato = ContactLaw(cat["tomato"], flat_pad)
+    a = tomato.point_at_force(5.0).contact_radius_mm
+    assert tomato.torsion_arm_mm(5.0) == pytest.approx(3.0 * math.pi * a / 16.0)
+    banana = ContactLaw(cat["banana"], flat_pad)
+    length = min(cat["banana"].surface.size_mm[0], math.hypot(*flat_pad.pad_size_mm))
+    assert banana.torsion_arm_mm(5.0) == pytest.approx(length / 4.0)
+    block = ContactLaw(cat["rigid_block"], flat_pad)
+    a = block.point_at_force(5.0).contact_radius_mm
+    assert block.torsion_arm_mm(5.0) == pytest.approx(2.0 * a / 3.0)
+    assert block.torsion_arm_mm(0.0) == 0.0

@@ -178,6 +178,17 @@ class _ContactShape:
     area_mm2: float = 0.0
     max_radius_mm: float = math.inf
 
+    def torsion_arm_mm(self, radius_mm: float) -> float:
+        """rho (mm) in the contact's largest friction torque about its normal, M = mu F rho, for
+        the contact of equivalent radius ``radius_mm``: a Hertzian disc 3 pi a / 16 (Johnson,
+        Contact Mechanics, 1985, sec. 7.2), a flat face pressing uniformly 2 a / 3, a line
+        contact of length L (width negligible) L / 4."""
+        if self.length_mm > 0.0:
+            return 0.25 * self.length_mm
+        if math.isinf(self.r_eq_mm):
+            return 2.0 * radius_mm / 3.0
+        return 3.0 * math.pi * radius_mm / 16.0
+
     def radius_mm(self, sensor_squeeze_mm: FloatArray) -> FloatArray:
         """Equivalent contact radius a (mm) at the sensor's squeeze delta_s (mm), at most
         ``max_radius_mm`` (a flat face on a domed pad: the face's own equivalent radius)."""
@@ -246,6 +257,7 @@ class ContactLaw:
         sensor_total = gel_depth + sensor_obj_eff
         total = gel_depth + obj_eff + self.structural_compliance_mm_per_n * force
         radius = contact.radius_mm(sensor_total)
+        self._shape = contact
         with np.errstate(invalid="ignore", divide="ignore"):
             conformity = np.where(sensor_total > 0, sensor_obj_eff / sensor_total, 0.0)
         conformity[0] = conformity[1]
@@ -416,6 +428,13 @@ class ContactLaw:
             contact_radius_mm=lerp(self._radius),
             conformity=lerp(self._conformity),
         )
+
+    def torsion_arm_mm(self, force_n: float) -> float:
+        """rho (mm): the contact's largest friction torque about the pad normal at ``force_n`` is
+        mu F rho (see ``_ContactShape.torsion_arm_mm``; 0 without contact)."""
+        if force_n <= 0.0:
+            return 0.0
+        return self._shape.torsion_arm_mm(self.point_at_force(force_n).contact_radius_mm)
 
     def shear_compliance_max_mm(self, force_n: float, contact_radius_mm: float) -> float:
         """The gel surface's Mindlin displacement at full slip, mm: the pair's relative

@@ -19,22 +19,24 @@ MuJoCo does well):
    as before): w and F are ours;
 2. MuJoCo runs in the fingers' frame (the arm's acceleration is part of its gravity vector and
    the obstacle moves by minus the arm's displacement, see :mod:`letac.sim.scene`);
-3. the fingers hold the object by forces the world applies at the contact point P_c (the pad
-   point the object was handed to, fixed in the fingers' frame): Coulomb friction in the pad plane
-   and about the pad normal with a combined limit surface (f / f_max)^2 + (tau / tau_max)^2 <= 1,
-   f_max = (mu_g + mu_d) F and tau_max = (3 pi / 16) (mu_g + mu_d) a F (a Hertzian disc of the
-   law's contact radius a; Johnson, Contact Mechanics, 1985, sec. 7.2), k_mu times both while
-   sliding; an elastic stick state (elasto-plastic friction: the stuck contact's displacement
-   e integrates the material velocity at P_c, the force is -k e - c v, and slip is the return to
-   the limit surface); the pads' resistance to tilting the object out of the pad plane, up to 2 a F
-   (each patch's centre of pressure at its rim), and a stiff centring across the grasp;
+3. the fingers hold the object by Coulomb friction at the contact point P_c (the pad point the
+   object was handed to, fixed in the fingers' frame), in the pad plane and about the pad normal,
+   with a combined limit surface (f / f_max)^2 + (tau / tau_max)^2 <= 1, f_max = (mu_g + mu_d) F
+   and tau_max = (mu_g + mu_d) F rho (rho the contact's torsion arm from the law's contact shape:
+   3 pi a / 16 for a Hertzian disc of radius a, Johnson, Contact Mechanics, 1985, sec. 7.2; L / 4
+   for a line contact of length L; 2 a / 3 for a flat face). While the holding wrench lies inside
+   it, joint-equality locks on the object's slides along x and z and its turn about y hold it
+   (MuJoCo solves them implicitly, together with the obstacle and the beads, and their forces are
+   the holding wrench, read back every step); outside it the locks open and kinetic friction,
+   k_mu times the limit, acts against the slip velocity (maximum dissipation on the limit
+   surface) until the slip turns round at rest. Across the grasp and in tilt out of the pad plane
+   the pads hold the object with locks too, whenever they touch it;
 4. failures: ``broken`` when F or the object's compression reaches its damage limit; ``dropped``
    when the object's displacement relative to the fingers exceeds ``slip_limit_mm`` (it left the
    fingers: they no longer act on it, and it falls).
 
-The stick stiffness k is numerical (k = m omega^2 with ``GRASP_STICK_RAD_S``, stable in the explicit
-1 ms step): its elastic deflection (0.04 mm per g of load) is below the gel's own Mindlin shear,
-which the renderer shows from the law.
+A lock is MuJoCo's stiffest stable constraint (time constant two steps, impedance 0.99-0.999):
+under a steady load the stuck object gives way by thousandths of a millimetre.
 
 The hand-over (:class:`TrialSetup`): a hand holds the object still at its seeded pose (a stiff
 spring-damper on its position and orientation). Once the grip force has stayed above a seeded
@@ -87,11 +89,6 @@ GRAVITY_M_S2 = 9.81
 #: smallest spread in the paper's Table III (1.22 N, PD on the egg in shell, a converged rigid
 #: grasp where the true force barely moves) is mostly reading noise.
 PAPER_FORCE_NOISE_N = 1.2
-#: Stick stiffness and damping of the grasp's friction (and its centring and tilt resistance):
-#: natural frequency per unit mass or inertia, rad/s, and damping ratio. Numerical: stiff (0.04 mm
-#: of elastic deflection per g of load) yet stable in the explicit 1 ms step (omega dt = 0.5).
-GRASP_STICK_RAD_S = 500.0
-GRASP_DAMPING_RATIO = 1.0
 #: The hand's hold on the object: natural frequency of its spring-damper (rad/s, per unit mass
 #: and inertia) and damping ratio. Estimate: a firm hand; it sags 0.25 mm under the weight alone.
 HAND_HOLD_RAD_S = 200.0
@@ -99,9 +96,6 @@ HAND_HOLD_DAMPING_RATIO = 1.0
 #: Decimals the object's pose is given to the renderer with: degrees of turn, mm of slide.
 POSE_DECIMALS_DEG = 2
 POSE_DECIMALS_MM = 3
-#: Torsional friction of a Hertzian contact disc of radius a: M_max = (3 pi / 16) mu F a
-#: (Johnson, Contact Mechanics, 1985, sec. 7.2 after Lubkin), MuJoCo's torsional length / mu / a.
-TORSION_PER_MU_RADIUS = 3.0 * math.pi / 16.0
 
 
 @dataclass(frozen=True)
@@ -295,6 +289,7 @@ class GraspWorld:
         self._mu_sum = obj.mu_gel + obj.mu_dummy
         self._gel_share = obj.mu_gel / self._mu_sum if self._mu_sum > 0.0 else 0.5
         self._radius_m = 0.0
+        self._torsion_arm_m = 0.0
         self._radius_force_n = -1.0
         self._held = False  # the locks on y and the tilts are on (the fingers touch the object)
         self._stuck = False  # the locks on x, z and the turn are on (static friction holds)
@@ -433,11 +428,13 @@ class GraspWorld:
         mocap[self.scene.sensor_mocap, 1] = -(half + self._pad_half_y_m)
 
     def _contact_radius_m(self, force_n: float) -> float:
-        """The law's contact radius at ``force_n``, m (refreshed when the force has moved by more
-        than 2 %: the radius goes as F^(1/3) or slower, so by less than 0.7 %)."""
+        """The law's contact radius at ``force_n``, m, and (``_torsion_arm_m``) its torsion arm
+        rho (refreshed when the force has moved by more than 2 %: the radius goes as F^(1/3) or
+        slower, so by less than 0.7 %)."""
         if abs(force_n - self._radius_force_n) > 0.02 * force_n:
             self._radius_force_n = force_n
             self._radius_m = self.law.point_at_force(force_n).contact_radius_mm * 1e-3 if force_n > 0 else 0.0
+            self._torsion_arm_m = self.law.torsion_arm_mm(force_n) * 1e-3
         return self._radius_m
 
     def _set_locks(self, which: range, on: bool) -> None:
@@ -452,10 +449,11 @@ class GraspWorld:
 
     def _limits(self) -> tuple[float, float]:
         """(f_max N, tau_max N m) of the grasp's friction now: (mu_g + mu_d) F and
-        (3 pi / 16) (mu_g + mu_d) a F."""
+        (mu_g + mu_d) F rho (``ContactLaw.torsion_arm_mm``)."""
         force = self._force_n
         f_max = self._mu_sum * force
-        return f_max, TORSION_PER_MU_RADIUS * f_max * self._contact_radius_m(force)
+        self._contact_radius_m(force)
+        return f_max, f_max * self._torsion_arm_m
 
     def _grasp_before_step(self) -> None:
         """Engage or release the fingers' hold for this step and apply kinetic friction while the
@@ -488,11 +486,14 @@ class GraspWorld:
         f_max, t_max = self._limits()
         norm = math.sqrt(f_max * f_max * (vx * vx + vz * vz) + t_max * t_max * wy * wy)
         prev = self._slide_dir
-        reversed_ = (
-            vx * prev[0] + vz * prev[1] + (t_max / f_max) ** 2 * wy * prev[2] < 0.0 if f_max > 0 else True
-        )
-        if norm == 0.0 or reversed_:
-            self._stick()  # friction has stopped the slide: static friction takes over
+        rho2 = (t_max / f_max) ** 2 if f_max > 0.0 else 0.0  # the limit surface's length, squared
+        reversed_ = vx * prev[0] + vz * prev[1] + rho2 * wy * prev[2] < 0.0 or f_max == 0.0
+        # friction has stopped the slide when the slip velocity turned round at about the speed
+        # one step of kinetic friction takes away (a turn at speed is the slide's own motion)
+        stop_speed = 2.0 * self.obj.kinetic_friction_ratio * f_max / self._m_kg * STEP_S
+        slow = vx * vx + vz * vz + rho2 * wy * wy < stop_speed * stop_speed
+        if norm == 0.0 or (reversed_ and slow):
+            self._stick()  # static friction takes over
             return
         self._slide_dir = (vx, vz, wy)
         k = self.obj.kinetic_friction_ratio / norm
@@ -527,7 +528,7 @@ class GraspWorld:
         ratio = (fx * fx + fz * fz) / (f_max * f_max) if f_max > 0.0 else math.inf
         if t_max > 0.0:
             ratio += ty_c * ty_c / (t_max * t_max)
-        if ratio > 1.0 and not self._hand:
+        if ratio > 1.0:
             self._stuck, self._sliding = False, True
             self._set_locks(range(0, 2), False)
             self._set_locks(range(3, 4), False)
