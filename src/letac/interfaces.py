@@ -29,6 +29,7 @@ __all__ = [
     "FeatureSource",
     "Gripper",
     "PlanningController",
+    "ReferenceController",
     "TactileSensor",
 ]
 
@@ -164,4 +165,15 @@ class PlanningController(Protocol):
 
     def planned_trajectory(self) -> PlannedTrajectory | None:
         """The plan of the last :meth:`Controller.step` (None when it did not plan: approach, hold)."""
+        ...
+
+
+@runtime_checkable
+class ReferenceController(Protocol):
+    """A controller whose perception needs the sensor's no-contact frame (e.g. LeTac-MPC with a
+    difference-input model). Optional beside :class:`Controller`; the control loop gives it the
+    episode's reference (the one its feature stream gets) before the first tick."""
+
+    def set_reference(self, image: NDArray[np.uint8]) -> None:
+        """Take the sensor's no-contact frame (uint8 RGB, H x W x 3)."""
         ...

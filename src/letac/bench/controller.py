@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.control.registry import make_controller
-from letac.interfaces import Controller
+from letac.interfaces import Controller, ReferenceController
 from letac.types import GripperState, Observation, TactileFeatures, TactileFrame
 
 __all__ = ["bench_frames", "controller_benchmark", "load_letac_model"]
@@ -107,6 +107,8 @@ def _run_controller(
     uses_tactile = ctrl.uses_tactile
     stream = TactileFeatureStream()
     stream.reset(reference.image)
+    if isinstance(ctrl, ReferenceController):
+        ctrl.set_reference(reference.image)
     dt = 1.0 / ctrl.rate_hz
     width = 35.0
     ctrl.reset(GripperState(0.0, width, 0.0, 0.0), seed=0)

@@ -283,6 +283,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
     }
     if config.sensor_profile is not None:
         extra["sensor_recording"] = renderer.recording
+    reference = renderer.reference_frame().image  # the store keeps it with the trial
     kind: StoredLabelKind
     if spec.object_name == EMPTY_OBJECT:
         rec = run_empty_trial(_FrameSource(renderer), _StepClock(), config.protocol)
@@ -325,7 +326,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
             )
         rec = run_release_trial(rig, config.protocol.for_object(spec.object_name), rng)
         if config.protocol.visible_contact_dn > 0.0:
-            rec.in_contact = visible_contact_flags(rec, renderer.reference_frame().image, config.protocol)
+            rec.in_contact = visible_contact_flags(rec, reference, config.protocol)
         n = len(rec.frames)
         velocities = contact_velocities_mm_s(n, config.protocol.contact_velocity_max_mm_s, label_rng)
         kind = "measured" if rec.slipped else "no_slip"
@@ -351,7 +352,9 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 "mass_kg": block.mass_kg,
             },
         )
-    return _trial_data(spec, kind, material, rec, labels, velocities, load, load_r, p_slip, extra, config)
+    return _trial_data(
+        spec, kind, material, rec, labels, velocities, load, load_r, p_slip, extra, config, reference
+    )
 
 
 def visible_contact_flags(rec: TrialRecording, reference: np.ndarray, protocol: ProtocolConfig) -> list[bool]:
@@ -383,6 +386,7 @@ def _trial_data(
     p_slip: float,
     extra: dict[str, Any],
     config: CollectionConfig,
+    reference: np.ndarray,
 ) -> TrialData:
     truth: dict[str, np.ndarray] = {}
     if config.store_truth:
@@ -405,6 +409,7 @@ def _trial_data(
         p_slip_mm=p_slip,
         truth=truth,
         extra=extra,
+        reference=np.asarray(reference, dtype=np.uint8),
     )
 
 

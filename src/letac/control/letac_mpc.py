@@ -114,6 +114,13 @@ class LeTacMPCController(HoldingController):
         if callable(reset):
             reset()
 
+    def set_reference(self, image: NDArray[np.uint8]) -> None:
+        """Give the model's encoder the sensor's no-contact frame (uint8 RGB, H x W x 3), which a
+        difference-input model subtracts from every frame; a no-op for encoders without one."""
+        take = getattr(self.model.encoder, "set_reference", None)
+        if callable(take):
+            take(image)
+
     def diagnostics(self) -> dict[str, float]:
         """Last tick's ``encode_ms``, ``qp_us`` (solver call), ``solve_us`` (whole MPC solve),
         ``qp_iterations``, ``marker_signal_px``, ``planned_speed_mm_s``."""

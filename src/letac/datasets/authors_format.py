@@ -12,6 +12,10 @@ labelling rules the authors' training script applies, each a field of :class:`Au
 * ``empty`` frames: p = 30 mm, label 28.5 + U(-0.5, 0.5) mm, v = (label - 30) / 3 mm/s;
 * contact frames: v ~ U(-1, 1) mm/s; p is the width in the frame's file name.
 
+The sensor's no-contact reference (:meth:`AuthorsDataset.reference_image`, what a
+difference-input model subtracts) is the per-pixel median of the ``empty`` folder's frames
+(one sensor recorded every trial), whatever the labelling options keep.
+
 The random draws come from a generator seeded by ``(seed, crc32(trial id))``: the same seed gives
 the same labels bit for bit, and a trial's draws do not depend on which other trials are present.
 Files are indexed once with ``os.scandir``; JPEGs are decoded on demand (OpenCV, returned RGB).
@@ -55,6 +59,9 @@ _TRIAL_DIR = re.compile(
 )
 _FRAME_FILE = re.compile(r"^gp_(?P<gp>[-+0-9.eE]+)_frame(?P<k>\d+)\.jpe?g$", re.IGNORECASE)
 _EMPTY_OBJECT = "empty"
+#: At most this many ``empty`` frames (evenly spaced, an odd count so the median is a frame value)
+#: make the no-contact reference.
+REFERENCE_MAX_FRAMES = 255
 
 
 def material_of_object(object_name: str) -> str:
@@ -307,6 +314,9 @@ class AuthorsDataset:
         self.records: Sequence[FrameRecord] = records
         self.trials: list[AuthorsTrial] = kept
         self._paths = paths
+        empties = [t for t in all_trials if t.object_name == _EMPTY_OBJECT]
+        self._empty_paths = [rel for t in empties for rel in t.frame_paths]
+        self._reference: NDArray[np.uint8] | None = None
         first = self.image(0)
         self.image_shape: tuple[int, int] = (int(first.shape[0]), int(first.shape[1]))
         self._fingerprint: str | None = None
@@ -317,9 +327,32 @@ class AuthorsDataset:
 
     def image(self, index: int) -> NDArray[np.uint8]:
         """Decoded RGB frame (H, W, 3) uint8 of record ``index``."""
+        return self._decode(self.image_path(index))
+
+    def reference_image(self, trial_id: str) -> NDArray[np.uint8]:
+        """The sensor's no-contact frame (H, W, 3) uint8: the per-pixel median of (at most
+        ``REFERENCE_MAX_FRAMES``, evenly spaced) ``empty`` frames; the same for every trial (one
+        sensor recorded them all). DataError when the folder has no ``empty`` frames."""
+        del trial_id  # one sensor, one reference
+        if self._reference is None:
+            paths = self._empty_paths
+            if not paths:
+                raise DataError(
+                    f"{self.root}: no '{_EMPTY_OBJECT}' folder of no-contact frames, so the sensor's "
+                    "reference frame is unknown (a difference-input model needs it); add the sensor's "
+                    "no-contact recording as an 'empty' folder"
+                )
+            count = min(len(paths), REFERENCE_MAX_FRAMES)
+            count -= 1 - count % 2  # odd
+            picks = np.linspace(0, len(paths) - 1, count).round().astype(int)
+            stack = np.stack([self._decode(self.root / paths[i]) for i in picks])
+            self._reference = np.median(stack, axis=0).round().astype(np.uint8)
+        return self._reference
+
+    @staticmethod
+    def _decode(path: Path) -> NDArray[np.uint8]:
         import cv2
 
-        path = self.image_path(index)
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
             raise DataError(f"{path}: cannot decode the JPEG; the file is missing or corrupt")

@@ -90,6 +90,10 @@ def _write_trials(
     """Write the trials not yet in the store, in the reader's order."""
     have = writer.completed_trial_ids()
     total = len(by_trial)
+    try:  # the sensor's no-contact reference, where the folder has its `empty` frames
+        reference: np.ndarray | None = ds.reference_image("")
+    except DataError:
+        reference = None
     for done, (tid, idx) in enumerate(by_trial.items(), start=1):
         if tid in have:
             if on_trial is not None:
@@ -118,6 +122,7 @@ def _write_trials(
                     "offset_y_mm": t.offset_y_mm,
                     "source_frames": list(t.frame_paths),
                 },
+                reference=reference,
             )
         )
         if on_trial is not None:

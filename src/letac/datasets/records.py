@@ -62,7 +62,9 @@ class GraspDataset(Protocol):
     ``image(i)`` returns the (H, W, 3) uint8 RGB frame of ``records[i]``; ``image_shape`` is
     (H, W). ``trial_ids()`` lists the trials in a stable order; ``fingerprint()`` is a hex digest
     that changes whenever the frames, labels or labelling options change, for checkpoint
-    manifests.
+    manifests. ``reference_image(trial_id)`` is the no-contact frame of the sensor that recorded
+    the trial (what a difference-input model subtracts; each format knows where its sensor's
+    reference is, and raises DataError where it has none).
     """
 
     records: Sequence[FrameRecord]
@@ -74,6 +76,10 @@ class GraspDataset(Protocol):
 
     def trial_ids(self) -> list[str]:
         """Trial ids in a stable order (sorted)."""
+        ...
+
+    def reference_image(self, trial_id: str) -> NDArray[np.uint8]:
+        """No-contact frame (H, W, 3) uint8 of the sensor of trial ``trial_id``."""
         ...
 
     def fingerprint(self) -> str:

@@ -18,6 +18,10 @@ Layout::
                    time_s (capture time from the trial's start), in_contact (0/1)
         truth      (T, K) float64, columns ``truth_columns``: simulator ground truth per frame
                    (forces, slide, stick ratio, contact area, marker signal), when present
+        reference  (1, H, W, 3) uint8, as ``frames``: the trial's sensor's no-contact frame (what
+                   a difference-input model subtracts; :meth:`ZarrGraspDataset.reference_image`),
+                   when the writer knew it (``letac collect`` records it; stores from before
+                   that and imports without one lack it)
     DIR/.staging/                  trials being written (a run killed mid-trial leaves debris here)
 
 A trial is written into ``.staging`` and then renamed into ``trials/`` (``os.rename`` is atomic on
@@ -101,7 +105,8 @@ class TrialData:
 
     ``label_mm`` is nan for every frame of a ``no_slip`` trial. ``truth`` holds per-frame
     simulator ground truth (each (T,) float); ``extra`` JSON-ready trial metadata (leader
-    offsets, seeds, slip onset ...).
+    offsets, seeds, slip onset ...). ``reference`` is the no-contact frame (H, W, 3) uint8 of the
+    trial's sensor, None where unknown.
     """
 
     trial_id: str
@@ -119,6 +124,7 @@ class TrialData:
     p_slip_mm: float = float("nan")
     truth: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
     extra: Mapping[str, Any] = field(default_factory=dict)
+    reference: NDArray[np.uint8] | None = None
 
     def __post_init__(self) -> None:
         _trial_key(self.trial_id)
@@ -126,6 +132,12 @@ class TrialData:
         if f.dtype != np.uint8 or f.ndim != 4 or f.shape[-1] != 3 or f.shape[0] == 0:
             raise InputError(
                 f"trial {self.trial_id}: frames must be (T>0, H, W, 3) uint8, got {f.dtype} {f.shape}"
+            )
+        r = self.reference
+        if r is not None and (r.dtype != np.uint8 or r.shape != f.shape[1:]):
+            raise InputError(
+                f"trial {self.trial_id}: reference must be one uint8 frame {f.shape[1:]}, "
+                f"got {r.dtype} {r.shape}"
             )
         n = f.shape[0]
         for name in (*_VECTOR_FIELDS, "in_contact"):
@@ -162,6 +174,9 @@ class TrialData:
         for name in sorted(self.truth):
             h.update(name.encode())
             h.update(np.ascontiguousarray(self.truth[name], dtype=np.float64).data)
+        if self.reference is not None:  # absent: the digest of a trial written before references
+            h.update(b"reference")
+            h.update(np.ascontiguousarray(self.reference).data)
         return h.hexdigest()
 
 
@@ -248,6 +263,10 @@ def write_trial(root: str | os.PathLike[str], trial: TrialData) -> str:
             tt = np.stack([np.asarray(trial.truth[c], dtype=np.float64) for c in truth_names], axis=1)
             _write_json(staging / "truth" / "zarr.json", table_array_metadata(tt.shape))
             _write_chunk(staging / "truth", 2, tt.astype("<f8").tobytes())
+        if trial.reference is not None:
+            ref = trial.reference[None]
+            _write_json(staging / "reference" / "zarr.json", frames_array_metadata(ref.shape))
+            _write_chunk(staging / "reference", 4, _frames_shard_bytes(ref))
         attrs = {
             "trial_id": trial.trial_id,
             "material": trial.material,
@@ -673,6 +692,7 @@ class ZarrGraspDataset:
         self._locs = locs
         self.trial_paths = {t.trial_id: t.path for t in index}
         self._arrays: OrderedDict[int, Any] = OrderedDict()
+        self._references: dict[str, NDArray[np.uint8]] = {}
         first = self.image(0)
         self.image_shape: tuple[int, int] = (int(first.shape[0]), int(first.shape[1]))
 
@@ -711,6 +731,32 @@ class ZarrGraspDataset:
         table = _read_table(path / "truth")
         return {name: table[:, i].copy() for i, name in enumerate(names)}
 
+    @staticmethod
+    def _stored_reference(path: Path) -> NDArray[np.uint8] | None:
+        array_dir = path / "reference"
+        if not (array_dir / "zarr.json").is_file():
+            return None
+        out: NDArray[np.uint8] = np.asarray(_open_frames(array_dir)[0], dtype=np.uint8)
+        return out
+
+    def reference_image(self, trial_id: str) -> NDArray[np.uint8]:
+        """The no-contact frame (H, W, 3) uint8 of trial ``trial_id``'s sensor, as the collection
+        recorded it; DataError where the store has none (written before letac recorded them)."""
+        path = self.trial_paths.get(trial_id)
+        if path is None:
+            raise InputError(f"no trial {trial_id!r} in {self.root}; list them with `letac dataset info`")
+        cached = self._references.get(trial_id)
+        if cached is None:
+            cached = self._stored_reference(path)
+            if cached is None:
+                raise DataError(
+                    f"{self.root}: trial {trial_id} records no no-contact reference frame (the store "
+                    "predates them or was imported without one), which a difference-input model "
+                    "needs; collect it again with `letac collect`"
+                )
+            self._references[trial_id] = cached
+        return cached
+
     def trial_attrs(self, trial_id: str) -> dict[str, Any]:
         """The stored attributes (label kind, digest, extra metadata) of a trial."""
         return _read_attrs(self.trial_paths[trial_id])
@@ -743,6 +789,7 @@ class ZarrGraspDataset:
                 p_slip_mm=t.p_slip_mm,
                 truth=self.truth(trial_id),
                 extra=dict(attrs.get("extra") or {}),
+                reference=self._stored_reference(t.path),
             )
         raise InputError(f"no trial {trial_id!r} in {self.root}; list them with `letac dataset info`")
 

@@ -9,6 +9,10 @@ tensor (B, H, W, 3), so training epochs never touch JPEG decoding (13k frames at
     p_slip -> ``target_mm``      (mm)     the trial's slip width (training target)
 
 ``scored`` marks the frames the offline metrics count: measured labels on contact frames.
+
+A difference-input model (``PreprocessConfig.input = "difference"``) caches each frame minus its
+trial's no-contact reference (:func:`letac.learning.preprocessing.model_input`), the reference
+taken from the data set (``GraspDataset.reference_image``), resized once per trial.
 """
 
 from __future__ import annotations
@@ -19,10 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 
 from letac.datasets.records import FrameRecord, GraspDataset
 from letac.errors import DataError
-from letac.learning.preprocessing import PreprocessConfig, resize_image
+from letac.learning.preprocessing import PreprocessConfig, model_input, resize_image
 
 __all__ = ["FrameTensors", "build_frame_tensors", "select_frames"]
 
@@ -82,14 +87,23 @@ def build_frame_tensors(
     *,
     on_progress: Callable[[int, int], None] | None = None,
 ) -> FrameTensors:
-    """Decode, resize and stack the frames ``indices`` of ``dataset`` (labels from their records)."""
+    """Decode, resize (and for a difference input, subtract each trial's reference from) and stack
+    the frames ``indices`` of ``dataset`` (labels from their records)."""
     n = len(indices)
     if n == 0:
         raise DataError("no labelled frames selected; check the data folder and the label kinds")
     images = np.empty((n, preprocess.height_px, preprocess.width_px, 3), dtype=np.uint8)
     records = dataset.records
+    references: dict[str, NDArray[np.uint8]] = {}  # trial id -> its resized reference
     for k, i in enumerate(indices):
-        images[k] = resize_image(dataset.image(int(i)), preprocess)
+        resized_reference = None
+        if preprocess.needs_reference:
+            trial_id = records[int(i)].trial_id
+            resized_reference = references.get(trial_id)
+            if resized_reference is None:
+                resized_reference = resize_image(dataset.reference_image(trial_id), preprocess)
+                references[trial_id] = resized_reference
+        images[k] = model_input(dataset.image(int(i)), preprocess, resized_reference=resized_reference)
         if on_progress is not None and (k % 256 == 0 or k == n - 1):
             on_progress(k + 1, n)
     chosen = [records[int(i)] for i in indices]

@@ -6,16 +6,26 @@ repeats them bit for bit.
 
 Pipeline (the same at training, evaluation and run time):
 
-1. ``resize_image`` (numpy + OpenCV, done once per image into the uint8 training cache): optional
-   centre crop to a square, then area-interpolated resize to ``height_px x width_px``.
+1. ``model_input`` (numpy + OpenCV, done once per image into the uint8 training cache, and by the
+   runtime encoder on every frame): ``resize_image`` (optional centre crop to a square, then
+   area-interpolated resize to ``height_px x width_px``); with ``input = "difference"`` the
+   resized frame minus the resized no-contact reference frame of its sensor, per channel, signed,
+   stored offset by ``DIFFERENCE_OFFSET_DN`` (128) and clipped to 0..255 (a difference of
+   -128..+127 DN), so the sensor's own background, vignetting and tint cancel and the network sees
+   only what the contact changed. Whose reference that is belongs to the data set
+   (``letac.datasets.reference_image``) or, in a closed loop, to the episode (the sensor's
+   no-contact frame, see ``letac.runtime.loop.run_episode``).
 2. ``Normalise`` (torch, inside the exported encoder): ``x / 255``, then ``(x - mean) / std`` per
    channel. The authors' code uses mean 0 and std 0.2 (``x / 255 / 0.2``); that is our default.
+   A difference input first has its offset taken off (``x - 128``), so mean 0 means "no change".
 3. ``augment_batch`` (torch, training only): colour jitter (brightness, contrast, saturation,
    per-channel gain), a low-frequency swap (part of each image's smooth component replaced by
    another image's of the batch, so the model cannot lean on the sensor's shading and tint
    alone and has to read the markers' motion, which is what transfers between sensors and from
    simulation), Gaussian blur, additive pixel noise, small integer shifts. Drawn from a
-   ``torch.Generator`` so a seeded run is reproducible.
+   ``torch.Generator`` so a seeded run is reproducible. On a difference input the perturbations
+   act on the signed difference (about 0, not about the offset): a brighter sensor shows a
+   stronger change, not a brighter background.
 
 Units: pixel values are 0..255 before normalisation; ``noise_std`` is in those units;
 ``shift_max_px`` and ``blur_sigma_max_px`` are pixels of the resized image.
@@ -37,13 +47,22 @@ from letac.config import require
 from letac.errors import InputError
 
 __all__ = [
+    "DIFFERENCE_OFFSET_DN",
     "AugmentConfig",
+    "ModelInput",
     "Normalise",
     "PreprocessConfig",
     "augment_batch",
+    "difference_image",
+    "model_input",
     "resize_image",
     "uint8_batch_to_float",
 ]
+
+#: The grey level (DN) a zero difference is stored at in a difference input (uint8, 0..255).
+DIFFERENCE_OFFSET_DN = 128
+
+ModelInput = Literal["frame", "difference"]
 
 
 @dataclass(frozen=True)
@@ -102,13 +121,17 @@ class PreprocessConfig:
     """How a raw uint8 RGB tactile image becomes the network input.
 
     ``crop``: "none" resizes the whole frame; "center_square" first cuts the largest centred
-    square (useful when sim frames are 240x320 and real ones 224x224). ``mean``/``std`` apply after
-    scaling to [0, 1].
+    square (useful when sim frames are 240x320 and real ones 224x224). ``input``: "frame" feeds the
+    network the resized frame; "difference" the resized frame minus the resized no-contact
+    reference frame of its sensor (signed, per channel, stored offset by 128 DN; see the module
+    docstring), which needs that reference wherever the model runs. ``mean``/``std`` apply after
+    scaling to [0, 1] (for a difference, to the signed difference / 255).
     """
 
     height_px: int = 96
     width_px: int = 96
     crop: Literal["none", "center_square"] = "none"
+    input: ModelInput = "frame"
     mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
     std: tuple[float, float, float] = (0.2, 0.2, 0.2)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -119,6 +142,20 @@ class PreprocessConfig:
         )
         require(8 <= self.width_px <= 1024, f"preprocess.width_px must be in [8, 1024], got {self.width_px}")
         require(all(s > 0 for s in self.std), f"preprocess.std must be > 0, got {self.std}")
+        require(
+            self.input in ("frame", "difference"),
+            f"preprocess.input must be 'frame' or 'difference', got {self.input!r}",
+        )
+
+    @property
+    def needs_reference(self) -> bool:
+        """Whether the input needs the sensor's no-contact reference frame."""
+        return self.input == "difference"
+
+    @property
+    def pixel_offset_dn(self) -> float:
+        """The grey level of "no change" in the uint8 input: 128 for a difference, else 0."""
+        return float(DIFFERENCE_OFFSET_DN) if self.input == "difference" else 0.0
 
 
 def resize_image(image: NDArray[np.uint8], config: PreprocessConfig) -> NDArray[np.uint8]:
@@ -142,13 +179,51 @@ def resize_image(image: NDArray[np.uint8], config: PreprocessConfig) -> NDArray[
     return np.ascontiguousarray(out)
 
 
+def difference_image(resized: NDArray[np.uint8], resized_reference: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """``clip(frame - reference + 128, 0, 255)`` per pixel and channel, as uint8 (same shapes)."""
+    if resized.shape != resized_reference.shape or resized_reference.dtype != np.uint8:
+        raise InputError(
+            f"the reference frame ({resized_reference.dtype} {resized_reference.shape}) must be a uint8 "
+            f"image of the frame's shape {resized.shape}; take it from the same sensor"
+        )
+    diff = resized.astype(np.int16) - resized_reference.astype(np.int16) + DIFFERENCE_OFFSET_DN
+    return np.clip(diff, 0, 255).astype(np.uint8)
+
+
+def model_input(
+    image: NDArray[np.uint8],
+    config: PreprocessConfig,
+    reference: NDArray[np.uint8] | None = None,
+    *,
+    resized_reference: NDArray[np.uint8] | None = None,
+) -> NDArray[np.uint8]:
+    """The network's uint8 input (height_px, width_px, 3) of one raw frame (H, W, 3).
+
+    ``reference`` is the sensor's raw no-contact frame (or ``resized_reference``, it already put
+    through :func:`resize_image`, to resize it once for many frames); required when
+    ``config.input`` is "difference", ignored otherwise.
+    """
+    resized = resize_image(image, config)
+    if not config.needs_reference:
+        return resized
+    if resized_reference is None:
+        if reference is None:
+            raise InputError(
+                "this model's input is the difference from the sensor's no-contact frame and no "
+                "reference frame was given; pass the sensor's no-contact frame"
+            )
+        resized_reference = resize_image(reference, config)
+    return difference_image(resized, resized_reference)
+
+
 def uint8_batch_to_float(images: torch.Tensor) -> torch.Tensor:
     """(B, H, W, 3) uint8 -> (B, 3, H, W) float32 in 0..255."""
     return images.permute(0, 3, 1, 2).to(torch.float32)
 
 
 class Normalise(nn.Module):
-    """``(x / 255 - mean) / std`` per channel on a (B, 3, H, W) float tensor in 0..255."""
+    """``((x - o) / 255 - mean) / std`` per channel on a (B, 3, H, W) float tensor in 0..255, o the
+    input's offset (:attr:`PreprocessConfig.pixel_offset_dn`: 0 for a frame, 128 for a difference)."""
 
     scale: torch.Tensor
     offset: torch.Tensor
@@ -157,9 +232,10 @@ class Normalise(nn.Module):
         super().__init__()
         mean = torch.tensor(config.mean, dtype=torch.float32).view(1, 3, 1, 1)
         std = torch.tensor(config.std, dtype=torch.float32).view(1, 3, 1, 1)
-        # Fold both steps into one scale and offset: x * scale + offset.
+        # Fold the steps into one scale and offset: x * scale + offset (the difference input's
+        # 128 DN offset is taken off first: ((x - 128) / 255 - mean) / std).
         self.register_buffer("scale", 1.0 / (255.0 * std))
-        self.register_buffer("offset", -mean / std)
+        self.register_buffer("offset", -(mean + config.pixel_offset_dn / 255.0) / std)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Normalised copy of ``x`` (pixel values 0..255)."""
@@ -175,15 +251,20 @@ def _gaussian_kernels(sigma_px: torch.Tensor, radius_px: int) -> torch.Tensor:
     return (g1[:, :, None] * g1[:, None, :]).unsqueeze(1)
 
 
-def augment_batch(x: torch.Tensor, config: AugmentConfig, generator: torch.Generator) -> torch.Tensor:
+def augment_batch(
+    x: torch.Tensor, config: AugmentConfig, generator: torch.Generator, *, offset_dn: float = 0.0
+) -> torch.Tensor:
     """Randomly perturbed copy of a (B, 3, H, W) float batch in 0..255 (clamped back to 0..255).
 
-    All draws come from ``generator`` in a fixed order, so equal generator states give equal
-    batches.
+    ``offset_dn``: the grey level of "no change" (:attr:`PreprocessConfig.pixel_offset_dn`); the
+    perturbations act on ``x - offset_dn``, which is added back before the clamp. All draws come
+    from ``generator`` in a fixed order, so equal generator states give equal batches.
     """
     if not config.enabled:
         return x
     b = x.shape[0]
+    if offset_dn != 0.0:
+        x = x - offset_dn
 
     def uniform(half_width: float, *shape: int) -> torch.Tensor:
         u = torch.rand(*shape, generator=generator)
@@ -246,4 +327,4 @@ def augment_batch(x: torch.Tensor, config: AugmentConfig, generator: torch.Gener
             dy, dx = int(shifts[i, 0]), int(shifts[i, 1])
             rows.append(padded[i, :, s + dy : s + dy + h, s + dx : s + dx + w])
         out = torch.stack(rows)
-    return out.clamp(0.0, 255.0)
+    return (out + offset_dn if offset_dn != 0.0 else out).clamp(0.0, 255.0)

@@ -15,7 +15,9 @@ G is a Gaussian of ``sigma_px`` pixels of the stored frame. Both parts add up to
 ``low_only + high_only - R = I`` exactly (before rounding), so the two answers split what the
 model reads. A model that keeps its answer on
 ``low_only`` and reads ``high_only`` as no contact reads the smooth part; the other way round,
-the fine part. docs/sensor.md quotes this probe for the authors' frames and ours.
+the fine part. docs/sensor.md quotes this probe for the authors' frames and ours. A
+difference-input model gets each frame (and each part) minus its trial's sensor reference
+(``GraspDataset.reference_image``), as in training.
 
 Symbols (paper -> code -> unit): I -> frame (H, W, 3) DN; R -> ``reference`` DN; G -> Gaussian
 of ``sigma_px`` px; p_n -> width (mm); p_slip -> label (mm); p*_{n+N} - p_n -> travel (mm).
@@ -38,7 +40,7 @@ from letac.learning.checkpoint import load_checkpoint
 from letac.learning.data import select_frames
 from letac.learning.evaluation import predict_widths
 from letac.learning.model import LeTacModel
-from letac.learning.preprocessing import resize_image
+from letac.learning.preprocessing import model_input
 
 __all__ = ["ProbeOptions", "frequency_parts", "frequency_probe"]
 
@@ -81,12 +83,14 @@ def _travel_mm(
     frames: list[NDArray[np.uint8]],
     width_mm: NDArray[np.float64],
     velocity: NDArray[np.float64],
+    references: list[NDArray[np.uint8] | None],
 ) -> NDArray[np.float64]:
-    """The model's predicted terminal travel p*_{n+N} - p_n (mm) for each frame."""
+    """The model's predicted terminal travel p*_{n+N} - p_n (mm) for each frame (``references``:
+    each frame's sensor's no-contact frame, for a difference-input model)."""
     pre = model.config.preprocess
     out = predict_widths(
         model,
-        torch.from_numpy(np.stack([resize_image(f, pre) for f in frames])),
+        torch.from_numpy(np.stack([model_input(f, pre, r) for f, r in zip(frames, references, strict=True)])),
         torch.from_numpy(width_mm.astype(np.float32)),
         torch.from_numpy(velocity.astype(np.float32)),
     )
@@ -114,6 +118,7 @@ def frequency_probe(
     if not by_material:
         raise DataError(f"{data} has no labelled contact frames to probe")
     reference_u8 = np.clip(np.rint(reference), 0, 255).astype(np.uint8)
+    needs_reference = model.config.preprocess.needs_reference
     rng = np.random.default_rng(opts.seed)
     materials: dict[str, Any] = {}
     for name in sorted(by_material):
@@ -125,14 +130,17 @@ def frequency_probe(
         velocity = np.array([records[i].velocity_mm_s for i in idx], dtype=np.float64)
         truth = np.array([records[i].p_slip_mm for i in idx], dtype=np.float64) - width
         parts = [frequency_parts(f, reference, opts.sigma_px) for f in frames]
+        refs: list[NDArray[np.uint8] | None] = [
+            dataset.reference_image(records[i].trial_id) if needs_reference else None for i in idx
+        ]
         materials[name] = {
             "frames": len(idx),
             "truth_travel_mm": float(truth.mean()),
-            "original_mm": float(_travel_mm(model, frames, width, velocity).mean()),
-            "low_only_mm": float(_travel_mm(model, [p[0] for p in parts], width, velocity).mean()),
-            "high_only_mm": float(_travel_mm(model, [p[1] for p in parts], width, velocity).mean()),
+            "original_mm": float(_travel_mm(model, frames, width, velocity, refs).mean()),
+            "low_only_mm": float(_travel_mm(model, [p[0] for p in parts], width, velocity, refs).mean()),
+            "high_only_mm": float(_travel_mm(model, [p[1] for p in parts], width, velocity, refs).mean()),
             "no_contact_mm": float(
-                _travel_mm(model, [reference_u8], np.array([width.mean()]), np.zeros(1))[0]
+                _travel_mm(model, [reference_u8], np.array([width.mean()]), np.zeros(1), refs[:1])[0]
             ),
         }
     return {

@@ -197,6 +197,9 @@ def model_response(
     model, source = _as_model(checkpoint_or_runtime_model)
     renderer: GelSightRenderer = GelSightRenderer(renderer_config)
     reference = renderer.reference_frame().image
+    take_reference = getattr(model.encoder, "set_reference", None)
+    if callable(take_reference):  # a difference-input model subtracts the sensor's no-contact frame
+        take_reference(reference)
     setup = TrialSetup()
     names = tuple(objects)
     shape = (len(names), forces.size)

@@ -31,7 +31,7 @@ from letac.errors import CheckpointError, InputError
 from letac.learning.checkpoint import load_checkpoint, not_a_checkpoint
 from letac.learning.file_kind import unreadable_reason
 from letac.learning.model import LeTacModel, ModelConfig
-from letac.learning.preprocessing import PreprocessConfig, resize_image
+from letac.learning.preprocessing import PreprocessConfig, model_input, resize_image
 
 __all__ = [
     "RUNTIME_FORMAT",
@@ -71,8 +71,10 @@ def shipped_checkpoint(name: str) -> Path:
 class TorchScriptEncoder:
     """letac.interfaces.Encoder over a frozen TorchScript embedding net.
 
-    ``encode`` resizes the raw frame exactly as in training (:func:`resize_image`), runs the
-    network in inference mode and returns f as float64 (M,).
+    ``encode`` turns the raw frame into the network input exactly as in training
+    (:func:`~letac.learning.preprocessing.model_input`: resize, and for a difference-input model
+    the difference from the reference given to :meth:`set_reference`, the sensor's no-contact
+    frame), runs the network in inference mode and returns f as float64 (M,).
     """
 
     def __init__(
@@ -81,6 +83,25 @@ class TorchScriptEncoder:
         self._module = module
         self.preprocess = preprocess
         self._embedding_dim = embedding_dim
+        self._reference: NDArray[np.uint8] | None = None  # resized
+
+    @property
+    def needs_reference(self) -> bool:
+        """Whether :meth:`encode` needs the sensor's no-contact frame (a difference input)."""
+        return self.preprocess.needs_reference
+
+    def set_reference(self, image: NDArray[np.uint8]) -> None:
+        """Take the sensor's no-contact frame (uint8 RGB, H x W x 3, the frames' size); a
+        difference-input model subtracts it from every frame, the others ignore it."""
+        self._reference = resize_image(image, self.preprocess)
+
+    def _input(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        if self.preprocess.needs_reference and self._reference is None:
+            raise InputError(
+                "this model's input is the difference from the sensor's no-contact frame; give the "
+                "encoder that frame first (encoder.set_reference(frame))"
+            )
+        return model_input(image, self.preprocess, resized_reference=self._reference)
 
     @property
     def embedding_dim(self) -> int:
@@ -89,7 +110,7 @@ class TorchScriptEncoder:
 
     def encode(self, image: NDArray[np.uint8]) -> NDArray[np.float64]:
         """Embedding f (M,) float64 of one uint8 RGB frame (H, W, 3) of any size."""
-        resized = resize_image(image, self.preprocess)
+        resized = self._input(image)
         with torch.inference_mode():
             out = self._module(torch.from_numpy(resized).unsqueeze(0))
         return out[0].to(torch.float64).numpy().copy()
@@ -98,7 +119,7 @@ class TorchScriptEncoder:
         """Embeddings (B, M) of uint8 frames (B, H, W, 3)."""
         if images.ndim != 4:
             raise InputError(f"encode_batch expects (B, H, W, 3) uint8 frames, got shape {images.shape}")
-        resized = np.stack([resize_image(im, self.preprocess) for im in images])
+        resized = np.stack([self._input(im) for im in images])
         with torch.inference_mode():
             out = self._module(torch.from_numpy(resized))
         return out.to(torch.float64).numpy().copy()

@@ -483,7 +483,12 @@ def _train_loop(
                 if len(idx) < 2:
                     idx = mine[:per_rank_batch]
                 images = uint8_batch_to_float(train_frames.images[idx])
-                images = augment_batch(images, config.model.preprocess.augment, generator)
+                images = augment_batch(
+                    images,
+                    config.model.preprocess.augment,
+                    generator,
+                    offset_dn=config.model.preprocess.pixel_offset_dn,
+                )
                 pred = ddp_model(images, train_frames.width_mm[idx], train_frames.velocity_mm_s[idx])
                 loss = letac_loss(pred, train_frames.target_mm[idx], config.loss)
                 optimizer.zero_grad(set_to_none=True)

@@ -31,7 +31,7 @@ from letac.control.mpc_problem import LayerMPCConfig
 from letac.learning.checkpoint import load_checkpoint
 from letac.learning.model import LeTacModel, ModelConfig
 from letac.learning.mpc_layer import MPCLayer
-from letac.learning.preprocessing import resize_image
+from letac.learning.preprocessing import model_input
 from letac.learning.qpth_layer import QpthMPCLayer
 from letac.learning.runtime import load_runtime_model
 
@@ -147,6 +147,7 @@ class EncoderWorkload:
         self.runtime = load_runtime_model(path)
         self.model_config: ModelConfig = self.runtime.model_config
         self.frame = np.random.default_rng(seed).integers(0, 256, (*frame_shape, 3), dtype=np.uint8)
+        self.runtime.encoder.set_reference(self.frame)  # a difference-input model needs one
         self._pre = self.model_config.preprocess
         model = LeTacModel(self.model_config)
         self.eager_available = True
@@ -168,12 +169,13 @@ class EncoderWorkload:
         return self.runtime.encoder.encode(self.frame)
 
     def resize(self) -> None:
-        """The resize of the frame alone (part of every encode)."""
-        resize_image(self.frame, self._pre)
+        """The resize of the frame alone (part of every encode; and the difference from the
+        reference, here the frame itself, for a difference-input model)."""
+        model_input(self.frame, self._pre, self.frame)
 
     def eager_encode(self) -> NDArray[np.float64]:
         """f of the frame by the eager model (resize + net, inference mode)."""
-        resized = resize_image(self.frame, self._pre)
+        resized = model_input(self.frame, self._pre, self.frame)
         with torch.inference_mode():
             out: NDArray[np.float64] = (
                 self._net(torch.from_numpy(resized).unsqueeze(0))[0].to(torch.float64).numpy()
@@ -213,7 +215,12 @@ class TrainingStep:
         from letac.learning.loss import letac_loss
         from letac.learning.preprocessing import augment_batch, uint8_batch_to_float
 
-        x = augment_batch(uint8_batch_to_float(self._images), self._pre.augment, self._generator)
+        x = augment_batch(
+            uint8_batch_to_float(self._images),
+            self._pre.augment,
+            self._generator,
+            offset_dn=self._pre.pixel_offset_dn,
+        )
         loss = letac_loss(self._model(x, self._p_mm, self._v_mm_s), self._target, self._loss_config)
         self._optimizer.zero_grad(set_to_none=True)
         loss.backward()

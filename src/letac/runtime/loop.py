@@ -36,7 +36,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.errors import InputError
-from letac.interfaces import Clock, Controller, FeatureSource, Gripper, PlanningController, TactileSensor
+from letac.interfaces import (
+    Clock,
+    Controller,
+    FeatureSource,
+    Gripper,
+    PlanningController,
+    ReferenceController,
+    TactileSensor,
+)
 from letac.runtime.incidents import Incident, IncidentLog
 from letac.runtime.safety import SafetyLimits
 from letac.runtime.watchdog import GuardedController, WatchdogConfig
@@ -181,7 +189,9 @@ def run_episode(
     """Run ``controller`` for ``duration_s`` seconds at ``rate_hz`` (default: the controller's).
 
     ``features`` (a TactileFeatureStream, or None) is reset with ``reference_image`` or, if that is
-    None, with the first frame the sensor gives (the gripper is expected open, touching nothing).
+    None, with the first frame the sensor gives (the gripper is expected open, touching nothing);
+    a controller that takes a reference (:class:`letac.interfaces.ReferenceController`, e.g.
+    LeTac-MPC on a difference-input model) gets the same frame.
     ``world_status`` is called after each command to record the simulator's truth.
     ``keep_frames_every`` = n keeps every n-th new frame in ``EpisodeRecord.frames`` (0: none).
     ``stop_when`` (checked after each tick) ends the episode early when it returns True; then
@@ -224,11 +234,17 @@ def run_episode(
             caught("sensor_error", exc)
             return None
 
+    takes_reference = isinstance(controller, ReferenceController)
+    ref = reference_image
+    if ref is None and (features is not None or takes_reference):
+        first = read_frame()
+        ref = first.image if first is not None else None
+    if isinstance(controller, ReferenceController) and ref is not None:
+        try:
+            controller.set_reference(ref)
+        except Exception as exc:
+            caught("reference_error", exc)
     if features is not None:
-        ref = reference_image
-        if ref is None:
-            first = read_frame()
-            ref = first.image if first is not None else None
         try:
             if ref is None:
                 raise InputError("no reference frame")
