@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from letac.datasets import open_dataset
 from letac.datasets.store import DatasetWriter, TrialData, ZarrGraspDataset
-from letac.errors import DataError, InputError
+from letac.errors import ConfigError, DataError, InputError
 from letac.learning.checkpoint import load_checkpoint, save_checkpoint
 from letac.learning.data import build_frame_tensors
 from letac.learning.export import export_runtime
@@ -70,7 +70,9 @@ def test_difference_is_the_signed_change_offset_by_128() -> None:
     ref = rng.integers(0, 256, (8, 8, 3), dtype=np.uint8)
     frame = rng.integers(0, 256, (8, 8, 3), dtype=np.uint8)
     out = model_input(frame, pre, ref)
-    expected = [min(255, max(0, int(a) - int(b) + 128)) for a, b in zip(frame.ravel(), ref.ravel(), strict=True)]
+    expected = [
+        min(255, max(0, int(a) - int(b) + 128)) for a, b in zip(frame.ravel(), ref.ravel(), strict=True)
+    ]
     assert out.dtype == np.uint8 and out.ravel().tolist() == expected
     assert (model_input(ref, pre, ref) == 128).all()  # no contact: no change
     with pytest.raises(InputError, match="no-contact frame"):
@@ -110,6 +112,21 @@ def test_training_cache_subtracts_each_trials_reference() -> None:
     tinted = model_input(ds.image(0), pre, ds.reference_image(ds.records[0].trial_id))
     untinted = model_input(ds._base.image(0), pre, np.full((32, 32, 3), 60, dtype=np.uint8))
     assert np.abs(tinted.astype(int) - untinted.astype(int)).max() <= 1
+
+
+def test_first_frame_reference_is_the_trials_first_frame() -> None:
+    ds = _ReferencedDataset()
+    pre = dataclasses.replace(_difference_config().preprocess, reference="first_frame")
+    idx = [5, 6, 7, 12]
+    frames = build_frame_tensors(ds, idx, pre)
+    for row, i in enumerate(idx):
+        first = next(
+            j for j, r in enumerate(ds.records) if r.trial_id == ds.records[i].trial_id and r.frame_index == 0
+        )
+        assert np.array_equal(frames.images[row].numpy(), model_input(ds.image(i), pre, ds.image(first)))
+    assert (build_frame_tensors(ds, [4], pre).images == 128).all()  # frame 0 of its trial: no change
+    with pytest.raises(ConfigError, match=r"preprocess\.reference"):
+        PreprocessConfig(reference="median")  # type: ignore[arg-type]
 
 
 def test_exported_encoder_repeats_training_input_and_needs_the_reference(tmp_path: Path) -> None:
@@ -176,7 +193,7 @@ def test_store_keeps_the_reference_and_says_when_it_has_none(tmp_path: Path) -> 
     back = ds.trial_data("with-ref")
     assert back.reference is not None and back.digest() == with_ref.digest() == ds.trial_digests()["with-ref"]
     assert ds.trial_data("no-ref").digest() == ds.trial_digests()["no-ref"]
-    with pytest.raises(DataError, match="no no-contact reference frame.*letac collect"):
+    with pytest.raises(DataError, match=r"no no-contact reference frame.*letac collect"):
         ds.reference_image("no-ref")
     no_ref_rows = [i for i, r in enumerate(ds.records) if r.trial_id == "no-ref"]
     with pytest.raises(DataError, match="no no-contact reference frame"):
@@ -189,7 +206,11 @@ def test_collector_records_each_trials_sensor_reference(tmp_path: Path) -> None:
     from letac.collect.runner import collect_dataset, trial_sensor
 
     config = CollectionConfig(
-        objects=("rigid_block",), trials_per_object=2, frame_height_px=48, frame_width_px=64, store_truth=False
+        objects=("rigid_block",),
+        trials_per_object=2,
+        frame_height_px=48,
+        frame_width_px=64,
+        store_truth=False,
     )
     config = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, variants=3))
     collect_dataset(config, tmp_path / "ds", workers=1)
@@ -236,8 +257,8 @@ def test_loop_gives_the_controller_the_episode_reference() -> None:
     from letac.interfaces import ReferenceController
     from letac.runtime.loop import run_episode
     from letac.runtime.safety import SafetyLimits
-    from letac.sim.world import GraspWorld, SimClock
     from letac.runtime.sim_run import load_objects
+    from letac.sim.world import GraspWorld, SimClock
 
     seen: list[NDArray[np.uint8]] = []
 

@@ -12,7 +12,8 @@ tensor (B, H, W, 3), so training epochs never touch JPEG decoding (13k frames at
 
 A difference-input model (``PreprocessConfig.input = "difference"``) caches each frame minus its
 trial's no-contact reference (:func:`letac.learning.preprocessing.model_input`), the reference
-taken from the data set (``GraspDataset.reference_image``), resized once per trial.
+taken from the data set (``GraspDataset.reference_image``) or, with ``reference =
+"first_frame"``, the trial's first frame (:func:`trial_reference`), resized once per trial.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from letac.datasets.records import FrameRecord, GraspDataset
 from letac.errors import DataError
 from letac.learning.preprocessing import PreprocessConfig, model_input, resize_image
 
-__all__ = ["FrameTensors", "build_frame_tensors", "select_frames"]
+__all__ = ["FrameTensors", "build_frame_tensors", "first_frame_rows", "select_frames", "trial_reference"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +81,31 @@ def select_frames(
     ]
 
 
+def trial_reference(
+    dataset: GraspDataset,
+    trial_id: str,
+    preprocess: PreprocessConfig,
+    first_rows: dict[str, int] | None = None,
+) -> NDArray[np.uint8]:
+    """The raw reference frame (H, W, 3) uint8 a difference-input model subtracts from the frames
+    of trial ``trial_id``: the data set's no-contact frame of its sensor, or the first frame the
+    data set keeps of the trial (``preprocess.reference``; ``first_rows``, trial id -> record
+    index of that frame from :func:`first_frame_rows`, saves the search)."""
+    if preprocess.reference == "no_contact":
+        return dataset.reference_image(trial_id)
+    rows = first_rows if first_rows is not None else first_frame_rows(dataset.records)
+    return dataset.image(rows[trial_id])
+
+
+def first_frame_rows(records: Sequence[FrameRecord]) -> dict[str, int]:
+    """Trial id -> index of the record with the lowest ``frame_index`` of that trial."""
+    best: dict[str, tuple[int, int]] = {}
+    for i, r in enumerate(records):
+        if r.trial_id not in best or r.frame_index < best[r.trial_id][0]:
+            best[r.trial_id] = (r.frame_index, i)
+    return {trial: row for trial, (_, row) in best.items()}
+
+
 def build_frame_tensors(
     dataset: GraspDataset,
     indices: Sequence[int],
@@ -95,13 +121,17 @@ def build_frame_tensors(
     images = np.empty((n, preprocess.height_px, preprocess.width_px, 3), dtype=np.uint8)
     records = dataset.records
     references: dict[str, NDArray[np.uint8]] = {}  # trial id -> its resized reference
+    by_first_frame = preprocess.needs_reference and preprocess.reference == "first_frame"
+    first_rows = first_frame_rows(records) if by_first_frame else None
     for k, i in enumerate(indices):
         resized_reference = None
         if preprocess.needs_reference:
             trial_id = records[int(i)].trial_id
             resized_reference = references.get(trial_id)
             if resized_reference is None:
-                resized_reference = resize_image(dataset.reference_image(trial_id), preprocess)
+                resized_reference = resize_image(
+                    trial_reference(dataset, trial_id, preprocess, first_rows), preprocess
+                )
                 references[trial_id] = resized_reference
         images[k] = model_input(dataset.image(int(i)), preprocess, resized_reference=resized_reference)
         if on_progress is not None and (k % 256 == 0 or k == n - 1):

@@ -52,6 +52,7 @@ __all__ = [
     "ModelInput",
     "Normalise",
     "PreprocessConfig",
+    "ReferenceSource",
     "augment_batch",
     "difference_image",
     "model_input",
@@ -63,6 +64,7 @@ __all__ = [
 DIFFERENCE_OFFSET_DN = 128
 
 ModelInput = Literal["frame", "difference"]
+ReferenceSource = Literal["no_contact", "first_frame"]
 
 
 @dataclass(frozen=True)
@@ -124,7 +126,11 @@ class PreprocessConfig:
     square (useful when sim frames are 240x320 and real ones 224x224). ``input``: "frame" feeds the
     network the resized frame; "difference" the resized frame minus the resized no-contact
     reference frame of its sensor (signed, per channel, stored offset by 128 DN; see the module
-    docstring), which needs that reference wherever the model runs. ``mean``/``std`` apply after
+    docstring), which needs that reference wherever the model runs. ``reference``: which frame of a
+    recorded trial is its reference in training and offline evaluation: "no_contact" the data
+    set's no-contact frame of the trial's sensor, "first_frame" the trial's own first frame (in
+    a closed loop both are the episode's first frame, taken with the gripper open).
+    ``mean``/``std`` apply after
     scaling to [0, 1] (for a difference, to the signed difference / 255).
     """
 
@@ -132,6 +138,7 @@ class PreprocessConfig:
     width_px: int = 96
     crop: Literal["none", "center_square"] = "none"
     input: ModelInput = "frame"
+    reference: ReferenceSource = "no_contact"
     mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
     std: tuple[float, float, float] = (0.2, 0.2, 0.2)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -145,6 +152,10 @@ class PreprocessConfig:
         require(
             self.input in ("frame", "difference"),
             f"preprocess.input must be 'frame' or 'difference', got {self.input!r}",
+        )
+        require(
+            self.reference in ("no_contact", "first_frame"),
+            f"preprocess.reference must be 'no_contact' or 'first_frame', got {self.reference!r}",
         )
 
     @property

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from letac.datasets import open_dataset
 from letac.errors import DataError, InputError
 from letac.learning.checkpoint import load_checkpoint
-from letac.learning.data import select_frames
+from letac.learning.data import first_frame_rows, select_frames, trial_reference
 from letac.learning.evaluation import predict_widths
 from letac.learning.model import LeTacModel
 from letac.learning.preprocessing import model_input
@@ -118,7 +118,8 @@ def frequency_probe(
     if not by_material:
         raise DataError(f"{data} has no labelled contact frames to probe")
     reference_u8 = np.clip(np.rint(reference), 0, 255).astype(np.uint8)
-    needs_reference = model.config.preprocess.needs_reference
+    pre = model.config.preprocess
+    first_rows = first_frame_rows(records) if pre.reference == "first_frame" else None
     rng = np.random.default_rng(opts.seed)
     materials: dict[str, Any] = {}
     for name in sorted(by_material):
@@ -131,7 +132,8 @@ def frequency_probe(
         truth = np.array([records[i].p_slip_mm for i in idx], dtype=np.float64) - width
         parts = [frequency_parts(f, reference, opts.sigma_px) for f in frames]
         refs: list[NDArray[np.uint8] | None] = [
-            dataset.reference_image(records[i].trial_id) if needs_reference else None for i in idx
+            trial_reference(dataset, records[i].trial_id, pre, first_rows) if pre.needs_reference else None
+            for i in idx
         ]
         materials[name] = {
             "frames": len(idx),
