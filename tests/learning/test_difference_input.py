@@ -153,6 +153,8 @@ def test_exported_encoder_repeats_training_input_and_needs_the_reference(tmp_pat
             runtime.encoder.encode(ds.image(idx[0]))
         for row, i in enumerate(idx):
             runtime.encoder.set_reference(ds.reference_image(ds.records[i].trial_id))
+            same_input = runtime.encoder.network_input(ds.image(i))
+            assert np.array_equal(same_input, training.images[row].numpy())  # the same tensor, bit for bit
             f = runtime.encoder.encode(ds.image(i))
             assert np.allclose(f, expected[row].numpy(), atol=1e-5), source
 
@@ -220,6 +222,26 @@ def test_collector_records_each_trials_sensor_reference(tmp_path: Path) -> None:
         variant = int(ds.trial_attrs(tid)["extra"]["sensor_variant"])
         expected = trial_sensor(config, variant, 0).reference_frame().image
         assert np.array_equal(ds.reference_image(tid), expected), tid
+
+
+def test_profiled_collection_records_each_trials_recording(tmp_path: Path) -> None:
+    from letac.collect.config import CollectionConfig
+    from letac.collect.runner import collect_dataset, trial_sensor
+
+    config = CollectionConfig(
+        objects=("gel_block",), trials_per_object=2, store_truth=False, sensor_profile="default"
+    )
+    collect_dataset(config, tmp_path / "ds", workers=1)
+    ds = open_dataset(tmp_path / "ds")
+    assert isinstance(ds, ZarrGraspDataset)
+    seen = []
+    for tid in ds.stored_trial_ids():
+        extra = ds.trial_attrs(tid)["extra"]
+        sensor = trial_sensor(config, int(extra["sensor_variant"]), int(extra["sensor_recording"]))
+        expected = sensor.reference_frame().image
+        assert np.array_equal(ds.reference_image(tid), expected), tid
+        seen.append(expected)
+    assert not all(np.array_equal(seen[0], other) for other in seen[1:])  # one per recording
 
 
 def test_authors_reference_is_the_median_of_the_empty_frames(tmp_path: Path) -> None:

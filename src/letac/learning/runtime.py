@@ -95,7 +95,8 @@ class TorchScriptEncoder:
         difference-input model subtracts it from every frame, the others ignore it."""
         self._reference = resize_image(image, self.preprocess)
 
-    def _input(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    def network_input(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        """The uint8 network input (height_px, width_px, 3) of one raw frame, as in training."""
         if self.preprocess.needs_reference and self._reference is None:
             raise InputError(
                 "this model's input is the difference from the sensor's no-contact frame; give the "
@@ -110,7 +111,7 @@ class TorchScriptEncoder:
 
     def encode(self, image: NDArray[np.uint8]) -> NDArray[np.float64]:
         """Embedding f (M,) float64 of one uint8 RGB frame (H, W, 3) of any size."""
-        resized = self._input(image)
+        resized = self.network_input(image)
         with torch.inference_mode():
             out = self._module(torch.from_numpy(resized).unsqueeze(0))
         return out[0].to(torch.float64).numpy().copy()
@@ -119,7 +120,7 @@ class TorchScriptEncoder:
         """Embeddings (B, M) of uint8 frames (B, H, W, 3)."""
         if images.ndim != 4:
             raise InputError(f"encode_batch expects (B, H, W, 3) uint8 frames, got shape {images.shape}")
-        resized = np.stack([self._input(im) for im in images])
+        resized = np.stack([self.network_input(im) for im in images])
         with torch.inference_mode():
             out = self._module(torch.from_numpy(resized))
         return out.to(torch.float64).numpy().copy()
