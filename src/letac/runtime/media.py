@@ -139,12 +139,14 @@ def write_images_video(
     fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix or ".mp4", dir=out.parent)
     os.close(fd)
     try:
-        with imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=2, quality=7) as writer:
+        # typed Any: imageio's stubs (in some releases) do not know the ffmpeg writer's methods
+        writer: Any = imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=2, quality=7)
+        with writer:
             for img in images:
                 h, w = img.shape[:2]
                 if h % 2 or w % 2:
                     img = np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
-                writer.append_data(img)  # type: ignore[attr-defined]
+                writer.append_data(img)
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
