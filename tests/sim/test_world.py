@@ -162,34 +162,37 @@ def test_static_force_width_curve_is_the_laws() -> None:
         assert w.status.normal_force_n == pytest.approx(w.law.force_at(squeeze), rel=1e-9)
 
 
-def test_no_interpenetration_of_beads_and_shell() -> None:
-    w = GraspWorld(
+def _shaken_box(cycles: int, gravity_m_s2: float = 9.81) -> GraspWorld:
+    """The box of beads squeezed 3 mm, hand gone, the shaking trajectory starting at once."""
+    return GraspWorld(
         CAT["box_of_beads"],
-        trajectories.shaking(cycles=2),
+        trajectories.shaking(cycles=cycles),
         setup=TrialSetup(trajectory_delay_s=0.0),
         hand_over=False,
         initial_width_mm=CAT["box_of_beads"].width_mm - 3.0,
+        gravity_m_s2=gravity_m_s2,
     )
+
+
+def test_no_interpenetration_of_beads_and_shell() -> None:
+    w = _shaken_box(cycles=2)
     worst = 0.0
+    knocks = 0.0
     for _ in range(int(trajectories.shaking(cycles=2).duration_s / 0.01)):
         w.advance(0.01)
         d = w.data
         for i in range(d.ncon):
             worst = max(worst, -float(d.contact[i].dist))
+        knocks = max(knocks, w.status.contents_force_n)
     assert worst < 1.0e-3  # m: under a millimetre, MuJoCo's soft contact at 8 m/s^2 shaking
-    assert len(w.scene.bead_bodies) > 0 and w.status.contents_force_n >= 0.0
+    assert (
+        knocks > CAT["box_of_beads"].contents_mass_kg * 9.81
+    )  # the beads hit the walls harder than they weigh
 
 
 def test_contents_rattling_loses_energy() -> None:
     # beads given a shake by one hard arm stroke, then the arm rests: their energy decays to zero
-    w = GraspWorld(
-        CAT["box_of_beads"],
-        trajectories.shaking(cycles=1),
-        setup=TrialSetup(trajectory_delay_s=0.0),
-        hand_over=False,
-        initial_width_mm=CAT["box_of_beads"].width_mm - 3.0,
-        gravity_m_s2=0.0,
-    )
+    w = _shaken_box(cycles=1, gravity_m_s2=0.0)
     w.advance(trajectories.shaking(cycles=1).duration_s + 0.01)
     e0 = w.mechanical_energy_j()
     w.advance(2.0)

@@ -1,7 +1,7 @@
 """The MuJoCo scene of one grasp trial: fingers, the object's body, an obstacle, loose contents.
 
-:func:`build_scene` turns an :class:`~letac.physics.objects.ObjectSpec` (and the trial's pose,
-the arm trajectory's obstacle and the sensor's gel pad) into a compiled ``mujoco.MjModel`` plus
+:func:`build_scene` turns an :class:`~letac.physics.objects.ObjectSpec` (and the trial's pose and
+the arm trajectory's obstacle) into a compiled ``mujoco.MjModel`` plus
 the indices :class:`letac.sim.world.GraspWorld` reads and writes every step (:class:`Scene`).
 
 World frame (the arm trajectories' frame, :mod:`letac.physics.trajectories`): x horizontal in the
@@ -113,19 +113,6 @@ def _quat_str(q: tuple[float, float, float, float]) -> str:
 
 def _vec(v: tuple[float, ...] | list[float] | np.ndarray) -> str:
     return " ".join(f"{float(x):.9g}" for x in v)
-
-
-def _quat_mul(
-    a: tuple[float, float, float, float], b: tuple[float, float, float, float]
-) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
 
 
 @dataclass(frozen=True)
