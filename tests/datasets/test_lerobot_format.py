@@ -63,6 +63,11 @@ def assert_same_trials(src: Path, back: Path) -> None:
         assert sorted(x.truth) == sorted(y.truth)
         for name, values in x.truth.items():
             np.testing.assert_array_equal(values, y.truth[name])
+        # the no-contact reference travels losslessly (a difference-input model subtracts it)
+        assert (x.reference is None) == (y.reference is None), tid
+        if x.reference is not None:
+            np.testing.assert_array_equal(x.reference, y.reference, err_msg=f"{tid} reference")
+            np.testing.assert_array_equal(a.reference_image(tid), b.reference_image(tid))
     # the training records (labels, pseudo-labels fitted on read) are the same
     assert [repr(r) for r in a.records] == [repr(r) for r in b.records]
 
@@ -124,6 +129,8 @@ def test_round_trip_gives_the_same_frames_and_labels(
 ) -> None:
     back = tmp_path / "back"
     assert run_cli(["dataset", "import", "--format", "lerobot", str(exported), str(back)]) == 0
+    src = ZarrGraspDataset(sim_store)
+    assert all(src.trial_data(t).reference is not None for t in src.stored_trial_ids())  # collected with one
     assert_same_trials(sim_store, back)
 
 

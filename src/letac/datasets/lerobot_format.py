@@ -10,7 +10,11 @@ needed. One trial is one episode; the layout under DST::
     meta/episodes/chunk-000/file-000.parquet        one row per episode: length, tasks, where its
                                                     rows and video frames are, its stats, and
                                                     letac/trial_id, letac/extra_json,
+                                                    letac/reference_png,
                                                     letac/truth_columns
+    meta/letac/references/episode-NNNNNN.png        a trial's no-contact reference frame (lossless;
+                                                    what a difference-input model subtracts), where
+                                                    the store recorded one
     data/chunk-000/file-000.parquet                 one row per frame (the features below)
     videos/observation.images.tactile/chunk-000/file-000.mp4
                                                     the tactile frames of the episodes, one after
@@ -76,6 +80,8 @@ CHUNKS_SIZE = 1000
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+#: A trial's no-contact reference frame (lossless PNG), where the store recorded one.
+REFERENCE_PATH = "meta/letac/references/episode-{episode_index:06d}.png"
 QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
 #: Truth columns tried, in order, for the state's force_n (the simulator's noise-free grip force).
 FORCE_TRUTH_COLUMNS = ("grip_force_n", "true_force_n", "normal_force_n")
@@ -381,6 +387,29 @@ def _write_parquet(table: Any, path: Path) -> None:
     pq.write_table(table, str(path), compression="snappy")
 
 
+def _write_png(path: Path, rgb: NDArray[np.uint8]) -> None:
+    """One RGB frame as a lossless PNG (the export's folder is renamed into place as a whole)."""
+    import cv2
+
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
+    if not ok:
+        raise DataError(f"{path}: OpenCV could not encode the reference frame")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(buf.tobytes())
+
+
+def _read_png(path: Path) -> NDArray[np.uint8]:
+    """An RGB frame from a PNG the export wrote."""
+    import cv2
+
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise DataError(
+            f"{path}: the trial's reference frame is missing or unreadable; export the store again"
+        )
+    return np.ascontiguousarray(bgr[..., ::-1])
+
+
 def _image_stats_sample(frames: NDArray[np.uint8]) -> NDArray[np.uint8]:
     """Every 4th pixel of at most 100 evenly spaced frames: enough for per-channel statistics."""
     pick = np.unique(np.linspace(0, frames.shape[0] - 1, min(100, frames.shape[0])).round().astype(int))
@@ -537,6 +566,10 @@ def _write_export(
         video.write(trial.frames)
         sample = _image_stats_sample(trial.frames)
         image_samples.append(sample)
+        reference_path = ""
+        if trial.reference is not None:
+            reference_path = REFERENCE_PATH.format(episode_index=episode)
+            _write_png(root / reference_path, trial.reference)
         row: dict[str, Any] = {
             "episode_index": episode,
             "tasks": [task],
@@ -554,6 +587,7 @@ def _write_export(
             "letac/trial_id": trial.trial_id,
             "letac/extra_json": json.dumps(_json_clean(dict(trial.extra)), sort_keys=True),
             "letac/truth_columns": sorted(trial.truth),
+            "letac/reference_png": reference_path,
         }
         for key, ft in features.items():
             if ft["dtype"] == "string":
@@ -737,6 +771,7 @@ def import_lerobot(
                 p_slip_mm=float(col("trial.p_slip_mm")[0]),
                 truth={name: col(f"truth.{name}") for name in ep.get("letac/truth_columns", truth_names)},
                 extra=json.loads(extra_json) if extra_json else {},
+                reference=_read_png(root / ref) if (ref := ep.get("letac/reference_png")) else None,
             )
         )
         if on_trial is not None:
