@@ -308,7 +308,6 @@ class GraspWorld:
         self._last_elastic_n = 0.0
         # ---- relative motion (mm, mm/s)
         self._u_x = self._u_z = 0.0
-        self._slip_speed_mm_s = 0.0
         self._sliding = False
         self._slip_mm = 0.0
         # ---- hand-over and trajectory
