@@ -58,12 +58,14 @@ KNOWN_GAPS_MD = (
     "membrane (coating micro-texture flattening, marker spreading under uniform pressure) would "
     "make such contacts visible. (2) In the collision the obstacle's strike pushes the handle along "
     "the pads, and its catalogue taper then loosens a low-force grasp within 80 ms, before a 25 Hz "
-    "controller can re-close; the object's turn in the grasp is modelled but stays under a degree. "
+    "controller can re-close; the object's turn in the grasp is modelled but stays within 3 degrees. "
     "A measured handle profile and the paper's obstacle geometry would show whether the real "
     "strike turns the handle instead. (3) The LeTac-MPC model learnt from the four training "
     "blocks only (see the notes above for its data); objects whose frames it has not seen get "
     "answers learnt on blocks (training on more shapes, see docs/training.md, changes which objects "
-    "hold)."
+    "hold). (4) The box's contents are eight 7 mm beads (an estimate) whose blows spread over its "
+    "walls, so a 6-7 N open-loop grip carries them through the shaking; the real box's contents "
+    "(how many beads, how loose) would decide."
 )
 
 
