@@ -239,7 +239,8 @@ def _bead_positions_m(obj: ObjectSpec, n_max: int = 27) -> list[tuple[float, flo
 
 
 def _user_geometry(obj: ObjectSpec) -> tuple[str, str]:
-    """(asset XML, geom XML) for an object with its own mesh file; "" when it has none or MJCF."""
+    """(asset XML, mesh name) for an object with its own mesh file; ("", "") when it has none or
+    an MJCF file instead."""
     geo = obj.geometry
     if geo is None or not geo.mesh:
         return "", ""
