@@ -93,6 +93,11 @@ PAPER_FORCE_NOISE_N = 1.2
 #: and inertia) and damping ratio. Estimate: a firm hand; it sags 0.25 mm under the weight alone.
 HAND_HOLD_RAD_S = 200.0
 HAND_HOLD_DAMPING_RATIO = 1.0
+#: The object's joints (indices into ``letac.sim.scene.OBJECT_JOINTS``) whose locks friction
+#: holds and releases (slides along x, z; the turn about y), and those the pads hold whenever they
+#: touch the object (across the grasp; the tilts out of the pad plane).
+FRICTION_JOINTS = (0, 1, 3)
+HELD_JOINTS = (2, 4, 5)
 #: Decimals the object's pose is given to the renderer with: degrees of turn, mm of slide.
 POSE_DECIMALS_DEG = 2
 POSE_DECIMALS_MM = 3
@@ -198,17 +203,6 @@ class WorldStatus:
     failure: str
 
 
-@dataclass(frozen=True, slots=True)
-class _FingerForces:
-    """Forces on the object from the fingers at one instant (world frame, N and N m)."""
-
-    gel_tangential_n: tuple[float, float]  # x, z: the gel's friction on the object
-    gel_torsion_n_m: float  # about +y
-    total_tangential_n: tuple[float, float]
-    contents_n: float
-    obstacle_n: float
-
-
 class GraspWorld:
     """Gripper, object, arm and sensor stepped together at 1 kHz (see the module docstring)."""
 
@@ -288,9 +282,8 @@ class GraspWorld:
         # its joints' origin, started: joint positions are displacements from it
         self._mu_sum = obj.mu_gel + obj.mu_dummy
         self._gel_share = obj.mu_gel / self._mu_sum if self._mu_sum > 0.0 else 0.5
-        self._radius_m = 0.0
         self._torsion_arm_m = 0.0
-        self._radius_force_n = -1.0
+        self._torsion_force_n = -1.0
         self._held = False  # the locks on y and the tilts are on (the fingers touch the object)
         self._stuck = False  # the locks on x, z and the turn are on (static friction holds)
         self._slide_dir = (0.0, 0.0, 0.0)  # last generalized slip velocity (x, z m/s; ty rad/s)
@@ -381,10 +374,7 @@ class GraspWorld:
         qvel[self._ov] += impulse_x_n_s / self._m_kg
         qvel[self._ov + 1] += impulse_z_n_s / self._m_kg
         if self._stuck:  # a blow the static friction cannot stop at once: it slides
-            self._stuck, self._sliding = False, True
-            self._set_locks(range(0, 2), False)
-            self._set_locks(range(3, 4), False)
-            self._slide_dir = (0.0, 0.0, 0.0)
+            self._slide()
 
     def release_hand(self) -> None:
         """Start the hand's withdrawal now (it lets go over ``setup.release_ramp_s``)."""
@@ -426,17 +416,16 @@ class GraspWorld:
         mocap[self.scene.dummy_mocap, 1] = half + self._pad_half_y_m
         mocap[self.scene.sensor_mocap, 1] = -(half + self._pad_half_y_m)
 
-    def _contact_radius_m(self, force_n: float) -> float:
-        """The law's contact radius at ``force_n``, m, and (``_torsion_arm_m``) its torsion arm
-        rho (refreshed when the force has moved by more than 2 %: the radius goes as F^(1/3) or
-        slower, so by less than 0.7 %)."""
-        if abs(force_n - self._radius_force_n) > 0.02 * force_n:
-            self._radius_force_n = force_n
-            self._radius_m = self.law.point_at_force(force_n).contact_radius_mm * 1e-3 if force_n > 0 else 0.0
+    def _torsion_arm(self, force_n: float) -> float:
+        """The contact's torsion arm rho at ``force_n``, m (``ContactLaw.torsion_arm_mm``;
+        refreshed when the force has moved by more than 2 %: rho goes as the contact radius, as
+        F^(1/3) or slower, so by less than 0.7 %)."""
+        if abs(force_n - self._torsion_force_n) > 0.02 * force_n:
+            self._torsion_force_n = force_n
             self._torsion_arm_m = self.law.torsion_arm_mm(force_n) * 1e-3
-        return self._radius_m
+        return self._torsion_arm_m
 
-    def _set_locks(self, which: range, on: bool) -> None:
+    def _set_locks(self, which: tuple[int, ...], on: bool) -> None:
         """Switch the joint locks ``which`` (indices into the object's joints) on, anchored at the
         joints' present positions, or off."""
         d = self.data
@@ -449,10 +438,8 @@ class GraspWorld:
     def _limits(self) -> tuple[float, float]:
         """(f_max N, tau_max N m) of the grasp's friction now: (mu_g + mu_d) F and
         (mu_g + mu_d) F rho (``ContactLaw.torsion_arm_mm``)."""
-        force = self._force_n
-        f_max = self._mu_sum * force
-        self._contact_radius_m(force)
-        return f_max, f_max * self._torsion_arm_m
+        f_max = self._mu_sum * self._force_n
+        return f_max, f_max * self._torsion_arm(self._force_n)
 
     def _grasp_before_step(self) -> None:
         """Engage or release the fingers' hold for this step and apply kinetic friction while the
@@ -463,14 +450,11 @@ class GraspWorld:
         touching = self._force_n > 0.0 and not self.dropped
         if touching != self._held:
             self._held = touching
-            # across the grasp (y) and the tilts out of the pad plane the pads hold the object
-            # whenever they touch it; x, z and the turn about y are friction's
-            for i in (2, 4, 5):
-                self._set_locks(range(i, i + 1), touching)
+            self._set_locks(HELD_JOINTS, touching)
             if touching:
                 self._stick()
             else:
-                self._set_locks(range(0, 4), False)
+                self._set_locks(FRICTION_JOINTS, False)
                 self._stuck = self._sliding = False
         for i in range(6):
             qfrc[ov + i] = 0.0
@@ -497,18 +481,31 @@ class GraspWorld:
         self._slide_dir = (vx, vz, wy)
         k = self.obj.kinetic_friction_ratio / norm
         fx, fz, ty = -k * f_max * f_max * vx, -k * f_max * f_max * vz, -k * t_max * t_max * wy
-        # the friction acts at P_c, which the slide has left behind by u: tau_o = tau + (P_c - o) x f
-        ux, uz = d.qpos[self._oq], d.qpos[self._oq + 1]
         self._grasp = (fx, fz, ty)
         qfrc[ov] = fx
         qfrc[ov + 1] = fz
-        qfrc[ov + 3] = ty + (-uz) * fx - (-ux) * fz
+        zx, xz = self._contact_lever_terms(fx, fz)
+        qfrc[ov + 3] = ty + zx - xz  # at the joints' origin
+
+    def _contact_lever_terms(self, fx: float, fz: float) -> tuple[float, float]:
+        """The two terms of the moment about +y at the object's joint origin of a pad-plane force
+        (N) acting at P_c, (P_c - o) x f = (-u_z) f_x - (-u_x) f_z (N m), the origin having slid
+        by u from P_c; returned apart so each caller sums them as the step always has."""
+        d = self.data
+        ux, uz = d.qpos[self._oq], d.qpos[self._oq + 1]
+        return (-uz) * fx, (-ux) * fz
 
     def _stick(self) -> None:
+        """Static friction takes over: the friction locks on, anchored where the object is."""
         self._stuck, self._sliding = True, False
         self._slide_dir = (0.0, 0.0, 0.0)
-        self._set_locks(range(0, 2), True)
-        self._set_locks(range(3, 4), True)
+        self._set_locks(FRICTION_JOINTS, True)
+
+    def _slide(self) -> None:
+        """The hold is lost: the friction locks off, kinetic friction from the next step."""
+        self._stuck, self._sliding = False, True
+        self._slide_dir = (0.0, 0.0, 0.0)
+        self._set_locks(FRICTION_JOINTS, False)
 
     def _grasp_after_step(self) -> None:
         """Read the stuck grasp's holding wrench (the locks' forces this step) and release it
@@ -520,18 +517,15 @@ class GraspWorld:
         # (the scene numbers the locks 0-5 in joint order): rows 0, 1, 3 are x, z and the turn
         fx, fz, _, ty = d.efc_force[:4].tolist()
         # the hold as a wrench at P_c (the locks act at the object's origin, u from P_c)
-        ux, uz = d.qpos[self._oq], d.qpos[self._oq + 1]
-        ty_c = ty - ((-uz) * fx - (-ux) * fz)
+        zx, xz = self._contact_lever_terms(fx, fz)
+        ty_c = ty - (zx - xz)
         self._grasp = (fx, fz, ty_c)
         f_max, t_max = self._limits()
         ratio = (fx * fx + fz * fz) / (f_max * f_max) if f_max > 0.0 else math.inf
         if t_max > 0.0:
             ratio += ty_c * ty_c / (t_max * t_max)
         if ratio > 1.0:
-            self._stuck, self._sliding = False, True
-            self._set_locks(range(0, 2), False)
-            self._set_locks(range(3, 4), False)
-            self._slide_dir = (0.0, 0.0, 0.0)
+            self._slide()
 
     def _hand_force(self) -> None:
         """The hand's spring-damper on the object's six joints, scaled by its remaining support."""
@@ -638,11 +632,15 @@ class GraspWorld:
             self._support = s
 
     # ------------------------------------------------------------------ outputs
-    def _finger_forces(self) -> _FingerForces:
-        """Forces on the object now: the grasp's (the world's own, shared between the pads in
-        proportion to their friction), and the beads' and the obstacle's (MuJoCo contacts)."""
+    def _gel_load(self) -> tuple[float, float, float]:
+        """What the gel carries of the grasp's friction: (x, z) force (N) and torque about +y (N m),
+        its share mu_g / (mu_g + mu_d) of the opposite of the friction on the object."""
         fx, fz, ty = self._grasp
         share = self._gel_share
+        return -share * fx, -share * fz, -share * ty
+
+    def _contact_loads(self) -> tuple[float, float]:
+        """(beads', obstacle's) contact force on the object's shell now, N (MuJoCo contacts)."""
         d, m, sc = self.data, self.model, self.scene
         obj_geoms = set(sc.object_geoms)
         f6 = np.zeros(6)
@@ -662,13 +660,7 @@ class GraspWorld:
                 contents += size
             else:
                 obstacle += size
-        return _FingerForces(
-            gel_tangential_n=(share * fx, share * fz),
-            gel_torsion_n_m=share * ty,
-            total_tangential_n=(fx, fz),
-            contents_n=contents,
-            obstacle_n=obstacle,
-        )
+        return contents, obstacle
 
     @property
     def rotation_deg(self) -> float:
@@ -681,16 +673,16 @@ class GraspWorld:
         """Simulator truth now."""
         force = self._force_n
         point = self.law.point_at_force(force) if force > 0.0 else None
-        forces = self._finger_forces()
+        contents, obstacle = self._contact_loads()
         stick = 1.0
         if point is not None:
-            stick = self._stick_and_shear(point.contact_radius_mm, forces)[0]
+            stick = self._stick_and_shear(point.contact_radius_mm)[0]
         return WorldStatus(
             time_s=self.time_s,
             width_mm=self.gripper_dynamics.width_mm,
             normal_force_n=force,
             true_force_n=force,
-            tangential_load_n=math.hypot(*forces.total_tangential_n),
+            tangential_load_n=math.hypot(self._grasp[0], self._grasp[1]),
             friction_capacity_n=(self.obj.mu_gel + self.obj.mu_dummy) * force,
             in_contact=force > 0.0,
             hand_holding=self._hand,
@@ -707,8 +699,8 @@ class GraspWorld:
             object_compression_mm=point.object_compression_mm if point else 0.0,
             gel_depth_mm=point.gel_depth_mm if point else 0.0,
             stick_ratio=stick,
-            contents_force_n=forces.contents_n,
-            obstacle_force_n=forces.obstacle_n,
+            contents_force_n=contents,
+            obstacle_force_n=obstacle,
             dropped=self.dropped,
             broken=self.broken,
             failure=self._failure,
@@ -724,12 +716,9 @@ class GraspWorld:
         """World time at which the arm trajectory starts (s), once known."""
         return self._traj_start_s
 
-    def _stick_and_shear(
-        self, contact_radius_mm: float, forces: _FingerForces
-    ) -> tuple[float, float, float, float, float]:
-        """(stick ratio, shear x, shear z in mm, gel load x, z in N) at the gel. The gel carries
-        the opposite of its friction on the object."""
-        tx, tz = -forces.gel_tangential_n[0], -forces.gel_tangential_n[1]
+    def _stick_and_shear(self, contact_radius_mm: float) -> tuple[float, float, float, float, float]:
+        """(stick ratio, shear x, shear z in mm, gel load x, z in N) at the gel."""
+        tx, tz, _ = self._gel_load()
         t = math.hypot(tx, tz)
         cap_g = self.obj.mu_gel * self._force_n
         s_max = self.law.shear_compliance_max_mm(self._force_n, contact_radius_mm)
@@ -748,8 +737,7 @@ class GraspWorld:
         if force <= 0.0 or self.dropped:
             return None
         point = self.law.point_at_force(force)
-        forces = self._finger_forces()
-        stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm, forces)
+        stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm)
         s = self.obj.surface
         # the pose to the renderer's resolution (0.01 deg, 1 um; a pixel is 63 um): the stuck
         # grasp's micro-motion in MuJoCo's locks then leaves the patch, and the renderer's
@@ -761,7 +749,7 @@ class GraspWorld:
         # a disc of radius a bonded to an elastic half-space of shear modulus G turns by
         # theta = 3 M / (16 G a^3) (Lubkin 1951; Johnson, Contact Mechanics, 1985, sec. 7.2)
         a = point.contact_radius_mm
-        torque_n_mm = -forces.gel_torsion_n_m * 1e3  # the object's torque on the gel
+        torque_n_mm = self._gel_load()[2] * 1e3  # the object's torque on the gel
         twist = 3.0 * torque_n_mm / (16.0 * self.gel.shear_modulus_mpa * a**3) if a > 0.0 else 0.0
         cx, cy = self.setup.contact_center_mm
         # pad frame: x right (= world x), y down (= -z); the contact moves with the object
