@@ -387,27 +387,13 @@ def _write_parquet(table: Any, path: Path) -> None:
     pq.write_table(table, str(path), compression="snappy")
 
 
-def _write_png(path: Path, rgb: NDArray[np.uint8]) -> None:
-    """One RGB frame as a lossless PNG (the export's folder is renamed into place as a whole)."""
-    import cv2
+def _read_reference(path: Path) -> NDArray[np.uint8]:
+    """A trial's reference frame from the PNG the export wrote (``letac.tactile.inspect.read_rgb``)."""
+    from letac.tactile.inspect import read_rgb
 
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
-    if not ok:
-        raise DataError(f"{path}: OpenCV could not encode the reference frame")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(buf.tobytes())
-
-
-def _read_png(path: Path) -> NDArray[np.uint8]:
-    """An RGB frame from a PNG the export wrote."""
-    import cv2
-
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise DataError(
-            f"{path}: the trial's reference frame is missing or unreadable; export the store again"
-        )
-    return np.ascontiguousarray(bgr[..., ::-1])
+    if not path.is_file():
+        raise DataError(f"{path}: the trial's reference frame is missing; export the store again")
+    return read_rgb(path)
 
 
 def _image_stats_sample(frames: NDArray[np.uint8]) -> NDArray[np.uint8]:
@@ -503,6 +489,8 @@ def _write_export(
     robot_type: str,
     on_trial: Callable[[int, int], None] | None,
 ) -> dict[str, Any]:
+    from letac.tactile.inspect import write_png
+
     pa = _pa()
     features = _features(height, width, fps, truth_names)
     tasks: dict[str, int] = {}
@@ -569,7 +557,7 @@ def _write_export(
         reference_path = ""
         if trial.reference is not None:
             reference_path = REFERENCE_PATH.format(episode_index=episode)
-            _write_png(root / reference_path, trial.reference)
+            write_png(root / reference_path, trial.reference)
         row: dict[str, Any] = {
             "episode_index": episode,
             "tasks": [task],
@@ -771,7 +759,7 @@ def import_lerobot(
                 p_slip_mm=float(col("trial.p_slip_mm")[0]),
                 truth={name: col(f"truth.{name}") for name in ep.get("letac/truth_columns", truth_names)},
                 extra=json.loads(extra_json) if extra_json else {},
-                reference=_read_png(root / ref) if (ref := ep.get("letac/reference_png")) else None,
+                reference=_read_reference(root / ref) if (ref := ep.get("letac/reference_png")) else None,
             )
         )
         if on_trial is not None:

@@ -199,46 +199,43 @@ def trace_figures(run_dir: Path, summary: SuiteSummary) -> dict[str, bytes]:
     figs: dict[str, bytes] = {}
     for exp in summary.experiments():
         for obj in summary.objects(exp):
-            paths = [run_dir / "trials" / f"{exp}__{obj}__{ctrl}__00.npz" for ctrl in summary.controllers]
-            posed = any(p.is_file() and "rotation_deg" in np.load(p).files for p in paths)
+            traces: dict[str, dict[str, np.ndarray]] = {}
+            for ctrl in summary.controllers:
+                path = run_dir / "trials" / f"{exp}__{obj}__{ctrl}__00.npz"
+                if path.is_file():
+                    with np.load(path) as npz:
+                        traces[ctrl] = {key: npz[key] for key in npz.files}
+            if not traces:
+                continue
+            posed = any("rotation_deg" in tr for tr in traces.values())
             fig, axes = plt.subplots(4 if posed else 2, 1, figsize=(6.0, 7.6 if posed else 4.2), sharex=True)
             ax_w, ax_f = axes[0], axes[1]
-            drew = False
-            for ctrl, path in zip(summary.controllers, paths, strict=True):
-                if not path.is_file():
-                    continue
-                with np.load(path) as tr:
-                    (line,) = ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
-                    ax_f.plot(tr["time_s"], tr["force_n"], label=ctrl, lw=1.2)
-                    if posed and "rotation_deg" in tr.files:
-                        # the object's pose until it left the fingers (its fall after says nothing)
-                        gone = tr["dropped"]
-                        end = int(np.argmax(gone)) + 1 if gone.any() else len(gone)
-                        t_held = tr["time_s"][:end]
-                        axes[2].plot(t_held, tr["rotation_deg"][:end], lw=1.2, color=line.get_color())
-                        axes[3].plot(t_held, tr["slip_z_mm"][:end], lw=1.2, color=line.get_color())
-                        struck = tr["obstacle_force_n"][:end] > 0.0
-                        if struck.any():
-                            axes[3].fill_between(
-                                t_held,
-                                0,
-                                1,
-                                where=struck,
-                                color=line.get_color(),
-                                alpha=0.15,
-                                transform=axes[3].get_xaxis_transform(),
-                            )
-                    for key, marker in (("dropped", "x"), ("broken", "X")):
-                        if key in tr.files and tr[key].any():  # runs before these marks lack them
-                            k = int(np.argmax(tr[key]))
-                            for ax, col in ((ax_w, "width_mm"), (ax_f, "force_n")):
-                                ax.plot(
-                                    tr["time_s"][k], tr[col][k], marker, ms=9, mew=2, color=line.get_color()
-                                )
-                drew = True
-            if not drew:
-                plt.close(fig)
-                continue
+            for ctrl, tr in traces.items():
+                (line,) = ax_w.plot(tr["time_s"], tr["width_mm"], label=ctrl, lw=1.2)
+                ax_f.plot(tr["time_s"], tr["force_n"], label=ctrl, lw=1.2)
+                if "rotation_deg" in tr:
+                    # the object's pose until it left the fingers (its fall after says nothing)
+                    gone = tr["dropped"]
+                    end = int(np.argmax(gone)) + 1 if gone.any() else len(gone)
+                    t_held = tr["time_s"][:end]
+                    axes[2].plot(t_held, tr["rotation_deg"][:end], lw=1.2, color=line.get_color())
+                    axes[3].plot(t_held, tr["slip_z_mm"][:end], lw=1.2, color=line.get_color())
+                    struck = tr["obstacle_force_n"][:end] > 0.0
+                    if struck.any():
+                        axes[3].fill_between(
+                            t_held,
+                            0,
+                            1,
+                            where=struck,
+                            color=line.get_color(),
+                            alpha=0.15,
+                            transform=axes[3].get_xaxis_transform(),
+                        )
+                for key, marker in (("dropped", "x"), ("broken", "X")):
+                    if key in tr and tr[key].any():  # runs before these marks lack them
+                        k = int(np.argmax(tr[key]))
+                        for ax, col in ((ax_w, "width_mm"), (ax_f, "force_n")):
+                            ax.plot(tr["time_s"][k], tr[col][k], marker, ms=9, mew=2, color=line.get_color())
             ax_w.set_ylabel("width (mm)")
             ax_f.set_ylabel("grip force (N)")
             if posed:

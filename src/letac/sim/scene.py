@@ -240,16 +240,12 @@ def _bead_positions_m(obj: ObjectSpec, n_max: int = 27) -> list[tuple[float, flo
 
 def _user_geometry(obj: ObjectSpec) -> tuple[str, str]:
     """(asset XML, mesh name) for an object with its own mesh file; ("", "") when it has none or
-    an MJCF file instead."""
+    an MJCF file instead. The path is the one ``GeometrySpec.resolved`` checked when the objects
+    file was read (a missing file is MuJoCo's compile error, turned into a ConfigError below)."""
     geo = obj.geometry
     if geo is None or not geo.mesh:
         return "", ""
-    path = Path(geo.mesh)
-    if not path.is_file():
-        raise ConfigError(
-            f"objects.{obj.name}.geometry.mesh: file {str(path)!r} not found; give an OBJ or STL path"
-        )
-    asset = f'<mesh name="objmesh" file="{path.resolve()}" scale="{_vec([geo.mesh_scale] * 3)}"/>'
+    asset = f'<mesh name="objmesh" file="{geo.mesh}" scale="{_vec([geo.mesh_scale] * 3)}"/>'
     return asset, "objmesh"
 
 
@@ -371,9 +367,7 @@ def _attach_user_mjcf(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
     import mujoco
 
     assert obj.geometry is not None
-    path = Path(obj.geometry.mjcf)
-    if not path.is_file():
-        raise ConfigError(f"objects.{obj.name}.geometry.mjcf: file {str(path)!r} not found")
+    path = Path(obj.geometry.mjcf)  # checked by GeometrySpec.resolved when the file was read
     try:
         child = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
