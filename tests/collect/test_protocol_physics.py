@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -239,3 +240,48 @@ def test_the_pad_rotation_turns_the_load_in_the_image(backend: str, renderer: Ge
     np.testing.assert_allclose(directions[0.0], along, atol=1e-6)
     np.testing.assert_allclose(directions[180.0], -along, atol=1e-6)
     np.testing.assert_allclose(directions[90.0], [-along[1], along[0]], atol=1e-6)
+
+
+@pytest.mark.parametrize("name", TRAINING_BLOCKS)
+def test_a_no_load_trial_starts_as_a_loaded_one_and_never_slips(
+    name: str, renderer: GelSightRenderer
+) -> None:
+    """``no_load_fraction`` 1: the same draws grip the block with the same force as the loaded
+    trial (its start margin against the load it would have had), then nothing pulls: no offset,
+    no load, no slip, released when the fingers leave the block. 0 draws nothing more, so the
+    trial is the default protocol's, frame for frame."""
+    obj = load_catalogue()[name]
+    base = ProtocolConfig(start_margin_mm=(0.8, 0.8), still_frames=6, recorded_frames=40)
+    recs = {}
+    for fraction in (None, 0.0, 1.0):
+        protocol = base if fraction is None else dataclasses.replace(base, no_load_fraction=fraction)
+        rig = DualArmSimRig(obj, renderer, rng=np.random.default_rng(5), with_truth=False)
+        recs[fraction] = run_release_trial(rig, protocol, np.random.default_rng(4))
+    default, zero, none = recs[None], recs[0.0], recs[1.0]
+    assert zero.width_mm == default.width_mm and zero.p_slip_mm == default.p_slip_mm
+    assert default.slipped and math.hypot(default.offset_x_mm, default.offset_y_mm) > 0.0
+    assert none.grasp_force_n == default.grasp_force_n
+    assert none.width_mm[0] == pytest.approx(default.width_mm[0], abs=1e-9)
+    assert (none.offset_x_mm, none.offset_y_mm) == (0.0, 0.0)
+    assert max(none.load_n) == 0.0
+    assert not none.slipped and none.end_reason == "released without slip"
+
+
+def test_per_object_offset_box_and_no_load_share() -> None:
+    """A block's own offset box bounds its draws and fills it; its no-load share is its own."""
+    protocol = ProtocolConfig(
+        max_offset_x_mm=3.2,
+        max_offset_y_mm=11.0,
+        per_object={"soft_rubber": ProtocolOverride(max_offset_x_mm=5.1, no_load_fraction=0.3)},
+    )
+    soft, rigid = protocol.for_object("soft_rubber"), protocol.for_object("rigid_block")
+    assert (soft.max_offset_x_mm, soft.max_offset_y_mm, soft.no_load_fraction) == (5.1, 11.0, 0.3)
+    assert rigid.no_load_fraction == 0.0
+    rng = np.random.default_rng(1)
+    d = np.array([draw_leader_offsets_mm(soft, rng) for _ in range(2000)])
+    assert np.all(np.abs(d[:, 0]) < 5.1) and np.abs(d[:, 0]).max() > 4.9
+    assert np.all(np.abs(d[:, 1]) < 11.0)
+    with pytest.raises(ConfigError, match="no_load_fraction"):
+        ProtocolOverride(no_load_fraction=1.5)
+    with pytest.raises(ConfigError, match="max_offset_x_mm"):
+        ProtocolOverride(max_offset_x_mm=-1.0)

@@ -289,3 +289,67 @@ def test_real_dev_folder_figures(real_dev_dir: Path) -> None:
         assert fig.frames_measured > 0 and fig.frames_lost == 0
         assert 5 <= fig.still_frames <= 7 and fig.n_frames in (20, 30)
         assert 0.0 < fig.margin_mm < 2.0
+
+
+def test_the_protocols_load_figures(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    """No-load share, median offset of the loaded trials and the slope of the slip width on the
+    offset, from the trials' offsets and labels (closed forms); reported, not in the worst
+    ratio; a store that does not record offsets leaves them undefined."""
+    rigid = next(t for t in base_trials if t.block and t.block[2] == "rigid_block")
+    empty = [t for t in base_trials if t.block is None]
+    writer = DatasetWriter(tmp_path / "loads", {"config": {"test": True}, "code_version": "test"})
+    for i, r in enumerate((0.0, 2.0, 4.0, 6.0, 8.0)):
+        n = len(rigid.widths)
+        slipped = r > 0.0
+        p_slip = 12.0 - 0.1 * r if slipped else math.nan
+        writer.write(
+            TrialData(
+                trial_id=f"rigid_block-{i:05d}",
+                material="rigid_block",
+                object_name="rigid_block",
+                label_kind="measured" if slipped else "no_slip",
+                frames=rigid.frames,
+                width_mm=rigid.widths,
+                velocity_mm_s=np.zeros(n),
+                label_mm=np.full(n, p_slip),
+                load_n=np.full(n, 0.44 * r),
+                in_contact=np.ones(n, dtype=bool),
+                time_s=np.arange(n) / 60.0,
+                load_r_mm=r,
+                p_slip_mm=p_slip,
+                extra={"sensor_variant": 0},
+            )
+        )
+    for t in empty:
+        n = len(t.widths)
+        writer.write(
+            TrialData(
+                trial_id=f"empty-{t.number:05d}",
+                material="empty",
+                object_name="empty",
+                label_kind="empty",
+                frames=t.frames,
+                width_mm=t.widths,
+                velocity_mm_s=np.zeros(n),
+                label_mm=np.full(n, 28.5),
+                load_n=np.zeros(n),
+                in_contact=np.zeros(n, dtype=bool),
+                time_s=np.arange(n) / 60.0,
+                load_r_mm=0.0,
+                extra={"sensor_variant": 0},
+            )
+        )
+    writer.finish()
+    write_store(tmp_path / "unknown", base_trials)  # no offsets recorded
+    loads = measure_recording(open_recording(tmp_path / "loads"))
+    rigid_fig = loads.materials["rigid"]
+    assert rigid_fig.no_load_fraction == pytest.approx(0.2)
+    assert rigid_fig.offset_r_median_mm == pytest.approx(5.0)
+    assert rigid_fig.slip_width_slope_mm_per_mm == pytest.approx(-0.1, abs=1e-9)
+    out = compare_sides(loads, measure_recording(open_recording(tmp_path / "unknown"))).to_json()
+    rows = {(f["material"], f["name"]): f for f in out["figures"]}
+    for name in ("no_load_fraction", "offset_r_median_mm", "slip_width_slope_mm_per_mm"):
+        row = rows[("rigid", name)]
+        assert not row["in_worst_ratio"] and row["reason"]
+        assert row["sim"] is None  # the store without offsets
+        assert f"rigid.{name}" not in out["figures_in_worst_ratio"]

@@ -56,10 +56,15 @@ def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.in
 
 
 def _check_recording_window(
-    start_margin_mm: Range | None, still_frames: int | None, recorded_frames: int | None
+    start_margin_mm: Range | None,
+    still_frames: int | None,
+    recorded_frames: int | None,
+    no_load_fraction: float | None = None,
 ) -> None:
-    """The bounds of a trial's recording window, for the protocol and its per-object overrides
-    alike (None: not set there)."""
+    """The bounds of a trial's recording window and load draw, for the protocol and its
+    per-object overrides alike (None: not set there)."""
+    if no_load_fraction is not None:
+        require(0.0 <= no_load_fraction <= 1.0, "no_load_fraction must be in [0, 1]")
     if start_margin_mm is not None:
         _check_range("start_margin_mm", start_margin_mm, 0.0, 20.0)
     if still_frames is not None:
@@ -74,15 +79,24 @@ class ProtocolOverride:
 
     The authors' rig starts each block at its own width and keeps a fixed number of frames per
     block, so how far before slip a recording starts and how many frames it keeps differ by block
-    (measured on ``letac-real-dev`` by ``letac sensor compare``; see docs/sensor.md).
+    (measured on ``letac-real-dev`` by ``letac sensor compare``; see docs/sensor.md). The leader
+    offsets' box and the share of trials without a load also differ by block there.
     """
 
     start_margin_mm: Range | None = None
     still_frames: int | None = None
     recorded_frames: int | None = None
+    max_offset_x_mm: float | None = None
+    max_offset_y_mm: float | None = None
+    no_load_fraction: float | None = None
 
     def __post_init__(self) -> None:
-        _check_recording_window(self.start_margin_mm, self.still_frames, self.recorded_frames)
+        _check_recording_window(
+            self.start_margin_mm, self.still_frames, self.recorded_frames, self.no_load_fraction
+        )
+        for name in ("max_offset_x_mm", "max_offset_y_mm"):
+            value = getattr(self, name)
+            require(value is None or value >= 0.0, f"per_object {name} must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -104,8 +118,16 @@ class ProtocolConfig:
     ``recorded_frames`` (None: every frame to the end of the post-slip window) keeps only the
     first that many frames of a trial, as the authors' recordings do (20 frames, 30 for the 3D
     print, whether or not the block has slipped by then); the trial still runs until slip, so
-    its label is the slip width either way. ``per_object`` overrides the margin, still frames
-    and recorded frames for named objects (:class:`ProtocolOverride`; :meth:`for_object`).
+    its label is the slip width either way. ``no_load_fraction`` of the contact trials move the
+    leader by nothing: the block is gripped and released without an external load, as the
+    authors also recorded (paper Sec. III-D: "some raw tactile images when not applying external
+    force"; 16-37 % of each block's trials in ``letac-real-dev``); such a trial never slips and
+    is labelled by the per-material fit on the load, like the authors' (its start margin is drawn
+    against the load of the offsets it would have had, so its start width is distributed as the
+    loaded trials', as the authors' rig starts every trial of a block at one width). The
+    choice is drawn after the offsets and the grip, so those draws do not depend on it.
+    ``per_object`` overrides the margin, still frames, recorded frames, offset box and no-load
+    share for named objects (:class:`ProtocolOverride`; :meth:`for_object`).
     ``visible_contact_dn`` > 0 marks a frame ``in_contact`` only when the camera shows the
     contact: more than ``visible_contact_fraction`` of the 4x area-reduced frame differs from the
     sensor's no-contact frame by over ``visible_contact_dn`` grey levels
@@ -133,6 +155,7 @@ class ProtocolConfig:
     start_margin_mm: Range | None = None
     still_frames: int = 0
     recorded_frames: int | None = None
+    no_load_fraction: float = 0.0
     per_object: dict[str, ProtocolOverride] = field(default_factory=dict)
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
 
@@ -150,7 +173,9 @@ class ProtocolConfig:
         require(0 <= self.visible_contact_fraction < 1, "visible_contact_fraction must be in [0, 1)")
         require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
         require(self.empty_frames >= 1, "empty_frames must be >= 1")
-        _check_recording_window(self.start_margin_mm, self.still_frames, self.recorded_frames)
+        _check_recording_window(
+            self.start_margin_mm, self.still_frames, self.recorded_frames, self.no_load_fraction
+        )
 
     def for_object(self, name: str) -> ProtocolConfig:
         """This protocol with the overrides of ``per_object[name]`` applied (itself if none)."""
@@ -308,6 +333,14 @@ class CollectionConfig:
 #: (3D print 0.37 / 0.83, hard rubber 0.53 / 0.83, soft rubber 0.22 / 0.49, gel 0.60 / 1.28 mm).
 #: 6 still frames (5-8), then 20 recorded frames (30 for the 3D print) whether or not the block
 #: has slipped by then.
+#: The recordings' loads are not this protocol's yet (measured 2026-12-24, docs/sensor.md): their
+#: leader offsets (folder names) fill |dx| < 3.2 mm (soft rubber 5.1, gel 3.6) and |dy| < 11 mm,
+#: not the paper's 35 x 21 mm box, and 28 / 16 / 29 / 37 % of the print's, hard rubber's, soft
+#: rubber's and gel's trials have no offset at all (``no_load_fraction``, the offset box per
+#: block in ``per_object``). Recorded that way (with the stiffness 0.44 N/mm at which the
+#: simulated slip width falls with the offset as steeply as the recorded one), the gel's
+#: response to the smaller loads differs by block far more than the real one does, and every
+#: transfer and fidelity figure got worse; following them waits for that response.
 AUTHORS_PROTOCOL = ProtocolConfig(
     start_margin_mm=(0.3, 1.35),
     still_frames=6,

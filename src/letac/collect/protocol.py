@@ -142,7 +142,8 @@ def draw_leader_offsets_mm(protocol: ProtocolConfig, rng: np.random.Generator) -
 def run_release_trial(
     rig: CollectionRig, protocol: ProtocolConfig, rng: np.random.Generator, *, open_to_mm: float = 110.0
 ) -> TrialRecording:
-    """Run one release-until-slip trial on ``rig``; draws offsets and grasp force from ``rng``."""
+    """Run one release-until-slip trial on ``rig``; draws offsets, whether the trial goes without
+    a load (``protocol.no_load_fraction``; no draw when it is 0) and grasp force from ``rng``."""
     dx, dy = draw_leader_offsets_mm(protocol, rng)
     if protocol.start_margin_mm is not None:
         # the initial grasp a given width before slip (the margin the real recordings show)
@@ -151,6 +152,8 @@ def run_release_trial(
         grasp_force = rig.grasp_force_for_margin(margin, load)
     else:
         grasp_force = float(rng.uniform(*protocol.grasp_force_n))
+    if protocol.no_load_fraction > 0.0 and float(rng.uniform()) < protocol.no_load_fraction:
+        dx, dy = 0.0, 0.0  # gripped and released without a load, from the grip a loaded trial starts at
     rec = TrialRecording(offset_x_mm=dx, offset_y_mm=dy, grasp_force_n=grasp_force)
     rig.grasp(grasp_force)
     rig.load_block(dx, dy, protocol.settle_s)

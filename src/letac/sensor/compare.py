@@ -21,8 +21,15 @@ with ``in_worst_ratio`` true: the figures of issue 14's table (frame size, latti
 spacing and dot size, temporal noise, and per material the marker shift, imprint area,
 brightness change, imprint shape and squeeze window). Figures reported but left out say why in
 their ``reason`` (orientation: an angle near 0, compared by difference; dot colour: not in the
-table; per-frame noise and marker count: the same information as figures that enter), as do
-figures undefined on a side.
+table; per-frame noise and marker count: the same information as figures that enter; the
+protocol's load, below), as do figures undefined on a side.
+
+The protocol's load, per material (reported beside the squeeze window, not in the worst ratio):
+``no_load_fraction``, the share of trials whose leader offsets are 0 (below
+:data:`NO_LOAD_OFFSET_MM`); ``offset_r_median_mm``, the median offset norm of the other trials;
+``slip_width_slope_mm_per_mm``, the least-squares slope of the measured slip width on the offset
+norm (how fast the grip needed falls with the load: the rig's stiffness over the block's
+friction and compliance).
 """
 
 from __future__ import annotations
@@ -73,6 +80,8 @@ __all__ = [
 ]
 
 NO_CONTACT = "no_contact"
+#: Offset norms (mm) below which a trial counts as one without an external load.
+NO_LOAD_OFFSET_MM = 0.5
 
 
 @dataclass(frozen=True)
@@ -136,9 +145,11 @@ class MaterialFigures:
     ``imprint_area_fraction``, ``brightness_change_dn`` (R, G, B), ``centroid_offset_px`` and
     ``elongation`` (frames with an imprint of at least 30 px). Trial figures (over every trial of
     the material, not only the measured ones): ``margin_mm`` (trials with a measured slip),
-    ``n_frames``, ``still_frames``. Counts: ``trials``, ``trials_measured``, ``frames_measured``,
-    ``frames_lost`` (tracking lost), ``skipped_no_reference`` (trials of a sensor without a
-    no-contact recording), ``trials_with_slip``.
+    ``n_frames``, ``still_frames``, and the load figures of the module docstring
+    (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``). Counts:
+    ``trials``, ``trials_measured``, ``frames_measured``, ``frames_lost`` (tracking lost),
+    ``skipped_no_reference`` (trials of a sensor without a no-contact recording),
+    ``trials_with_slip``.
     """
 
     marker_shift_px: float = math.nan
@@ -150,6 +161,9 @@ class MaterialFigures:
     margin_mm: float = math.nan
     n_frames: float = math.nan
     still_frames: float = math.nan
+    no_load_fraction: float = math.nan
+    offset_r_median_mm: float = math.nan
+    slip_width_slope_mm_per_mm: float = math.nan
     trials: int = 0
     trials_measured: int = 0
     frames_measured: int = 0
@@ -184,6 +198,25 @@ def _nanmedian(values: Sequence[float]) -> float:
     arr = np.asarray(values, dtype=np.float64)
     arr = arr[np.isfinite(arr)]
     return float(np.median(arr)) if arr.size else math.nan
+
+
+def _load_figures(trials: Sequence[RecordedTrial]) -> tuple[float, float, float]:
+    """(no-load share, median offset norm of the loaded trials in mm, slope of the measured slip
+    width on the offset norm in mm/mm; NaN where undefined) over the ``trials`` whose offsets
+    are known."""
+    known = [t for t in trials if math.isfinite(t.load_r_mm)]  # a store may not record the offsets
+    if not known:
+        return math.nan, math.nan, math.nan
+    r = np.array([t.load_r_mm for t in known], dtype=np.float64)
+    loaded = r >= NO_LOAD_OFFSET_MM
+    share = float(np.mean(~loaded))
+    median = float(np.median(r[loaded])) if loaded.any() else math.nan
+    slip = np.array([t.p_slip_mm for t in known], dtype=np.float64)
+    ok = np.isfinite(slip)
+    slope = math.nan
+    if ok.sum() >= 3 and float(np.ptp(r[ok])) > 0.0:
+        slope = float(np.polyfit(r[ok], slip[ok], 1)[0])
+    return share, median, slope
 
 
 def _lattice_summary(lattices: Sequence[MarkerLattice]) -> dict[str, float]:
@@ -267,6 +300,7 @@ def measure_recording(
         fig.trials_with_slip = sum(1 for w in windows if math.isfinite(w.margin_mm))
         fig.n_frames = _nanmedian([w.n_frames for w in windows])
         fig.still_frames = _nanmedian([w.still_frames for w in windows])
+        fig.no_load_fraction, fig.offset_r_median_mm, fig.slip_width_slope_mm_per_mm = _load_figures(trials)
         shifts: list[float] = []
         areas: list[float] = []
         bright: list[tuple[float, float, float]] = []
@@ -525,6 +559,14 @@ def _material_value(fig: MaterialFigures, name: str) -> float:
     return float(values[name])
 
 
+#: The protocol's load figures (module docstring): name, unit, floor.
+_LOAD_FIGURES = (
+    ("no_load_fraction", "-", 0.02),
+    ("offset_r_median_mm", "mm", 0.1),
+    ("slip_width_slope_mm_per_mm", "mm/mm", 0.005),
+)
+
+
 def _undefined_reason(real: float, sim: float) -> str:
     sides = [s for s, v in (("real", real), ("sim", sim)) if not math.isfinite(v)]
     return f"not measurable on the {' and '.join(sides)} side" if sides else ""
@@ -574,6 +616,19 @@ def compare_sides(
             if fa is None or fb is None:
                 why = f"no {mat} trials on the {'real' if fa is None else 'sim'} side"
             add(name, mat, unit, a, b, floor, True, why)
+        for name, unit, floor in _LOAD_FIGURES:
+            a = float(getattr(fa, name)) if fa else math.nan
+            b = float(getattr(fb, name)) if fb else math.nan
+            add(
+                name,
+                mat,
+                unit,
+                a,
+                b,
+                floor,
+                False,
+                why or "the protocol's load, reported beside the squeeze window",
+            )
         for i, key in enumerate(_SHADING_FIGURES):
             a = fa.shading_dn_per_px[i] if fa else math.nan
             b = fb.shading_dn_per_px[i] if fb else math.nan

@@ -44,7 +44,8 @@ class RecordedTrial:
     ``no_contact`` is True for the no-contact (``empty``) recordings; ``width_mm`` (T,) the
     gripper width of each frame (mm); ``in_contact`` (T,) the reader's contact flags;
     ``p_slip_mm`` the slip width where it was measured (NaN for pseudo-labelled and no-contact
-    trials); ``sensor_key`` see the module docstring.
+    trials); ``load_r_mm`` the norm of the trial's leader offsets (mm; 0 for a trial without an
+    external load, NaN where the store does not say); ``sensor_key`` see the module docstring.
     """
 
     trial_id: str
@@ -54,6 +55,7 @@ class RecordedTrial:
     width_mm: NDArray[np.float64]
     in_contact: NDArray[np.bool_]
     p_slip_mm: float
+    load_r_mm: float = 0.0
 
     @property
     def n_frames(self) -> int:
@@ -92,6 +94,7 @@ class SensorRecording:
                     width_mm=np.array([r.width_mm for r in recs], dtype=np.float64),
                     in_contact=np.array([r.in_contact for r in recs], dtype=bool),
                     p_slip_mm=float(first.p_slip_mm) if measured else float("nan"),
+                    load_r_mm=float(first.load_r_mm),
                 )
             )
         self.trials: list[RecordedTrial] = trials
