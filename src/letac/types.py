@@ -95,7 +95,9 @@ class SurfaceSpec:
 class ContactPatch:
     """Everything the optics (renderer) need from the mechanics (physics) for one frame.
 
-    The gel surface is indented by ``gel_depth_mm`` at its deepest point. ``squeeze_mm`` is the
+    The gel surface's deepest point lies ``gel_depth_mm`` below the contact's rim (its
+    indentation, plus the lift of the bulge a thin incompressible gel raises round the contact:
+    ``letac.physics.contact.ContactPoint.gel_relief_mm``). ``squeeze_mm`` is the
     total approach of object and gel (gel share + object share, springs in series); it sets how
     far the contact spreads. ``conformity`` in [0, 1] says how much the object flattens against
     the gel: 0 for a rigid object (the gel takes the object's shape), towards 1 for an object

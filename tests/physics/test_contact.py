@@ -241,3 +241,54 @@ def test_torsion_arm_follows_the_contact_shape() -> None:
     a = block.point_at_force(5.0).contact_radius_mm
     assert block.torsion_arm_mm(5.0) == pytest.approx(2.0 * a / 3.0)
     assert block.torsion_arm_mm(0.0) == 0.0
+
+
+def _incompressible(**kw: float) -> GelSpec:
+    return GelSpec(layer="incompressible", **kw)
+
+
+@pytest.mark.parametrize("force_n", [2.0, 8.0])
+def test_a_rigid_sphere_on_a_thin_incompressible_layer_follows_its_closed_form(force_n: float) -> None:
+    """A thin incompressible layer bonded to its backing under a rigid sphere whose contact is
+    much wider than the layer: F = 8 pi G R^2 delta^3 / h^3 (lubrication analogy, Johnson 1985
+    sec. 5.9), the contact a^2 = 4 R delta twice the geometric overlap's area, and the rim lifted
+    by as much as the centre is pressed in; the half-space limit is over ten times deeper here
+    (R = 50 mm, h = 0.5 mm: a / h about 4), so it hardly enters the blend."""
+    gel = _incompressible(thickness_mm=0.5)
+    p = ContactLaw(_sphere(1e6, radius_mm=50.0), gel).point_at_force(force_n)
+    closed = (force_n * gel.thickness_mm**3 / (8 * math.pi * gel.shear_modulus_mpa * 50.0**2)) ** (1 / 3)
+    assert p.gel_depth_mm == pytest.approx(closed, rel=0.03)
+    assert p.sensor_squeeze_mm == pytest.approx(2.0 * p.gel_depth_mm, rel=0.02)  # footprint: 4 R delta
+    assert p.gel_relief_mm == pytest.approx(2.0 * p.gel_depth_mm, rel=0.02)
+
+
+def test_the_incompressible_layer_is_stiffer_and_its_contact_wider_than_the_winkler_bed() -> None:
+    dome = 45.0
+    block = _block(1e6, size_mm=40.0)
+    bed = ContactLaw(block, GelSpec(dome_radius_mm=dome)).point_at_force(5.0)
+    layer = ContactLaw(block, _incompressible(dome_radius_mm=dome)).point_at_force(5.0)
+    assert layer.gel_depth_mm < 0.8 * bed.gel_depth_mm
+    # the footprint the renderer draws, sqrt(2 R_d delta_s), is wider on the bulging layer
+    assert layer.sensor_squeeze_mm > 1.1 * bed.sensor_squeeze_mm
+    assert bed.gel_relief_mm == pytest.approx(bed.gel_depth_mm)  # no bulge on a bed
+
+
+def test_a_soft_block_barely_dents_an_incompressible_pad() -> None:
+    """Under a block as soft as the gel the layer's relief is a small share of the approach (the
+    block takes the dome's dent), where a rigid face is followed by the gel all the way: the
+    authors' gel block is 'the most subtle' contact of their four (paper Sec. III-D). The
+    softer the block, the smaller the share."""
+    pad = _incompressible(dome_radius_mm=45.0)
+    points = [ContactLaw(_block(e), pad).point_at_force(4.0) for e in (1e6, 6.0, 2.0, 0.9942)]
+    shares = [p.gel_relief_mm / p.sensor_squeeze_mm for p in points]
+    assert shares[0] == pytest.approx(1.0, abs=0.02)
+    assert all(b < a for a, b in itertools.pairwise(shares))
+    assert shares[-1] < 0.4 * shares[0]
+
+
+def test_the_gel_layer_must_be_a_known_law() -> None:
+    from letac.errors import ConfigError
+
+    assert GelSpec().layer == "winkler" and not GelSpec().incompressible
+    with pytest.raises(ConfigError, match="incompressible"):
+        GelSpec(layer="rubber")

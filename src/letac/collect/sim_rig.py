@@ -333,7 +333,7 @@ class DualArmSimRig:
         # The gel is dragged with the block, against the follower's slide direction.
         return ContactPatch(
             surface=self.obj.surface,
-            gel_depth_mm=cp.gel_depth_mm,
+            gel_depth_mm=cp.gel_relief_mm,
             squeeze_mm=cp.sensor_squeeze_mm,
             conformity=cp.conformity,
             center_mm=self.contact_centre_mm,

@@ -16,6 +16,24 @@ Hertz share of the pair's approach, on the sensor side) besides its compression 
 only that local dent spreads the contact at the sensor (the compression through the width moves
 the face).
 Cylinders ignore the dome (an estimate: their line contact is set by the cylinder's own radius).
+The gel is a thin, nearly incompressible layer (nu_g 0.49) bonded to a rigid backing: pressed
+over a contact wider than its thickness it cannot thin locally as a Winkler bed would, its
+material has to flow out sideways, and it is far stiffer. In the thin-layer limit (lubrication
+analogy: the layer's thickness-averaged lateral displacement follows -(h^2 / 12 G) grad p, bonded
+at both faces; Johnson, Contact Mechanics, 1985, sec. 5.9) a rigid sphere of radius R pressed a
+depth delta_g in carries F = 8 pi G R^2 delta_g^3 / h^3 over a contact of a^2 = 4 R delta_g: the
+displaced gel bulges up round the indenter, so the contact is twice as wide in area as the
+geometric overlap. Under a soft object's own (parabolic) pressure of radius a_o the layer sinks
+delta_g = 2 F h^3 / (3 pi G a_o^4). For a pad modelled so (``GelSpec.layer = "incompressible"``)
+these are the curved contacts' thin-layer limits beside the half-space one; the default pad
+(``"winkler"``, the built-in synthetic sensor's, on which the simulated experiments run) keeps
+the Winkler bed, F = E_g' A delta_g / h, under a rigid or a soft body, and a sensor profile says
+which its pad is by which fits the real frames better (docs/sensor.md). The stiffest description
+wins, and the footprint the renderer draws, the geometric overlap at the sensor's squeeze
+delta_s, counts the gel's indentation doubled in proportion to how much the incompressible layer
+decides it; so does the relief the optics see (``ContactPoint.gel_relief_mm``: the contact's
+rim is lifted by the bulge as far as its centre is pressed in). Flat faces on a flat pad keep
+the Winkler bed (an estimate).
 The object's total compression saturates at ``compressible_fraction``
 of its width (densification: delta_eff = d_max (1 - exp(-delta / d_max))), or follows a measured
 force-deformation curve. All laws are evaluated once, on a force grid, into a table of squeeze
@@ -37,8 +55,10 @@ Symbols (paper / DESIGN.md section 6 -> code name -> unit):
 
     F        force_n              grip (normal) force                            N
     delta    squeeze_mm           total approach of the fingers into the object  mm
-    delta_s  sensor_squeeze_mm    approach at the sensor contact (gel + object)  mm
+    delta_s  sensor_squeeze_mm    approach at the sensor whose overlap is the    mm
+                                  footprint (gel, doubled where it bulges, + object)
     delta_g  gel_depth_mm         gel indentation at the deepest point           mm
+    G        gel.shear_modulus    gel shear modulus E_g / (2 (1 + nu_g))         MPa
     a        contact_radius_mm    equivalent contact radius at the gel           mm
     E_g      gel.modulus_mpa      gel Young's modulus (XP-565, ~0.994 MPa)       MPa
     E*       reduced_modulus      combined Hertz modulus                         MPa
@@ -73,6 +93,7 @@ FloatArray = NDArray[np.float64]
 
 __all__ = [
     "FINGER_COMPLIANCE_MM_PER_N",
+    "GEL_LAYERS",
     "ContactLaw",
     "ContactPoint",
     "GelSpec",
@@ -86,6 +107,8 @@ __all__ = [
 #: per newton of grip, far more than the gel and a rigid 3D-printed block can give (~0.01 mm/N), so
 #: the rest is the fingers and drive. The low end of that range is used.
 FINGER_COMPLIANCE_MM_PER_N = 0.25
+#: The thin-layer laws of the gel pad (module docstring).
+GEL_LAYERS: tuple[str, ...] = ("winkler", "incompressible")
 
 
 @dataclass(frozen=True)
@@ -97,7 +120,9 @@ class GelSpec:
     elastomers are nearly incompressible (estimate). ``thickness_mm`` 2.5: typical GelSight gel
     layer (estimate). ``pad_size_mm`` (x, y) 18.6 x 14.3 mm: GelSight Mini sensing area (maker's
     data sheet). ``dome_radius_mm``: curvature radius of a domed pad, inf for a flat one (the
-    default; a sensor profile that measured a dome sets it, see docs/sensor.md).
+    default; a sensor profile that measured a dome sets it, see docs/sensor.md). ``layer``: how
+    the thin layer bears a curved contact (:data:`GEL_LAYERS`, module docstring): "winkler" (the
+    default) or "incompressible" (a sensor profile that fits better with it sets it).
     """
 
     modulus_mpa: float = 0.9942
@@ -105,6 +130,7 @@ class GelSpec:
     thickness_mm: float = 2.5
     pad_size_mm: tuple[float, float] = (18.6, 14.3)
     dome_radius_mm: float = math.inf
+    layer: str = "winkler"
 
     def __post_init__(self) -> None:
         require(self.modulus_mpa > 0.0, f"gel modulus_mpa must be > 0, got {self.modulus_mpa}")
@@ -121,6 +147,9 @@ class GelSpec:
             self.dome_radius_mm >= 1.0 and not math.isnan(self.dome_radius_mm),
             f"gel dome_radius_mm must be >= 1 mm (inf: a flat pad), got {self.dome_radius_mm}",
         )
+        require(
+            self.layer in GEL_LAYERS, f"gel layer must be one of {', '.join(GEL_LAYERS)}, got {self.layer!r}"
+        )
 
     @property
     def reduced_modulus_mpa(self) -> float:
@@ -132,6 +161,12 @@ class GelSpec:
         """G_g = E_g / (2 (1 + nu_g)), MPa."""
         return self.modulus_mpa / (2.0 * (1.0 + self.poisson_ratio))
 
+    @property
+    def incompressible(self) -> bool:
+        """True for a pad that bears curved contacts as a thin incompressible layer, flowing out
+        sideways rather than thinning locally (module docstring)."""
+        return self.layer == "incompressible"
+
 
 def softer_than_gel(obj: ObjectSpec, gel: GelSpec | None = None) -> bool:
     """True for objects in the 'softer than the gel' regime: the object's plane-strain modulus
@@ -142,7 +177,12 @@ def softer_than_gel(obj: ObjectSpec, gel: GelSpec | None = None) -> bool:
 
 @dataclass(frozen=True, slots=True)
 class ContactPoint:
-    """The normal contact state at one grip force (all from the table of :class:`ContactLaw`)."""
+    """The normal contact state at one grip force (all from the table of :class:`ContactLaw`).
+
+    ``gel_relief_mm`` is what the optics see of the gel's dent: how far its deepest point lies
+    below the contact's rim, the indentation ``gel_depth_mm`` plus the lift of the bulge an
+    incompressible layer raises round the contact (the two are equal on a half-space or a
+    Winkler bed); it is the depth the renderer is given (``ContactPatch.gel_depth_mm``)."""
 
     force_n: float
     squeeze_mm: float
@@ -151,6 +191,7 @@ class ContactPoint:
     object_compression_mm: float
     contact_radius_mm: float
     conformity: float
+    gel_relief_mm: float
 
 
 def mindlin_gel_shear(
@@ -248,13 +289,16 @@ class ContactLaw:
         self.gel_shear_share = (2.0 - g.poisson_ratio) / g_g * self.shear_modulus_mpa
         self.reduced_modulus_mpa = e_star
         force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
-        gel_depth, obj_side, local_dent, contact = self._gel_and_object_laws(force, e_o, e_star, center_mm)
+        gel_depth, footprint, obj_side, local_dent, contact = self._gel_and_object_laws(
+            force, e_o, e_star, center_mm
+        )
         obj_eff = self._object_compression(force, obj_side)
         # The dummy finger presses the object by the same law as the sensor finger, so each side
         # takes half of the object's compression; on a domed pad only the dome's local dent in the
         # object shapes the contact (the block's compression through its width moves its face).
         sensor_obj_eff = 0.5 * obj_eff if local_dent is None else np.minimum(local_dent, 0.5 * obj_eff)
-        sensor_total = gel_depth + sensor_obj_eff
+        # the approach whose geometric overlap is the footprint (the bulging layer's doubled)
+        sensor_total = footprint * gel_depth + sensor_obj_eff
         total = gel_depth + obj_eff + self.structural_compliance_mm_per_n * force
         radius = contact.radius_mm(sensor_total)
         self._shape = contact
@@ -267,6 +311,7 @@ class ContactLaw:
         self._squeeze = total.tolist()
         self._sensor = sensor_total.tolist()
         self._gel = gel_depth.tolist()
+        self._relief = (footprint * gel_depth).tolist()
         self._obj = obj_eff.tolist()
         self._radius = radius.tolist()
         self._conformity = conformity.tolist()
@@ -279,8 +324,10 @@ class ContactLaw:
 
     def _gel_and_object_laws(
         self, force: FloatArray, e_o: float, e_star: float, center_mm: tuple[float, float]
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None, _ContactShape]:
-        """On the force grid (N): the gel's indentation (mm), the object's compression per side
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None, _ContactShape]:
+        """On the force grid (N): the gel's indentation (mm), the factor (1-2) by which the gel's
+        indentation counts in the footprint (2 where the incompressible layer decides it), the
+        object's compression per side
         against a rigid flat (mm, before densification), the object's own dent at the sensor
         contact where it differs from that (a flat face on a domed pad; None otherwise) and the
         contact's shape, by surface kind."""
@@ -292,6 +339,7 @@ class ContactLaw:
         e_g = g.reduced_modulus_mpa
         dome = g.dome_radius_mm
         dent_at_contact: FloatArray | None = None
+        incompressible: tuple[FloatArray, FloatArray] | None = None  # curved contacts only
         with np.errstate(divide="ignore", invalid="ignore"):
             if kind in (SurfaceKind.SPHERE, SurfaceKind.ELLIPSOID):
                 ellipsoid = kind is SurfaceKind.ELLIPSOID
@@ -308,6 +356,7 @@ class ContactLaw:
                 gel_layer_soft = p_peak * h / e_g
                 # gel as a thin layer under a rigid sphere: F = pi E' R delta^2 / h
                 gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * r_eq))
+                incompressible = self._incompressible_layer(force, r_eq, obj_side)
             elif kind is SurfaceKind.CYLINDER:
                 r_eq = s.radius_mm
                 length = min(s.size_mm[0], math.hypot(pad_x, pad_y))
@@ -328,13 +377,21 @@ class ContactLaw:
                 shape = _ContactShape(dome, max_radius_mm=math.sqrt(area / math.pi))
                 pair = (3.0 * force / (4.0 * e_star * math.sqrt(dome))) ** (2.0 / 3.0)
                 gel_half_space = pair * e_star / e_g
-                # the dome's dent in the object (its Hertz share of the pair's approach)
-                local_dent = pair - gel_half_space
+                # the dome's dent in the object: its Hertz share of the pair's approach; on an
+                # incompressible pad, far stiffer than a half-space, its own Hertz dent against
+                # the dome (springs in series)
+                if g.incompressible:
+                    local_dent = (3.0 * force / (4.0 * e_o * math.sqrt(dome))) ** (2.0 / 3.0)
+                else:
+                    local_dent = pair - gel_half_space
                 a_obj_sq = dome * np.maximum(local_dent, 1e-300)
                 p_peak = 3.0 * force / (2.0 * math.pi * a_obj_sq)
                 # a conforming face cannot spread the load beyond the face itself
                 gel_layer_soft = np.maximum(p_peak, force / area) * h / e_g
                 gel_layer_rigid = np.sqrt(force * h / (math.pi * e_g * dome))
+                # the face bounds the object's spread of the load
+                dent_in_face = np.minimum(local_dent, area / (math.pi * dome))
+                incompressible = self._incompressible_layer(force, dome, dent_in_face)
                 # through the width (uniaxial), half per side, plus half the local dent per side
                 obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area) + 0.5 * local_dent
                 dent_at_contact = local_dent
@@ -345,10 +402,34 @@ class ContactLaw:
                 gel_half_space = gel_layer_rigid = np.full_like(force, math.inf)
                 # the object compresses through its width (uniaxial), half per side
                 obj_side = 0.5 * force * obj.width_mm / (obj.elastic_modulus_mpa * area)
-            # the stiffest description of the gel wins (harmonic blend of the three limits)
-            gel_depth = (gel_half_space**-2 + gel_layer_soft**-2 + gel_layer_rigid**-2) ** -0.5
+            # the stiffest description of the gel wins (harmonic blend of the limits); the
+            # incompressible layer's share of the blend doubles the gel's part of the footprint
+            footprint = np.ones_like(force)
+            if incompressible is not None and g.incompressible:
+                weight = incompressible[0] ** -2 + incompressible[1] ** -2
+                inverse = gel_half_space**-2 + weight
+                footprint = 1.0 + weight / inverse
+            else:
+                inverse = gel_half_space**-2 + gel_layer_soft**-2 + gel_layer_rigid**-2
+            gel_depth = inverse**-0.5
         gel_depth[0] = 0.0
-        return gel_depth, obj_side, dent_at_contact, shape
+        footprint[0] = footprint[1]
+        return gel_depth, footprint, obj_side, dent_at_contact, shape
+
+    def _incompressible_layer(
+        self, force: FloatArray, radius_mm: float, object_dent_mm: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The gel's depth limits (mm) on the force grid as a thin incompressible layer bonded to
+        its backing (module docstring): under a rigid body of curvature radius R = ``radius_mm``,
+        delta_g = (F h^3 / (8 pi G R^2))^(1/3); under a soft body's own (parabolic) Hertz
+        pressure over a_o^2 = R delta_o, its dent ``object_dent_mm`` against a rigid counterpart,
+        delta_g = 2 F h^3 / (3 pi G a_o^4)."""
+        h = self.gel.thickness_mm
+        g = self.gel.shear_modulus_mpa
+        rigid = (force * h**3 / (8.0 * math.pi * g * radius_mm**2)) ** (1.0 / 3.0)
+        a_sq = np.maximum(radius_mm * object_dent_mm, 1e-300)
+        soft = 2.0 * force * h**3 / (3.0 * math.pi * g * a_sq * a_sq)
+        return rigid, soft
 
     def _object_compression(self, force: FloatArray, obj_side: FloatArray) -> FloatArray:
         """The object's total compression (both sides, mm) on the force grid: the closed-form law
@@ -424,6 +505,7 @@ class ContactLaw:
             squeeze_mm=lerp(self._squeeze),
             sensor_squeeze_mm=lerp(self._sensor),
             gel_depth_mm=lerp(self._gel),
+            gel_relief_mm=lerp(self._relief),
             object_compression_mm=lerp(self._obj),
             contact_radius_mm=lerp(self._radius),
             conformity=lerp(self._conformity),

@@ -755,7 +755,7 @@ class GraspWorld:
         # pad frame: x right (= world x), y down (= -z); the contact moves with the object
         return ContactPatch(
             surface=surface,
-            gel_depth_mm=point.gel_depth_mm,
+            gel_depth_mm=point.gel_relief_mm,
             squeeze_mm=point.sensor_squeeze_mm,
             conformity=min(max(point.conformity, 0.0), 1.0),
             center_mm=(cx + ux, cy - uz),

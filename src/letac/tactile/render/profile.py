@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import functools
 import io
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -54,7 +55,7 @@ from letac.config import (
     to_mapping,
 )
 from letac.errors import ConfigError, DataError
-from letac.physics.contact import GelSpec
+from letac.physics.contact import GEL_LAYERS, GelSpec
 
 __all__ = [
     "BackgroundBank",
@@ -78,7 +79,8 @@ class SensorProfile:
     physics-driven part (gel mechanics as the optics see it); geometry, markers and noise come
     from the bank and are not overridable there. ``gel_dome_radius_mm`` (None: a flat pad) is the
     curvature radius of the sensor's domed gel, a physical property of the pad that the contact
-    mechanics and the renderer both use (:attr:`gel`).
+    mechanics and the renderer both use (:attr:`gel`), as is ``gel_layer``, how its thin layer
+    bears a curved contact (``letac.physics.contact.GEL_LAYERS``).
     """
 
     name: str
@@ -94,6 +96,7 @@ class SensorProfile:
     darkening_cover_fraction: float = 0.5
     jpeg_quality: int = 0
     gel_dome_radius_mm: float | None = None
+    gel_layer: str = "winkler"
     render_overrides: dict[str, float] = field(default_factory=dict)
     measured: dict[str, float] = field(default_factory=dict)
 
@@ -135,6 +138,10 @@ class SensorProfile:
             0 <= self.jpeg_quality <= 100,
             f"SensorProfile.jpeg_quality must be in [0, 100] (0: none), got {self.jpeg_quality}",
         )
+        require(
+            self.gel_layer in GEL_LAYERS,
+            f"SensorProfile.gel_layer must be one of {', '.join(GEL_LAYERS)}, got {self.gel_layer!r}",
+        )
         if self.gel_dome_radius_mm is not None:
             require(
                 1.0 <= self.gel_dome_radius_mm <= 10_000.0,
@@ -145,10 +152,10 @@ class SensorProfile:
     @property
     def gel(self) -> GelSpec:
         """The sensor's gel pad for the contact mechanics: the default XP-565 layer, domed as
-        this profile measured (flat without a dome radius)."""
-        if self.gel_dome_radius_mm is None:
-            return GelSpec()
-        return GelSpec(dome_radius_mm=self.gel_dome_radius_mm)
+        this profile measured (flat without a dome radius), bearing contacts as its
+        ``gel_layer`` says."""
+        dome = math.inf if self.gel_dome_radius_mm is None else self.gel_dome_radius_mm
+        return GelSpec(dome_radius_mm=dome, layer=self.gel_layer)
 
 
 @dataclass(frozen=True)
