@@ -3,8 +3,11 @@ refusals, and collections on a profile."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ from letac.collect.calibrate import CalibrationOptions, calibrate_profile
 from letac.collect.config import CollectionConfig, ProtocolConfig
 from letac.collect.runner import collect_dataset
 from letac.datasets import open_dataset
+from letac.sensor.compare import MaterialFigures, SideMeasurement
 from letac.tactile.render import load_profile
 from letac.tactile.render.profile import default_profile_path
 
@@ -27,11 +31,32 @@ def test_the_shipped_profile_loads_and_matches_the_authors_frames() -> None:
     # round imprints of the authors' domed pad say (the rows are 15.9 px apart: a 1.06 mm pitch)
     assert profile.mm_per_px == pytest.approx(1.42 / 21.3, rel=0.01)
     assert profile.mm_per_px_y == profile.mm_per_px
-    # the pad is domed (the fit kept one of its candidates)
-    assert profile.gel_dome_radius_mm is not None and 10.0 <= profile.gel_dome_radius_mm <= 30.0
+    # the pad is domed and bears contacts as an incompressible layer (the fit kept those of its
+    # candidates), and its unloaded trials fitted the gel's bulge
+    assert profile.gel_dome_radius_mm is not None and 20.0 <= profile.gel_dome_radius_mm <= 60.0
     assert profile.gel.dome_radius_mm == profile.gel_dome_radius_mm
+    assert profile.gel_layer == "incompressible" and profile.gel.incompressible
+    assert profile.render_overrides["bulge_gain_mm"] > 0.0
     assert profile.jpeg_quality == 95
     assert profile.measured["lattice_cols"] == 10 and profile.measured["lattice_rows"] == 14
+
+
+def test_a_profile_names_its_pads_layer() -> None:
+    from letac.errors import ConfigError
+    from letac.physics.contact import GelSpec
+    from letac.tactile.render.profile import SensorProfile
+
+    def profile(**kw: Any) -> SensorProfile:
+        return SensorProfile(
+            name="p", source="s", height_px=224, width_px=224, mm_per_px=0.07, mm_per_px_y=0.07, **kw
+        )
+
+    assert profile().gel == GelSpec()
+    assert profile(gel_dome_radius_mm=60.0, gel_layer="incompressible").gel == GelSpec(
+        dome_radius_mm=60.0, layer="incompressible"
+    )
+    with pytest.raises(ConfigError, match="gel_layer"):
+        profile(gel_layer="rubber")
 
 
 @pytest.mark.shared
@@ -79,3 +104,48 @@ def test_a_collection_on_the_shipped_profile(tmp_path: Path) -> None:
     # a no-contact frame is one of the bank's real frames, untouched
     frame = dataset.image(empty[0])
     assert any(np.array_equal(frame, b) for b in bank.frames)
+
+
+def _side(figures: dict[str, MaterialFigures]) -> SideMeasurement:
+    return SideMeasurement(
+        path="x", format="letac", image_shape=(224, 224), lattice=None, noise=None,
+        materials=figures, examples={}, sensors=1,
+    )  # fmt: skip
+
+
+def test_a_round_of_the_gain_fit_moves_each_gain_by_its_ratio() -> None:
+    """One round (``updated_gains``): with trials with and without a load on both sides, the
+    marker gain follows the loaded trials' real/sim shift (geometric mean over the materials),
+    the bulge the unloaded trials' over that (the marker gain scales both), the shading gain the
+    square root of the areas' ratio; without the split, the marker gain follows the shift of
+    all frames and the bulge stays."""
+    from letac.collect.calibrate import updated_gains
+    from letac.tactile.render import RenderConfig
+
+    def fig(loaded: float, no_load: float, area: float) -> MaterialFigures:
+        return MaterialFigures(
+            marker_shift_px=loaded, marker_shift_loaded_px=loaded, marker_shift_no_load_px=no_load,
+            imprint_area_fraction=area, brightness_change_dn=(-10.0, -12.0, -8.0),
+        )  # fmt: skip
+
+    real = _side({"rigid": fig(1.0, 0.4, 0.08), "gel": fig(2.0, 0.2, 0.02)})
+    sim = _side({"rigid": fig(0.5, 0.1, 0.02), "gel": fig(0.5, 0.1, 0.02)})
+    profile, _ = load_profile(None)
+    start = dataclasses.replace(profile, marker_gain=1.0, shading_gain=(1.0, 1.0, 1.0), render_overrides={})
+    fitted, record = updated_gains(start, real, sim)
+    loaded_ratio = math.sqrt((1.0 / 0.5) * (2.0 / 0.5))  # geometric mean: 2.83
+    no_load_ratio = math.sqrt((0.4 / 0.1) * (0.2 / 0.1))  # 2.83 as well
+    area_ratio = math.sqrt((0.08 / 0.02) * (0.02 / 0.02))  # 2
+    assert fitted.marker_gain == pytest.approx(loaded_ratio)
+    assert fitted.render_overrides["bulge_gain_mm"] == pytest.approx(
+        RenderConfig.bulge_gain_mm * no_load_ratio / loaded_ratio
+    )
+    assert fitted.shading_gain[0] == pytest.approx(math.sqrt(area_ratio))
+    assert record["no_load_ratio"] == pytest.approx(no_load_ratio)
+    # a side without the split (no trial without a load): all frames, the bulge left alone
+    no_split = _side(
+        {name: dataclasses.replace(f, marker_shift_no_load_px=math.nan) for name, f in sim.materials.items()}
+    )
+    fitted, record = updated_gains(start, real, no_split)
+    assert "bulge_gain_mm" not in fitted.render_overrides and "no_load_ratio" not in record
+    assert fitted.marker_gain == pytest.approx(loaded_ratio)

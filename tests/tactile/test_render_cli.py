@@ -88,9 +88,12 @@ def test_real_vs_sim_picture(real_dev_dir: Path, tmp_path: Path) -> None:
 
 def test_sim_render_on_the_shipped_sensor_profile(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """``--sensor-profile default``: the authors' 224 x 224 frame, and the contact on their domed
-    pad (the same squeeze of a rigid block takes far less force than on the flat synthetic pad,
-    whose whole face presses the gel at once); the frame flags conflict."""
-    base = ["sim", "render", "--object", "rigid_block", "--width-mm", "19.8"]
+    pad (at a grasp's squeeze, a rigid block takes far less force than on the flat synthetic
+    pad, whose whole face presses the gel at once); the frame flags conflict."""
+    from letac.physics.objects import load_catalogue
+
+    width = load_catalogue()["rigid_block"].width_mm - 0.15  # 0.15 mm of squeeze: about 5 N domed
+    base = ["sim", "render", "--object", "rigid_block", "--width-mm", f"{width:.2f}"]
     out = tmp_path / "profiled.png"
     assert _run([*base, "--out", str(out), "--sensor-profile", "default"]) == 0
     assert cv2.imread(str(out)).shape == (224, 224, 3)

@@ -147,6 +147,22 @@ def _calibrate(
             "fit is kept). Default: flat.",
         ),
     ] = None,
+    bulge_mm: Annotated[
+        list[float] | None,
+        typer.Option(
+            "--bulge-sigma-mm",
+            help="Candidate width of the gel's bulge field, mm (repeat to try several with each dome; "
+            "the best fit is kept). Default: the renderer's.",
+        ),
+    ] = None,
+    gel_layer: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--gel-layer",
+            help="Candidate thin-layer law of the pad: winkler or incompressible (repeat to try both "
+            "with each dome; the best fit is kept). Default: winkler.",
+        ),
+    ] = None,
     square_pixels: Annotated[
         bool,
         typer.Option(
@@ -174,6 +190,8 @@ def _calibrate(
         workers=workers,
         square_pixels=square_pixels,
         dome_candidates_mm=tuple(dome_mm) if dome_mm else (0.0,),
+        bulge_sigma_candidates_mm=tuple(bulge_mm) if bulge_mm else (),
+        gel_layers=tuple(gel_layer) if gel_layer else ("winkler",),
     )
     result = calibrate_profile(data, name or out.stem, options, progress=lambda m: print(m, file=sys.stderr))
     save_profile(out, result.profile, result.bank)
@@ -184,11 +202,12 @@ def _calibrate(
         f"JPEG quality {prof.jpeg_quality}, marker gain {prof.marker_gain:.3f}, "
         f"shading gain {prof.shading_gain[0]:.3f}, "
         + ("flat pad" if prof.gel_dome_radius_mm is None else f"domed pad R {prof.gel_dome_radius_mm:g} mm")
+        + f" ({prof.gel_layer} layer)"
         + (
             " (largest deviation per candidate: "
-            + ", ".join(f"{r:g} mm {s:.2f}" for r, s in result.dome_scores.items())
+            + ", ".join(f"{label} {score:.2f}" for label, score in result.candidate_scores.items())
             + ")"
-            if result.dome_scores
+            if result.candidate_scores
             else ""
         )
     )

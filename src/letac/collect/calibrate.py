@@ -16,13 +16,21 @@ no-contact trials and contact trials of known materials, the fit takes:
    marker shift, the shading gain by the square root of the ratio of imprint areas (the area
    above a threshold grows faster than linearly with the gain), both as geometric means over the
    materials, and the darkening per channel by the ratio of the summed brightness changes;
-   ``iterations`` rounds. The simulated rounds record as the authors' rig did (``AUTHORS_PROTOCOL``,
+   ``iterations`` rounds. Where both sides hold trials with and without an external load, the
+   two marker fields are fitted apart: the marker gain on the loaded trials' shift (the shear,
+   mostly) and the gel's bulge (``render_overrides["bulge_gain_mm"]``) on the unloaded trials'
+   (the squeeze's own field), scaled by the ratio of the two ratios since the marker gain scales
+   both. The simulated rounds record as the authors' rig did (``AUTHORS_PROTOCOL``,
    ``AUTHORS_RIG``);
-4. **the pad's dome**: the gain fit runs once per candidate dome radius (``dome_candidates_mm``,
-   0 for a flat pad), and the candidate whose final simulated collection deviates least from the
-   real frames (the largest of max(r, 1/r) over the materials' marker shift, imprint area and
-   imprint centroid offset) is kept. A domed pad prints a flat block as a disc that grows with
-   the load, with the flattened dome's shading inside it; the authors' frames show exactly that.
+4. **the pad's dome, layer and bulge width**: the gain fit runs once per candidate dome radius
+   (``dome_candidates_mm``, 0 for a flat pad), per candidate thin-layer law of the pad
+   (``gel_layers``: "winkler", "incompressible"; ``letac.physics.contact``) and per candidate
+   width of the gel's bulge field (``bulge_sigma_candidates_mm``, the override
+   ``bulge_sigma_mm``; none: the renderer's), and the candidate whose final simulated collection
+   deviates least from the real frames (the largest of max(r, 1/r) over the materials' marker
+   shift, imprint area and imprint centroid offset) is kept. A domed pad prints a flat block as
+   a disc that grows with the load, with the flattened dome's shading inside it; the authors'
+   frames show exactly that.
 
 Pixels are taken as square by default (``square_pixels``): the marker pitch then sets the pixel
 pitch along x, and y takes the same; the authors' imprints of the (round) dome are round in the
@@ -39,6 +47,9 @@ s_real, s_sim  ``shift_real/_sim``         px, median marker shift of a material
 A_real, A_sim  ``area_real/_sim``          -, median imprint area fraction
 g_m            ``marker_gain``             -, updated g_m <- g_m (prod s_real/s_sim)^(1/n)
 g_s            ``shading_gain``            -, updated g_s <- g_s (prod A_real/A_sim)^(1/2n)
+rho_l, rho_0   ``shift_ratio``,            -, real/sim shift of the loaded and the unloaded
+               ``no_load_ratio``              trials (geometric means over the materials)
+beta           ``bulge_gain_mm``           mm, updated beta <- beta rho_0 / rho_l
 =============  ==========================  ===========================================
 """
 
@@ -59,13 +70,15 @@ from letac.collect.runner import collect_dataset
 from letac.config import require
 from letac.datasets import open_dataset
 from letac.errors import DataError
+from letac.physics.contact import GEL_LAYERS
 from letac.physics.objects import TRAINING_BLOCKS
 from letac.sensor.compare import CompareOptions, SideMeasurement, deviation, measure_recording
 from letac.sensor.measure import marker_lattice, mean_frame, temporal_noise
 from letac.sensor.recording import open_recording, sample_evenly
+from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.profile import BackgroundBank, SensorProfile, save_profile
 
-__all__ = ["CalibrationOptions", "CalibrationResult", "calibrate_profile", "jpeg_quality_of"]
+__all__ = ["CalibrationOptions", "CalibrationResult", "calibrate_profile", "jpeg_quality_of", "updated_gains"]
 
 #: IJG standard luminance quantisation table (JPEG Annex K.1), which libjpeg scales by quality.
 _STD_LUMINANCE = np.array(
@@ -87,14 +100,17 @@ class CalibrationOptions:
     counts as covered (``SimulatedGelSight.cover``); ``iterations`` and
     ``sim_trials_per_material``: the simulator loop (0 iterations: gains 1);
     ``measure_trials_per_material``: real and simulated trials measured per material; ``seed``:
-    the simulated collections' seed; ``square_pixels`` and ``dome_candidates_mm`` (mm, 0: flat)
-    see the module docstring.
+    the simulated collections' seed; ``square_pixels``, ``dome_candidates_mm`` (mm, 0: flat),
+    ``gel_layers`` and ``bulge_sigma_candidates_mm`` (mm; empty: the renderer's) see the module
+    docstring.
     """
 
     recordings: int = 12
     marker_pitch_mm: float = 1.42
     square_pixels: bool = True
     dome_candidates_mm: tuple[float, ...] = (0.0,)
+    bulge_sigma_candidates_mm: tuple[float, ...] = ()
+    gel_layers: tuple[str, ...] = ("winkler",)
     darkening_depth_mm: float = 0.01
     iterations: int = 2
     sim_trials_per_material: int = 8
@@ -114,18 +130,27 @@ class CalibrationOptions:
             and all(r == 0.0 or 1.0 <= r <= 10_000.0 for r in self.dome_candidates_mm),
             "dome_candidates_mm must list at least one radius, each 0 (flat) or in [1, 10000] mm",
         )
+        require(
+            len(self.gel_layers) >= 1 and all(layer in GEL_LAYERS for layer in self.gel_layers),
+            f"gel_layers must list at least one of {', '.join(GEL_LAYERS)}",
+        )
+        require(
+            all(0.05 <= w <= 10.0 for w in self.bulge_sigma_candidates_mm),
+            "bulge_sigma_candidates_mm must each be in [0.05, 10] mm (none: the renderer's)",
+        )
 
 
 @dataclass
 class CalibrationResult:
-    """The fitted profile and bank, the real side's figures and the history of the gain fit
-    (per iteration: gains used, simulated shift and area per material)."""
+    """The fitted profile and bank, the real side's figures, the history of the gain fit (per
+    iteration: gains used, simulated shift and area per material) and, where several pads were
+    tried, each candidate's largest deviation by its label (``candidate_scores``)."""
 
     profile: SensorProfile
     bank: BackgroundBank
     real: SideMeasurement
     history: list[dict[str, Any]]
-    dome_scores: dict[float, float] = dataclasses.field(default_factory=dict)
+    candidate_scores: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def jpeg_quality_of(path: str | Path) -> int:
@@ -287,22 +312,33 @@ def calibrate_profile(
     )
     base = profile
     best: tuple[float, SensorProfile, list[dict[str, Any]]] | None = None
-    scores: dict[float, float] = {}
+    scores: dict[str, float] = {}
+    widths: tuple[float | None, ...] = opts.bulge_sigma_candidates_mm or (None,)
+    candidates = [(r, w, lay) for lay in opts.gel_layers for r in opts.dome_candidates_mm for w in widths]
     with tempfile.TemporaryDirectory(prefix="letac-calibrate-") as tmp:
-        for radius in opts.dome_candidates_mm:
+        for radius, sigma, layer in candidates:
             dome = radius if radius > 0.0 else None
-            say(f"pad {'flat' if dome is None else f'domed, R = {radius:g} mm'}")
-            start = dataclasses.replace(base, gel_dome_radius_mm=dome)
-            fitted, history = _fit_gains(start, bank, real, opts, Path(tmp) / f"dome{radius:g}", say)
-            if len(opts.dome_candidates_mm) == 1:
+            label = (
+                ("flat" if dome is None else f"R {radius:g} mm")
+                + ("" if sigma is None else f", bulge {sigma:g} mm")
+                + ("" if len(opts.gel_layers) == 1 else f", {layer}")
+            )
+            say(f"pad {label}")
+            overrides = {} if sigma is None else {"bulge_sigma_mm": sigma}
+            start = dataclasses.replace(
+                base, gel_dome_radius_mm=dome, gel_layer=layer, render_overrides=overrides
+            )
+            workdir = Path(tmp) / f"dome{radius:g}-bulge{sigma}-{layer}"
+            fitted, history = _fit_gains(start, bank, real, opts, workdir, say)
+            if len(candidates) == 1:
                 return CalibrationResult(profile=fitted, bank=bank, real=real, history=history)
-            sim = _simulated(fitted, bank, opts, Path(tmp) / f"dome{radius:g}", opts.iterations)
-            scores[radius] = _dome_score(real, sim)
-            say(f"pad R = {radius:g} mm: largest deviation {scores[radius]:.2f}")
-            if best is None or scores[radius] < best[0]:
-                best = (scores[radius], fitted, history)
+            sim = _simulated(fitted, bank, opts, workdir, opts.iterations)
+            scores[label] = _dome_score(real, sim)
+            say(f"pad {label}: largest deviation {scores[label]:.2f}")
+            if best is None or scores[label] < best[0]:
+                best = (scores[label], fitted, history)
     assert best is not None
-    return CalibrationResult(profile=best[1], bank=bank, real=real, history=best[2], dome_scores=scores)
+    return CalibrationResult(profile=best[1], bank=bank, real=real, history=best[2], candidate_scores=scores)
 
 
 #: The figures a dome candidate is judged by (the shape and strength of the contact signal).
@@ -331,36 +367,77 @@ def _fit_gains(
     workdir: Path,
     say: Say,
 ) -> tuple[SensorProfile, list[dict[str, Any]]]:
-    """The simulator-in-the-loop fit of the marker and shading gains and the darkening (module
-    docstring, step 3), from ``profile``; the fitted profile and the rounds' history."""
+    """The simulator-in-the-loop fit of the marker and shading gains, the bulge and the
+    darkening (module docstring, step 3), from ``profile``; the fitted profile and the rounds'
+    history."""
     history: list[dict[str, Any]] = []
     for k in range(opts.iterations):
         say(f"gain fit, round {k + 1} of {opts.iterations}: simulating the blocks")
         sim = _simulated(profile, bank, opts, workdir, k)
-        shift_ratio, shifts = _geometric_ratio(real, sim, "marker_shift_px")
-        area_ratio, areas = _geometric_ratio(real, sim, "imprint_area_fraction")
-        history.append(
-            {
-                "marker_gain": profile.marker_gain,
-                "shading_gain": list(profile.shading_gain),
-                "sim_marker_shift_px": shifts,
-                "sim_imprint_area_fraction": areas,
-                "shift_ratio": shift_ratio,
-                "area_ratio": area_ratio,
-            }
-        )
+        profile, record = updated_gains(profile, real, sim)
+        history.append(record)
         say(
-            f"round {k + 1}: marker gain {profile.marker_gain:.3f} gives real/sim shift "
-            f"{shift_ratio:.3f}; shading gain {profile.shading_gain[0]:.3f} gives real/sim area "
-            f"{area_ratio:.3f}"
-        )
-        g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
-        dark = _darkening_update(real, sim, profile.darkening_dn)
-        history[-1]["darkening_dn"] = list(profile.darkening_dn)
-        profile = dataclasses.replace(
-            profile,
-            marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
-            shading_gain=(g_s, g_s, g_s),
-            darkening_dn=dark,
+            f"round {k + 1}: marker gain {record['marker_gain']:.3f} gives real/sim shift "
+            f"{record['shift_ratio']:.3f}; shading gain {record['shading_gain'][0]:.3f} gives real/sim "
+            f"area {record['area_ratio']:.3f}"
+            + (
+                f"; bulge {record['bulge_gain_mm']:.3f} mm gives real/sim unloaded shift "
+                f"{record['no_load_ratio']:.3f}"
+                if "no_load_ratio" in record
+                else ""
+            )
         )
     return profile, history
+
+
+def updated_gains(
+    profile: SensorProfile, real: SideMeasurement, sim: SideMeasurement
+) -> tuple[SensorProfile, dict[str, Any]]:
+    """One round of the gain fit (module docstring, step 3): ``profile`` with its marker and
+    shading gains, bulge and darkening moved by the real/sim ratios of ``sim``, measured on it,
+    and the round's record (the values used, the simulated figures and the ratios)."""
+    split = _has_load_split(real) and _has_load_split(sim)
+    shift_ratio, shifts = _geometric_ratio(
+        real, sim, "marker_shift_loaded_px" if split else "marker_shift_px"
+    )
+    area_ratio, areas = _geometric_ratio(real, sim, "imprint_area_fraction")
+    record: dict[str, Any] = {
+        "marker_gain": profile.marker_gain,
+        "shading_gain": list(profile.shading_gain),
+        "darkening_dn": list(profile.darkening_dn),
+        "sim_marker_shift_px": shifts,
+        "sim_imprint_area_fraction": areas,
+        "shift_ratio": shift_ratio,
+        "area_ratio": area_ratio,
+    }
+    overrides = dict(profile.render_overrides)
+    if split:
+        no_load_ratio, no_load_shifts = _geometric_ratio(real, sim, "marker_shift_no_load_px")
+        beta = _bulge_gain_mm(profile)
+        record.update(
+            bulge_gain_mm=beta, sim_marker_shift_no_load_px=no_load_shifts, no_load_ratio=no_load_ratio
+        )
+        # the marker gain scales the bulge too: the unloaded field moves by rho_0 in all
+        overrides["bulge_gain_mm"] = float(np.clip(beta * no_load_ratio / shift_ratio, 0.0, 10.0))
+    g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
+    fitted = dataclasses.replace(
+        profile,
+        marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
+        shading_gain=(g_s, g_s, g_s),
+        darkening_dn=_darkening_update(real, sim, profile.darkening_dn),
+        render_overrides=overrides,
+    )
+    return fitted, record
+
+
+def _has_load_split(side: SideMeasurement) -> bool:
+    """True when every material of ``side`` has marker shifts of trials with and without a load."""
+    return bool(side.materials) and all(
+        math.isfinite(f.marker_shift_no_load_px) and math.isfinite(f.marker_shift_loaded_px)
+        for f in side.materials.values()
+    )
+
+
+def _bulge_gain_mm(profile: SensorProfile) -> float:
+    """The gel's bulge gain the profile renders with (its override, else the renderer's)."""
+    return float(profile.render_overrides.get("bulge_gain_mm", RenderConfig.bulge_gain_mm))

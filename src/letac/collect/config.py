@@ -333,23 +333,35 @@ class CollectionConfig:
 #: (3D print 0.37 / 0.83, hard rubber 0.53 / 0.83, soft rubber 0.22 / 0.49, gel 0.60 / 1.28 mm).
 #: 6 still frames (5-8), then 20 recorded frames (30 for the 3D print) whether or not the block
 #: has slipped by then.
-#: The recordings' loads are not this protocol's yet (measured 2026-12-24, docs/sensor.md): their
-#: leader offsets (folder names) fill |dx| < 3.2 mm (soft rubber 5.1, gel 3.6) and |dy| < 11 mm,
-#: not the paper's 35 x 21 mm box, and 28 / 16 / 29 / 37 % of the print's, hard rubber's, soft
-#: rubber's and gel's trials have no offset at all (``no_load_fraction``, the offset box per
-#: block in ``per_object``). Recorded that way (with the stiffness 0.44 N/mm at which the
-#: simulated slip width falls with the offset as steeply as the recorded one), the gel's
-#: response to the smaller loads differs by block far more than the real one does, and every
-#: transfer and fidelity figure got worse; following them waits for that response.
+#: The leader offsets of the recordings (their folder names) are not the paper's |dx| < 35,
+#: |dy| < 21 mm box: they fill |dx| < 3.2 mm (soft rubber 5.1, gel 3.6) and |dy| < 11 mm (the
+#: box of a uniform draw of their standard deviation, sqrt(3) sd), and 28 / 16 / 29 / 37 % of
+#: the print's, hard rubber's, soft rubber's and gel's trials have no offset at all (``letac
+#: sensor compare``'s ``no_load_fraction``). The impedance stiffness is not given in the paper;
+#: 0.44 N/mm is the one at which the simulated slip width falls with the offset as steeply as the
+#: recorded one (real over simulated slope of p_slip on |d|, geometric mean over the four
+#: blocks: 1.03; 0.294 N/mm, the paper's 12 N over its box, gives 1.38). It puts the largest
+#: load at about 5 N rather than the paper's 12 N: either the paper's figure or our catalogued
+#: friction and contact compliance is off by that factor, and the recordings cannot tell which
+#: (docs/sensor.md).
 AUTHORS_PROTOCOL = ProtocolConfig(
     start_margin_mm=(0.3, 1.35),
     still_frames=6,
     recorded_frames=20,
+    max_offset_x_mm=3.2,
+    max_offset_y_mm=11.0,
+    impedance_stiffness_n_per_mm=0.44,
     per_object={
-        "rigid_block": ProtocolOverride(start_margin_mm=(0.37, 1.29), recorded_frames=30),
-        "hard_rubber": ProtocolOverride(start_margin_mm=(0.53, 1.13)),
-        "soft_rubber": ProtocolOverride(start_margin_mm=(0.22, 0.76)),
-        "gel_block": ProtocolOverride(start_margin_mm=(0.60, 1.96)),
+        "rigid_block": ProtocolOverride(
+            start_margin_mm=(0.37, 1.29), recorded_frames=30, no_load_fraction=0.28
+        ),
+        "hard_rubber": ProtocolOverride(start_margin_mm=(0.53, 1.13), no_load_fraction=0.16),
+        "soft_rubber": ProtocolOverride(
+            start_margin_mm=(0.22, 0.76), max_offset_x_mm=5.1, no_load_fraction=0.29
+        ),
+        "gel_block": ProtocolOverride(
+            start_margin_mm=(0.60, 1.96), max_offset_x_mm=3.6, no_load_fraction=0.37
+        ),
     },
 )
 #: Where the block's face lands on the pad in the authors' recordings: the imprints lie 40-64 px

@@ -29,7 +29,9 @@ The protocol's load, per material (reported beside the squeeze window, not in th
 :data:`NO_LOAD_OFFSET_MM`); ``offset_r_median_mm``, the median offset norm of the other trials;
 ``slip_width_slope_mm_per_mm``, the least-squares slope of the measured slip width on the offset
 norm (how fast the grip needed falls with the load: the rig's stiffness over the block's
-friction and compliance).
+friction and compliance); and the marker shift split by load, ``marker_shift_no_load_px`` and
+``marker_shift_loaded_px`` (the squeeze's own marker field and the one under a load, which
+``letac sensor calibrate`` fits apart).
 """
 
 from __future__ import annotations
@@ -146,7 +148,9 @@ class MaterialFigures:
     ``elongation`` (frames with an imprint of at least 30 px). Trial figures (over every trial of
     the material, not only the measured ones): ``margin_mm`` (trials with a measured slip),
     ``n_frames``, ``still_frames``, and the load figures of the module docstring
-    (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``). Counts:
+    (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``, and the marker
+    shift split by load: ``marker_shift_no_load_px`` over the frames of trials without a load,
+    the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others). Counts:
     ``trials``, ``trials_measured``, ``frames_measured``, ``frames_lost`` (tracking lost),
     ``skipped_no_reference`` (trials of a sensor without a no-contact recording),
     ``trials_with_slip``.
@@ -162,6 +166,8 @@ class MaterialFigures:
     n_frames: float = math.nan
     still_frames: float = math.nan
     no_load_fraction: float = math.nan
+    marker_shift_no_load_px: float = math.nan
+    marker_shift_loaded_px: float = math.nan
     offset_r_median_mm: float = math.nan
     slip_width_slope_mm_per_mm: float = math.nan
     trials: int = 0
@@ -302,6 +308,7 @@ def measure_recording(
         fig.still_frames = _nanmedian([w.still_frames for w in windows])
         fig.no_load_fraction, fig.offset_r_median_mm, fig.slip_width_slope_mm_per_mm = _load_figures(trials)
         shifts: list[float] = []
+        by_load: dict[bool, list[float]] = {False: [], True: []}
         areas: list[float] = []
         bright: list[tuple[float, float, float]] = []
         offsets: list[float] = []
@@ -327,6 +334,8 @@ def measure_recording(
                     continue
                 d = pos[k, valid[k]] - ref_px[valid[k]]
                 shifts.append(float(np.median(np.hypot(d[:, 0], d[:, 1]))))
+                if math.isfinite(t.load_r_mm):
+                    by_load[t.load_r_mm >= NO_LOAD_OFFSET_MM].append(shifts[-1])
                 mask = marker_mask(recording.image_shape, [ref_px, pos[k]], radius)
                 look = contact_appearance(frames[k], reference, mask, opts.imprint_threshold_dn)
                 areas.append(look.area_fraction)
@@ -344,6 +353,8 @@ def measure_recording(
                 f"{name}: {fig.skipped_no_reference} trials skipped, their sensor has no no-contact recording"
             )
         fig.marker_shift_px = _nanmedian(shifts)
+        fig.marker_shift_no_load_px = _nanmedian(by_load[False])
+        fig.marker_shift_loaded_px = _nanmedian(by_load[True])
         fig.imprint_area_fraction = _nanmedian(areas)
         if bright:
             b = np.median(np.array(bright), axis=0)
@@ -562,6 +573,8 @@ def _material_value(fig: MaterialFigures, name: str) -> float:
 #: The protocol's load figures (module docstring): name, unit, floor.
 _LOAD_FIGURES = (
     ("no_load_fraction", "-", 0.02),
+    ("marker_shift_no_load_px", "px", 0.05),
+    ("marker_shift_loaded_px", "px", 0.05),
     ("offset_r_median_mm", "mm", 0.1),
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005),
 )
