@@ -285,3 +285,29 @@ def test_per_object_offset_box_and_no_load_share() -> None:
         ProtocolOverride(no_load_fraction=1.5)
     with pytest.raises(ConfigError, match="max_offset_x_mm"):
         ProtocolOverride(max_offset_x_mm=-1.0)
+
+
+def test_stratified_draws_hold_the_share_and_cover_the_box() -> None:
+    """``stratified``: the no-load trials are within two trials of their share in every run of
+    trials from the start (the base-5 van der Corput coordinate below it), and the offsets fill
+    the open box evenly (Halton, bases 2 and 3), the loaded trials' too, where independent draws
+    of 60 trials are off by one binomial standard deviation (3.5 trials)."""
+    from letac.collect.protocol import radical_inverse, stratified_draws
+
+    assert [radical_inverse(k, 2) for k in (1, 2, 3, 4)] == [0.5, 0.25, 0.75, 0.125]
+    assert radical_inverse(5, 3) == pytest.approx(2 / 3 + 1 / 9)
+    protocol = ProtocolConfig(
+        max_offset_x_mm=3.2, max_offset_y_mm=11.0, no_load_fraction=0.3, stratified=True
+    )
+    draws = [stratified_draws(protocol, i) for i in range(60)]
+    for n in (10, 20, 40, 60):
+        share = sum(no_load for _, no_load in draws[:n]) / n
+        assert abs(share - 0.3) <= 2.0 / n + 1e-9, n
+    d = np.array([offsets for offsets, _ in draws])
+    assert np.all(np.abs(d[:, 0]) < 3.2) and np.all(np.abs(d[:, 1]) < 11.0)
+    # every tenth of the box along each axis holds 6 +- 1 of the 60 trials
+    for axis, half in ((0, 3.2), (1, 11.0)):
+        counts = np.histogram(d[:, axis], bins=10, range=(-half, half))[0]
+        assert counts.min() >= 5 and counts.max() <= 7, counts
+    loaded = np.array([offsets for offsets, no_load in draws if not no_load])
+    assert np.histogram(loaded[:, 1], bins=4, range=(-11.0, 11.0))[0].min() >= 8  # of 40

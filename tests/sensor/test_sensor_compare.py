@@ -110,20 +110,26 @@ def write_authors_folder(root: Path, trials: list[SynthTrial]) -> list[SynthTria
     return out
 
 
-def write_store(root: Path, trials: list[SynthTrial], skip: str = "") -> None:
-    """The trials as a letac store (sensor variant 0 in each trial's metadata), without ``skip``."""
+def write_store(
+    root: Path, trials: list[SynthTrial], skip: str = "", load_r_mm: dict[int, float] | None = None
+) -> None:
+    """The trials as a letac store (sensor variant 0 in each trial's metadata), without ``skip``;
+    ``load_r_mm`` (trial number -> offset norm, mm; no-contact trials 0) records the trials'
+    offsets (None: none recorded), a contact trial without a slip width is "no_slip"."""
     writer = DatasetWriter(root, {"config": {"test": True}, "code_version": "test"})
     for t in trials:
         obj = t.block[2] if t.block else "empty"
         if obj == skip:
             continue
         n = len(t.widths)
+        kind = ("measured" if math.isfinite(t.p_slip_mm) else "no_slip") if t.block else "empty"
+        offset = math.nan if load_r_mm is None else (load_r_mm[t.number] if t.block else 0.0)
         writer.write(
             TrialData(
                 trial_id=f"{obj}-{t.number:05d}",
                 material=obj,
                 object_name=obj,
-                label_kind="measured" if t.block else "empty",
+                label_kind=kind,
                 frames=t.frames,
                 width_mm=t.widths,
                 velocity_mm_s=np.zeros(n),
@@ -131,6 +137,7 @@ def write_store(root: Path, trials: list[SynthTrial], skip: str = "") -> None:
                 load_n=np.full(n, 3.0 if t.block else 0.0),
                 in_contact=np.full(n, t.block is not None),
                 time_s=np.arange(n) / 60.0,
+                load_r_mm=offset,
                 p_slip_mm=t.p_slip_mm,
                 extra={"sensor_variant": 0},
             )
@@ -296,50 +303,13 @@ def test_the_protocols_load_figures(tmp_path: Path, base_trials: list[SynthTrial
     offset, from the trials' offsets and labels (closed forms); reported, not in the worst
     ratio; a store that does not record offsets leaves them undefined."""
     rigid = next(t for t in base_trials if t.block and t.block[2] == "rigid_block")
+    offsets = (0.0, 2.0, 4.0, 6.0, 8.0)
+    loaded = [
+        dataclasses.replace(rigid, number=i, p_slip_mm=12.0 - 0.1 * r if r > 0.0 else math.nan)
+        for i, r in enumerate(offsets)
+    ]
     empty = [t for t in base_trials if t.block is None]
-    writer = DatasetWriter(tmp_path / "loads", {"config": {"test": True}, "code_version": "test"})
-    for i, r in enumerate((0.0, 2.0, 4.0, 6.0, 8.0)):
-        n = len(rigid.widths)
-        slipped = r > 0.0
-        p_slip = 12.0 - 0.1 * r if slipped else math.nan
-        writer.write(
-            TrialData(
-                trial_id=f"rigid_block-{i:05d}",
-                material="rigid_block",
-                object_name="rigid_block",
-                label_kind="measured" if slipped else "no_slip",
-                frames=rigid.frames,
-                width_mm=rigid.widths,
-                velocity_mm_s=np.zeros(n),
-                label_mm=np.full(n, p_slip),
-                load_n=np.full(n, 0.44 * r),
-                in_contact=np.ones(n, dtype=bool),
-                time_s=np.arange(n) / 60.0,
-                load_r_mm=r,
-                p_slip_mm=p_slip,
-                extra={"sensor_variant": 0},
-            )
-        )
-    for t in empty:
-        n = len(t.widths)
-        writer.write(
-            TrialData(
-                trial_id=f"empty-{t.number:05d}",
-                material="empty",
-                object_name="empty",
-                label_kind="empty",
-                frames=t.frames,
-                width_mm=t.widths,
-                velocity_mm_s=np.zeros(n),
-                label_mm=np.full(n, 28.5),
-                load_n=np.zeros(n),
-                in_contact=np.zeros(n, dtype=bool),
-                time_s=np.arange(n) / 60.0,
-                load_r_mm=0.0,
-                extra={"sensor_variant": 0},
-            )
-        )
-    writer.finish()
+    write_store(tmp_path / "loads", loaded + empty, load_r_mm=dict(enumerate(offsets)))
     write_store(tmp_path / "unknown", base_trials)  # no offsets recorded
     loads = measure_recording(open_recording(tmp_path / "loads"))
     rigid_fig = loads.materials["rigid"]
@@ -353,3 +323,29 @@ def test_the_protocols_load_figures(tmp_path: Path, base_trials: list[SynthTrial
         assert not row["in_worst_ratio"] and row["reason"]
         assert row["sim"] is None  # the store without offsets
         assert f"rigid.{name}" not in out["figures_in_worst_ratio"]
+
+
+def test_a_capped_sample_keeps_the_share_of_trials_without_a_load() -> None:
+    """``sample_by_load``: a recording whose unloaded trials come in a run (as the authors'
+    3D_printing_3 does) gives every cap the same share of them; an even spread over the whole
+    recording does not. Unknown loads fall back to the even spread."""
+    from letac.sensor.compare import sample_by_load
+    from letac.sensor.recording import RecordedTrial
+
+    def trial(i: int, r: float) -> RecordedTrial:
+        return RecordedTrial(
+            trial_id=f"t{i:03d}", material="rigid", no_contact=False, sensor_key="default",
+            width_mm=np.zeros(3), in_contact=np.ones(3, dtype=bool), p_slip_mm=math.nan, load_r_mm=r,
+        )  # fmt: skip
+
+    # 100 trials: 30 without a load, all in one run in the middle
+    trials = [trial(i, 0.0 if 40 <= i < 70 else 5.0) for i in range(100)]
+    for cap in (10, 12, 20, 40):
+        chosen = sample_by_load(trials, cap)
+        assert len(chosen) == cap
+        assert sum(t.load_r_mm == 0.0 for t in chosen) == round(0.3 * cap), cap
+        assert [t.trial_id for t in chosen] == sorted(t.trial_id for t in chosen)  # recording order
+    plain = sample_evenly(trials, 12)
+    assert sum(t.load_r_mm == 0.0 for t in plain) != round(0.3 * 12)
+    unknown = [dataclasses.replace(t, load_r_mm=math.nan) for t in trials]
+    assert sample_by_load(unknown, 12) == sample_evenly(unknown, 12)

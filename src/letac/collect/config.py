@@ -126,8 +126,11 @@ class ProtocolConfig:
     against the load of the offsets it would have had, so its start width is distributed as the
     loaded trials', as the authors' rig starts every trial of a block at one width). The
     choice is drawn after the offsets and the grip, so those draws do not depend on it.
-    ``per_object`` overrides the margin, still frames, recorded frames, offset box and no-load
-    share for named objects (:class:`ProtocolOverride`; :meth:`for_object`).
+    ``stratified`` (a simulated collection's choice) spreads each object's offsets and no-load
+    trials evenly over its trials by their index (``letac.collect.protocol.stratified_draws``)
+    instead of drawing them independently, so the collection holds the protocol's share and
+    spread of loads closely. ``per_object`` overrides the margin, still frames, recorded frames,
+    offset box and no-load share for named objects (:class:`ProtocolOverride`; :meth:`for_object`).
     ``visible_contact_dn`` > 0 marks a frame ``in_contact`` only when the camera shows the
     contact: more than ``visible_contact_fraction`` of the 4x area-reduced frame differs from the
     sensor's no-contact frame by over ``visible_contact_dn`` grey levels
@@ -156,6 +159,7 @@ class ProtocolConfig:
     still_frames: int = 0
     recorded_frames: int | None = None
     no_load_fraction: float = 0.0
+    stratified: bool = False
     per_object: dict[str, ProtocolOverride] = field(default_factory=dict)
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
 
@@ -351,6 +355,7 @@ AUTHORS_PROTOCOL = ProtocolConfig(
     max_offset_x_mm=3.2,
     max_offset_y_mm=11.0,
     impedance_stiffness_n_per_mm=0.44,
+    stratified=True,
     per_object={
         "rigid_block": ProtocolOverride(
             start_margin_mm=(0.37, 1.29), recorded_frames=30, no_load_fraction=0.28

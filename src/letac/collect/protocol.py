@@ -34,8 +34,10 @@ __all__ = [
     "TrialRecording",
     "draw_leader_offsets_mm",
     "force_before_slip",
+    "radical_inverse",
     "run_empty_trial",
     "run_release_trial",
+    "stratified_draws",
 ]
 
 
@@ -139,12 +141,47 @@ def draw_leader_offsets_mm(protocol: ProtocolConfig, rng: np.random.Generator) -
             return dx, dy
 
 
+def radical_inverse(index: int, base: int) -> float:
+    """The van der Corput radical inverse of ``index`` >= 0 in ``base`` >= 2, in [0, 1): index 1,
+    2, 3, ... in base 2 give 1/2, 1/4, 3/4, 1/8, ... (the Halton sequence's coordinates)."""
+    if index < 0 or base < 2:
+        raise ValueError(f"radical_inverse needs index >= 0 and base >= 2, got {index}, {base}")
+    value, scale = 0.0, 1.0 / base
+    while index > 0:
+        index, digit = divmod(index, base)
+        value += digit * scale
+        scale /= base
+    return value
+
+
+def stratified_draws(protocol: ProtocolConfig, index: int) -> tuple[tuple[float, float], bool]:
+    """Trial ``index``'s leader offsets and whether it goes without a load, spread evenly over a
+    collection's trials (``ProtocolConfig.stratified``): the offsets on the Halton sequence of
+    bases 2 and 3 over the open box, the no-load trials where the base-5 coordinate falls below
+    ``no_load_fraction``, so any run of trials holds close to that share and covers the box
+    (i.i.d. draws leave 60 trials' no-load share and median offset off by 0.06 and 0.5 mm, one
+    standard deviation; docs/sensor.md)."""
+    k = index + 1  # the sequence's point 0 is the corner
+    u, v, w = radical_inverse(k, 2), radical_inverse(k, 3), radical_inverse(k, 5)
+    dx = (2.0 * u - 1.0) * protocol.max_offset_x_mm
+    dy = (2.0 * v - 1.0) * protocol.max_offset_y_mm
+    return (dx, dy), w < protocol.no_load_fraction
+
+
 def run_release_trial(
-    rig: CollectionRig, protocol: ProtocolConfig, rng: np.random.Generator, *, open_to_mm: float = 110.0
+    rig: CollectionRig,
+    protocol: ProtocolConfig,
+    rng: np.random.Generator,
+    *,
+    open_to_mm: float = 110.0,
+    offsets_mm: tuple[float, float] | None = None,
+    no_load: bool | None = None,
 ) -> TrialRecording:
     """Run one release-until-slip trial on ``rig``; draws offsets, whether the trial goes without
-    a load (``protocol.no_load_fraction``; no draw when it is 0) and grasp force from ``rng``."""
-    dx, dy = draw_leader_offsets_mm(protocol, rng)
+    a load (``protocol.no_load_fraction``; no draw when it is 0) and grasp force from ``rng``.
+    ``offsets_mm`` and ``no_load`` (None: drawn) take those two from a collection that spreads
+    them over its trials itself (``ProtocolConfig.stratified``)."""
+    dx, dy = draw_leader_offsets_mm(protocol, rng) if offsets_mm is None else offsets_mm
     if protocol.start_margin_mm is not None:
         # the initial grasp a given width before slip (the margin the real recordings show)
         margin = float(rng.uniform(*protocol.start_margin_mm))
@@ -152,7 +189,9 @@ def run_release_trial(
         grasp_force = rig.grasp_force_for_margin(margin, load)
     else:
         grasp_force = float(rng.uniform(*protocol.grasp_force_n))
-    if protocol.no_load_fraction > 0.0 and float(rng.uniform()) < protocol.no_load_fraction:
+    if no_load is None:
+        no_load = protocol.no_load_fraction > 0.0 and float(rng.uniform()) < protocol.no_load_fraction
+    if no_load:
         dx, dy = 0.0, 0.0  # gripped and released without a load, from the grip a loaded trial starts at
     rec = TrialRecording(offset_x_mm=dx, offset_y_mm=dy, grasp_force_n=grasp_force)
     rig.grasp(grasp_force)

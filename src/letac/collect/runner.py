@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from letac.collect.config import CollectionConfig, ProtocolConfig
-from letac.collect.protocol import TrialRecording, run_empty_trial, run_release_trial
+from letac.collect.protocol import TrialRecording, run_empty_trial, run_release_trial, stratified_draws
 from letac.collect.sim_rig import DualArmSimRig, FollowerArm
 from letac.collect.world_rig import WorldCollectionRig
 from letac.config import to_mapping
@@ -324,7 +324,12 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 with_truth=config.image_truth,
                 pad_rotation_deg=config.rig.pad_rotation_deg,
             )
-        rec = run_release_trial(rig, config.protocol.for_object(spec.object_name), rng)
+        protocol = config.protocol.for_object(spec.object_name)
+        if protocol.stratified:
+            offsets, no_load = stratified_draws(protocol, spec.index)
+            rec = run_release_trial(rig, protocol, rng, offsets_mm=offsets, no_load=no_load)
+        else:
+            rec = run_release_trial(rig, protocol, rng)
         if config.protocol.visible_contact_dn > 0.0:
             rec.in_contact = visible_contact_flags(rec, reference, config.protocol)
         n = len(rec.frames)

@@ -2,7 +2,8 @@
 simulated recording, per material, side by side, with their ratios.
 
 :func:`measure_recording` takes the figures of one recording (either format), capped at
-``max_trials_per_material`` trials per material (evenly spread over the recording);
+``max_trials_per_material`` trials per material (evenly spread over the recording, keeping its
+share of trials without a load: :func:`sample_by_load`);
 :func:`compare_sides` pairs two sides' figures through :data:`MATERIAL_TABLE` and computes each
 figure's ratio sim / real and its deviation max(r, 1 / r); :func:`fidelity_montage` draws the
 side-by-side picture. ``letac sensor compare`` (``letac.cli.sensor_cmds``) runs all three.
@@ -79,6 +80,7 @@ __all__ = [
     "deviation",
     "fidelity_montage",
     "measure_recording",
+    "sample_by_load",
 ]
 
 NO_CONTACT = "no_contact"
@@ -206,6 +208,44 @@ def _nanmedian(values: Sequence[float]) -> float:
     return float(np.median(arr)) if arr.size else math.nan
 
 
+#: Share cut from each end before the marker shift's mean over frames (:func:`_trimmed_mean`).
+SHIFT_TRIM = 0.1
+
+
+def _trimmed_mean(values: Sequence[float], trim: float = SHIFT_TRIM) -> float:
+    """Mean of the finite ``values`` without the lowest and highest ``trim`` share of them (NaN
+    if none). The marker shift's frames come in two kinds, with and without a load, several
+    times apart; their median falls in the gap between the two and jumps with the mix of a
+    sample, where this mean moves in proportion to it (module docstring)."""
+    arr = np.sort(np.asarray(values, dtype=np.float64))
+    arr = arr[np.isfinite(arr)]
+    if not arr.size:
+        return math.nan
+    cut = int(trim * arr.size)
+    return float(np.mean(arr[cut : arr.size - cut]))
+
+
+def sample_by_load(trials: Sequence[RecordedTrial], limit: int) -> list[RecordedTrial]:
+    """At most ``limit`` of a material's ``trials`` that keep its share of trials without a load:
+    that share of them evenly spread over the unloaded trials, the rest over the loaded ones
+    (:func:`letac.sensor.recording.sample_evenly` on each), in recording order. The marker shift
+    of the two kinds differs several times over, so a plain even spread over a recording whose
+    unloaded trials come in runs (the authors' 3D_printing_3, soft_rubber_2) moves the median
+    with the cap: on the dev folder the gel's from 0.53 (12 trials) to 0.96 (20) and 0.48 px (40).
+    Trials whose load is unknown are spread as one kind."""
+    if len(trials) <= limit or not all(math.isfinite(t.load_r_mm) for t in trials):
+        return sample_evenly(trials, limit)
+    unloaded = [t for t in trials if t.load_r_mm < NO_LOAD_OFFSET_MM]
+    loaded = [t for t in trials if t.load_r_mm >= NO_LOAD_OFFSET_MM]
+    n_unloaded = min(round(limit * len(unloaded) / len(trials)), len(unloaded))
+    chosen: set[int] = set()
+    if n_unloaded:
+        chosen.update(id(t) for t in sample_evenly(unloaded, n_unloaded))
+    if limit - n_unloaded > 0 and loaded:
+        chosen.update(id(t) for t in sample_evenly(loaded, limit - n_unloaded))
+    return [t for t in trials if id(t) in chosen]
+
+
 def _load_figures(trials: Sequence[RecordedTrial]) -> tuple[float, float, float]:
     """(no-load share, median offset norm of the loaded trials in mm, slope of the measured slip
     width on the offset norm in mm/mm; NaN where undefined) over the ``trials`` whose offsets
@@ -315,7 +355,7 @@ def measure_recording(
         elong: list[float] = []
         slopes: list[NDArray[np.float64]] = []
         where: list[tuple[float, str, int]] = []
-        for t in sample_evenly(trials, n_max):
+        for t in sample_by_load(trials, n_max):
             reference = references.get(t.sensor_key)
             lat = lattices.get(t.sensor_key)
             tracker = trackers.get(t.sensor_key)
@@ -352,9 +392,9 @@ def measure_recording(
             notes.append(
                 f"{name}: {fig.skipped_no_reference} trials skipped, their sensor has no no-contact recording"
             )
-        fig.marker_shift_px = _nanmedian(shifts)
-        fig.marker_shift_no_load_px = _nanmedian(by_load[False])
-        fig.marker_shift_loaded_px = _nanmedian(by_load[True])
+        fig.marker_shift_px = _trimmed_mean(shifts)
+        fig.marker_shift_no_load_px = _trimmed_mean(by_load[False])
+        fig.marker_shift_loaded_px = _trimmed_mean(by_load[True])
         fig.imprint_area_fraction = _nanmedian(areas)
         if bright:
             b = np.median(np.array(bright), axis=0)
