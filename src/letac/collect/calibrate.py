@@ -75,8 +75,8 @@ from letac.physics.objects import TRAINING_BLOCKS
 from letac.sensor.compare import CompareOptions, SideMeasurement, deviation, measure_recording
 from letac.sensor.measure import marker_lattice, mean_frame, temporal_noise
 from letac.sensor.recording import open_recording, sample_evenly
-from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.profile import BackgroundBank, SensorProfile, save_profile
+from letac.tactile.render.sensor import profile_render_config
 
 __all__ = ["CalibrationOptions", "CalibrationResult", "calibrate_profile", "jpeg_quality_of", "updated_gains"]
 
@@ -440,4 +440,4 @@ def _has_load_split(side: SideMeasurement) -> bool:
 
 def _bulge_gain_mm(profile: SensorProfile) -> float:
     """The gel's bulge gain the profile renders with (its override, else the renderer's)."""
-    return float(profile.render_overrides.get("bulge_gain_mm", RenderConfig.bulge_gain_mm))
+    return profile_render_config(profile).bulge_gain_mm

@@ -55,16 +55,20 @@ def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.in
     )
 
 
-def _check_recording_window(
+def _check_per_object_fields(
     start_margin_mm: Range | None,
     still_frames: int | None,
     recorded_frames: int | None,
-    no_load_fraction: float | None = None,
+    no_load_fraction: float | None,
+    max_offset_x_mm: float | None,
+    max_offset_y_mm: float | None,
 ) -> None:
-    """The bounds of a trial's recording window and load draw, for the protocol and its
-    per-object overrides alike (None: not set there)."""
+    """The bounds of the fields a block may override (its recording window and load draw), for
+    the protocol and its per-object overrides alike (None: not set there)."""
     if no_load_fraction is not None:
         require(0.0 <= no_load_fraction <= 1.0, "no_load_fraction must be in [0, 1]")
+    for name, value in (("max_offset_x_mm", max_offset_x_mm), ("max_offset_y_mm", max_offset_y_mm)):
+        require(value is None or value >= 0.0, f"{name} must be >= 0 mm")
     if start_margin_mm is not None:
         _check_range("start_margin_mm", start_margin_mm, 0.0, 20.0)
     if still_frames is not None:
@@ -91,12 +95,14 @@ class ProtocolOverride:
     no_load_fraction: float | None = None
 
     def __post_init__(self) -> None:
-        _check_recording_window(
-            self.start_margin_mm, self.still_frames, self.recorded_frames, self.no_load_fraction
+        _check_per_object_fields(
+            self.start_margin_mm,
+            self.still_frames,
+            self.recorded_frames,
+            self.no_load_fraction,
+            self.max_offset_x_mm,
+            self.max_offset_y_mm,
         )
-        for name in ("max_offset_x_mm", "max_offset_y_mm"):
-            value = getattr(self, name)
-            require(value is None or value >= 0.0, f"per_object {name} must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -164,7 +170,6 @@ class ProtocolConfig:
     empty: EmptyFrameRule = field(default_factory=EmptyFrameRule)
 
     def __post_init__(self) -> None:
-        require(self.max_offset_x_mm >= 0 and self.max_offset_y_mm >= 0, "max offsets must be >= 0")
         require(self.impedance_stiffness_n_per_mm > 0, "impedance_stiffness_n_per_mm must be > 0")
         require(self.open_speed_mm_s > 0, "open_speed_mm_s must be > 0")
         require(0 < self.frame_rate_hz <= 1000, "frame_rate_hz must be in (0, 1000]")
@@ -177,8 +182,13 @@ class ProtocolConfig:
         require(0 <= self.visible_contact_fraction < 1, "visible_contact_fraction must be in [0, 1)")
         require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
         require(self.empty_frames >= 1, "empty_frames must be >= 1")
-        _check_recording_window(
-            self.start_margin_mm, self.still_frames, self.recorded_frames, self.no_load_fraction
+        _check_per_object_fields(
+            self.start_margin_mm,
+            self.still_frames,
+            self.recorded_frames,
+            self.no_load_fraction,
+            self.max_offset_x_mm,
+            self.max_offset_y_mm,
         )
 
     def for_object(self, name: str) -> ProtocolConfig:

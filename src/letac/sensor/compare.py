@@ -27,7 +27,8 @@ protocol's load, below), as do figures undefined on a side.
 
 The protocol's load, per material (reported beside the squeeze window, not in the worst ratio):
 ``no_load_fraction``, the share of trials whose leader offsets are 0 (below
-:data:`NO_LOAD_OFFSET_MM`); ``offset_r_median_mm``, the median offset norm of the other trials;
+:data:`letac.sensor.recording.NO_LOAD_OFFSET_MM`, ``RecordedTrial.loaded``);
+``offset_r_median_mm``, the median offset norm of the other trials;
 ``slip_width_slope_mm_per_mm``, the least-squares slope of the measured slip width on the offset
 norm (how fast the grip needed falls with the load: the rig's stiffness over the block's
 friction and compliance); and the marker shift split by load, ``marker_shift_no_load_px`` and
@@ -84,8 +85,6 @@ __all__ = [
 ]
 
 NO_CONTACT = "no_contact"
-#: Offset norms (mm) below which a trial counts as one without an external load.
-NO_LOAD_OFFSET_MM = 0.5
 
 
 @dataclass(frozen=True)
@@ -233,28 +232,28 @@ def sample_by_load(trials: Sequence[RecordedTrial], limit: int) -> list[Recorded
     unloaded trials come in runs (the authors' 3D_printing_3, soft_rubber_2) moves the median
     with the cap: on the dev folder the gel's from 0.53 (12 trials) to 0.96 (20) and 0.48 px (40).
     Trials whose load is unknown are spread as one kind."""
-    if len(trials) <= limit or not all(math.isfinite(t.load_r_mm) for t in trials):
+    if len(trials) <= limit or any(t.loaded is None for t in trials):
         return sample_evenly(trials, limit)
-    unloaded = [t for t in trials if t.load_r_mm < NO_LOAD_OFFSET_MM]
-    loaded = [t for t in trials if t.load_r_mm >= NO_LOAD_OFFSET_MM]
+    unloaded = [t for t in trials if not t.loaded]
+    loaded = [t for t in trials if t.loaded]
     n_unloaded = min(round(limit * len(unloaded) / len(trials)), len(unloaded))
-    chosen: set[int] = set()
+    chosen: set[RecordedTrial] = set()
     if n_unloaded:
-        chosen.update(id(t) for t in sample_evenly(unloaded, n_unloaded))
+        chosen.update(sample_evenly(unloaded, n_unloaded))
     if limit - n_unloaded > 0 and loaded:
-        chosen.update(id(t) for t in sample_evenly(loaded, limit - n_unloaded))
-    return [t for t in trials if id(t) in chosen]
+        chosen.update(sample_evenly(loaded, limit - n_unloaded))
+    return [t for t in trials if t in chosen]
 
 
 def _load_figures(trials: Sequence[RecordedTrial]) -> tuple[float, float, float]:
     """(no-load share, median offset norm of the loaded trials in mm, slope of the measured slip
     width on the offset norm in mm/mm; NaN where undefined) over the ``trials`` whose offsets
     are known."""
-    known = [t for t in trials if math.isfinite(t.load_r_mm)]  # a store may not record the offsets
+    known = [t for t in trials if t.loaded is not None]  # a store may not record the offsets
     if not known:
         return math.nan, math.nan, math.nan
     r = np.array([t.load_r_mm for t in known], dtype=np.float64)
-    loaded = r >= NO_LOAD_OFFSET_MM
+    loaded = np.array([t.loaded for t in known], dtype=bool)
     share = float(np.mean(~loaded))
     median = float(np.median(r[loaded])) if loaded.any() else math.nan
     slip = np.array([t.p_slip_mm for t in known], dtype=np.float64)
@@ -374,8 +373,8 @@ def measure_recording(
                     continue
                 d = pos[k, valid[k]] - ref_px[valid[k]]
                 shifts.append(float(np.median(np.hypot(d[:, 0], d[:, 1]))))
-                if math.isfinite(t.load_r_mm):
-                    by_load[t.load_r_mm >= NO_LOAD_OFFSET_MM].append(shifts[-1])
+                if t.loaded is not None:
+                    by_load[t.loaded].append(shifts[-1])
                 mask = marker_mask(recording.image_shape, [ref_px, pos[k]], radius)
                 look = contact_appearance(frames[k], reference, mask, opts.imprint_threshold_dn)
                 areas.append(look.area_fraction)

@@ -14,6 +14,7 @@ so its trials are keyed by the ``sensor_variant`` the collector stores in each t
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -34,6 +35,8 @@ __all__ = ["DEFAULT_SENSOR_KEY", "RecordedTrial", "SensorRecording", "open_recor
 
 #: Sensor key of a data set recorded with one sensor (no per-trial sensor metadata).
 DEFAULT_SENSOR_KEY = "default"
+#: Offset norms (mm) below which a trial counts as one without an external load.
+NO_LOAD_OFFSET_MM = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,7 +58,15 @@ class RecordedTrial:
     width_mm: NDArray[np.float64]
     in_contact: NDArray[np.bool_]
     p_slip_mm: float
-    load_r_mm: float = 0.0
+    load_r_mm: float = math.nan
+
+    @property
+    def loaded(self) -> bool | None:
+        """True for a trial under an external load (offset norm at least
+        :data:`NO_LOAD_OFFSET_MM`), False for one without, None where the offsets are unknown."""
+        if not math.isfinite(self.load_r_mm):
+            return None
+        return self.load_r_mm >= NO_LOAD_OFFSET_MM
 
     @property
     def n_frames(self) -> int:
