@@ -55,26 +55,20 @@ def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.in
     )
 
 
-def _check_per_object_fields(
-    start_margin_mm: Range | None,
-    still_frames: int | None,
-    recorded_frames: int | None,
-    no_load_fraction: float | None,
-    max_offset_x_mm: float | None,
-    max_offset_y_mm: float | None,
-) -> None:
+def _check_per_object_fields(fields: ProtocolOverride | ProtocolConfig) -> None:
     """The bounds of the fields a block may override (its recording window and load draw), for
     the protocol and its per-object overrides alike (None: not set there)."""
-    if no_load_fraction is not None:
-        require(0.0 <= no_load_fraction <= 1.0, "no_load_fraction must be in [0, 1]")
-    for name, value in (("max_offset_x_mm", max_offset_x_mm), ("max_offset_y_mm", max_offset_y_mm)):
+    if fields.no_load_fraction is not None:
+        require(0.0 <= fields.no_load_fraction <= 1.0, "no_load_fraction must be in [0, 1]")
+    for name in ("max_offset_x_mm", "max_offset_y_mm"):
+        value = getattr(fields, name)
         require(value is None or value >= 0.0, f"{name} must be >= 0 mm")
-    if start_margin_mm is not None:
-        _check_range("start_margin_mm", start_margin_mm, 0.0, 20.0)
-    if still_frames is not None:
-        require(0 <= still_frames <= 600, "still_frames must be in [0, 600]")
-    if recorded_frames is not None:
-        require(1 <= recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
+    if fields.start_margin_mm is not None:
+        _check_range("start_margin_mm", fields.start_margin_mm, 0.0, 20.0)
+    if fields.still_frames is not None:
+        require(0 <= fields.still_frames <= 600, "still_frames must be in [0, 600]")
+    if fields.recorded_frames is not None:
+        require(1 <= fields.recorded_frames <= 100_000, "recorded_frames must be in [1, 100000]")
 
 
 @dataclass(frozen=True)
@@ -95,14 +89,7 @@ class ProtocolOverride:
     no_load_fraction: float | None = None
 
     def __post_init__(self) -> None:
-        _check_per_object_fields(
-            self.start_margin_mm,
-            self.still_frames,
-            self.recorded_frames,
-            self.no_load_fraction,
-            self.max_offset_x_mm,
-            self.max_offset_y_mm,
-        )
+        _check_per_object_fields(self)
 
 
 @dataclass(frozen=True)
@@ -182,14 +169,7 @@ class ProtocolConfig:
         require(0 <= self.visible_contact_fraction < 1, "visible_contact_fraction must be in [0, 1)")
         require(self.empty_trial_fraction >= 0, "empty_trial_fraction must be >= 0")
         require(self.empty_frames >= 1, "empty_frames must be >= 1")
-        _check_per_object_fields(
-            self.start_margin_mm,
-            self.still_frames,
-            self.recorded_frames,
-            self.no_load_fraction,
-            self.max_offset_x_mm,
-            self.max_offset_y_mm,
-        )
+        _check_per_object_fields(self)
 
     def for_object(self, name: str) -> ProtocolConfig:
         """This protocol with the overrides of ``per_object[name]`` applied (itself if none)."""
