@@ -189,22 +189,53 @@ def eval_probe_cmd(
     seed: Annotated[int, typer.Option("--seed", help="Seed of the frame sample.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """What a checkpoint reads: its predicted travel on contact frames, their smooth parts and
-    their fine parts (each over the no-contact view), against the labels."""
-    from letac.learning.probe import ProbeOptions, frequency_probe
+    """What a checkpoint reads: its predicted travel on contact frames, on their smooth and fine
+    parts, on their marker motion and shading apart, and on their contact signal in grey and
+    mirrored, against the labels."""
+    from letac.learning.probe import ProbeOptions, cue_probe
 
-    result = frequency_probe(data, checkpoint, ProbeOptions(frames, sigma_px, seed))
+    result = cue_probe(data, checkpoint, ProbeOptions(frames, sigma_px, seed))
     if as_json:
         _print_json(result)
         return
-    print(f"{checkpoint} on {data} (sigma {sigma_px:g} px): mean predicted travel, mm")
-    head = ("frames", "truth", "frame", "smooth", "fine", "no contact")
-    print(f"  {'material':16s} {head[0]:>6s} " + " ".join(f"{h:>7s}" for h in head[1:5]) + f" {head[5]:>10s}")
+    print(
+        f"{checkpoint} on {data} (sigma {sigma_px:g} px): mean predicted travel, mm "
+        "(in brackets: its correlation with the truth)"
+    )
+    parts: tuple[tuple[str, str], ...] = (
+        ("frame", "original"),
+        ("smooth", "low_only"),
+        ("fine", "high_only"),
+    )
+    parts += (
+        ("markers", "markers_only"),
+        ("shading", "shading_only"),
+        ("grey", "grey"),
+        ("mirrored", "mirrored"),
+    )
+    print(
+        f"  {'material':16s} {'frames':>6s} {'truth':>7s} "
+        + " ".join(f"{label:>14s}" for label, _ in parts)
+        + f" {'no contact':>10s}"
+    )
+
+    def cell(m: dict[str, Any], key: str) -> str:
+        mean, corr = m[f"{key}_mm"], m[f"{key}_corr"]
+        if mean is None:
+            return "-"
+        return f"{mean:+6.2f} ({'  -  ' if corr is None else f'{corr:+.2f}'})"
+
     for name, m in result["materials"].items():
         print(
-            f"  {name:16s} {m['frames']:6d} {m['truth_travel_mm']:+7.2f} {m['original_mm']:+7.2f} "
-            f"{m['low_only_mm']:+7.2f} {m['high_only_mm']:+7.2f} {m['no_contact_mm']:+10.2f}"
+            f"  {name:16s} {m['frames']:6d} {m['truth_travel_mm']:+7.2f} "
+            + " ".join(f"{cell(m, key):>14s}" for _, key in parts)
+            + f" {m['no_contact_mm']:+10.2f}"
         )
+        if m["frames_tracked"] < m["frames"]:
+            print(
+                f"  {'':16s} markers and shading over the {m['frames_tracked']} frames whose markers "
+                "were tracked"
+            )
 
 
 def export_cmd(

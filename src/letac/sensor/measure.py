@@ -51,6 +51,7 @@ from letac.tactile.markers import (
 
 __all__ = [
     "IMPRINT_THRESHOLD_DN",
+    "LUMA_WEIGHTS",
     "ContactAppearance",
     "ImprintShape",
     "MarkerLattice",
@@ -381,8 +382,10 @@ def _check_pair(
     return img, ref, keep
 
 
-#: Luma weights (ITU-R BT.601, as OpenCV's RGB -> grey) for the imprint's grey-level difference.
-_LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
+#: Luma weights (ITU-R BT.601, as OpenCV's RGB -> grey) of a grey level from R, G, B: the
+#: imprint's grey-level difference and compare's darkening kept at the slip.
+LUMA_WEIGHTS: tuple[float, float, float] = (0.299, 0.587, 0.114)
+_LUMA = np.array(LUMA_WEIGHTS, dtype=np.float32)
 
 
 @dataclass(frozen=True, eq=False)
