@@ -349,3 +349,32 @@ def test_a_capped_sample_keeps_the_share_of_trials_without_a_load() -> None:
     assert sum(t.load_r_mm == 0.0 for t in plain) != round(0.3 * 12)
     unknown = [dataclasses.replace(t, load_r_mm=math.nan) for t in trials]
     assert sample_by_load(unknown, 12) == sample_evenly(unknown, 12)
+
+
+def test_the_darkening_kept_at_the_slip(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    """``darkening_kept_at_slip``: a view darkened by a uniform 8 DN on every contact frame keeps
+    all of it at the slip (the frame nearest the slip width, here the last); one whose darkening
+    fades from 8 to 4 DN over the trial keeps about half; reported, not in the worst ratio."""
+
+    def darkened(fade: bool) -> list[SynthTrial]:
+        out = []
+        for t in base_trials:
+            if t.block is None:
+                out.append(t)
+                continue
+            n = len(t.frames)
+            dark = np.linspace(8.0, 4.0 if fade else 8.0, n)[:, None, None, None]
+            frames = np.clip(t.frames.astype(np.float64) - dark, 0, 255).astype(np.uint8)
+            out.append(dataclasses.replace(t, frames=frames, p_slip_mm=float(t.widths[-1])))
+        return out
+
+    write_store(tmp_path / "kept", darkened(False))
+    write_store(tmp_path / "faded", darkened(True))
+    kept = measure_recording(open_recording(tmp_path / "kept"))
+    faded = measure_recording(open_recording(tmp_path / "faded"))
+    for name in ("rigid", "gel"):
+        assert kept.materials[name].darkening_kept_at_slip == pytest.approx(1.0, abs=0.12)
+        assert faded.materials[name].darkening_kept_at_slip == pytest.approx(0.5, abs=0.12)
+    rows = {(f["material"], f["name"]): f for f in compare_sides(kept, faded).to_json()["figures"]}
+    row = rows[("rigid", "darkening_kept_at_slip")]
+    assert not row["in_worst_ratio"] and row["reason"]

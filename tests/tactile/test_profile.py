@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import cv2
@@ -116,13 +117,15 @@ def test_darkening_and_shading_follow_the_profile() -> None:
     )
     plain = SimulatedGelSight(profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0), bank))
     np.testing.assert_array_equal(plain.render(patch).image, bank.frames[0])
-    profile = _profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, darkening_dn=(10.0, 10.0, 0.0))
+    profile = _profile(
+        shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, darkening_dn=(10.0, 10.0, 0.0), darkening_gap_mm=0.1
+    )
     dark = SimulatedGelSight(profile=(profile, bank))
     change = dark.render(patch).image.astype(np.float32) - bank.frames[0].astype(np.float32)
-    # uniform over the view, in proportion to the cover (the pressed share over A_sat), per channel
+    # uniform over the view, in proportion to the cover (the covered share over A_sat), per channel
     cover = dark.cover(patch)
-    pressed = dark.renderer.depth_preview_mm(patch, 4) > profile.darkening_depth_mm
-    assert cover == pytest.approx(min(pressed.mean() / profile.darkening_cover_fraction, 1.0))
+    covered = dark.renderer.covered_fraction(patch, profile.darkening_gap_mm)
+    assert cover == pytest.approx(min(covered / profile.darkening_cover_fraction, 1.0))
     assert 0.05 < cover < 1.0
     for corner in (change[:8, :8], change[-8:, -8:]):
         assert float(corner[..., 0].mean()) == pytest.approx(-10.0 * cover, abs=0.6)
@@ -132,6 +135,44 @@ def test_darkening_and_shading_follow_the_profile() -> None:
     assert dark.cover(None) == 0.0
     shaded = SimulatedGelSight(profile=(_profile(marker_gain=0.0), bank))
     assert np.abs(shaded.render(patch).image.astype(np.float32) - bank.frames[0]).max() > 10.0
+
+
+def test_the_covered_share_of_the_view_is_the_closed_forms() -> None:
+    """The object covers the view where it lies within the gap of the gel: a sphere of radius R
+    pressed delta in, within g, covers the disc r^2 = 2 R (delta + g) - (delta + g)^2 (its exact
+    circular section); a face wider than the view on a dome of radius R_d the disc
+    r^2 = 2 R_d (delta + g); either as a share of the view's 6.05 x 8.06 mm."""
+    sensor = SimulatedGelSight(profile=(_profile(), _bank(recordings=1, frames=1)))
+    view_mm2 = (_H * 0.063) * (_W * 0.063)
+    sphere = ContactPatch(
+        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0),
+        gel_depth_mm=0.3,
+        squeeze_mm=0.4,
+        conformity=0.0,
+    )
+    for gap in (0.0, 0.1, 0.4):
+        reach = 0.4 + gap
+        expected = math.pi * (2.0 * 6.0 * reach - reach * reach) / view_mm2
+        assert sensor.renderer.covered_fraction(sphere, gap) == pytest.approx(expected, rel=0.06)
+    face = ContactPatch(
+        surface=SurfaceSpec(SurfaceKind.FLAT, size_mm=(40.0, 40.0)),
+        gel_depth_mm=0.05,
+        squeeze_mm=0.05,
+        conformity=0.0,
+        gel_dome_radius_mm=20.0,
+    )
+    expected = math.pi * 2.0 * 20.0 * (0.05 + 0.1) / view_mm2
+    assert sensor.renderer.covered_fraction(face, 0.1) == pytest.approx(expected, rel=0.06)
+    assert sensor.renderer.covered_fraction(face, 2.0) == 1.0  # the whole view within 2 mm
+    assert sensor.renderer.covered_fraction(None, 1.0) == 0.0
+
+
+def test_a_profile_of_the_old_darkening_rule_names_the_fix(tmp_path: Path) -> None:
+    save_profile(tmp_path / "old.toml", _profile(), _bank())
+    text = (tmp_path / "old.toml").read_text().replace("darkening_gap_mm = 1.0", "darkening_depth_mm = 0.01")
+    (tmp_path / "old.toml").write_text(text)
+    with pytest.raises(ConfigError, match="darkening_gap_mm"):
+        load_profile(tmp_path / "old.toml")
 
 
 def test_stream_gives_the_same_frames_as_render() -> None:

@@ -155,6 +155,14 @@ def _calibrate(
             "the best fit is kept). Default: the renderer's.",
         ),
     ] = None,
+    gel_thickness_mm: Annotated[
+        list[float] | None,
+        typer.Option(
+            "--gel-thickness-mm",
+            help="Candidate thickness of the gel layer, mm (repeat to try several with each dome; the "
+            "best fit is kept). Default: 2.5 mm, a typical GelSight gel.",
+        ),
+    ] = None,
     gel_layer: Annotated[
         list[str] | None,
         typer.Option(
@@ -192,6 +200,7 @@ def _calibrate(
         dome_candidates_mm=tuple(dome_mm) if dome_mm else (0.0,),
         bulge_sigma_candidates_mm=tuple(bulge_mm) if bulge_mm else (),
         gel_layers=tuple(gel_layer) if gel_layer else ("winkler",),
+        gel_thickness_candidates_mm=tuple(gel_thickness_mm) if gel_thickness_mm else (),
     )
     result = calibrate_profile(data, name or out.stem, options, progress=lambda m: print(m, file=sys.stderr))
     save_profile(out, result.profile, result.bank)
@@ -202,7 +211,9 @@ def _calibrate(
         f"JPEG quality {prof.jpeg_quality}, marker gain {prof.marker_gain:.3f}, "
         f"shading gain {prof.shading_gain[0]:.3f}, "
         + ("flat pad" if prof.gel_dome_radius_mm is None else f"domed pad R {prof.gel_dome_radius_mm:g} mm")
-        + f" ({prof.gel_layer} layer)"
+        + f" ({prof.gel_layer} layer"
+        + ("" if prof.gel_thickness_mm is None else f", {prof.gel_thickness_mm:g} mm thick")
+        + ")"
         + (
             " (largest deviation per candidate: "
             + ", ".join(f"{label} {score:.2f}" for label, score in result.candidate_scores.items())

@@ -22,9 +22,12 @@ no-contact trials and contact trials of known materials, the fit takes:
    (the squeeze's own field), scaled by the ratio of the two ratios since the marker gain scales
    both. The simulated rounds record as the authors' rig did (``AUTHORS_PROTOCOL``,
    ``AUTHORS_RIG``);
-4. **the pad's dome, layer and bulge width**: the gain fit runs once per candidate dome radius
-   (``dome_candidates_mm``, 0 for a flat pad), per candidate thin-layer law of the pad
-   (``gel_layers``: "winkler", "incompressible"; ``letac.physics.contact``) and per candidate
+4. **the pad's dome, layer, thickness and bulge width**: the gain fit runs once per candidate
+   dome radius (``dome_candidates_mm``, 0 for a flat pad), per candidate thin-layer law of the
+   pad (``gel_layers``: "winkler", "incompressible"; ``letac.physics.contact``), per candidate
+   gel thickness (``gel_thickness_candidates_mm``; none: ``GelSpec``'s typical 2.5 mm; a thin
+   incompressible layer dents under a soft block by h^3, under a rigid one by h, so the
+   thickness sets how faint the gel block's imprint is against the print's) and per candidate
    width of the gel's bulge field (``bulge_sigma_candidates_mm``, the override
    ``bulge_sigma_mm``; none: the renderer's), and the candidate whose final simulated collection
    deviates least from the real frames (the largest of max(r, 1/r) over the materials' marker
@@ -96,13 +99,12 @@ class CalibrationOptions:
     """Settings of a calibration (see the module docstring).
 
     ``recordings``: no-contact trials kept in the bank; ``marker_pitch_mm``: the gel's marker
-    pitch (GelSight Mini: about 1.42 mm); ``darkening_depth_mm``: gel depth from which a pixel
-    counts as covered (``SimulatedGelSight.cover``); ``iterations`` and
+    pitch (GelSight Mini: about 1.42 mm); ``iterations`` and
     ``sim_trials_per_material``: the simulator loop (0 iterations: gains 1);
     ``measure_trials_per_material``: real and simulated trials measured per material; ``seed``:
     the simulated collections' seed; ``square_pixels``, ``dome_candidates_mm`` (mm, 0: flat),
-    ``gel_layers`` and ``bulge_sigma_candidates_mm`` (mm; empty: the renderer's) see the module
-    docstring.
+    ``gel_layers``, ``gel_thickness_candidates_mm`` (mm; empty: the typical pad's) and
+    ``bulge_sigma_candidates_mm`` (mm; empty: the renderer's) see the module docstring.
     """
 
     recordings: int = 12
@@ -111,7 +113,7 @@ class CalibrationOptions:
     dome_candidates_mm: tuple[float, ...] = (0.0,)
     bulge_sigma_candidates_mm: tuple[float, ...] = ()
     gel_layers: tuple[str, ...] = ("winkler",)
-    darkening_depth_mm: float = 0.01
+    gel_thickness_candidates_mm: tuple[float, ...] = ()
     iterations: int = 2
     sim_trials_per_material: int = 8
     measure_trials_per_material: int = 12
@@ -121,7 +123,6 @@ class CalibrationOptions:
     def __post_init__(self) -> None:
         require(1 <= self.recordings <= 200, "recordings must be in [1, 200]")
         require(0.2 <= self.marker_pitch_mm <= 5.0, "marker_pitch_mm must be in [0.2, 5] mm")
-        require(0.001 <= self.darkening_depth_mm <= 5.0, "darkening_depth_mm must be in [0.001, 5] mm")
         require(0 <= self.iterations <= 10, "iterations must be in [0, 10]")
         require(self.sim_trials_per_material >= 1, "sim_trials_per_material must be >= 1")
         require(self.measure_trials_per_material >= 1, "measure_trials_per_material must be >= 1")
@@ -133,6 +134,10 @@ class CalibrationOptions:
         require(
             len(self.gel_layers) >= 1 and all(layer in GEL_LAYERS for layer in self.gel_layers),
             f"gel_layers must list at least one of {', '.join(GEL_LAYERS)}",
+        )
+        require(
+            all(0.2 <= h <= 20.0 for h in self.gel_thickness_candidates_mm),
+            "gel_thickness_candidates_mm must each be in [0.2, 20] mm (none: the typical pad's)",
         )
         require(
             all(0.05 <= w <= 10.0 for w in self.bulge_sigma_candidates_mm),
@@ -306,7 +311,6 @@ def calibrate_profile(
         mm_per_px=opts.marker_pitch_mm / float(lattice.spacing_x_px),
         mm_per_px_y=opts.marker_pitch_mm / float(pitch_y_px),
         darkening_dn=(float(darkening[0]), float(darkening[1]), float(darkening[2])),
-        darkening_depth_mm=opts.darkening_depth_mm,
         jpeg_quality=quality,
         measured={k: v for k, v in measured.items() if math.isfinite(v)},
     )
@@ -314,21 +318,33 @@ def calibrate_profile(
     best: tuple[float, SensorProfile, list[dict[str, Any]]] | None = None
     scores: dict[str, float] = {}
     widths: tuple[float | None, ...] = opts.bulge_sigma_candidates_mm or (None,)
-    candidates = [(r, w, lay) for lay in opts.gel_layers for r in opts.dome_candidates_mm for w in widths]
+    thicknesses: tuple[float | None, ...] = opts.gel_thickness_candidates_mm or (None,)
+    candidates = [
+        (r, w, lay, th)
+        for lay in opts.gel_layers
+        for r in opts.dome_candidates_mm
+        for th in thicknesses
+        for w in widths
+    ]
     with tempfile.TemporaryDirectory(prefix="letac-calibrate-") as tmp:
-        for radius, sigma, layer in candidates:
+        for radius, sigma, layer, thickness in candidates:
             dome = radius if radius > 0.0 else None
             label = (
                 ("flat" if dome is None else f"R {radius:g} mm")
+                + ("" if thickness is None else f", h {thickness:g} mm")
                 + ("" if sigma is None else f", bulge {sigma:g} mm")
                 + ("" if len(opts.gel_layers) == 1 else f", {layer}")
             )
             say(f"pad {label}")
             overrides = {} if sigma is None else {"bulge_sigma_mm": sigma}
             start = dataclasses.replace(
-                base, gel_dome_radius_mm=dome, gel_layer=layer, render_overrides=overrides
+                base,
+                gel_dome_radius_mm=dome,
+                gel_layer=layer,
+                gel_thickness_mm=thickness,
+                render_overrides=overrides,
             )
-            workdir = Path(tmp) / f"dome{radius:g}-bulge{sigma}-{layer}"
+            workdir = Path(tmp) / f"dome{radius:g}-h{thickness}-bulge{sigma}-{layer}"
             fitted, history = _fit_gains(start, bank, real, opts, workdir, say)
             if len(candidates) == 1:
                 return CalibrationResult(profile=fitted, bank=bank, real=real, history=history)

@@ -34,6 +34,13 @@ norm (how fast the grip needed falls with the load: the rig's stiffness over the
 friction and compliance); and the marker shift split by load, ``marker_shift_no_load_px`` and
 ``marker_shift_loaded_px`` (the squeeze's own marker field and the one under a load, which
 ``letac sensor calibrate`` fits apart).
+
+How the contact fades towards the slip, per material (reported, not in the worst ratio):
+``darkening_kept_at_slip``, the median over the measured trials with a slip of the view's mean
+grey-level change (markers masked) at the frame nearest the slip width over the same at the
+trial's first contact frame. The authors' views keep their darkening to the slip and beyond
+(the object's face still covers the gel), so it is near 1 there; a simulated sensor whose
+darkening followed the pressed area gave about 0.6-0.9.
 """
 
 from __future__ import annotations
@@ -51,6 +58,7 @@ from letac.config import require
 from letac.errors import InputError
 from letac.sensor.measure import (
     IMPRINT_THRESHOLD_DN,
+    LUMA_WEIGHTS,
     STILL_TOLERANCE_MM,
     MarkerLattice,
     TemporalNoise,
@@ -151,7 +159,8 @@ class MaterialFigures:
     ``n_frames``, ``still_frames``, and the load figures of the module docstring
     (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``, and the marker
     shift split by load: ``marker_shift_no_load_px`` over the frames of trials without a load,
-    the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others). Counts:
+    the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others), and
+    ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip). Counts:
     ``trials``, ``trials_measured``, ``frames_measured``, ``frames_lost`` (tracking lost),
     ``skipped_no_reference`` (trials of a sensor without a no-contact recording),
     ``trials_with_slip``.
@@ -171,6 +180,7 @@ class MaterialFigures:
     marker_shift_loaded_px: float = math.nan
     offset_r_median_mm: float = math.nan
     slip_width_slope_mm_per_mm: float = math.nan
+    darkening_kept_at_slip: float = math.nan
     trials: int = 0
     trials_measured: int = 0
     frames_measured: int = 0
@@ -209,6 +219,23 @@ def _nanmedian(values: Sequence[float]) -> float:
 
 #: Share cut from each end before the marker shift's mean over frames (:func:`_trimmed_mean`).
 SHIFT_TRIM = 0.1
+
+
+#: Smallest darkening (DN, grey) at the first frame for which the share kept at the slip is taken.
+_MIN_DARKENING_DN = 1.0
+
+
+def _kept_at_slip(grey_change: dict[int, float], trial: RecordedTrial) -> float | None:
+    """The view's grey-level change at the measured frame nearest the trial's slip width over the
+    change at its first measured contact frame (``darkening_kept_at_slip``); None without a
+    measured slip, frames, or a darkening of at least :data:`_MIN_DARKENING_DN` at the start."""
+    if not grey_change or not math.isfinite(trial.p_slip_mm):
+        return None
+    first = min(grey_change)
+    if grey_change[first] > -_MIN_DARKENING_DN:
+        return None
+    at_slip = min(grey_change, key=lambda k: abs(float(trial.width_mm[k]) - trial.p_slip_mm))
+    return grey_change[at_slip] / grey_change[first]
 
 
 def _trimmed_mean(values: Sequence[float], trim: float = SHIFT_TRIM) -> float:
@@ -354,6 +381,7 @@ def measure_recording(
         elong: list[float] = []
         slopes: list[NDArray[np.float64]] = []
         where: list[tuple[float, str, int]] = []
+        kept: list[float] = []
         for t in sample_by_load(trials, n_max):
             reference = references.get(t.sensor_key)
             lat = lattices.get(t.sensor_key)
@@ -365,6 +393,7 @@ def measure_recording(
             ref_px, pos, valid, ok = track_markers(tracker, frames)
             fig.trials_measured += 1
             radius = lat.dot_radius_px + opts.marker_mask_margin_px
+            grey_change: dict[int, float] = {}
             for k in range(frames.shape[0]):
                 if not t.in_contact[k]:
                     continue
@@ -379,6 +408,7 @@ def measure_recording(
                 look = contact_appearance(frames[k], reference, mask, opts.imprint_threshold_dn)
                 areas.append(look.area_fraction)
                 bright.append(look.brightness_change_dn)
+                grey_change[k] = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
                 shape = imprint_shape(look.excess_dn)
                 response = shading_response(frames[k], reference, look, mask)
                 if response is not None:
@@ -387,6 +417,9 @@ def measure_recording(
                 elong.append(shape.elongation)
                 where.append((look.area_fraction, t.trial_id, k))
                 fig.frames_measured += 1
+            kept_here = _kept_at_slip(grey_change, t)
+            if kept_here is not None:
+                kept.append(kept_here)
         if fig.skipped_no_reference:
             notes.append(
                 f"{name}: {fig.skipped_no_reference} trials skipped, their sensor has no no-contact recording"
@@ -394,6 +427,7 @@ def measure_recording(
         fig.marker_shift_px = _trimmed_mean(shifts)
         fig.marker_shift_no_load_px = _trimmed_mean(by_load[False])
         fig.marker_shift_loaded_px = _trimmed_mean(by_load[True])
+        fig.darkening_kept_at_slip = _nanmedian(kept)
         fig.imprint_area_fraction = _nanmedian(areas)
         if bright:
             b = np.median(np.array(bright), axis=0)
@@ -617,6 +651,8 @@ _LOAD_FIGURES = (
     ("offset_r_median_mm", "mm", 0.1),
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005),
 )
+#: How the contact fades towards the slip (module docstring): name, unit, floor.
+_FADE_FIGURES = (("darkening_kept_at_slip", "-", 0.05),)
 
 
 def _undefined_reason(real: float, sim: float) -> str:
@@ -680,6 +716,12 @@ def compare_sides(
                 floor,
                 False,
                 why or "the protocol's load, reported beside the squeeze window",
+            )
+        for name, unit, floor in _FADE_FIGURES:
+            a = float(getattr(fa, name)) if fa else math.nan
+            b = float(getattr(fb, name)) if fb else math.nan
+            add(
+                name, mat, unit, a, b, floor, False, why or "how the contact fades towards the slip, reported"
             )
         for i, key in enumerate(_SHADING_FIGURES):
             a = fa.shading_dn_per_px[i] if fa else math.nan

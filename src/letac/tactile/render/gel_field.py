@@ -276,10 +276,26 @@ class GelField:
 
     def _height_on(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
         """The surface height (mm) evaluated on an optics-grid box (read-only array)."""
+        xs = self._work_x_mm[box.x0 : box.x1] - np.float32(patch.center_mm[0])
+        ys = self._work_y_mm[box.y0 : box.y1] - np.float32(patch.center_mm[1])
+        height = self._smooth_height(patch, xs, ys)
         surface = patch.surface
-        cx, cy = patch.center_mm
-        xs = self._work_x_mm[box.x0 : box.x1] - np.float32(cx)
-        ys = self._work_y_mm[box.y0 : box.y1] - np.float32(cy)
+        if surface.texture_amplitude_mm > 0.0:
+            sx, sy = patch.slip_mm
+            origin = (float(xs[0]) - sx, float(ys[0]) - sy)
+            height = height + texture_patch_mm(surface, self._work_pitch_mm, origin, (ys.size, xs.size))
+        height = np.ascontiguousarray(height, dtype=np.float32)
+        height.setflags(write=False)
+        return height
+
+    @staticmethod
+    def _smooth_height(
+        patch: ContactPatch, xs: NDArray[np.float32], ys: NDArray[np.float32]
+    ) -> NDArray[np.float32]:
+        """The untextured gap (mm) between the object and the undeformed gel over the grid of
+        pad coordinates ``xs`` (W,) by ``ys`` (H,) relative to the contact centre: the surface's
+        height above its lowest point, plus the dome's sag about the contact point."""
+        surface = patch.surface
         theta = math.radians(surface.axis_deg)
         cos_t, sin_t = math.cos(theta), math.sin(theta)
         if surface.kind is SurfaceKind.SPHERE:
@@ -294,13 +310,18 @@ class GelField:
             # a domed pad: the gap grows by the dome's sag r^2 / (2 R_d) about the contact point
             sag = (xs[None, :] * xs[None, :] + ys[:, None] * ys[:, None]) * np.float32(0.5 / dome_r)
             height = height + sag
-        if surface.texture_amplitude_mm > 0.0:
-            sx, sy = patch.slip_mm
-            origin = (float(xs[0]) - sx, float(ys[0]) - sy)
-            height = height + texture_patch_mm(surface, self._work_pitch_mm, origin, (ys.size, xs.size))
-        height = np.ascontiguousarray(height, dtype=np.float32)
-        height.setflags(write=False)
-        return height
+        return np.asarray(height, dtype=np.float32)
+
+    def covered_fraction(self, patch: ContactPatch, gap_mm: float, stride: int = 4) -> float:
+        """Fraction (0..1) of the view over which the object lies within ``gap_mm`` of the gel:
+        where its untextured surface, pressed the patch's approach in, is closer to the
+        undeformed (domed) gel than ``gap_mm`` (0: the footprint itself), on every ``stride``-th
+        optics-grid node (texture, at most a few hundredths of a mm, left out)."""
+        xs = self._work_x_mm[::stride] - np.float32(patch.center_mm[0])
+        ys = self._work_y_mm[::stride] - np.float32(patch.center_mm[1])
+        height = self._smooth_height(patch, xs, ys)
+        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
+        return float(np.count_nonzero(height < np.float32(approach + gap_mm))) / height.size
 
     def contact(self, patch: ContactPatch) -> GelContact | None:
         """The patch's contact on the gel this frame, None when it misses the view.

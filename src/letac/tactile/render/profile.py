@@ -25,7 +25,7 @@ symbol        code name                    unit
 g_s           ``shading_gain``             -, per RGB channel, on the synthetic shading
 g_m           ``marker_gain``              -, on the synthetic marker field
 k_d           ``darkening_dn``             DN at full cover, per RGB channel
-d_max         ``darkening_depth_mm``       mm, gel depth from which a pixel counts as covered
+g_d           ``darkening_gap_mm``         mm, gap to the gel within which the object covers a pixel
 A_sat         ``darkening_cover_fraction`` -, covered fraction of the view for full darkening
 q             ``jpeg_quality``             1-100 (0: no re-compression)
 ============  ===========================  ==============================================
@@ -67,6 +67,10 @@ __all__ = [
 ]
 
 _RGB = tuple[float, float, float]
+#: Gap (mm) to the gel within which an object darkens the view (an estimate: the authors' frames
+#: darken uniformly also at the view's edge, where their 45 mm dome keeps a block's face 0.6 mm
+#: off the gel, so the reach is at least that; 1 mm is as far as we can tell it is not more).
+DARKENING_GAP_MM = 1.0
 #: The shipped default: the LeTac-MPC authors' GelSight, fitted on ``letac-real-dev``.
 DEFAULT_PROFILE_NAME = "letac-real-dev"
 
@@ -79,8 +83,9 @@ class SensorProfile:
     physics-driven part (gel mechanics as the optics see it); geometry, markers and noise come
     from the bank and are not overridable there. ``gel_dome_radius_mm`` (None: a flat pad) is the
     curvature radius of the sensor's domed gel, a physical property of the pad that the contact
-    mechanics and the renderer both use (:attr:`gel`), as is ``gel_layer``, how its thin layer
-    bears a curved contact (``letac.physics.contact.GEL_LAYERS``).
+    mechanics and the renderer both use (:attr:`gel`), as are ``gel_layer``, how its thin layer
+    bears a curved contact (``letac.physics.contact.GEL_LAYERS``), and ``gel_thickness_mm`` (None:
+    :class:`~letac.physics.contact.GelSpec`'s typical 2.5 mm).
     """
 
     name: str
@@ -92,11 +97,12 @@ class SensorProfile:
     shading_gain: _RGB = (1.0, 1.0, 1.0)
     marker_gain: float = 1.0
     darkening_dn: _RGB = (0.0, 0.0, 0.0)
-    darkening_depth_mm: float = 0.01
+    darkening_gap_mm: float = DARKENING_GAP_MM
     darkening_cover_fraction: float = 0.5
     jpeg_quality: int = 0
     gel_dome_radius_mm: float | None = None
     gel_layer: str = "winkler"
+    gel_thickness_mm: float | None = None
     render_overrides: dict[str, float] = field(default_factory=dict)
     measured: dict[str, float] = field(default_factory=dict)
 
@@ -126,8 +132,8 @@ class SensorProfile:
             f"SensorProfile.darkening_dn must be three values within +-255 DN, got {self.darkening_dn}",
         )
         require(
-            0.001 <= self.darkening_depth_mm <= 5.0,
-            f"SensorProfile.darkening_depth_mm must be in [0.001, 5] mm, got {self.darkening_depth_mm}",
+            0.0 <= self.darkening_gap_mm <= 5.0,
+            f"SensorProfile.darkening_gap_mm must be in [0, 5] mm, got {self.darkening_gap_mm}",
         )
         require(
             0.01 <= self.darkening_cover_fraction <= 1.0,
@@ -142,6 +148,12 @@ class SensorProfile:
             self.gel_layer in GEL_LAYERS,
             f"SensorProfile.gel_layer must be one of {', '.join(GEL_LAYERS)}, got {self.gel_layer!r}",
         )
+        if self.gel_thickness_mm is not None:
+            require(
+                0.2 <= self.gel_thickness_mm <= 20.0,
+                f"SensorProfile.gel_thickness_mm must be in [0.2, 20] mm (omit it for the typical "
+                f"{GelSpec().thickness_mm:g} mm), got {self.gel_thickness_mm}",
+            )
         if self.gel_dome_radius_mm is not None:
             require(
                 1.0 <= self.gel_dome_radius_mm <= 10_000.0,
@@ -153,9 +165,11 @@ class SensorProfile:
     def gel(self) -> GelSpec:
         """The sensor's gel pad for the contact mechanics: the default XP-565 layer, domed as
         this profile measured (flat without a dome radius), bearing contacts as its
-        ``gel_layer`` says."""
+        ``gel_layer`` says, as thick as measured."""
         dome = math.inf if self.gel_dome_radius_mm is None else self.gel_dome_radius_mm
-        return GelSpec(dome_radius_mm=dome, layer=self.gel_layer)
+        if self.gel_thickness_mm is None:
+            return GelSpec(dome_radius_mm=dome, layer=self.gel_layer)
+        return GelSpec(dome_radius_mm=dome, layer=self.gel_layer, thickness_mm=self.gel_thickness_mm)
 
 
 @dataclass(frozen=True)
@@ -213,6 +227,12 @@ def load_profile(path: str | Path | None = None) -> tuple[SensorProfile, Backgro
     if not p.is_file():
         raise ConfigError(f"sensor profile {p} not found; make one with `letac sensor calibrate`")
     data = load_toml(p)
+    if "darkening_depth_mm" in data:
+        raise ConfigError(
+            f"{p}: darkening_depth_mm was replaced by darkening_gap_mm (the darkening follows how "
+            "close the object is, not how deep it presses); refit the profile with `letac sensor "
+            f"calibrate`, or replace the key by darkening_gap_mm = {DARKENING_GAP_MM}"
+        )
     profile = from_mapping(SensorProfile, data, where=str(p))
     bp = bank_path(p)
     if not bp.is_file():

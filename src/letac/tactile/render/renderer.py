@@ -351,24 +351,14 @@ class GelSightRenderer:
         disp[:, 1] *= np.float32(self._out_scale_y)
         return disp.reshape(rows, cols, 2)
 
-    def depth_preview_mm(self, patch: ContactPatch | None, step_px: int = 4) -> NDArray[np.float32]:
-        """The gel's indentation depth (mm), on a grid ``step_px`` times coarser than the internal
-        canvas (shape ``(ceil(h / step), ceil(w / step))``): a cheap, truth-free view of where and
-        how deep the gel is pressed (the sensor profile darkens the pressed coating by it)."""
-        h, w = self._height, self._width
-        out = np.zeros((-(-h // step_px), -(-w // step_px)), dtype=np.float32)
-        contact = self._touching_contact(patch)
-        if contact is None:
-            return out
-        x0, x1, y0, y1 = contact.geometry.region
-        gx0, gy0 = x0 // step_px, y0 // step_px
-        gw, gh = max(-(-(x1 - x0) // step_px), 1), max(-(-(y1 - y0) // step_px), 1)
-        phi_small = cv2.resize(contact.geometry.phi, (gw, gh), interpolation=cv2.INTER_AREA)
-        small = np.asarray(phi_small, dtype=np.float32) * np.float32(contact.share)
-        gw, gh = min(gw, out.shape[1] - gx0), min(gh, out.shape[0] - gy0)
-        if gw > 0 and gh > 0:
-            out[gy0 : gy0 + gh, gx0 : gx0 + gw] = small[:gh, :gw]
-        return out
+    def covered_fraction(self, patch: ContactPatch | None, gap_mm: float) -> float:
+        """Fraction (0..1) of the view over which the object of ``patch`` lies within ``gap_mm``
+        of the gel (:meth:`letac.tactile.render.gel_field.GelField.covered_fraction`); 0 without
+        a contact that dents the gel. Cheap (a coarse grid, no shading): the sensor profile
+        darkens the view by it."""
+        if patch is None or not self.dents(patch):
+            return 0.0
+        return self._gel.covered_fraction(patch, gap_mm)
 
     @property
     def marker_grid_shape(self) -> tuple[int, int]:

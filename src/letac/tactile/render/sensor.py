@@ -19,15 +19,17 @@ it is example-based, as Taxim builds its images on real frames:
 * ``D``: the darkening of the view in contact, uniform: ``k_d`` per channel (a black object's)
   times ``1 - rho`` (``rho``: the object's ``surface.reflectance_rgb``, the light it sends back
   through the coating) times the cover ``min(A / A_sat, 1)``, ``A`` the fraction of the view
-  pressed deeper than ``d_max``. The real
-  frames darken almost uniformly under a block (3D print: 10.4 DN in red at the centre, 8.1 DN
-  in the top and bottom rows), also where the block's rim has left the gel, so the darkening is
-  of the whole view as the object covers it (the light it keeps from the gel), not local to the
-  pressed area;
+  over which the object lies within ``g_d`` of the gel. The real frames darken almost uniformly
+  under a block (3D print: 10.4 DN in red at the centre, 8.1 DN in the top and bottom rows),
+  also where the dome's sag keeps the block's face off the gel, and by as much at the first
+  recorded frame as 0.9 mm of opening past the slip (letac-real-dev, background outside the
+  imprint: -8.9 to -10.8 DN in red over the window): the darkening is the light the object's
+  face keeps from the gel where it is close, not a measure of how hard it presses;
 * ``J_q``: JPEG re-compression at the recordings' quality ``q``.
 
 Symbol table (symbol -> code name -> unit): see :mod:`letac.tactile.render.profile`; ``u`` ->
-``field`` (output px), ``S`` -> ``shading`` (DN), ``A / A_sat`` -> :meth:`SimulatedGelSight.cover`.
+``field`` (output px), ``S`` -> ``shading`` (DN), ``A / A_sat`` -> :meth:`SimulatedGelSight.cover`,
+``g_d`` -> ``SensorProfile.darkening_gap_mm`` (mm).
 """
 
 from __future__ import annotations
@@ -48,9 +50,6 @@ from letac.tactile.render.stream import GelSightStream
 from letac.types import ContactPatch, TactileFrame
 
 __all__ = ["SimulatedGelSight", "pad_gel", "profile_render_config"]
-
-#: Grid step (internal px) of the depth view the darkening is computed on.
-_DEPTH_STEP_PX = 4
 
 
 def profile_render_config(profile: SensorProfile, base: RenderConfig | None = None) -> RenderConfig:
@@ -224,14 +223,14 @@ class SimulatedGelSight:
         return dataclasses.replace(synthetic, image=image, truth=truth)
 
     def cover(self, patch: ContactPatch | None) -> float:
-        """How much of the view the object covers, 0..1: the fraction of the view where the gel
-        is pressed deeper than ``darkening_depth_mm``, over ``darkening_cover_fraction``, at
-        most 1 (the profile's darkening scales with it; 0 without a profile)."""
+        """How much of the view the object covers, 0..1: the fraction of the view over which it
+        lies within ``darkening_gap_mm`` of the gel (:meth:`GelSightRenderer.covered_fraction`),
+        over ``darkening_cover_fraction``, at most 1 (the profile's darkening scales with it; 0
+        without a profile or a contact)."""
         if self.profile is None:
             return 0.0
-        depth = self._renderer.depth_preview_mm(patch, _DEPTH_STEP_PX)
-        pressed = float(np.count_nonzero(depth > np.float32(self.profile.darkening_depth_mm))) / depth.size
-        return min(pressed / self.profile.darkening_cover_fraction, 1.0)
+        covered = self._renderer.covered_fraction(patch, self.profile.darkening_gap_mm)
+        return min(covered / self.profile.darkening_cover_fraction, 1.0)
 
 
 def pad_gel(renderer: object) -> GelSpec:
