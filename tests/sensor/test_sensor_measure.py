@@ -234,7 +234,8 @@ def test_mean_frame_refuses_mixed_sizes() -> None:
 
 def test_shading_response_recovers_a_linear_colour_ramp() -> None:
     """An imprint whose colour changes linearly across it (a flattened dome seen through a linear
-    shading response) gives back the ramp's slopes per channel, whatever its offset."""
+    shading response) gives back the ramp's slopes per channel, whatever its offset, also with a
+    bright rim round the disc (the bulge's ridge: strong, but eroded away before the fit)."""
     from letac.sensor.measure import contact_appearance, shading_response
 
     h, w = 120, 160
@@ -242,10 +243,12 @@ def test_shading_response_recovers_a_linear_colour_ramp() -> None:
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     inside = (xx - 90.0) ** 2 + (yy - 50.0) ** 2 < 35.0**2
     slopes = np.array([[0.4, -0.2], [0.0, 0.3], [-0.3, 0.1]], dtype=np.float32)  # DN/px: (x, y)
+    radius = np.hypot(xx - 90.0, yy - 50.0)
+    rim = (radius >= 35.0) & (radius < 39.0)
     frame = reference.copy()
     for c in range(3):
         ramp = slopes[c, 0] * (xx - 90.0) + slopes[c, 1] * (yy - 50.0) - 9.0
-        frame[..., c] += np.where(inside, ramp, 0.0)
+        frame[..., c] += np.where(inside, ramp, 0.0) + np.where(rim, 40.0 * (xx - 90.0) / 39.0, 0.0)
     image = np.clip(frame + 0.5, 0, 255).astype(np.uint8)
     look = contact_appearance(image, reference, threshold_dn=2.0)
     # the imprint is where the grey change exceeds the threshold: the disc (offset 9 DN plus ramps)

@@ -154,7 +154,10 @@ class MaterialFigures:
 
     Frame figures (over the in-contact frames of the measured trials): ``marker_shift_px``,
     ``imprint_area_fraction``, ``brightness_change_dn`` (R, G, B), ``centroid_offset_px`` and
-    ``elongation`` (frames with an imprint of at least 30 px). Trial figures (over every trial of
+    ``elongation`` (frames with an imprint of at least 30 px), ``shading_dn_per_px`` (the colour
+    response, :func:`letac.sensor.measure.shading_response`, R x, R y, G x, ... DN/px; over the
+    frames of the trials without a load where there are some, whose flattened dome is cleanest,
+    else over all). Trial figures (over every trial of
     the material, not only the measured ones): ``margin_mm`` (trials with a measured slip),
     ``n_frames``, ``still_frames``, and the load figures of the module docstring
     (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``, and the marker
@@ -379,7 +382,7 @@ def measure_recording(
         bright: list[tuple[float, float, float]] = []
         offsets: list[float] = []
         elong: list[float] = []
-        slopes: list[NDArray[np.float64]] = []
+        slopes: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         where: list[tuple[float, str, int]] = []
         kept: list[float] = []
         for t in sample_by_load(trials, n_max):
@@ -412,7 +415,7 @@ def measure_recording(
                 shape = imprint_shape(look.excess_dn)
                 response = shading_response(frames[k], reference, look, mask)
                 if response is not None:
-                    slopes.append(response)
+                    slopes[t.loaded is False].append(response)
                 offsets.append(shape.centroid_offset_px)
                 elong.append(shape.elongation)
                 where.append((look.area_fraction, t.trial_id, k))
@@ -434,8 +437,10 @@ def measure_recording(
             fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
         fig.centroid_offset_px = _nanmedian(offsets)
         fig.elongation = _nanmedian(elong)
-        if slopes:
-            fig.shading_dn_per_px = tuple(float(v) for v in np.median(np.stack(slopes), axis=0).reshape(-1))
+        # the flattened dome is cleanest without a load; all frames where no trial says so
+        fitted = slopes[True] or slopes[False]
+        if fitted:
+            fig.shading_dn_per_px = tuple(float(v) for v in np.median(np.stack(fitted), axis=0).reshape(-1))
         materials[name] = fig
         if where:
             where.sort()

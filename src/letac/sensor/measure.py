@@ -21,9 +21,10 @@ The figures (one function each):
   (:func:`contact_appearance` gives these three in one pass.)
 * :func:`imprint_shape` - centroid offset of the imprint from the pad centre and its elongation.
 * :func:`shading_response` - how each channel of the imprint changes across it: the 3 x 2 slope
-  (DN per px along x and y) of the frame's difference from the reference over the imprint. A
-  domed pad flattened by a block shows its own slopes, which grow linearly from the disc's
-  centre, so this is the sensor's colour response to surface slope up to the dome's curvature.
+  (DN per px along x and y) of the frame's difference from the reference over the inside of the
+  imprint's disc. A domed pad flattened by a block shows its own slopes, which grow linearly
+  from the disc's centre, so this is the sensor's colour response to surface slope up to the
+  dome's curvature.
 * :func:`squeeze_window` - a trial's start margin before slip (mm), frame count, still frames.
 """
 
@@ -444,28 +445,47 @@ def contact_appearance(
     )
 
 
+#: The imprint's pixels are joined into its disc by a closing of this size (px), and its rim
+#: (the bulge's ridge, the pad's ridges, the rim's steep slopes) is left out by an erosion of
+#: this radius (px) before the colour response is fitted.
+SHADING_CLOSE_PX = 15
+SHADING_RIM_PX = 6
+
+
 def shading_response(
     frame: NDArray[np.uint8],
     reference: NDArray[np.floating] | NDArray[np.uint8],
     appearance: ContactAppearance,
     masked: NDArray[np.bool_] | None = None,
-    min_px: int = 200,
+    min_px: int = 500,
 ) -> NDArray[np.float64] | None:
     """(3, 2) slopes, DN per px, of ``frame - reference`` per channel (rows R, G, B) along x and y
-    over the imprint of ``appearance`` (its ``excess_dn`` as weights; markers of ``masked`` left
-    out): the weighted least-squares plane ``D_c = a_c + A_c . (p - p0)`` about the imprint's
-    weighted centroid p0. None when fewer than ``min_px`` pixels are in the imprint."""
+    inside the imprint's disc: the largest connected part of ``appearance.imprint`` after a
+    closing of :data:`SHADING_CLOSE_PX`, holes filled by the closing, its rim eroded away by
+    :data:`SHADING_RIM_PX`, markers of ``masked`` left out; the unweighted least-squares plane
+    ``D_c = a_c + A_c . (p - p0)`` about the pixels' centroid p0. None when fewer than
+    ``min_px`` pixels remain. Unweighted because the imprint's contrast is largest on its rim and
+    on the pad's pressed ridges, which would otherwise decide the fit."""
     img, ref, keep = _check_pair(frame, reference, masked)
-    weight = appearance.excess_dn * keep
-    ys, xs = np.nonzero(weight > 0.0)
+    blob = cv2.morphologyEx(
+        appearance.imprint.astype(np.uint8),
+        cv2.MORPH_CLOSE,
+        np.ones((SHADING_CLOSE_PX, SHADING_CLOSE_PX), dtype=np.uint8),
+    )
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(blob)
+    if count < 2:
+        return None
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    rim = 2 * SHADING_RIM_PX + 1
+    disc = cv2.erode((labels == largest).astype(np.uint8), np.ones((rim, rim), dtype=np.uint8))
+    ys, xs = np.nonzero(disc.astype(bool) & keep)
     if xs.size < min_px:
         return None
-    w = weight[ys, xs].astype(np.float64)
     diff = img[ys, xs].astype(np.float64) - ref[ys, xs].astype(np.float64)
-    x = xs - np.average(xs, weights=w)
-    y = ys - np.average(ys, weights=w)
-    design = np.stack([np.ones_like(x), x, y], axis=1) * np.sqrt(w)[:, None]
-    coef, *_ = np.linalg.lstsq(design, diff * np.sqrt(w)[:, None], rcond=None)
+    x = xs - xs.mean()
+    y = ys - ys.mean()
+    design = np.stack([np.ones_like(x), x, y], axis=1)
+    coef, *_ = np.linalg.lstsq(design, diff, rcond=None)
     return np.ascontiguousarray(coef[1:].T)
 
 
