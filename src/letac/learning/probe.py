@@ -56,6 +56,7 @@ from letac.learning.evaluation import predict_widths
 from letac.learning.model import LeTacModel
 from letac.learning.preprocessing import model_input
 from letac.sensor.measure import LUMA_WEIGHTS, reference_tracker, track_markers
+from letac.tactile.markers import MarkerTracker
 
 __all__ = [
     "ProbeOptions",
@@ -134,12 +135,11 @@ def displacement_field(
         raise InputError(f"a displacement field needs at least 3 tracked markers, got {len(pts)}")
     h, w = shape
     gy, gx = np.mgrid[0:h, 0:w]
-    field = np.empty((h, w, 2), dtype=np.float32)
-    for axis in (0, 1):
-        linear = griddata(pts, disp[:, axis], (gx, gy), method="linear")
-        nearest = griddata(pts, disp[:, axis], (gx, gy), method="nearest")
-        field[..., axis] = np.where(np.isnan(linear), nearest, linear)
-    return field
+    field = griddata(pts, disp, (gx, gy), method="linear")  # (H, W, 2), NaN outside the hull
+    outside = np.isnan(field).any(axis=2)
+    if outside.any():
+        field[outside] = griddata(pts, disp, (gx[outside], gy[outside]), method="nearest")
+    return np.asarray(field, dtype=np.float32)
 
 
 def motion_parts(
@@ -192,30 +192,38 @@ def _correlation(answer: NDArray[np.float64], truth: NDArray[np.float64]) -> flo
     return float(np.corrcoef(answer, truth)[0, 1])
 
 
-def _trial_fields(
-    dataset: GraspDataset, trial_rows: list[int], wanted: set[int]
-) -> tuple[NDArray[np.uint8], dict[int, NDArray[np.float32] | None]]:
-    """The trial's sensor reference and, for each wanted record index, the gel's displacement field
-    tracked from it through the trial's frames in order (None where tracking was lost, and for
-    every frame where the reference shows no marker grid)."""
+def _trial_motion_parts(
+    dataset: GraspDataset,
+    trial_rows: list[int],
+    wanted: set[int],
+    trackers: dict[bytes, MarkerTracker | None],
+) -> dict[int, tuple[NDArray[np.uint8], NDArray[np.uint8]]]:
+    """The motion parts (:func:`motion_parts`) of the wanted record indices of one trial, the
+    gel's displacement tracked from the trial's sensor reference through its frames in order;
+    frames where tracking was lost, and every frame where the reference shows no marker grid,
+    are left out. ``trackers`` caches a tracker per reference (keyed by its bytes; None: no
+    grid), so a data set of one sensor detects its grid once."""
     reference = dataset.reference_image(dataset.records[trial_rows[0]].trial_id)
-    try:
-        tracker = reference_tracker(reference)
-    except InputError:
-        return reference, dict.fromkeys(wanted)
+    key = reference.tobytes()
+    if key not in trackers:
+        try:
+            trackers[key] = reference_tracker(reference)
+        except InputError:
+            trackers[key] = None
+    tracker = trackers[key]
+    if tracker is None:
+        return {}
     last = max(trial_rows.index(i) for i in wanted)
     frames = np.stack([dataset.image(i) for i in trial_rows[: last + 1]])
     ref_px, pos, valid, ok = track_markers(tracker, frames)
-    fields: dict[int, NDArray[np.float32] | None] = {}
+    parts: dict[int, tuple[NDArray[np.uint8], NDArray[np.uint8]]] = {}
     for i in wanted:
         k = trial_rows.index(i)
         if not ok[k] or int(valid[k].sum()) < 3:
-            fields[i] = None
             continue
-        fields[i] = displacement_field(
-            ref_px[valid[k]], pos[k, valid[k]] - ref_px[valid[k]], reference.shape[:2]
-        )
-    return reference, fields
+        field = displacement_field(ref_px[valid[k]], pos[k, valid[k]] - ref_px[valid[k]], reference.shape[:2])
+        parts[i] = motion_parts(frames[k], reference, field)
+    return parts
 
 
 def cue_probe(
@@ -248,6 +256,7 @@ def cue_probe(
     pre = model.config.preprocess
     first_rows = first_frame_rows(records) if pre.reference == "first_frame" else None
     rng = np.random.default_rng(opts.seed)
+    trackers: dict[bytes, MarkerTracker | None] = {}
     materials: dict[str, Any] = {}
     for name in sorted(by_material):
         rows = by_material[name]
@@ -268,11 +277,7 @@ def cue_probe(
             by_trial.setdefault(records[i].trial_id, set()).add(i)
         motion: dict[int, tuple[NDArray[np.uint8], NDArray[np.uint8]]] = {}
         for trial_id, wanted in by_trial.items():
-            trial_ref, fields = _trial_fields(dataset, rows_by_trial[trial_id], wanted)
-            for i in wanted:
-                field = fields[i]
-                if field is not None:
-                    motion[i] = motion_parts(dataset.image(i), trial_ref, field)
+            motion.update(_trial_motion_parts(dataset, rows_by_trial[trial_id], wanted, trackers))
         answers = {
             "original": (_travel_mm(model, frames, width, velocity, refs), truth),
             "low_only": (_travel_mm(model, [p[0] for p in frequency], width, velocity, refs), truth),
