@@ -648,16 +648,17 @@ def _material_value(fig: MaterialFigures, name: str) -> float:
     return float(values[name])
 
 
-#: The protocol's load figures (module docstring): name, unit, floor.
-_LOAD_FIGURES = (
-    ("no_load_fraction", "-", 0.02),
-    ("marker_shift_no_load_px", "px", 0.05),
-    ("marker_shift_loaded_px", "px", 0.05),
-    ("offset_r_median_mm", "mm", 0.1),
-    ("slip_width_slope_mm_per_mm", "mm/mm", 0.005),
+_LOAD_REASON = "the protocol's load, reported beside the squeeze window"
+#: Material figures reported beside the table, not in the worst ratio (module docstring): name,
+#: unit, floor, why (the protocol's load, and how the contact fades towards the slip).
+_REPORTED_FIGURES = (
+    ("no_load_fraction", "-", 0.02, _LOAD_REASON),
+    ("marker_shift_no_load_px", "px", 0.05, _LOAD_REASON),
+    ("marker_shift_loaded_px", "px", 0.05, _LOAD_REASON),
+    ("offset_r_median_mm", "mm", 0.1, _LOAD_REASON),
+    ("slip_width_slope_mm_per_mm", "mm/mm", 0.005, _LOAD_REASON),
+    ("darkening_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
 )
-#: How the contact fades towards the slip (module docstring): name, unit, floor.
-_FADE_FIGURES = (("darkening_kept_at_slip", "-", 0.05),)
 
 
 def _undefined_reason(real: float, sim: float) -> str:
@@ -709,25 +710,10 @@ def compare_sides(
             if fa is None or fb is None:
                 why = f"no {mat} trials on the {'real' if fa is None else 'sim'} side"
             add(name, mat, unit, a, b, floor, True, why)
-        for name, unit, floor in _LOAD_FIGURES:
+        for name, unit, floor, reason in _REPORTED_FIGURES:
             a = float(getattr(fa, name)) if fa else math.nan
             b = float(getattr(fb, name)) if fb else math.nan
-            add(
-                name,
-                mat,
-                unit,
-                a,
-                b,
-                floor,
-                False,
-                why or "the protocol's load, reported beside the squeeze window",
-            )
-        for name, unit, floor in _FADE_FIGURES:
-            a = float(getattr(fa, name)) if fa else math.nan
-            b = float(getattr(fb, name)) if fb else math.nan
-            add(
-                name, mat, unit, a, b, floor, False, why or "how the contact fades towards the slip, reported"
-            )
+            add(name, mat, unit, a, b, floor, False, why or reason)
         for i, key in enumerate(_SHADING_FIGURES):
             a = fa.shading_dn_per_px[i] if fa else math.nan
             b = fb.shading_dn_per_px[i] if fb else math.nan

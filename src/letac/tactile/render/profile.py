@@ -152,7 +152,7 @@ class SensorProfile:
             require(
                 0.2 <= self.gel_thickness_mm <= 20.0,
                 f"SensorProfile.gel_thickness_mm must be in [0.2, 20] mm (omit it for the typical "
-                f"{GelSpec().thickness_mm:g} mm), got {self.gel_thickness_mm}",
+                f"{GelSpec.thickness_mm:g} mm), got {self.gel_thickness_mm}",
             )
         if self.gel_dome_radius_mm is not None:
             require(
@@ -167,9 +167,8 @@ class SensorProfile:
         this profile measured (flat without a dome radius), bearing contacts as its
         ``gel_layer`` says, as thick as measured."""
         dome = math.inf if self.gel_dome_radius_mm is None else self.gel_dome_radius_mm
-        if self.gel_thickness_mm is None:
-            return GelSpec(dome_radius_mm=dome, layer=self.gel_layer)
-        return GelSpec(dome_radius_mm=dome, layer=self.gel_layer, thickness_mm=self.gel_thickness_mm)
+        thickness = GelSpec.thickness_mm if self.gel_thickness_mm is None else self.gel_thickness_mm
+        return GelSpec(dome_radius_mm=dome, layer=self.gel_layer, thickness_mm=thickness)
 
 
 @dataclass(frozen=True)
