@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 import cv2
 import numpy as np
@@ -150,11 +150,11 @@ class PreprocessConfig:
         require(8 <= self.width_px <= 1024, f"preprocess.width_px must be in [8, 1024], got {self.width_px}")
         require(all(s > 0 for s in self.std), f"preprocess.std must be > 0, got {self.std}")
         require(
-            self.input in ("frame", "difference"),
+            self.input in get_args(ModelInput),
             f"preprocess.input must be 'frame' or 'difference', got {self.input!r}",
         )
         require(
-            self.reference in ("no_contact", "first_frame"),
+            self.reference in get_args(ReferenceSource),
             f"preprocess.reference must be 'no_contact' or 'first_frame', got {self.reference!r}",
         )
 
