@@ -113,6 +113,50 @@ def _side(figures: dict[str, MaterialFigures]) -> SideMeasurement:
     )  # fmt: skip
 
 
+def test_the_colour_response_and_the_press_darkening_are_fitted_on_the_rigid_block() -> None:
+    """The colour response starts from the real rigid imprint's slopes times R_d / pitch (a flat
+    face flattens the dome, whose slope (x, y) / R_d is known there) and moves by a Newton step
+    on the slopes' difference; the press darkening moves by the contrast's difference over the
+    assumed mean dent; the shading gain stays 1; a flat pad or a side without the rigid block's
+    figures leaves both alone."""
+    from letac.collect.calibrate import PRESS_SENSITIVITY_MM, initial_colour_response, updated_gains
+
+    slopes = np.array([[0.16, 0.09], [0.02, -0.06], [-0.22, -0.01]])
+
+    def fig(a: np.ndarray, contrast: tuple[float, float, float]) -> MaterialFigures:
+        return MaterialFigures(
+            marker_shift_px=1.0, imprint_area_fraction=0.05, brightness_change_dn=(-10.0, -12.0, -8.0),
+            shading_dn_per_px=tuple(a.reshape(-1)), imprint_contrast_dn=contrast,
+        )  # fmt: skip
+
+    profile, _ = load_profile(None)
+    domed = dataclasses.replace(profile, gel_dome_radius_mm=45.0, mm_per_px=0.0667, mm_per_px_y=0.0667)
+    real = _side({"rigid": fig(slopes, (-5.0, -4.7, 0.5))})
+    j0 = initial_colour_response(domed, real)
+    assert j0 is not None
+    np.testing.assert_allclose(j0, slopes * 45.0 / 0.0667)
+    assert initial_colour_response(dataclasses.replace(domed, gel_dome_radius_mm=None), real) is None
+    start = dataclasses.replace(
+        domed,
+        colour_response_dn=tuple(tuple(float(v) for v in row) for row in j0),  # type: ignore[arg-type]
+        press_darkening_dn_per_mm=(0.0, 0.0, 0.0),
+        shading_gain=(1.0, 1.0, 1.0),
+    )
+    sim = _side({"rigid": fig(0.8 * slopes, (-3.0, 1.3, 2.5))})
+    fitted, record = updated_gains(start, real, sim)
+    # the slope is linear in J: the step adds the missing 20 % of the slopes times R_d / pitch
+    np.testing.assert_allclose(np.asarray(fitted.colour_response_dn), j0 + 0.2 * slopes * 45.0 / 0.0667)
+    assert fitted.shading_gain == (1.0, 1.0, 1.0)
+    assert fitted.press_darkening_dn_per_mm == pytest.approx(
+        tuple(d / PRESS_SENSITIVITY_MM for d in (-2.0, -6.0, -2.0))
+    )
+    assert record["sim_imprint_contrast_dn"] == [-3.0, 1.3, 2.5]
+    bare = _side({"gel": fig(slopes, (-1.0, -1.0, -1.0))})
+    same, _ = updated_gains(start, real, bare)
+    assert same.colour_response_dn == start.colour_response_dn
+    assert same.press_darkening_dn_per_mm == start.press_darkening_dn_per_mm
+
+
 def test_a_round_of_the_gain_fit_moves_each_gain_by_its_ratio() -> None:
     """One round (``updated_gains``): with trials with and without a load on both sides, the
     marker gain follows the loaded trials' real/sim shift (geometric mean over the materials),
@@ -131,7 +175,14 @@ def test_a_round_of_the_gain_fit_moves_each_gain_by_its_ratio() -> None:
     real = _side({"rigid": fig(1.0, 0.4, 0.08), "gel": fig(2.0, 0.2, 0.02)})
     sim = _side({"rigid": fig(0.5, 0.1, 0.02), "gel": fig(0.5, 0.1, 0.02)})
     profile, _ = load_profile(None)
-    start = dataclasses.replace(profile, marker_gain=1.0, shading_gain=(1.0, 1.0, 1.0), render_overrides={})
+    start = dataclasses.replace(
+        profile,
+        marker_gain=1.0,
+        shading_gain=(1.0, 1.0, 1.0),
+        render_overrides={},
+        colour_response_dn=None,
+        press_darkening_dn_per_mm=(0.0, 0.0, 0.0),
+    )
     fitted, record = updated_gains(start, real, sim)
     loaded_ratio = math.sqrt((1.0 / 0.5) * (2.0 / 0.5))  # geometric mean: 2.83
     no_load_ratio = math.sqrt((0.4 / 0.1) * (0.2 / 0.1))  # 2.83 as well

@@ -311,3 +311,54 @@ def test_stratified_draws_hold_the_share_and_cover_the_box() -> None:
         assert counts.min() >= 5 and counts.max() <= 7, counts
     loaded = np.array([offsets for offsets, no_load in draws if not no_load])
     assert np.histogram(loaded[:, 1], bins=4, range=(-11.0, 11.0))[0].min() >= 8  # of 40
+
+
+def test_the_block_rolls_along_the_load_by_its_compliance(renderer: GelSightRenderer) -> None:
+    """``rolling_compliance_mm_per_n``: the contact point moves from the placed centre by k T per
+    axis along the load's direction in the pad image (turned by the pad rotation), T the
+    impedance load; without a load, or with no compliance, it stays put."""
+    obj = load_catalogue()["rigid_block"]
+    k = (1.5, 0.5)
+    rig = DualArmSimRig(
+        obj, renderer, rng=np.random.default_rng(1), contact_centre_mm=(0.3, -0.2),
+        pad_rotation_deg=180.0, rolling_compliance_mm_per_n=k,
+    )  # fmt: skip
+    rig.grasp(20.0)
+    assert rig.contact_centre_now_mm() == (0.3, -0.2)
+    rig.load_block(3.0, 4.0, 0.3)
+    load = rig.tangential_load_n
+    assert load == pytest.approx(rig.arm.stiffness_n_per_mm * 5.0, rel=1e-9)
+    ux, uy = -3.0 / 5.0, -4.0 / 5.0  # the offset's direction turned by a half turn
+    expected = (0.3 + k[0] * load * ux, -0.2 + k[1] * load * uy)
+    assert rig.contact_centre_now_mm() == pytest.approx(expected)
+    patch = rig.contact_patch()
+    assert patch is not None and patch.center_mm == pytest.approx(expected)
+    still = DualArmSimRig(obj, renderer, rng=np.random.default_rng(1), contact_centre_mm=(0.3, -0.2))
+    still.grasp(20.0)
+    still.load_block(3.0, 4.0, 0.3)
+    assert still.contact_centre_now_mm() == (0.3, -0.2)
+
+
+def test_the_rigs_per_block_placement_and_its_bounds() -> None:
+    """A block's own centre range and rolling compliance replace the rig's for that block only;
+    a rolling compliance out of bounds, on the world backend, or a table naming a block not
+    collected is refused naming the fix."""
+    from letac.collect.config import RigConfig, RigOverride
+
+    rig = RigConfig(
+        contact_centre_x_mm=(-1.0, 1.0), rolling_compliance_mm_per_n=(0.5, 0.2),
+        per_object={
+            "gel_block": RigOverride(contact_centre_y_mm=(0.1, 0.3), rolling_compliance_mm_per_n=(0.7, 0.1))
+        },
+    )  # fmt: skip
+    assert rig.centre_ranges_mm("gel_block") == ((-1.0, 1.0), (0.1, 0.3))
+    assert rig.centre_ranges_mm("rigid_block") == ((-1.0, 1.0), rig.contact_centre_y_mm)
+    assert rig.rolling_for("gel_block") == (0.7, 0.1) and rig.rolling_for("rigid_block") == (0.5, 0.2)
+    with pytest.raises(ConfigError, match="rolling_compliance_mm_per_n"):
+        RigConfig(rolling_compliance_mm_per_n=(-0.1, 0.0))
+    with pytest.raises(ConfigError, match="dual_arm backend only"):
+        RigConfig(
+            backend="world", per_object={"gel_block": RigOverride(rolling_compliance_mm_per_n=(0.1, 0.0))}
+        )
+    with pytest.raises(ConfigError, match=r"rig\.per_object names gel_blok"):
+        CollectionConfig(rig=RigConfig(per_object={"gel_blok": RigOverride()}))

@@ -378,3 +378,63 @@ def test_the_darkening_kept_at_the_slip(tmp_path: Path, base_trials: list[SynthT
     rows = {(f["material"], f["name"]): f for f in compare_sides(kept, faded).to_json()["figures"]}
     row = rows[("rigid", "darkening_kept_at_slip")]
     assert not row["in_worst_ratio"] and row["reason"]
+
+
+def test_the_placement_figures_follow_the_contact_point(tmp_path: Path) -> None:
+    """``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm``: trials whose contact
+    point lies at c0 + (a dx, b dy) mm for leader offsets (dx, dy) give back c0 and (a, b) in
+    pixels (the disc's centroid, closed forms through the pixel pitch per axis); the offsets are
+    read from the store's trial records; reported, not in the worst ratio."""
+    config = dataclasses.replace(RenderConfig.letac_dataset_224(), noise_std=1.0)
+    renderer = GelSightRenderer(config)
+    c0, a, b = (0.4, -0.3), 0.25, -0.15
+    offsets = ((-2.0, -4.0), (0.0, 0.0), (2.0, 4.0), (-1.0, 3.0), (1.0, -3.0), (2.0, -2.0))
+    writer = DatasetWriter(tmp_path / "placed", {"config": {"test": True}, "code_version": "test"})
+    seq = 0
+    for i, (dx, dy) in enumerate(offsets):
+        patch = ContactPatch(
+            surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=8.0),
+            gel_depth_mm=0.3,
+            squeeze_mm=0.3,
+            conformity=0.0,
+            center_mm=(c0[0] + a * dx, c0[1] + b * dy),
+        )
+        frames = np.stack(
+            [renderer.render(patch, seq=(seq := seq + 1), with_truth=False).image for _ in range(3)]
+        )
+        writer.write(
+            TrialData(
+                trial_id=f"rigid_block-{i:05d}", material="rigid_block", object_name="rigid_block",
+                label_kind="measured", frames=frames, width_mm=np.full(3, 10.0), velocity_mm_s=np.zeros(3),
+                label_mm=np.full(3, 11.0), load_n=np.full(3, 3.0), in_contact=np.ones(3, dtype=bool),
+                time_s=np.arange(3) / 60.0, load_r_mm=math.hypot(dx, dy), p_slip_mm=11.0,
+                extra={"sensor_variant": 0, "offset_x_mm": dx, "offset_y_mm": dy},
+            )
+        )  # fmt: skip
+    for n in range(2):
+        frames = np.stack(
+            [renderer.render(None, seq=(seq := seq + 1), with_truth=False).image for _ in range(4)]
+        )
+        writer.write(
+            TrialData(
+                trial_id=f"empty-{n:05d}", material="empty", object_name="empty", label_kind="empty",
+                frames=frames, width_mm=np.full(4, 30.0), velocity_mm_s=np.zeros(4),
+                label_mm=np.full(4, 28.5), load_n=np.zeros(4), in_contact=np.zeros(4, dtype=bool),
+                time_s=np.arange(4) / 60.0, load_r_mm=0.0, p_slip_mm=math.nan, extra={"sensor_variant": 0},
+            )
+        )  # fmt: skip
+    writer.finish()
+    recording = open_recording(tmp_path / "placed")
+    assert [t.offset_mm for t in recording.trials if not t.no_contact] == list(offsets)
+    fig = measure_recording(recording).materials["rigid"]
+    px, py = config.mm_per_px, config.pitch_y_mm
+    # the synthetic ring's shading is brighter on one side of a cap, which shifts the thresholded
+    # disc by up to 0.2 mm; its travel with the contact point is exact
+    assert fig.imprint_rest_x_px == pytest.approx(c0[0] / px, abs=3.0)
+    assert fig.imprint_rest_y_px == pytest.approx(c0[1] / py, abs=3.0)
+    assert fig.imprint_travel_x_px_per_mm == pytest.approx(a / px, rel=0.1)
+    assert fig.imprint_travel_y_px_per_mm == pytest.approx(b / py, rel=0.1)
+    side = measure_recording(recording)
+    rows = {(f["material"], f["name"]): f for f in compare_sides(side, side).to_json()["figures"]}
+    row = rows[("rigid", "imprint_travel_x_px_per_mm")]
+    assert not row["in_worst_ratio"] and row["reason"]

@@ -41,6 +41,12 @@ def _bank(recordings: int = 3, frames: int = 4) -> BackgroundBank:
     return BackgroundBank.from_jpeg(encoded, group)
 
 
+#: A 6 mm sphere pressed 0.4 mm into the gel (a rigid contact well inside the view).
+_SPHERE = ContactPatch(
+    surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0), gel_depth_mm=0.4, squeeze_mm=0.4, conformity=0.0
+)
+
+
 def _profile(**changes: object) -> SensorProfile:
     base = SensorProfile(
         name="test", source="drawn", height_px=_H, width_px=_W, mm_per_px=0.063, mm_per_px_y=0.063
@@ -49,7 +55,16 @@ def _profile(**changes: object) -> SensorProfile:
 
 
 def test_profile_and_bank_round_trip_exactly(tmp_path: Path) -> None:
-    profile, bank = _profile(marker_gain=0.5, jpeg_quality=90, measured={"x": 1.5}), _bank()
+    profile, bank = (
+        _profile(
+            marker_gain=0.5,
+            jpeg_quality=90,
+            measured={"x": 1.5},
+            colour_response_dn=((107.5, 62.0), (31.0, -30.0), (-114.0, -4.0)),
+            press_darkening_dn_per_mm=(-9.8, -25.5, -12.9),
+        ),
+        _bank(),
+    )
     path = tmp_path / "mine.toml"
     save_profile(path, profile, bank)
     assert bank_path(path).is_file()
@@ -109,12 +124,7 @@ def test_the_gel_motion_moves_the_real_dots() -> None:
 
 def test_darkening_and_shading_follow_the_profile() -> None:
     bank = _bank(recordings=1, frames=1)
-    patch = ContactPatch(
-        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=6.0),
-        gel_depth_mm=0.4,
-        squeeze_mm=0.4,
-        conformity=0.0,
-    )
+    patch = _SPHERE
     plain = SimulatedGelSight(profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0), bank))
     np.testing.assert_array_equal(plain.render(patch).image, bank.frames[0])
     profile = _profile(
@@ -236,3 +246,27 @@ def test_a_profile_with_a_dome_gives_the_mechanics_a_domed_gel() -> None:
     assert SimulatedGelSight(profile=(domed, _bank(1, 1))).gel.dome_radius_mm == 20.0
     with pytest.raises(ConfigError, match="gel_dome_radius_mm"):
         _profile(gel_dome_radius_mm=0.5)
+
+
+def test_the_pressed_coating_darkens_by_the_dent() -> None:
+    """With the shading, markers and view darkening off, a profile's press darkening changes each
+    pixel by k_p times the gel's dent there (the renderer's ``dent_map_mm``, itself the truth's
+    depth where pressed in); none outside the dent, none without contact; a bad k_p names it."""
+    bank = _bank(recordings=1, frames=1)
+    patch = _SPHERE
+    k_p = (-30.0, -60.0, 0.0)
+    sensor = SimulatedGelSight(
+        profile=(_profile(shading_gain=(0.0, 0.0, 0.0), marker_gain=0.0, press_darkening_dn_per_mm=k_p), bank)
+    )
+    dent = sensor.renderer.dent_map_mm(patch)
+    truth = sensor.renderer.render(patch).truth
+    assert truth is not None
+    # the same depth (clipped before or after the upsampling: within 0.01 mm at the rim)
+    np.testing.assert_allclose(dent, np.maximum(truth.depth_mm, 0.0), atol=0.01)
+    change = sensor.render(patch).image.astype(np.float32) - bank.frames[0].astype(np.float32)
+    for c in range(3):
+        np.testing.assert_allclose(change[..., c], np.clip(k_p[c] * dent, -255, 255), atol=0.51 + 1e-3)
+    assert float(dent.max()) == pytest.approx(0.4, rel=0.05)
+    assert not sensor.renderer.dent_map_mm(None).any()
+    with pytest.raises(ConfigError, match="press_darkening_dn_per_mm"):
+        _profile(press_darkening_dn_per_mm=(0.0, float("nan"), 0.0))

@@ -254,6 +254,8 @@ def test_224_frames() -> None:
         ("noise_bank_size", 0),
         ("optics_downsample", 4),
         ("background_rgb", (300.0, 0.0, 0.0)),
+        ("colour_response_dn", ((1.0, 2.0), (3.0, float("nan")), (0.0, 0.0))),
+        ("colour_response_dn", ((1.0, 2.0), (3.0, 5000.0), (0.0, 0.0))),
     ],
 )
 def test_bad_config_names_the_field(field: str, value: object) -> None:
@@ -349,3 +351,67 @@ def test_a_flat_face_on_a_domed_pad_prints_the_domes_cap(renderer: GelSightRende
     edge = renderer.render(small, seq=2).truth
     assert edge is not None
     assert edge.contact_mask.sum() * renderer.config.mm_per_px**2 < 4.0 * 4.0 * 1.05
+
+
+def test_the_lights_first_order_response_is_the_tables_slope() -> None:
+    """``linear_colour_response`` is the shading table's derivative at zero slope (central
+    differences on the table itself), for the synthetic ring and for a real sensor's J realised
+    by :func:`channel_lights`, which gives back exactly that J (and one light per channel)."""
+    from letac.tactile.render.optics import (
+        DEFAULT_LIGHTS,
+        LUT_SIZE,
+        LUT_SLOPE_RANGE,
+        channel_lights,
+        linear_colour_response,
+        shading_lut,
+    )
+
+    c = (LUT_SIZE - 1) // 2
+    step = LUT_SLOPE_RANGE / c  # slope per table cell
+    wanted = np.array([[107.6, 62.0], [31.0, -30.0], [-114.0, -4.0]])
+    lights = channel_lights(wanted)
+    np.testing.assert_allclose(linear_colour_response(lights), wanted, atol=1e-9)
+    for i, light in enumerate(lights):
+        assert [v > 0 for v in light.rgb_dn] == [j == i for j in range(3)]
+    for ring in (DEFAULT_LIGHTS, lights):
+        lut = shading_lut(1.0, 0.0, ring).astype(np.float64)
+        np.testing.assert_allclose(lut[c, c], 0.0, atol=1e-4)  # a flat gel: no change
+        d_x = (lut[c, c + 1] - lut[c, c - 1]) / (2 * step)
+        d_y = (lut[c + 1, c] - lut[c - 1, c]) / (2 * step)
+        np.testing.assert_allclose(
+            np.stack([d_x, d_y], axis=1), linear_colour_response(ring), rtol=0.02, atol=0.5
+        )
+    with pytest.raises(ValueError, match="3, 2"):
+        channel_lights(np.zeros((2, 2)))
+
+
+def test_a_colour_response_sets_the_rendered_shading() -> None:
+    """A renderer given J shades a shallow dome's cap by J times the slope to first order: the
+    colour change along a row through the cap is J . grad z (finite differences of the truth's
+    depth), per channel, and a zero response leaves the image as without contact."""
+    wanted = ((60.0, 0.0), (0.0, 40.0), (-50.0, 30.0))
+    base = dataclasses.replace(RenderConfig(), marker_darkness=0.0, noise_std=0.0, background_texture_dn=0.0)
+    renderer = GelSightRenderer(dataclasses.replace(base, colour_response_dn=wanted))
+    patch = ContactPatch(
+        surface=SurfaceSpec(SurfaceKind.SPHERE, radius_mm=20.0),
+        gel_depth_mm=0.15,
+        squeeze_mm=0.15,
+        conformity=0.0,
+    )
+    frame = renderer.render(patch)
+    ref = renderer.reference_frame().image.astype(np.float64)
+    change = frame.image.astype(np.float64) - ref
+    assert frame.truth is not None
+    z = -frame.truth.depth_mm.astype(np.float64)
+    gy, gx = np.gradient(z, renderer.config.pitch_y_mm, renderer.config.mm_per_px)
+    inside = frame.truth.contact_mask & (np.hypot(gx, gy) < 0.08)
+    inside[:, :] &= cv2.erode(frame.truth.contact_mask.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(
+        bool
+    )
+    assert inside.sum() > 500
+    for ch in range(3):
+        predicted = wanted[ch][0] * gx[inside] + wanted[ch][1] * gy[inside]
+        slope, _ = np.polyfit(predicted, change[..., ch][inside], 1)
+        assert slope == pytest.approx(1.0, abs=0.15)
+    flat = GelSightRenderer(dataclasses.replace(base, colour_response_dn=((0.0, 0.0),) * 3))
+    np.testing.assert_array_equal(flat.render(patch).image, flat.reference_frame().image)

@@ -136,6 +136,13 @@ def _calibrate(
     sim_trials: Annotated[
         int, typer.Option("--sim-trials", help="Simulated trials per training block in each round.")
     ] = 8,
+    measure_trials: Annotated[
+        int,
+        typer.Option(
+            "--measure-trials",
+            help="Trials per material measured on each side (more: a steadier choice of pad).",
+        ),
+    ] = 12,
     workers: Annotated[
         int, typer.Option("--workers", help="Processes for the simulated rounds (0: one per CPU).")
     ] = 0,
@@ -178,6 +185,14 @@ def _calibrate(
             help="Square pixels (pitch from the lattice's x spacing) or the pitch per axis from the lattice.",
         ),
     ] = True,
+    colour_response: Annotated[
+        bool,
+        typer.Option(
+            "--colour-response/--light-ring",
+            help="On a domed pad, fit the colour response to slope inside the rigid block's imprint "
+            "(one light per channel), or scale the synthetic light ring by a shading gain.",
+        ),
+    ] = True,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing profile.")] = False,
 ) -> None:
     """Fit a sensor profile (background bank, lattice, noise, JPEG, darkening, gains) to real frames."""
@@ -195,12 +210,14 @@ def _calibrate(
         marker_pitch_mm=marker_pitch_mm,
         iterations=iterations,
         sim_trials_per_material=sim_trials,
+        measure_trials_per_material=measure_trials,
         workers=workers,
         square_pixels=square_pixels,
         dome_candidates_mm=tuple(dome_mm) if dome_mm else (0.0,),
         bulge_sigma_candidates_mm=tuple(bulge_mm) if bulge_mm else (),
         gel_layers=tuple(gel_layer) if gel_layer else ("winkler",),
         gel_thickness_candidates_mm=tuple(gel_thickness_mm) if gel_thickness_mm else (),
+        fit_colour_response=colour_response,
     )
     result = calibrate_profile(data, name or out.stem, options, progress=lambda m: print(m, file=sys.stderr))
     save_profile(out, result.profile, result.bank)
@@ -209,7 +226,15 @@ def _calibrate(
         f"wrote {out} and {bank_path(out).name}: {prof.width_px}x{prof.height_px} px, "
         f"{prof.mm_per_px:.4f} x {prof.mm_per_px_y:.4f} mm/px, {len(result.bank.groups)} recordings, "
         f"JPEG quality {prof.jpeg_quality}, marker gain {prof.marker_gain:.3f}, "
-        f"shading gain {prof.shading_gain[0]:.3f}, "
+        + (
+            f"shading gain {prof.shading_gain[0]:.3f}, "
+            if prof.colour_response_dn is None
+            else "colour response "
+            + " / ".join(
+                f"{c} ({x:+.0f}, {y:+.0f})" for c, (x, y) in zip("RGB", prof.colour_response_dn, strict=True)
+            )
+            + " DN per unit slope, "
+        )
         + ("flat pad" if prof.gel_dome_radius_mm is None else f"domed pad R {prof.gel_dome_radius_mm:g} mm")
         + f" ({prof.gel_layer} layer"
         + ("" if prof.gel_thickness_mm is None else f", {prof.gel_thickness_mm:g} mm thick")
@@ -224,7 +249,68 @@ def _calibrate(
     )
 
 
+def _fit_rig(
+    data: Annotated[
+        Path, typer.Option("--data", help="The real rig's recording: authors' folders or a letac store.")
+    ],
+    config: Annotated[
+        Path,
+        typer.Option("--config", help="Collection config TOML to fit (it must render on a sensor profile)."),
+    ],
+    out: Annotated[
+        Path, typer.Option("--out", help="Collection config TOML to write, the fitted placement in it.")
+    ],
+    iterations: Annotated[int, typer.Option("--iterations", help="Rounds of collect, measure, move.")] = 3,
+    sim_trials: Annotated[
+        int, typer.Option("--sim-trials", help="Simulated trials per block in each round.")
+    ] = 24,
+    measure_trials: Annotated[
+        int, typer.Option("--measure-trials", help="Trials per material measured on each side.")
+    ] = 24,
+    workers: Annotated[
+        int, typer.Option("--workers", help="Processes for the simulated rounds (0: one per CPU).")
+    ] = 0,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing config.")] = False,
+) -> None:
+    """Fit where the rig places each block on the pad and how it rolls under the load to real frames."""
+    from letac.collect.config import load_collection_config
+    from letac.collect.rig_fit import fit_rig
+    from letac.config import atomic_write_text, dump_toml
+    from letac.errors import ConfigError
+
+    if out.suffix != ".toml":
+        raise ConfigError(f"--out {out} must name a .toml file")
+    if out.exists() and not force:
+        raise ConfigError(f"{out} exists; pass --force to overwrite it")
+    given = load_collection_config(config)
+    fitted, history = fit_rig(
+        data,
+        given,
+        iterations=iterations,
+        trials_per_object=sim_trials,
+        measure_trials_per_material=measure_trials,
+        workers=workers,
+        progress=lambda m: print(m, file=sys.stderr),
+    )
+    header = (
+        f"# {config.name} with the rig's per-block placement fitted to {data} by `letac sensor fit-rig`\n"
+        f"# ({iterations} rounds of {sim_trials} trials per block).\n"
+    )
+    atomic_write_text(out, header + dump_toml(fitted))
+    last = history[-1] if history else {}
+    print(
+        f"wrote {out}: "
+        + "; ".join(
+            f"{obj} centre ({r['contact_centre_mm'][0][0] / 2 + r['contact_centre_mm'][0][1] / 2:+.2f}, "
+            f"{r['contact_centre_mm'][1][0] / 2 + r['contact_centre_mm'][1][1] / 2:+.2f}) mm, rolling "
+            f"({r['rolling_compliance_mm_per_n'][0]:.2f}, {r['rolling_compliance_mm_per_n'][1]:.2f}) mm/N"
+            for obj, r in last.items()
+        )
+    )
+
+
 def register(groups: CliGroups) -> None:
     """Add the ``letac sensor`` commands."""
     groups.sensor.command("compare")(_compare)
     groups.sensor.command("calibrate")(_calibrate)
+    groups.sensor.command("fit-rig")(_fit_rig)

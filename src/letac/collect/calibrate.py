@@ -33,7 +33,20 @@ no-contact trials and contact trials of known materials, the fit takes:
    deviates least from the real frames (the largest of max(r, 1/r) over the materials' marker
    shift, imprint area and imprint centroid offset) is kept. A domed pad prints a flat block as
    a disc that grows with the load, with the flattened dome's shading inside it; the authors'
-   frames show exactly that.
+   frames show exactly that;
+5. **the colour response and the pressed coating** (``fit_colour_response``, on a domed pad):
+   inside the rigid block's imprint (:data:`RESPONSE_MATERIAL`, its trials without a load) the
+   pad is pressed flat against the face, so its slope has changed by (x, y) / R_d against the
+   untouched dome at (x, y) mm from the contact point; a colour response J (DN per unit slope,
+   per channel along x and y) shows there as the colour slope J p / R_d per px (p the pixel
+   pitch). The fit starts from J = A_real R_d / p (A: ``letac sensor compare``'s
+   ``shading_{c}_{x,y}_dn_per_px``), which the renderer realises with one light per channel
+   (:func:`letac.tactile.render.optics.channel_lights`), and each round moves it by the Newton
+   step (A_real - A_sim) R_d / p; the shading gain then stays 1. The pressed coating's colour
+   change per mm of dent (``SensorProfile.press_darkening_dn_per_mm``) moves by the real minus
+   the simulated contrast of the same imprint (``imprint_contrast_{c}_dn``) over
+   :data:`PRESS_SENSITIVITY_MM`. Where the pad is flat or the recording holds no rigid block,
+   the synthetic light ring is scaled by the shading gain instead.
 
 Pixels are taken as square by default (``square_pixels``): the marker pitch then sets the pixel
 pitch along x, and y takes the same; the authors' imprints of the (round) dome are round in the
@@ -53,6 +66,11 @@ g_s            ``shading_gain``            -, updated g_s <- g_s (prod A_real/A_
 rho_l, rho_0   ``shift_ratio``,            -, real/sim shift of the loaded and the unloaded
                ``no_load_ratio``              trials (geometric means over the materials)
 beta           ``bulge_gain_mm``           mm, updated beta <- beta rho_0 / rho_l
+J              ``colour_response_dn``      DN per unit slope, (3, 2)
+A              ``shading_dn_per_px``       DN/px, the imprint's colour slopes, (3, 2)
+R_d            ``gel_dome_radius_mm``      mm
+p              ``mm_per_px``               mm/px
+k_p            ``press_darkening_dn_per_mm``  DN/mm, per channel
 =============  ==========================  ===========================================
 """
 
@@ -67,6 +85,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from letac.collect.config import AUTHORS_PROTOCOL, AUTHORS_RIG, CollectionConfig
 from letac.collect.runner import collect_dataset
@@ -78,10 +97,24 @@ from letac.physics.objects import TRAINING_BLOCKS
 from letac.sensor.compare import CompareOptions, SideMeasurement, deviation, measure_recording
 from letac.sensor.measure import marker_lattice, mean_frame, temporal_noise
 from letac.sensor.recording import open_recording, sample_evenly
-from letac.tactile.render.profile import BackgroundBank, SensorProfile, save_profile
+from letac.tactile.render.config import MAX_COLOUR_RESPONSE_DN
+from letac.tactile.render.profile import (
+    MAX_PRESS_DARKENING_DN_PER_MM,
+    BackgroundBank,
+    SensorProfile,
+    save_profile,
+)
 from letac.tactile.render.sensor import profile_render_config
 
-__all__ = ["CalibrationOptions", "CalibrationResult", "calibrate_profile", "jpeg_quality_of", "updated_gains"]
+__all__ = [
+    "RESPONSE_MATERIAL",
+    "CalibrationOptions",
+    "CalibrationResult",
+    "calibrate_profile",
+    "initial_colour_response",
+    "jpeg_quality_of",
+    "updated_gains",
+]
 
 #: IJG standard luminance quantisation table (JPEG Annex K.1), which libjpeg scales by quality.
 _STD_LUMINANCE = np.array(
@@ -104,7 +137,9 @@ class CalibrationOptions:
     ``measure_trials_per_material``: real and simulated trials measured per material; ``seed``:
     the simulated collections' seed; ``square_pixels``, ``dome_candidates_mm`` (mm, 0: flat),
     ``gel_layers``, ``gel_thickness_candidates_mm`` (mm; empty: the typical pad's) and
-    ``bulge_sigma_candidates_mm`` (mm; empty: the renderer's) see the module docstring.
+    ``bulge_sigma_candidates_mm`` (mm; empty: the renderer's) see the module docstring;
+    ``fit_colour_response``: on a domed pad, fit the colour response to slope (step 5 of the
+    module docstring) rather than a shading gain on the synthetic light ring.
     """
 
     recordings: int = 12
@@ -119,6 +154,7 @@ class CalibrationOptions:
     measure_trials_per_material: int = 12
     seed: int = 0
     workers: int = 0
+    fit_colour_response: bool = True
 
     def __post_init__(self) -> None:
         require(1 <= self.recordings <= 200, "recordings must be in [1, 200]")
@@ -344,6 +380,11 @@ def calibrate_profile(
                 gel_thickness_mm=thickness,
                 render_overrides=overrides,
             )
+            response = initial_colour_response(start, real) if opts.fit_colour_response else None
+            if response is not None:
+                start = dataclasses.replace(
+                    start, colour_response_dn=_response_tuple(response), shading_gain=(1.0, 1.0, 1.0)
+                )
             workdir = Path(tmp) / f"dome{radius:g}-h{thickness}-bulge{sigma}-{layer}"
             fitted, history = _fit_gains(start, bank, real, opts, workdir, say)
             if len(candidates) == 1:
@@ -406,12 +447,100 @@ def _fit_gains(
     return profile, history
 
 
+#: The material whose imprint calibrates the colour response: a flat rigid face on the domed pad
+#: flattens the dome, whose slopes are known, and adds none of its own.
+RESPONSE_MATERIAL = "rigid"
+
+
+def _response_per_slope(profile: SensorProfile) -> NDArray[np.float64] | None:
+    """(2,) factors from a colour slope across the imprint (DN/px, along x and y) to the colour
+    response (DN per unit surface slope): R_d / pitch. Inside a flat face's imprint on a dome of
+    radius R_d the surface is pressed flat, so against the untouched dome its slope changes by
+    (x, y) / R_d at (x, y) mm from the contact point: a response J shows as the colour slope
+    J pitch / R_d per px. None on a flat pad (no known slopes in the imprint)."""
+    if profile.gel_dome_radius_mm is None:
+        return None
+    r = profile.gel_dome_radius_mm
+    return np.array([r / profile.mm_per_px, r / profile.mm_per_px_y], dtype=np.float64)
+
+
+def _slopes(side: SideMeasurement) -> NDArray[np.float64] | None:
+    """(3, 2) colour slopes of :data:`RESPONSE_MATERIAL`'s imprint, DN/px; None where unmeasured."""
+    fig = side.materials.get(RESPONSE_MATERIAL)
+    if fig is None:
+        return None
+    a = np.asarray(fig.shading_dn_per_px, dtype=np.float64).reshape(3, 2)
+    return a if np.all(np.isfinite(a)) else None
+
+
+def initial_colour_response(profile: SensorProfile, real: SideMeasurement) -> NDArray[np.float64] | None:
+    """J (3, 2), DN per unit slope, read off the real imprint's colour slopes
+    (:func:`_response_per_slope`); None on a flat pad or without a measured rigid block."""
+    factor, a_real = _response_per_slope(profile), _slopes(real)
+    if factor is None or a_real is None:
+        return None
+    return a_real * factor[None, :]
+
+
+def _colour_response_update(
+    profile: SensorProfile, real: SideMeasurement, sim: SideMeasurement
+) -> NDArray[np.float64] | None:
+    """J moved by a Newton step on the real minus the simulated colour slopes (the slope is
+    linear in J with the known factor, so one step closes what the rim and the clamp at steep
+    slopes leave); None where the profile has no response or a side lacks the slopes."""
+    factor, a_real, a_sim = _response_per_slope(profile), _slopes(real), _slopes(sim)
+    if profile.colour_response_dn is None or factor is None or a_real is None or a_sim is None:
+        return None
+    j = np.asarray(profile.colour_response_dn, dtype=np.float64)
+    return np.clip(j + (a_real - a_sim) * factor[None, :], -MAX_COLOUR_RESPONSE_DN, MAX_COLOUR_RESPONSE_DN)
+
+
+#: The rigid block's mean gel dent inside its imprint's disc, mm, as the press darkening's fit
+#: assumes it: how far the imprint's contrast moves per DN/mm of press darkening. On the
+#: authors' pad the simulated print dents the gel 0.2-0.3 mm (the bulge's lift included) and
+#: the contrast moved by 0.2-0.25 mm per DN/mm between rounds; a fixed step converges for any
+#: true value below twice it (0.1 mm oscillated) and does not amplify the rounds' noise as a
+#: measured secant would.
+PRESS_SENSITIVITY_MM = 0.25
+
+
+def _contrast(side: SideMeasurement) -> NDArray[np.float64] | None:
+    """(3,) imprint contrast of :data:`RESPONSE_MATERIAL`, DN; None where unmeasured."""
+    fig = side.materials.get(RESPONSE_MATERIAL)
+    if fig is None:
+        return None
+    c = np.asarray(fig.imprint_contrast_dn, dtype=np.float64)
+    return c if np.all(np.isfinite(c)) else None
+
+
+def _press_update(
+    profile: SensorProfile, real: SideMeasurement, sim: SideMeasurement
+) -> tuple[float, float, float] | None:
+    """The press darkening moved so that the rigid block's simulated imprint contrast meets the
+    real one: k_p + (c_real - c_sim) / :data:`PRESS_SENSITIVITY_MM` per channel (the press
+    darkening is additive, so the contrast moves by the mean dent times its change). None
+    where a side lacks the contrast."""
+    c_real, c_sim = _contrast(real), _contrast(sim)
+    if c_real is None or c_sim is None:
+        return None
+    k = np.asarray(profile.press_darkening_dn_per_mm, dtype=np.float64)
+    moved = np.clip(
+        k + (c_real - c_sim) / PRESS_SENSITIVITY_MM,
+        -MAX_PRESS_DARKENING_DN_PER_MM,
+        MAX_PRESS_DARKENING_DN_PER_MM,
+    )
+    return float(moved[0]), float(moved[1]), float(moved[2])
+
+
 def updated_gains(
     profile: SensorProfile, real: SideMeasurement, sim: SideMeasurement
 ) -> tuple[SensorProfile, dict[str, Any]]:
     """One round of the gain fit (module docstring, step 3): ``profile`` with its marker and
     shading gains, bulge and darkening moved by the real/sim ratios of ``sim``, measured on it,
-    and the round's record (the values used, the simulated figures and the ratios)."""
+    and the round's record (the values used, the simulated figures and the ratios). A profile
+    with a colour response has it moved by :func:`_colour_response_update` instead of the
+    shading gain (which stays 1: the response carries the strength), and its press darkening by
+    :func:`_press_update`."""
     split = _has_load_split(real) and _has_load_split(sim)
     shift_ratio, shifts = _geometric_ratio(
         real, sim, "marker_shift_loaded_px" if split else "marker_shift_px"
@@ -435,15 +564,44 @@ def updated_gains(
         )
         # the marker gain scales the bulge too: the unloaded field moves by rho_0 in all
         overrides["bulge_gain_mm"] = float(np.clip(beta * no_load_ratio / shift_ratio, 0.0, 10.0))
-    g_s = float(np.clip(profile.shading_gain[0] * math.sqrt(area_ratio), 0.05, 10.0))
+    response = profile.colour_response_dn
+    press = profile.press_darkening_dn_per_mm
+    g_s = profile.shading_gain[0]
+    if response is None:
+        g_s = float(np.clip(g_s * math.sqrt(area_ratio), 0.05, 10.0))
+    else:
+        record["colour_response_dn"] = [list(row) for row in response]
+        a_sim, c_sim = _slopes(sim), _contrast(sim)
+        record["sim_colour_slopes_dn_per_px"] = None if a_sim is None else a_sim.tolist()
+        record["press_darkening_dn_per_mm"] = list(press)
+        record["sim_imprint_contrast_dn"] = None if c_sim is None else c_sim.tolist()
+        moved = _colour_response_update(profile, real, sim)
+        if moved is not None:
+            response = _response_tuple(moved)
+        pressed = _press_update(profile, real, sim)
+        if pressed is not None:
+            press = pressed
     fitted = dataclasses.replace(
         profile,
         marker_gain=float(np.clip(profile.marker_gain * shift_ratio, 0.01, 10.0)),
         shading_gain=(g_s, g_s, g_s),
+        colour_response_dn=response,
+        press_darkening_dn_per_mm=press,
         darkening_dn=_darkening_update(real, sim, profile.darkening_dn),
         render_overrides=overrides,
     )
     return fitted, record
+
+
+def _response_tuple(
+    j: NDArray[np.float64],
+) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """J (3, 2) as the profile's nested tuple."""
+    return (
+        (float(j[0, 0]), float(j[0, 1])),
+        (float(j[1, 0]), float(j[1, 1])),
+        (float(j[2, 0]), float(j[2, 1])),
+    )
 
 
 def _has_load_split(side: SideMeasurement) -> bool:

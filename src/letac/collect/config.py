@@ -37,6 +37,7 @@ __all__ = [
     "ProtocolConfig",
     "ProtocolOverride",
     "RigConfig",
+    "RigOverride",
     "SensorRandomisation",
     "load_collection_config",
 ]
@@ -230,6 +231,33 @@ class BlockRandomisation:
         _check_range("mass_scale", self.mass_scale, 0.0)
 
 
+def _check_rolling(value: tuple[float, float]) -> None:
+    require(
+        len(value) == 2 and all(math.isfinite(c) and 0.0 <= c <= 20.0 for c in value),
+        f"rolling_compliance_mm_per_n must be two values in [0, 20] mm/N, got {value}",
+    )
+
+
+@dataclass(frozen=True)
+class RigOverride:
+    """Per-object placement of the block on the pad (None keeps the rig's value): where each
+    block's face lands and how far it rolls under the load differ by block in the authors'
+    recordings (``letac sensor compare``'s ``imprint_rest_{x,y}_px`` and
+    ``imprint_travel_{x,y}_px_per_mm``; ``letac sensor fit-rig`` fits them)."""
+
+    contact_centre_x_mm: Range | None = None
+    contact_centre_y_mm: Range | None = None
+    rolling_compliance_mm_per_n: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("contact_centre_x_mm", "contact_centre_y_mm"):
+            value = getattr(self, name)
+            if value is not None:
+                _check_range(name, value)
+        if self.rolling_compliance_mm_per_n is not None:
+            _check_rolling(self.rolling_compliance_mm_per_n)
+
+
 @dataclass(frozen=True)
 class RigConfig:
     """The simulated dual-arm rig (values are estimates).
@@ -239,9 +267,13 @@ class RigConfig:
     in series) or "world" (:mod:`letac.collect.world_rig`: the same protocol on the physics
     helper's ``GraspWorld`` with the same finger compliance).
     ``contact_centre_x_mm``/``contact_centre_y_mm``: where the block's face centre lands on the
-    pad, drawn per trial. ``pad_rotation_deg``: how the sensor is mounted, the turn from the
-    leader's offset axes to the pad image's axes (the load along the offset (dx, dy) shows in the
-    image along that offset turned by it). The impedance stiffness is the protocol's.
+    pad, drawn per trial (``per_object``: per block, see :class:`RigOverride`).
+    ``rolling_compliance_mm_per_n`` (x, y along the pad image's axes): how far the contact point
+    moves on the pad per N of the external load along that axis, the block rolling on the domed
+    gel as the load tilts it in the grasp (the dual-arm backend only). ``pad_rotation_deg``: how
+    the sensor is mounted, the turn from the leader's offset axes to the pad image's axes (the
+    load along the offset (dx, dy) shows in the image along that offset turned by it). The
+    impedance stiffness is the protocol's.
     """
 
     backend: Literal["dual_arm", "world"] = "dual_arm"
@@ -251,11 +283,23 @@ class RigConfig:
     contact_centre_x_mm: Range = (-1.5, 1.5)
     contact_centre_y_mm: Range = (-1.5, 1.5)
     pad_rotation_deg: float = 0.0
+    rolling_compliance_mm_per_n: tuple[float, float] = (0.0, 0.0)
+    per_object: dict[str, RigOverride] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         require(
             self.backend in ("dual_arm", "world"),
             f"rig.backend must be dual_arm or world, got {self.backend!r}",
+        )
+        _check_rolling(self.rolling_compliance_mm_per_n)
+        rolls = any(self.rolling_compliance_mm_per_n) or any(
+            o.rolling_compliance_mm_per_n is not None and any(o.rolling_compliance_mm_per_n)
+            for o in self.per_object.values()
+        )
+        require(
+            self.backend == "dual_arm" or not rolls,
+            "rig.rolling_compliance_mm_per_n is modelled by the dual_arm backend only; set it to "
+            "[0.0, 0.0] (also per object) for the world backend",
         )
         require(self.follower_mass_kg > 0 and self.damping_ratio >= 0, "follower mass > 0, damping >= 0")
         require(self.finger_compliance_mm_per_n >= 0, "finger_compliance_mm_per_n must be >= 0")
@@ -265,6 +309,28 @@ class RigConfig:
             math.isfinite(self.pad_rotation_deg) and -360.0 <= self.pad_rotation_deg <= 360.0,
             f"rig.pad_rotation_deg must be in [-360, 360], got {self.pad_rotation_deg}",
         )
+
+    def rolling_for(self, name: str) -> tuple[float, float]:
+        """The rolling compliance (x, y, mm/N) for object ``name`` (its override where set)."""
+        override = self.per_object.get(name)
+        if override is not None and override.rolling_compliance_mm_per_n is not None:
+            return override.rolling_compliance_mm_per_n
+        return self.rolling_compliance_mm_per_n
+
+    def centre_ranges_mm(self, name: str) -> tuple[Range, Range]:
+        """(x, y) ranges of the contact centre for object ``name`` (its override where set)."""
+        override = self.per_object.get(name, RigOverride())
+        x = (
+            override.contact_centre_x_mm
+            if override.contact_centre_x_mm is not None
+            else self.contact_centre_x_mm
+        )
+        y = (
+            override.contact_centre_y_mm
+            if override.contact_centre_y_mm is not None
+            else self.contact_centre_y_mm
+        )
+        return x, y
 
 
 @dataclass(frozen=True)
@@ -304,12 +370,13 @@ class CollectionConfig:
             all(o and o != "empty" for o in self.objects), "object names must be non-empty and not 'empty'"
         )
         require(self.trials_per_object >= 1, "trials_per_object must be >= 1")
-        unknown = sorted(set(self.protocol.per_object) - set(self.objects))
-        require(
-            not unknown,
-            f"protocol.per_object names {', '.join(unknown)}, not among the collected objects "
-            f"({', '.join(self.objects)}); fix the table name or add the object",
-        )
+        for table, names in (("protocol", self.protocol.per_object), ("rig", self.rig.per_object)):
+            unknown = sorted(set(names) - set(self.objects))
+            require(
+                not unknown,
+                f"{table}.per_object names {', '.join(unknown)}, not among the collected objects "
+                f"({', '.join(self.objects)}); fix the table name or add the object",
+            )
         require(
             16 <= self.frame_height_px <= 2048 and 16 <= self.frame_width_px <= 2048, "frame size 16..2048 px"
         )
@@ -359,12 +426,42 @@ AUTHORS_PROTOCOL = ProtocolConfig(
         ),
     },
 )
-#: Where the block's face lands on the pad in the authors' recordings: the imprints lie 40-64 px
-#: (3-5 mm) off the pad centre, with one rim of the block crossing the view. Their markers move
-#: against the leader's offsets (over 160 trials of letac-real-dev, the image displacement's
-#: correlation with the offset is -0.90 along x and -0.92 along y): a half turn.
+#: Where the block's face lands on the pad in the authors' recordings, and how it rolls under
+#: the load: fitted by ``letac sensor fit-rig`` (:mod:`letac.collect.rig_fit`) on
+#: ``letac-real-dev`` with the shipped sensor profile (docs/sensor.md). Without a load the
+#: imprints' discs sit 1-1.5 mm off the pad centre, at a place of each block's own (the 3D
+#: print's disc 19 px left and 16 px up), spread by about 0.6 x 0.8 mm from trial to trial
+#: (the +-1.0 x +-1.4 mm boxes); under the load the discs travel 3-5 px per mm of the
+#: leader's offset along x and 1-3 along y, which a rolling compliance of 0.4-0.8 mm/N along x
+#: and 0.15-0.4 along y gives. Their markers move against the leader's offsets (over 160
+#: trials of letac-real-dev, the image displacement's correlation with the offset is -0.90
+#: along x and -0.92 along y): a half turn.
 AUTHORS_RIG = RigConfig(
-    contact_centre_x_mm=(-2.0, 2.0), contact_centre_y_mm=(-4.0, 4.0), pad_rotation_deg=180.0
+    contact_centre_x_mm=(-1.0, 1.0),
+    contact_centre_y_mm=(-1.4, 1.4),
+    pad_rotation_deg=180.0,
+    per_object={
+        "rigid_block": RigOverride(
+            contact_centre_x_mm=(-1.70, 0.30),
+            contact_centre_y_mm=(-1.75, 1.05),
+            rolling_compliance_mm_per_n=(0.41, 0.39),
+        ),
+        "hard_rubber": RigOverride(
+            contact_centre_x_mm=(-0.54, 1.46),
+            contact_centre_y_mm=(-2.31, 0.49),
+            rolling_compliance_mm_per_n=(0.70, 0.21),
+        ),
+        "soft_rubber": RigOverride(
+            contact_centre_x_mm=(-0.38, 1.62),
+            contact_centre_y_mm=(-1.65, 1.15),
+            rolling_compliance_mm_per_n=(0.45, 0.20),
+        ),
+        "gel_block": RigOverride(
+            contact_centre_x_mm=(-0.08, 1.92),
+            contact_centre_y_mm=(-1.42, 1.38),
+            rolling_compliance_mm_per_n=(0.85, 0.14),
+        ),
+    },
 )
 
 

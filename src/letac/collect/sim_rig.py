@@ -146,7 +146,9 @@ class SimRigClock:
 class DualArmSimRig:
     """:class:`letac.collect.protocol.CollectionRig` in simulation (see the module docstring).
 
-    ``contact_centre_mm`` places the block's face centre on the pad (sensor frame, mm).
+    ``contact_centre_mm`` places the block's face centre on the pad (sensor frame, mm) without
+    a load; under the external load T it rolls by ``rolling_compliance_mm_per_n`` (x, y, mm/N)
+    times T along the load's direction in the pad image (:meth:`contact_centre_now_mm`).
     ``with_truth`` makes rendered frames carry ground truth (contact mask, markers).
     """
 
@@ -161,8 +163,10 @@ class DualArmSimRig:
         with_truth: bool = True,
         gel: GelSpec | None = None,
         pad_rotation_deg: float = 0.0,
+        rolling_compliance_mm_per_n: tuple[float, float] = (0.0, 0.0),
     ) -> None:
         self.obj = obj
+        self.rolling_compliance_mm_per_n = rolling_compliance_mm_per_n
         self.law = ContactLaw(obj, gel if gel is not None else pad_gel(renderer), center_mm=contact_centre_mm)
         self._pad_turn = PadTurn(pad_rotation_deg)
         self.renderer = renderer
@@ -312,15 +316,30 @@ class DualArmSimRig:
                     self.stuck = True
                 self.slide_mm += self.slide_speed_mm_s * h
 
+    def _load_direction(self) -> tuple[float, float]:
+        """Unit direction of the external load in the pad image (0, 0 without a load)."""
+        norm = self.offset_norm_mm
+        ox, oy = (self.offset_mm[0] / norm, self.offset_mm[1] / norm) if norm > 0 else (0.0, 0.0)
+        return self._pad_turn.apply(ox, oy)
+
+    def contact_centre_now_mm(self) -> tuple[float, float]:
+        """Where the block's face touches the pad now (sensor frame, mm): the placed centre
+        rolled along the load, by the rolling compliance times the external load per axis."""
+        cx, cy = self.contact_centre_mm
+        kx, ky = self.rolling_compliance_mm_per_n
+        if kx == 0.0 and ky == 0.0:
+            return cx, cy
+        ux, uy = self._load_direction()
+        load = self.tangential_load_n
+        return cx + kx * load * ux, cy + ky * load * uy
+
     def contact_patch(self) -> ContactPatch | None:
         """What the gel feels now (None when the follower no longer touches the block)."""
         force = self.grip_force_n
         if force <= 0.0:
             return None
         cp = self.law.point_at_force(force)
-        norm = self.offset_norm_mm
-        ox, oy = (self.offset_mm[0] / norm, self.offset_mm[1] / norm) if norm > 0 else (0.0, 0.0)
-        ux, uy = self._pad_turn.apply(ox, oy)  # the load's direction in the pad image
+        ux, uy = self._load_direction()
         load = self.tangential_load_n
         mu_g = self.obj.mu_gel
         gel_load = load * mu_g / self._mu_total if self._mu_total > 0 else 0.0
@@ -336,7 +355,7 @@ class DualArmSimRig:
             gel_depth_mm=cp.gel_relief_mm,
             squeeze_mm=cp.sensor_squeeze_mm,
             conformity=cp.conformity,
-            center_mm=self.contact_centre_mm,
+            center_mm=self.contact_centre_now_mm(),
             shear_mm=(shear * ux, shear * uy),
             stick_ratio=stick,
             slip_mm=(-self.slide_mm * ux, -self.slide_mm * uy),

@@ -35,6 +35,17 @@ friction and compliance); and the marker shift split by load, ``marker_shift_no_
 ``marker_shift_loaded_px`` (the squeeze's own marker field and the one under a load, which
 ``letac sensor calibrate`` fits apart).
 
+Where the block sits on the pad, per material (reported, not in the worst ratio: the rig's
+placement, not the sensor's appearance): the centroid of the imprint's disc
+(:class:`letac.sensor.measure.ImprintDisc`, unweighted: where the contact lies, whatever its
+contrast) in each measured trial's first contact frame with a disc (the still frames, under the
+full load) against the trial's leader offsets, a least-squares line per image axis,
+``imprint_rest_{x,y}_px`` (the centroid without a load, px from the frame centre) and
+``imprint_travel_{x,y}_px_per_mm`` (how far it moves per mm of the leader's offset along that
+axis). The authors' 3D-print disc travels about -3.6 px/mm along x and -3.1 along y (its
+contrast-weighted centroid three times as far: the load redistributes the contrast inside the
+disc more than it moves it).
+
 How the contact fades towards the slip, per material (reported, not in the worst ratio):
 ``darkening_kept_at_slip``, the median over the measured trials with a slip of the view's mean
 grey-level change (markers masked) at the frame nearest the slip width over the same at the
@@ -63,12 +74,12 @@ from letac.sensor.measure import (
     MarkerLattice,
     TemporalNoise,
     contact_appearance,
+    imprint_disc,
     imprint_shape,
     marker_lattice,
     marker_mask,
     mean_frame,
     reference_tracker,
-    shading_response,
     squeeze_window,
     temporal_noise,
     track_markers,
@@ -155,15 +166,19 @@ class MaterialFigures:
     Frame figures (over the in-contact frames of the measured trials): ``marker_shift_px``,
     ``imprint_area_fraction``, ``brightness_change_dn`` (R, G, B), ``centroid_offset_px`` and
     ``elongation`` (frames with an imprint of at least 30 px), ``shading_dn_per_px`` (the colour
-    response, :func:`letac.sensor.measure.shading_response`, R x, R y, G x, ... DN/px; over the
-    frames of the trials without a load where there are some, whose flattened dome is cleanest,
-    else over all). Trial figures (over every trial of
-    the material, not only the measured ones): ``margin_mm`` (trials with a measured slip),
-    ``n_frames``, ``still_frames``, and the load figures of the module docstring
+    response, :attr:`letac.sensor.measure.ImprintDisc.slopes_dn_per_px`, R x, R y, G x, ...
+    DN/px) and ``imprint_contrast_dn`` (the disc's colour change minus the view's beyond it, R,
+    G, B; :attr:`~letac.sensor.measure.ImprintDisc.contrast_dn`), both over the frames of the
+    trials without a load where there are some, whose flattened dome is cleanest, else over all.
+    Trial figures (over every trial of the material, not only the measured ones): ``margin_mm``
+    (trials with a measured slip), ``n_frames``, ``still_frames``, and the load figures of the
+    module docstring
     (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``, and the marker
     shift split by load: ``marker_shift_no_load_px`` over the frames of trials without a load,
     the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others), and
-    ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip). Counts:
+    ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip), and the
+    placement figures ``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm`` (module
+    docstring; over the measured trials with known offsets and an imprint's disc). Counts:
     ``trials``, ``trials_measured``, ``frames_measured``, ``frames_lost`` (tracking lost),
     ``skipped_no_reference`` (trials of a sensor without a no-contact recording),
     ``trials_with_slip``.
@@ -175,6 +190,7 @@ class MaterialFigures:
     centroid_offset_px: float = math.nan
     elongation: float = math.nan
     shading_dn_per_px: tuple[float, ...] = (math.nan,) * 6
+    imprint_contrast_dn: tuple[float, float, float] = (math.nan, math.nan, math.nan)
     margin_mm: float = math.nan
     n_frames: float = math.nan
     still_frames: float = math.nan
@@ -184,6 +200,10 @@ class MaterialFigures:
     offset_r_median_mm: float = math.nan
     slip_width_slope_mm_per_mm: float = math.nan
     darkening_kept_at_slip: float = math.nan
+    imprint_rest_x_px: float = math.nan
+    imprint_rest_y_px: float = math.nan
+    imprint_travel_x_px_per_mm: float = math.nan
+    imprint_travel_y_px_per_mm: float = math.nan
     trials: int = 0
     trials_measured: int = 0
     frames_measured: int = 0
@@ -294,6 +314,24 @@ def _load_figures(trials: Sequence[RecordedTrial]) -> tuple[float, float, float]
     return share, median, slope
 
 
+def _placement(
+    rows: Sequence[tuple[float, float, float, float]],
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((rest x, travel x), (rest y, travel y)) of the imprint centroid against the leader's
+    offsets (module docstring): rows (offset x mm, offset y mm, centroid dx px, dy px), a
+    least-squares line per axis; NaN where fewer than 3 rows have known offsets or an axis's
+    offsets do not vary."""
+    a = np.array([r for r in rows if all(math.isfinite(v) for v in r)], dtype=np.float64).reshape(-1, 4)
+    out: list[tuple[float, float]] = []
+    for axis in (0, 1):
+        if a.shape[0] < 3 or float(np.ptp(a[:, axis])) <= 0.0:
+            out.append((math.nan, math.nan))
+            continue
+        slope, rest = np.polyfit(a[:, axis], a[:, 2 + axis], 1)
+        out.append((float(rest), float(slope)))
+    return out[0], out[1]
+
+
 def _lattice_summary(lattices: Sequence[MarkerLattice]) -> dict[str, float]:
     keys = (
         "n_markers",
@@ -383,8 +421,10 @@ def measure_recording(
         offsets: list[float] = []
         elong: list[float] = []
         slopes: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
+        contrasts: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         where: list[tuple[float, str, int]] = []
         kept: list[float] = []
+        placed: list[tuple[float, float, float, float]] = []
         for t in sample_by_load(trials, n_max):
             reference = references.get(t.sensor_key)
             lat = lattices.get(t.sensor_key)
@@ -397,6 +437,7 @@ def measure_recording(
             fig.trials_measured += 1
             radius = lat.dot_radius_px + opts.marker_mask_margin_px
             grey_change: dict[int, float] = {}
+            first_centroid: tuple[float, float] | None = None
             for k in range(frames.shape[0]):
                 if not t.in_contact[k]:
                     continue
@@ -413,13 +454,18 @@ def measure_recording(
                 bright.append(look.brightness_change_dn)
                 grey_change[k] = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
                 shape = imprint_shape(look.excess_dn)
-                response = shading_response(frames[k], reference, look, mask)
-                if response is not None:
-                    slopes[t.loaded is False].append(response)
+                disc = imprint_disc(frames[k], reference, look, mask)
+                if disc is not None:
+                    slopes[t.loaded is False].append(disc.slopes_dn_per_px)
+                    contrasts[t.loaded is False].append(disc.contrast_dn)
+                    if first_centroid is None:
+                        first_centroid = (disc.centroid_dx_px, disc.centroid_dy_px)
                 offsets.append(shape.centroid_offset_px)
                 elong.append(shape.elongation)
                 where.append((look.area_fraction, t.trial_id, k))
                 fig.frames_measured += 1
+            if first_centroid is not None:
+                placed.append((*t.offset_mm, *first_centroid))
             kept_here = _kept_at_slip(grey_change, t)
             if kept_here is not None:
                 kept.append(kept_here)
@@ -437,10 +483,21 @@ def measure_recording(
             fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
         fig.centroid_offset_px = _nanmedian(offsets)
         fig.elongation = _nanmedian(elong)
+        (
+            (fig.imprint_rest_x_px, fig.imprint_travel_x_px_per_mm),
+            (
+                fig.imprint_rest_y_px,
+                fig.imprint_travel_y_px_per_mm,
+            ),
+        ) = _placement(placed)
         # the flattened dome is cleanest without a load; all frames where no trial says so
         fitted = slopes[True] or slopes[False]
         if fitted:
             fig.shading_dn_per_px = tuple(float(v) for v in np.median(np.stack(fitted), axis=0).reshape(-1))
+        pressed = contrasts[True] or contrasts[False]
+        if pressed:
+            c = np.median(np.stack(pressed), axis=0)
+            fig.imprint_contrast_dn = (float(c[0]), float(c[1]), float(c[2]))
         materials[name] = fig
         if where:
             where.sort()
@@ -627,9 +684,11 @@ _MATERIAL_FIGURES: tuple[tuple[str, str, float], ...] = (
 )
 
 
-#: The colour response to surface slope (:func:`letac.sensor.measure.shading_response`), per
-#: channel along x and y, reported beside the table (signed: a ratio says little of a slope).
+#: The colour response to surface slope (:attr:`letac.sensor.measure.ImprintColour.slopes_dn_per_px`),
+#: per channel along x and y, and the imprint's contrast per channel, reported beside the table
+#: (signed: a ratio says little of a slope or of a small colour difference).
 _SHADING_FIGURES = tuple(f"shading_{c}_{axis}_dn_per_px" for c in "rgb" for axis in "xy")
+_CONTRAST_FIGURES = tuple(f"imprint_contrast_{c}_dn" for c in "rgb")
 
 
 def _material_value(fig: MaterialFigures, name: str) -> float:
@@ -649,6 +708,7 @@ def _material_value(fig: MaterialFigures, name: str) -> float:
 
 
 _LOAD_REASON = "the protocol's load, reported beside the squeeze window"
+_PLACEMENT_REASON = "where the rig places the block (a signed position or travel), reported"
 #: Material figures reported beside the table, not in the worst ratio (module docstring): name,
 #: unit, floor, why (the protocol's load, and how the contact fades towards the slip).
 _REPORTED_FIGURES = (
@@ -658,6 +718,10 @@ _REPORTED_FIGURES = (
     ("offset_r_median_mm", "mm", 0.1, _LOAD_REASON),
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005, _LOAD_REASON),
     ("darkening_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
+    ("imprint_rest_x_px", "px", 2.0, _PLACEMENT_REASON),
+    ("imprint_rest_y_px", "px", 2.0, _PLACEMENT_REASON),
+    ("imprint_travel_x_px_per_mm", "px/mm", 0.5, _PLACEMENT_REASON),
+    ("imprint_travel_y_px_per_mm", "px/mm", 0.5, _PLACEMENT_REASON),
 )
 
 
@@ -727,6 +791,10 @@ def compare_sides(
                 False,
                 why or "a signed slope of the colour response, side by side",
             )
+        for i, key in enumerate(_CONTRAST_FIGURES):
+            a = fa.imprint_contrast_dn[i] if fa else math.nan
+            b = fb.imprint_contrast_dn[i] if fb else math.nan
+            add(key, mat, "DN", a, b, 1.0, False, why or "the pressed coating's own colour, side by side")
     return FidelityReport(real=real, sim=sim, rows=rows, materials=used)
 
 

@@ -54,6 +54,7 @@ __all__ = [
     "IMPRINT_THRESHOLD_DN",
     "LUMA_WEIGHTS",
     "ContactAppearance",
+    "ImprintDisc",
     "ImprintShape",
     "MarkerLattice",
     "SqueezeWindow",
@@ -62,6 +63,7 @@ __all__ = [
     "contact_appearance",
     "frame_size",
     "imprint_area_fraction",
+    "imprint_disc",
     "imprint_map",
     "imprint_shape",
     "marker_lattice",
@@ -452,6 +454,70 @@ SHADING_CLOSE_PX = 15
 SHADING_RIM_PX = 6
 
 
+@dataclass(frozen=True)
+class ImprintDisc:
+    """An imprint's disc and its colour against the no-contact view (:func:`imprint_disc`):
+    ``centroid_dx_px``, ``centroid_dy_px``, the disc's centroid (unweighted: where the contact
+    lies, whatever its contrast) minus the frame centre (px, x right, y down);
+    ``slopes_dn_per_px`` (3, 2), DN per px per channel (rows R, G, B) along x and y, the colour
+    response across the disc; ``contrast_dn`` (3,), the disc's mean colour change minus that of
+    the view beyond it (the pressed coating's own colour, beside the view's darkening)."""
+
+    centroid_dx_px: float
+    centroid_dy_px: float
+    slopes_dn_per_px: NDArray[np.float64]
+    contrast_dn: NDArray[np.float64]
+
+
+def imprint_disc(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    appearance: ContactAppearance,
+    masked: NDArray[np.bool_] | None = None,
+    min_px: int = 500,
+) -> ImprintDisc | None:
+    """:class:`ImprintDisc` of ``frame - reference``: the disc is the largest connected part of
+    ``appearance.imprint`` after a closing of :data:`SHADING_CLOSE_PX`, holes filled by the
+    closing (its centroid is taken there); its colour inside it, with its rim eroded away by
+    :data:`SHADING_RIM_PX` and the markers of ``masked`` left out. The slopes are the unweighted
+    least-squares plane ``D_c = a_c + A_c . (p - p0)`` about the pixels' centroid p0 (unweighted
+    because the imprint's contrast is largest on its rim and on the pad's pressed ridges, which
+    would otherwise decide the fit); the contrast sets the disc's mean against the pixels
+    farther than twice the rim width outside it. None
+    when fewer than ``min_px`` pixels remain inside or outside."""
+    img, ref, keep = _check_pair(frame, reference, masked)
+    blob = cv2.morphologyEx(
+        appearance.imprint.astype(np.uint8),
+        cv2.MORPH_CLOSE,
+        np.ones((SHADING_CLOSE_PX, SHADING_CLOSE_PX), dtype=np.uint8),
+    )
+    count, labels, stats, centres = cv2.connectedComponentsWithStats(blob)
+    if count < 2:
+        return None
+    index = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    largest = (labels == index).astype(np.uint8)
+    rim = 2 * SHADING_RIM_PX + 1
+    disc = cv2.erode(largest, np.ones((rim, rim), dtype=np.uint8)).astype(bool) & keep
+    beyond = 4 * SHADING_RIM_PX + 1
+    outside = ~cv2.dilate(largest, np.ones((beyond, beyond), dtype=np.uint8)).astype(bool) & keep
+    ys, xs = np.nonzero(disc)
+    if xs.size < min_px or np.count_nonzero(outside) < min_px:
+        return None
+    diff = img[ys, xs].astype(np.float64) - ref[ys, xs].astype(np.float64)
+    x = xs - xs.mean()
+    y = ys - ys.mean()
+    design = np.stack([np.ones_like(x), x, y], axis=1)
+    coef, *_ = np.linalg.lstsq(design, diff, rcond=None)
+    around = img[outside].astype(np.float64) - ref[outside].astype(np.float64)
+    h, w = appearance.imprint.shape
+    return ImprintDisc(
+        centroid_dx_px=float(centres[index, 0] - (w - 1) / 2.0),
+        centroid_dy_px=float(centres[index, 1] - (h - 1) / 2.0),
+        slopes_dn_per_px=np.ascontiguousarray(coef[1:].T),
+        contrast_dn=diff.mean(axis=0) - around.mean(axis=0),
+    )
+
+
 def shading_response(
     frame: NDArray[np.uint8],
     reference: NDArray[np.floating] | NDArray[np.uint8],
@@ -459,34 +525,10 @@ def shading_response(
     masked: NDArray[np.bool_] | None = None,
     min_px: int = 500,
 ) -> NDArray[np.float64] | None:
-    """(3, 2) slopes, DN per px, of ``frame - reference`` per channel (rows R, G, B) along x and y
-    inside the imprint's disc: the largest connected part of ``appearance.imprint`` after a
-    closing of :data:`SHADING_CLOSE_PX`, holes filled by the closing, its rim eroded away by
-    :data:`SHADING_RIM_PX`, markers of ``masked`` left out; the unweighted least-squares plane
-    ``D_c = a_c + A_c . (p - p0)`` about the pixels' centroid p0. None when fewer than
-    ``min_px`` pixels remain. Unweighted because the imprint's contrast is largest on its rim and
-    on the pad's pressed ridges, which would otherwise decide the fit."""
-    img, ref, keep = _check_pair(frame, reference, masked)
-    blob = cv2.morphologyEx(
-        appearance.imprint.astype(np.uint8),
-        cv2.MORPH_CLOSE,
-        np.ones((SHADING_CLOSE_PX, SHADING_CLOSE_PX), dtype=np.uint8),
-    )
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(blob)
-    if count < 2:
-        return None
-    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    rim = 2 * SHADING_RIM_PX + 1
-    disc = cv2.erode((labels == largest).astype(np.uint8), np.ones((rim, rim), dtype=np.uint8))
-    ys, xs = np.nonzero(disc.astype(bool) & keep)
-    if xs.size < min_px:
-        return None
-    diff = img[ys, xs].astype(np.float64) - ref[ys, xs].astype(np.float64)
-    x = xs - xs.mean()
-    y = ys - ys.mean()
-    design = np.stack([np.ones_like(x), x, y], axis=1)
-    coef, *_ = np.linalg.lstsq(design, diff, rcond=None)
-    return np.ascontiguousarray(coef[1:].T)
+    """(3, 2) colour slopes, DN per px, inside the imprint's disc
+    (:attr:`ImprintDisc.slopes_dn_per_px` of :func:`imprint_disc`); None where it has none."""
+    disc = imprint_disc(frame, reference, appearance, masked, min_px)
+    return None if disc is None else disc.slopes_dn_per_px
 
 
 def imprint_map(

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.datasets import open_dataset
+from letac.datasets.authors_format import AuthorsDataset
 from letac.datasets.records import GraspDataset
 from letac.datasets.store import ZarrGraspDataset
 from letac.errors import InputError
@@ -48,7 +49,8 @@ class RecordedTrial:
     gripper width of each frame (mm); ``in_contact`` (T,) the reader's contact flags;
     ``p_slip_mm`` the slip width where it was measured (NaN for pseudo-labelled and no-contact
     trials); ``load_r_mm`` the norm of the trial's leader offsets (mm; 0 for a trial without an
-    external load, NaN where the store does not say); ``sensor_key`` see the module docstring.
+    external load, NaN where the store does not say); ``offset_mm`` the leader's offsets (x, y),
+    mm (NaN where the store does not say); ``sensor_key`` see the module docstring.
     """
 
     trial_id: str
@@ -59,6 +61,7 @@ class RecordedTrial:
     in_contact: NDArray[np.bool_]
     p_slip_mm: float
     load_r_mm: float = math.nan
+    offset_mm: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def loaded(self) -> bool | None:
@@ -87,6 +90,9 @@ class SensorRecording:
         self._dataset = dataset
         self.format = "letac" if isinstance(dataset, ZarrGraspDataset) else "authors"
         self.image_shape = dataset.image_shape
+        self._authors_trials = (
+            {t.trial_id: t for t in dataset.trials} if isinstance(dataset, AuthorsDataset) else {}
+        )
         rows: dict[str, list[int]] = {}
         for i, rec in enumerate(dataset.records):
             rows.setdefault(rec.trial_id, []).append(i)
@@ -106,9 +112,25 @@ class SensorRecording:
                     in_contact=np.array([r.in_contact for r in recs], dtype=bool),
                     p_slip_mm=float(first.p_slip_mm) if measured else float("nan"),
                     load_r_mm=float(first.load_r_mm),
+                    offset_mm=self._offsets(trial_id),
                 )
             )
         self.trials: list[RecordedTrial] = trials
+
+    def _offsets(self, trial_id: str) -> tuple[float, float]:
+        """The leader's offsets (x, y) of one trial, mm: the authors' folder names, a letac
+        store's trial record; NaN where neither says."""
+        ds = self._dataset
+        if isinstance(ds, ZarrGraspDataset):
+            extra = ds.trial_attrs(trial_id).get("extra") or {}
+            x, y = (
+                extra.get(k) if isinstance(extra, Mapping) else None for k in ("offset_x_mm", "offset_y_mm")
+            )
+            if isinstance(x, int | float) and isinstance(y, int | float):
+                return float(x), float(y)
+            return math.nan, math.nan
+        trial = self._authors_trials.get(trial_id)
+        return (trial.offset_x_mm, trial.offset_y_mm) if trial is not None else (math.nan, math.nan)
 
     def _sensor_key(self, trial_id: str) -> str:
         ds = self._dataset

@@ -8,9 +8,12 @@ from dataclasses import dataclass
 
 from letac.config import require
 
-__all__ = ["RenderConfig"]
+__all__ = ["MAX_COLOUR_RESPONSE_DN", "RenderConfig"]
 
 _RGB = tuple[float, float, float]
+_XY = tuple[float, float]
+#: Largest |J| entry accepted, DN per unit slope (a slope of 0.1 then changes a channel by 200 DN).
+MAX_COLOUR_RESPONSE_DN = 2000.0
 
 
 def _finite(value: float) -> bool:
@@ -34,7 +37,10 @@ class RenderConfig:
     Lighting: ``background_rgb`` times ``background_gain`` at the pad centre, vignetting,
     coloured tints along the sides (``edge_tints_rgb``: left, top, right, bottom), a fixed blotchy
     gel pattern of RMS ``background_texture_dn`` (drawn from ``noise_seed``), shading
-    contrast ``light_gain``; ``light_rotation_deg`` turns the light ring.
+    contrast ``light_gain``; ``light_rotation_deg`` turns the light ring. ``colour_response_dn``
+    (None: the synthetic ring, ``optics.DEFAULT_LIGHTS``) is a real sensor's first-order colour
+    response to slope, J (rows R, G, B; columns x, y; DN per unit slope), which the optics
+    realise with one light per channel (``optics.channel_lights``).
 
     Noise: Gaussian, ``noise_std`` DN, ``noise_bank_size`` frames pre-drawn from ``noise_seed``,
     added last (over the markers too). The bank's frames are windows of one long draw at shuffled
@@ -74,6 +80,7 @@ class RenderConfig:
     background_texture_dn: float = 2.5
     light_gain: float = 1.0
     light_rotation_deg: float = 0.0
+    colour_response_dn: tuple[_XY, _XY, _XY] | None = None
     noise_std: float = 2.0
     noise_bank_size: int = 16
     noise_seed: int = 0
@@ -157,6 +164,17 @@ class RenderConfig:
             require(
                 _finite(value) and lo <= value <= hi,
                 f"RenderConfig.{name} must be in [{lo}, {hi}], got {value}",
+            )
+        if self.colour_response_dn is not None:
+            rows = self.colour_response_dn
+            require(
+                len(rows) == 3
+                and all(
+                    len(r) == 2 and all(_finite(v) and abs(v) <= MAX_COLOUR_RESPONSE_DN for v in r)
+                    for r in rows
+                ),
+                "RenderConfig.colour_response_dn must be three (x, y) pairs (R, G, B) within "
+                f"+-{MAX_COLOUR_RESPONSE_DN:g} DN per unit slope, got {rows}",
             )
         require(
             1 <= self.noise_bank_size <= 256,

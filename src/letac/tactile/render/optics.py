@@ -16,23 +16,37 @@ symbol         code name                   unit
 z(x, y)        (gel surface height)        mm (negative into the gel)
 g = grad z     ``slope_x``, ``slope_y``    mm/mm
 n              (normal, from g)            -
-l_k            ``_LIGHTS`` azimuth/elev.   deg
-c_k            ``_LIGHTS`` colours         DN (8-bit digital numbers) per unit n.l
+l_k            ``Light`` azimuth/elev.     deg
+c_k            ``Light.rgb_dn``            DN (8-bit digital numbers) per unit n.l
+J              ``colour_response_dn``      DN per unit slope, (3, 2): d colour / d g at g = 0
 r_m            ``radius_mm``               mm (marker radius)
 =============  ==========================  =========================================
+
+To first order in the slope, n . l_k = l_kz - g . l_k,xy (n = (-g, 1) / |(-g, 1)|), so a light
+adds ``-c_k cos(elev_k) (cos az_k, sin az_k)`` to J: the colour change of a pixel is J g. A real
+sensor's J is what ``letac sensor calibrate`` measures inside a flat block's imprint on a domed
+pad (the flattened dome's slopes are known there); :func:`channel_lights` gives the one light
+per colour channel (as a GelSight's red, green and blue LEDs light its gel from their own sides)
+that has exactly that J, at the default ring's elevation.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "CHANNEL_LIGHT_ELEVATION_DEG",
+    "DEFAULT_LIGHTS",
     "LUT_SIZE",
     "LUT_SLOPE_RANGE",
+    "Light",
     "background_image",
+    "channel_lights",
+    "linear_colour_response",
     "marker_stamp_table",
     "shading_lut",
 ]
@@ -42,22 +56,71 @@ LUT_SIZE = 129
 #: Largest slope (mm/mm) the table covers on each axis; steeper slopes saturate.
 LUT_SLOPE_RANGE = 2.0
 
-# (azimuth of the direction towards the light in image axes (x right, y down), elevation, RGB
-# colour in DN). Bottom: yellow-green; top-left: magenta-red; top-right: cyan-blue, which gives
-# the green/purple/cyan bands seen on the real frames' contact rims.
-_LIGHTS: tuple[tuple[float, float, tuple[float, float, float]], ...] = (
-    (90.0, 30.0, (175.0, 240.0, 25.0)),
-    (210.0, 30.0, (240.0, 60.0, 150.0)),
-    (330.0, 30.0, (40.0, 175.0, 240.0)),
+
+@dataclass(frozen=True)
+class Light:
+    """One light of the ring: ``azimuth_deg`` of the direction towards it in image axes (x right,
+    y down), its ``elevation_deg`` above the gel, and the colour it adds per unit n . l, ``rgb_dn``
+    (DN)."""
+
+    azimuth_deg: float
+    elevation_deg: float
+    rgb_dn: tuple[float, float, float]
+
+
+#: The synthetic sensor's ring. Bottom: yellow-green; top-left: magenta-red; top-right:
+#: cyan-blue, which gives the green/purple/cyan bands of a GelSight's contact rims.
+DEFAULT_LIGHTS: tuple[Light, ...] = (
+    Light(90.0, 30.0, (175.0, 240.0, 25.0)),
+    Light(210.0, 30.0, (240.0, 60.0, 150.0)),
+    Light(330.0, 30.0, (40.0, 175.0, 240.0)),
 )
+#: Elevation of the lights :func:`channel_lights` places (the default ring's): the first-order
+#: response a real sensor's frames give does not fix it.
+CHANNEL_LIGHT_ELEVATION_DEG = 30.0
 
 
-def shading_lut(light_gain: float, light_rotation_deg: float = 0.0) -> NDArray[np.float32]:
+def linear_colour_response(lights: tuple[Light, ...]) -> NDArray[np.float64]:
+    """J (3, 2), DN per unit slope: the colour change per channel (rows R, G, B) for a small
+    slope along x and y (columns), to first order (module docstring)."""
+    out = np.zeros((3, 2), dtype=np.float64)
+    for light in lights:
+        az, el = math.radians(light.azimuth_deg), math.radians(light.elevation_deg)
+        direction = -math.cos(el) * np.array([math.cos(az), math.sin(az)])
+        out += np.asarray(light.rgb_dn, dtype=np.float64)[:, None] * direction[None, :]
+    return out
+
+
+def channel_lights(
+    response_dn: NDArray[np.floating] | tuple[tuple[float, float], ...],
+    elevation_deg: float = CHANNEL_LIGHT_ELEVATION_DEG,
+) -> tuple[Light, Light, Light]:
+    """One light per colour channel whose first-order response is ``response_dn`` (J, (3, 2) DN
+    per unit slope, rows R, G, B): channel c's light lies opposite J_c, as bright as |J_c| /
+    cos(elevation). A channel with J_c = 0 gets a dark light."""
+    j = np.asarray(response_dn, dtype=np.float64)
+    if j.shape != (3, 2) or not np.all(np.isfinite(j)):
+        raise ValueError(f"a colour response is (3, 2) finite DN per unit slope, got shape {j.shape}")
+    cos_el = math.cos(math.radians(elevation_deg))
+    lights = []
+    for c in range(3):
+        jx, jy = float(j[c, 0]), float(j[c, 1])
+        rgb = [0.0, 0.0, 0.0]
+        rgb[c] = math.hypot(jx, jy) / cos_el
+        azimuth = math.degrees(math.atan2(-jy, -jx)) if rgb[c] > 0.0 else 0.0
+        lights.append(Light(azimuth, elevation_deg, (rgb[0], rgb[1], rgb[2])))
+    return lights[0], lights[1], lights[2]
+
+
+def shading_lut(
+    light_gain: float, light_rotation_deg: float = 0.0, lights: tuple[Light, ...] = DEFAULT_LIGHTS
+) -> NDArray[np.float32]:
     """Colour change (DN, float32, LUT_SIZE x LUT_SIZE x 3) against a flat gel, by surface slope.
 
     Index [j, i] holds slope_x = (i - c) / s, slope_y = (j - c) / s with c = (LUT_SIZE-1)/2 and
     s = c / LUT_SLOPE_RANGE, i.e. the layout cv2.remap expects with map_x from slope_x.
-    ``light_gain`` scales all lights; ``light_rotation_deg`` turns the light ring (a domain
+    ``lights`` is the ring (:data:`DEFAULT_LIGHTS`, or a real sensor's :func:`channel_lights`);
+    ``light_gain`` scales all lights; ``light_rotation_deg`` turns the ring (a domain
     randomisation knob for mounting differences).
     """
     c = (LUT_SIZE - 1) / 2.0
@@ -68,13 +131,13 @@ def shading_lut(light_gain: float, light_rotation_deg: float = 0.0) -> NDArray[n
     norm = np.sqrt(1.0 + gx * gx + gy * gy)
     nx, ny, nz = -gx / norm, -gy / norm, 1.0 / norm
     out = np.zeros((LUT_SIZE, LUT_SIZE, 3), dtype=np.float64)
-    for azimuth_deg, elevation_deg, colour in _LIGHTS:
-        az = math.radians(azimuth_deg + light_rotation_deg)
-        el = math.radians(elevation_deg)
+    for light in lights:
+        az = math.radians(light.azimuth_deg + light_rotation_deg)
+        el = math.radians(light.elevation_deg)
         lx, ly, lz = math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)
         lit = np.maximum(nx * lx + ny * ly + nz * lz, 0.0)
         flat = max(lz, 0.0)
-        out += (lit - flat)[..., None] * np.asarray(colour)[None, None, :]
+        out += (lit - flat)[..., None] * np.asarray(light.rgb_dn)[None, None, :]
     return (out * light_gain).astype(np.float32)
 
 

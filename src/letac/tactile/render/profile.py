@@ -11,6 +11,11 @@ model (an example-based simulator, as Taxim calibrates its optics on real presse
   JPEG artefacts, all of it measured rather than modelled);
 * the gains that scale the physics-driven contact signal (shading per colour channel, marker
   field) and the darkening of the pressed coating, fitted on contact frames of known materials;
+* the pressed coating's colour change (``press_darkening_dn_per_mm``): where the gel is pressed
+  in, its coating changes colour in proportion to how far, on top of the slope shading;
+* the colour response to slope (``colour_response_dn``, J: how much each channel changes per
+  unit surface slope along x and y), measured inside a flat block's imprint on a domed pad,
+  which the synthetic shading then uses in place of its own light ring;
 * the JPEG quality of the recordings (re-applied to simulated frames);
 * the measured figures the fit used, for the record (``measured``).
 
@@ -23,9 +28,11 @@ Symbol table (symbol -> code name -> unit):
 symbol        code name                    unit
 ============  ===========================  ==============================================
 g_s           ``shading_gain``             -, per RGB channel, on the synthetic shading
+J             ``colour_response_dn``       DN per unit slope, (3, 2): the sensor's colour response
 g_m           ``marker_gain``              -, on the synthetic marker field
 k_d           ``darkening_dn``             DN at full cover, per RGB channel
 g_d           ``darkening_gap_mm``         mm, gap to the gel within which the object covers a pixel
+k_p           ``press_darkening_dn_per_mm`` DN per mm of the gel's dent, per RGB channel
 A_sat         ``darkening_cover_fraction`` -, covered fraction of the view for full darkening
 q             ``jpeg_quality``             1-100 (0: no re-compression)
 ============  ===========================  ==============================================
@@ -58,6 +65,7 @@ from letac.errors import ConfigError, DataError
 from letac.physics.contact import GEL_LAYERS, GelSpec
 
 __all__ = [
+    "MAX_PRESS_DARKENING_DN_PER_MM",
     "BackgroundBank",
     "SensorProfile",
     "default_profile_path",
@@ -67,10 +75,13 @@ __all__ = [
 ]
 
 _RGB = tuple[float, float, float]
+_XY = tuple[float, float]
 #: Gap (mm) to the gel within which an object darkens the view (an estimate: the authors' frames
 #: darken uniformly also at the view's edge, where their 45 mm dome keeps a block's face 0.6 mm
 #: off the gel, so the reach is at least that; 1 mm is as far as we can tell it is not more).
 DARKENING_GAP_MM = 1.0
+#: Largest |k_p| accepted, DN per mm of dent (0.2 mm of dent then changes a channel by 200 DN).
+MAX_PRESS_DARKENING_DN_PER_MM = 1000.0
 #: The shipped default: the LeTac-MPC authors' GelSight, fitted on ``letac-real-dev``.
 DEFAULT_PROFILE_NAME = "letac-real-dev"
 
@@ -85,7 +96,9 @@ class SensorProfile:
     curvature radius of the sensor's domed gel, a physical property of the pad that the contact
     mechanics and the renderer both use (:attr:`gel`), as are ``gel_layer``, how its thin layer
     bears a curved contact (``letac.physics.contact.GEL_LAYERS``), and ``gel_thickness_mm`` (None:
-    :class:`~letac.physics.contact.GelSpec`'s typical 2.5 mm).
+    :class:`~letac.physics.contact.GelSpec`'s typical 2.5 mm). ``colour_response_dn`` (None: the
+    synthetic light ring) is J, rows R, G, B, columns x, y, DN per unit slope (the renderer
+    checks its range: :class:`~letac.tactile.render.config.RenderConfig`).
     """
 
     name: str
@@ -95,10 +108,12 @@ class SensorProfile:
     mm_per_px: float
     mm_per_px_y: float
     shading_gain: _RGB = (1.0, 1.0, 1.0)
+    colour_response_dn: tuple[_XY, _XY, _XY] | None = None
     marker_gain: float = 1.0
     darkening_dn: _RGB = (0.0, 0.0, 0.0)
     darkening_gap_mm: float = DARKENING_GAP_MM
     darkening_cover_fraction: float = 0.5
+    press_darkening_dn_per_mm: _RGB = (0.0, 0.0, 0.0)
     jpeg_quality: int = 0
     gel_dome_radius_mm: float | None = None
     gel_layer: str = "winkler"
@@ -130,6 +145,15 @@ class SensorProfile:
         require(
             len(self.darkening_dn) == 3 and all(abs(d) <= 255.0 for d in self.darkening_dn),
             f"SensorProfile.darkening_dn must be three values within +-255 DN, got {self.darkening_dn}",
+        )
+        require(
+            len(self.press_darkening_dn_per_mm) == 3
+            and all(
+                math.isfinite(k) and abs(k) <= MAX_PRESS_DARKENING_DN_PER_MM
+                for k in self.press_darkening_dn_per_mm
+            ),
+            "SensorProfile.press_darkening_dn_per_mm must be three values within "
+            f"+-{MAX_PRESS_DARKENING_DN_PER_MM:g} DN/mm, got {self.press_darkening_dn_per_mm}",
         )
         require(
             0.0 <= self.darkening_gap_mm <= 5.0,

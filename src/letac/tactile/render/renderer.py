@@ -55,9 +55,11 @@ from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.dots import DotStamper
 from letac.tactile.render.gel_field import GelContact, GelField, GelGeometry, OpticsGrid
 from letac.tactile.render.optics import (
+    DEFAULT_LIGHTS,
     LUT_SIZE,
     LUT_SLOPE_RANGE,
     background_image,
+    channel_lights,
     marker_stamp_table,
     shading_lut,
 )
@@ -134,7 +136,8 @@ class GelSightRenderer:
         self._field_w = -(-self._work_w // st)
 
         # 4-channel table: OpenCV's vectorised remap path is about twice as fast as for 3 channels
-        lut3 = shading_lut(cfg.light_gain, cfg.light_rotation_deg)
+        lights = DEFAULT_LIGHTS if cfg.colour_response_dn is None else channel_lights(cfg.colour_response_dn)
+        lut3 = shading_lut(cfg.light_gain, cfg.light_rotation_deg, lights)
         self._lut = np.ascontiguousarray(np.concatenate([lut3, np.zeros_like(lut3[..., :1])], axis=2))
         self._lut_centre = (LUT_SIZE - 1) / 2.0
         self._lut_scale = self._lut_centre / LUT_SLOPE_RANGE
@@ -360,6 +363,23 @@ class GelSightRenderer:
             return 0.0
         return self._gel.covered_fraction(patch, gap_mm)
 
+    def dent_map_mm(self, patch: ContactPatch | None) -> NDArray[np.float32]:
+        """How far the gel is pressed in at each output pixel (H, W), mm: the truth's
+        ``depth_mm`` clipped at 0 (the pile-up ridge raised round a dent counts 0), without the
+        rest of the truth; zeros without a contact that dents the gel."""
+        out_h, out_w = self.config.height_px, self.config.width_px
+        contact = self._touching_contact(patch)
+        if contact is None:
+            return np.zeros((out_h, out_w), dtype=np.float32)
+        geometry = contact.geometry
+        depth_w = np.maximum(geometry.phi * np.float32(contact.share), np.float32(0.0))
+        depth = self._canvas_map(depth_w, *geometry.region)
+        if self._resize_output:
+            depth = np.asarray(
+                cv2.resize(depth, (out_w, out_h), interpolation=cv2.INTER_AREA), dtype=np.float32
+            )
+        return depth
+
     @property
     def marker_grid_shape(self) -> tuple[int, int]:
         """(rows, cols) of the marker grid."""
@@ -552,25 +572,28 @@ class GelSightRenderer:
         return min(x0, old[0]), max(x1, old[1]), min(y0, old[2]), max(y1, old[3])
 
     # ------------------------------------------------------------------ truth
+    def _canvas_map(
+        self, values_w: NDArray[np.float32], x0: int, x1: int, y0: int, y1: int
+    ) -> NDArray[np.float32]:
+        """An optics-grid map of a canvas region at the internal canvas's resolution (zeros
+        outside the region)."""
+        ds = self._ds
+        full = np.zeros((self._height, self._width), dtype=np.float32)
+        if ds > 1:
+            bh, bw = values_w.shape
+            full[y0:y1, x0:x1] = cv2.resize(values_w, (bw * ds, bh * ds), interpolation=cv2.INTER_LINEAR)[
+                : y1 - y0, : x1 - x0
+            ]
+        else:
+            full[y0:y1, x0:x1] = values_w
+        return full
+
     def _truth_maps(
         self, depth_w: NDArray[np.float32], signed_w: NDArray[np.float32], x0: int, x1: int, y0: int, y1: int
     ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
         """Full-resolution depth (mm) and contact mask on the internal canvas."""
-        ds = self._ds
-        depth = np.zeros((self._height, self._width), dtype=np.float32)
-        mask = np.zeros((self._height, self._width), dtype=np.bool_)
-        if ds > 1:
-            bh, bw = depth_w.shape
-            up_depth = cv2.resize(depth_w, (bw * ds, bh * ds), interpolation=cv2.INTER_LINEAR)[
-                : y1 - y0, : x1 - x0
-            ]
-            up_signed = cv2.resize(signed_w, (bw * ds, bh * ds), interpolation=cv2.INTER_LINEAR)[
-                : y1 - y0, : x1 - x0
-            ]
-        else:
-            up_depth, up_signed = depth_w, signed_w
-        depth[y0:y1, x0:x1] = up_depth
-        mask[y0:y1, x0:x1] = up_signed > 0.0
+        depth = self._canvas_map(depth_w, x0, x1, y0, y1)
+        mask = self._canvas_map(signed_w, x0, x1, y0, y1) > 0.0
         return depth, mask
 
     def _make_truth(

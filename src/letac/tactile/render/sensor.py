@@ -6,7 +6,7 @@ the Gymnasium environment and the evaluation use (``render``, ``reference_frame`
 (synthetic background, dots and noise). With a :class:`~letac.tactile.render.profile.SensorProfile`
 it is example-based, as Taxim builds its images on real frames:
 
-    I = J_q( W_{g_m u}(B_k) + g_s * S - k_d * D )
+    I = J_q( W_{g_m u}(B_k) + g_s * S - k_d * D + k_p * d )
 
 * ``B_k``: frame ``k`` of one real no-contact recording of the profile's bank (one recording per
   trial, frames cycled by ``seq``): the real sensor's background, lattice, dots, noise and JPEG
@@ -25,6 +25,13 @@ it is example-based, as Taxim builds its images on real frames:
   recorded frame as 0.9 mm of opening past the slip (letac-real-dev, background outside the
   imprint: -8.9 to -10.8 DN in red over the window): the darkening is the light the object's
   face keeps from the gel where it is close, not a measure of how hard it presses;
+* ``d``: the gel's dent at each pixel (mm, pressed in only; the renderer's
+  :meth:`~letac.tactile.render.renderer.GelSightRenderer.dent_map_mm`), and ``k_p`` the pressed
+  coating's colour change per mm of it, per channel, whatever the object: the authors' frames
+  darken inside a contact beyond the darkening of the whole view, most under the stiff blocks
+  that press the gel deepest (inside minus just outside the imprint, no load, R/G/B: 3D print
+  -5.0 / -4.7 / +0.5 DN, hard rubber -4.2 / -2.4 / -0.1, gel -2.9 / -1.4 / -1.1, soft rubber
+  -2.1 / -0.7 / -1.4; letac-real-dev);
 * ``J_q``: JPEG re-compression at the recordings' quality ``q``.
 
 Symbol table (symbol -> code name -> unit): see :mod:`letac.tactile.render.profile`; ``u`` ->
@@ -75,6 +82,7 @@ def profile_render_config(profile: SensorProfile, base: RenderConfig | None = No
         vignette_strength=0.0,
         edge_tints_rgb=((0.0, 0.0, 0.0),) * 4,
         background_texture_dn=0.0,
+        colour_response_dn=profile.colour_response_dn,
         **overrides,
     )
 
@@ -177,6 +185,7 @@ class SimulatedGelSight:
         self._grid_map_y = (ys - np.float32(y0)) / np.float32(py)
         self._gain = np.asarray(self.profile.shading_gain, dtype=np.float32)
         self._dark = np.asarray(self.profile.darkening_dn, dtype=np.float32)
+        self._press = np.asarray(self.profile.press_darkening_dn_per_mm, dtype=np.float32)
 
     def _background(self, seq: int) -> NDArray[np.uint8]:
         assert self._bank is not None
@@ -204,6 +213,8 @@ class SimulatedGelSight:
         if np.any(self._dark != 0.0):
             seen = np.float32(1.0) - np.asarray(patch.surface.reflectance_rgb, dtype=np.float32)
             warped -= self._dark * seen * np.float32(self.cover(patch))
+        if np.any(self._press != 0.0):
+            warped += self._renderer.dent_map_mm(patch)[..., None] * self._press
         image = np.clip(warped + np.float32(0.5), 0.0, 255.0).astype(np.uint8)
         if profile.jpeg_quality > 0:
             ok, data = cv2.imencode(
