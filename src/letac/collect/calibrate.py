@@ -433,10 +433,23 @@ def _fit_gains(
         sim = _simulated(profile, bank, opts, workdir, k)
         profile, record = updated_gains(profile, real, sim)
         history.append(record)
+        if "colour_response_dn" in record:
+            contrast = record["sim_imprint_contrast_dn"]
+            shading = (
+                "colour response and press darkening "
+                + "/".join(f"{v:.1f}" for v in record["press_darkening_dn_per_mm"])
+                + " DN/mm give real/sim area "
+                + f"{record['area_ratio']:.3f}, rigid contrast "
+                + ("-" if contrast is None else "/".join(f"{v:+.1f}" for v in contrast))
+                + " DN"
+            )
+        else:
+            shading = (
+                f"shading gain {record['shading_gain'][0]:.3f} gives real/sim area {record['area_ratio']:.3f}"
+            )
         say(
             f"round {k + 1}: marker gain {record['marker_gain']:.3f} gives real/sim shift "
-            f"{record['shift_ratio']:.3f}; shading gain {record['shading_gain'][0]:.3f} gives real/sim "
-            f"area {record['area_ratio']:.3f}"
+            f"{record['shift_ratio']:.3f}; {shading}"
             + (
                 f"; bulge {record['bulge_gain_mm']:.3f} mm gives real/sim unloaded shift "
                 f"{record['no_load_ratio']:.3f}"

@@ -46,10 +46,12 @@ from typing import Any
 
 from letac.collect.config import CollectionConfig, RigOverride
 from letac.collect.runner import collect_dataset
+from letac.collect.sim_rig import PadTurn
 from letac.config import require
 from letac.errors import DataError
 from letac.sensor.compare import CompareOptions, SideMeasurement, canonical_material, measure_recording
 from letac.sensor.recording import open_recording
+from letac.tactile.render.profile import shared_profile
 
 __all__ = ["MAX_ROLLING_MM_PER_N", "fit_rig", "placement_update"]
 
@@ -62,9 +64,9 @@ _MIN_TURN_COSINE = 0.2
 
 
 def _turn_diagonal(pad_rotation_deg: float) -> tuple[float, float]:
-    """(R_xx, R_yy) of the pad's turn (``letac.collect.sim_rig.PadTurn``: a rotation)."""
-    c = math.cos(math.radians(pad_rotation_deg))
-    return c, c
+    """(R_xx, R_yy) of the pad's turn (:class:`letac.collect.sim_rig.PadTurn`)."""
+    turn = PadTurn(pad_rotation_deg)
+    return turn.apply(1.0, 0.0)[0], turn.apply(0.0, 1.0)[1]
 
 
 def placement_update(
@@ -153,8 +155,6 @@ def fit_rig(
     real = measure_recording(open_recording(data_dir), opts)
     if not any(canonical_material(o) in real.materials for o in config.objects):
         raise DataError(f"{data_dir} holds none of the collected blocks ({', '.join(config.objects)})")
-    from letac.tactile.render.profile import shared_profile
-
     profile, _ = shared_profile(config.sensor_profile)
     pitch = profile.mm_per_px
     history: list[dict[str, Any]] = []

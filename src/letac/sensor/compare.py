@@ -42,9 +42,9 @@ contrast) in each measured trial's first contact frame with a disc (the still fr
 full load) against the trial's leader offsets, a least-squares line per image axis,
 ``imprint_rest_{x,y}_px`` (the centroid without a load, px from the frame centre) and
 ``imprint_travel_{x,y}_px_per_mm`` (how far it moves per mm of the leader's offset along that
-axis). The authors' 3D-print disc travels about -3.6 px/mm along x and -3.1 along y (its
-contrast-weighted centroid three times as far: the load redistributes the contrast inside the
-disc more than it moves it).
+axis). The authors' 3D-print disc travels about -3.2 px/mm along x and -2.9 along y over 40
+trials (its contrast-weighted centroid -9.8 and -7.4: the load redistributes the contrast inside
+the disc more than it moves it).
 
 How the contact fades towards the slip, per material (reported, not in the worst ratio):
 ``darkening_kept_at_slip``, the median over the measured trials with a slip of the view's mean
@@ -483,13 +483,9 @@ def measure_recording(
             fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
         fig.centroid_offset_px = _nanmedian(offsets)
         fig.elongation = _nanmedian(elong)
-        (
-            (fig.imprint_rest_x_px, fig.imprint_travel_x_px_per_mm),
-            (
-                fig.imprint_rest_y_px,
-                fig.imprint_travel_y_px_per_mm,
-            ),
-        ) = _placement(placed)
+        along_x, along_y = _placement(placed)
+        fig.imprint_rest_x_px, fig.imprint_travel_x_px_per_mm = along_x
+        fig.imprint_rest_y_px, fig.imprint_travel_y_px_per_mm = along_y
         # the flattened dome is cleanest without a load; all frames where no trial says so
         fitted = slopes[True] or slopes[False]
         if fitted:
@@ -684,7 +680,7 @@ _MATERIAL_FIGURES: tuple[tuple[str, str, float], ...] = (
 )
 
 
-#: The colour response to surface slope (:attr:`letac.sensor.measure.ImprintColour.slopes_dn_per_px`),
+#: The colour response to surface slope (:attr:`letac.sensor.measure.ImprintDisc.slopes_dn_per_px`),
 #: per channel along x and y, and the imprint's contrast per channel, reported beside the table
 #: (signed: a ratio says little of a slope or of a small colour difference).
 _SHADING_FIGURES = tuple(f"shading_{c}_{axis}_dn_per_px" for c in "rgb" for axis in "xy")

@@ -483,8 +483,8 @@ def imprint_disc(
     least-squares plane ``D_c = a_c + A_c . (p - p0)`` about the pixels' centroid p0 (unweighted
     because the imprint's contrast is largest on its rim and on the pad's pressed ridges, which
     would otherwise decide the fit); the contrast sets the disc's mean against the pixels
-    farther than twice the rim width outside it. None
-    when fewer than ``min_px`` pixels remain inside or outside."""
+    farther than twice the rim width outside it. None when fewer than ``min_px`` pixels remain
+    inside or outside."""
     img, ref, keep = _check_pair(frame, reference, masked)
     blob = cv2.morphologyEx(
         appearance.imprint.astype(np.uint8),
