@@ -512,8 +512,8 @@ def _colour_response_update(
 #: assumes it: how far the imprint's contrast moves per DN/mm of press darkening. On the
 #: authors' pad the simulated print dents the gel 0.2-0.3 mm (the bulge's lift included) and
 #: the contrast moved by 0.2-0.25 mm per DN/mm between rounds; a fixed step converges for any
-#: true value below twice it (0.1 mm oscillated) and does not amplify the rounds' noise as a
-#: measured secant would.
+#: true value below twice it (0.1 mm oscillated) and needs no secant across rounds, whose
+#: noise would enter the step.
 PRESS_SENSITIVITY_MM = 0.25
 
 
