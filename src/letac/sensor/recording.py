@@ -19,7 +19,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -101,43 +101,47 @@ class SensorRecording:
         for trial_id in sorted(rows):
             recs = [dataset.records[i] for i in rows[trial_id]]
             first = recs[0]
+            extra = self._trial_extra(trial_id)
             measured = first.label_kind == "measured"
             trials.append(
                 RecordedTrial(
                     trial_id=trial_id,
                     material=first.material,
                     no_contact=first.label_kind == "empty",
-                    sensor_key=self._sensor_key(trial_id),
+                    sensor_key=self._sensor_key(extra),
                     width_mm=np.array([r.width_mm for r in recs], dtype=np.float64),
                     in_contact=np.array([r.in_contact for r in recs], dtype=bool),
                     p_slip_mm=float(first.p_slip_mm) if measured else float("nan"),
                     load_r_mm=float(first.load_r_mm),
-                    offset_mm=self._offsets(trial_id),
+                    offset_mm=self._offsets(trial_id, extra),
                 )
             )
         self.trials: list[RecordedTrial] = trials
 
-    def _offsets(self, trial_id: str) -> tuple[float, float]:
-        """The leader's offsets (x, y) of one trial, mm: the authors' folder names, a letac
-        store's trial record; NaN where neither says."""
+    def _trial_extra(self, trial_id: str) -> Mapping[str, Any]:
+        """A letac store's extra metadata of one trial, read once (empty for the authors' layout
+        or where none was recorded)."""
         ds = self._dataset
-        if isinstance(ds, ZarrGraspDataset):
-            extra = ds.trial_attrs(trial_id).get("extra") or {}
-            x, y = (
-                extra.get(k) if isinstance(extra, Mapping) else None for k in ("offset_x_mm", "offset_y_mm")
-            )
+        if not isinstance(ds, ZarrGraspDataset):
+            return {}
+        extra = ds.trial_attrs(trial_id).get("extra") or {}
+        return extra if isinstance(extra, Mapping) else {}
+
+    def _offsets(self, trial_id: str, extra: Mapping[str, Any]) -> tuple[float, float]:
+        """The leader's offsets (x, y) of one trial, mm: the authors' folder names, a letac
+        store's trial record (``extra``); NaN where neither says."""
+        if isinstance(self._dataset, ZarrGraspDataset):
+            x, y = extra.get("offset_x_mm"), extra.get("offset_y_mm")
             if isinstance(x, int | float) and isinstance(y, int | float):
                 return float(x), float(y)
             return math.nan, math.nan
         trial = self._authors_trials.get(trial_id)
         return (trial.offset_x_mm, trial.offset_y_mm) if trial is not None else (math.nan, math.nan)
 
-    def _sensor_key(self, trial_id: str) -> str:
-        ds = self._dataset
-        if isinstance(ds, ZarrGraspDataset):
-            extra = ds.trial_attrs(trial_id).get("extra") or {}
-            if isinstance(extra, Mapping) and extra.get("sensor_variant") is not None:
-                return f"variant {int(extra['sensor_variant'])}"
+    @staticmethod
+    def _sensor_key(extra: Mapping[str, Any]) -> str:
+        if extra.get("sensor_variant") is not None:
+            return f"variant {int(extra['sensor_variant'])}"
         return DEFAULT_SENSOR_KEY
 
     def frames(self, trial_id: str) -> NDArray[np.uint8]:
