@@ -351,9 +351,10 @@ def test_the_rigs_per_block_placement_and_its_bounds() -> None:
             "gel_block": RigOverride(contact_centre_y_mm=(0.1, 0.3), rolling_compliance_mm_per_n=(0.7, 0.1))
         },
     )  # fmt: skip
-    assert rig.centre_ranges_mm("gel_block") == ((-1.0, 1.0), (0.1, 0.3))
-    assert rig.centre_ranges_mm("rigid_block") == ((-1.0, 1.0), rig.contact_centre_y_mm)
-    assert rig.rolling_for("gel_block") == (0.7, 0.1) and rig.rolling_for("rigid_block") == (0.5, 0.2)
+    gel, rigid = rig.for_object("gel_block"), rig.for_object("rigid_block")
+    assert (gel.contact_centre_x_mm, gel.contact_centre_y_mm) == ((-1.0, 1.0), (0.1, 0.3))
+    assert (rigid.contact_centre_x_mm, rigid.contact_centre_y_mm) == ((-1.0, 1.0), rig.contact_centre_y_mm)
+    assert gel.rolling_compliance_mm_per_n == (0.7, 0.1) and rigid.rolling_compliance_mm_per_n == (0.5, 0.2)
     with pytest.raises(ConfigError, match="rolling_compliance_mm_per_n"):
         RigConfig(rolling_compliance_mm_per_n=(-0.1, 0.0))
     with pytest.raises(ConfigError, match="dual_arm backend only"):

@@ -20,7 +20,7 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, TypeVar
 
 from letac.config import from_mapping, load_toml, require
 from letac.datasets.labels import EmptyFrameRule
@@ -54,6 +54,22 @@ def _check_range(name: str, r: Range, lo: float = -math.inf, hi: float = math.in
         len(r) == 2 and math.isfinite(r[0]) and math.isfinite(r[1]) and lo <= r[0] <= r[1] <= hi,
         f"{name} must be (low, high) with {lo} <= low <= high <= {hi}, got {r}",
     )
+
+
+_C = TypeVar("_C", "ProtocolConfig", "RigConfig")
+
+
+def _with_override(config: _C, override: ProtocolOverride | RigOverride | None) -> _C:
+    """``config`` with the set (not None) fields of a per-object ``override`` replaced and no
+    per-object table left (itself without an override)."""
+    if override is None:
+        return config
+    changes = {
+        f.name: getattr(override, f.name)
+        for f in dataclasses.fields(override)
+        if getattr(override, f.name) is not None
+    }
+    return dataclasses.replace(config, per_object={}, **changes)
 
 
 def _check_per_object_fields(fields: ProtocolOverride | ProtocolConfig) -> None:
@@ -174,15 +190,7 @@ class ProtocolConfig:
 
     def for_object(self, name: str) -> ProtocolConfig:
         """This protocol with the overrides of ``per_object[name]`` applied (itself if none)."""
-        override = self.per_object.get(name)
-        if override is None:
-            return self
-        changes = {
-            f.name: getattr(override, f.name)
-            for f in dataclasses.fields(override)
-            if getattr(override, f.name) is not None
-        }
-        return dataclasses.replace(self, per_object={}, **changes)
+        return _with_override(self, self.per_object.get(name))
 
 
 @dataclass(frozen=True)
@@ -231,11 +239,19 @@ class BlockRandomisation:
         _check_range("mass_scale", self.mass_scale, 0.0)
 
 
-def _check_rolling(value: tuple[float, float]) -> None:
-    require(
-        len(value) == 2 and all(math.isfinite(c) and 0.0 <= c <= 20.0 for c in value),
-        f"rolling_compliance_mm_per_n must be two values in [0, 20] mm/N, got {value}",
-    )
+def _check_placement_fields(fields: RigOverride | RigConfig) -> None:
+    """The bounds of the placement a block may override (its contact centre range and rolling
+    compliance), for the rig and its per-object overrides alike (None: not set there)."""
+    for name in ("contact_centre_x_mm", "contact_centre_y_mm"):
+        value = getattr(fields, name)
+        if value is not None:
+            _check_range(name, value)
+    rolling = fields.rolling_compliance_mm_per_n
+    if rolling is not None:
+        require(
+            len(rolling) == 2 and all(math.isfinite(c) and 0.0 <= c <= 20.0 for c in rolling),
+            f"rolling_compliance_mm_per_n must be two values in [0, 20] mm/N, got {rolling}",
+        )
 
 
 @dataclass(frozen=True)
@@ -250,12 +266,7 @@ class RigOverride:
     rolling_compliance_mm_per_n: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("contact_centre_x_mm", "contact_centre_y_mm"):
-            value = getattr(self, name)
-            if value is not None:
-                _check_range(name, value)
-        if self.rolling_compliance_mm_per_n is not None:
-            _check_rolling(self.rolling_compliance_mm_per_n)
+        _check_placement_fields(self)
 
 
 @dataclass(frozen=True)
@@ -291,7 +302,7 @@ class RigConfig:
             self.backend in ("dual_arm", "world"),
             f"rig.backend must be dual_arm or world, got {self.backend!r}",
         )
-        _check_rolling(self.rolling_compliance_mm_per_n)
+        _check_placement_fields(self)
         rolls = any(self.rolling_compliance_mm_per_n) or any(
             o.rolling_compliance_mm_per_n is not None and any(o.rolling_compliance_mm_per_n)
             for o in self.per_object.values()
@@ -303,34 +314,14 @@ class RigConfig:
         )
         require(self.follower_mass_kg > 0 and self.damping_ratio >= 0, "follower mass > 0, damping >= 0")
         require(self.finger_compliance_mm_per_n >= 0, "finger_compliance_mm_per_n must be >= 0")
-        _check_range("contact_centre_x_mm", self.contact_centre_x_mm)
-        _check_range("contact_centre_y_mm", self.contact_centre_y_mm)
         require(
             math.isfinite(self.pad_rotation_deg) and -360.0 <= self.pad_rotation_deg <= 360.0,
             f"rig.pad_rotation_deg must be in [-360, 360], got {self.pad_rotation_deg}",
         )
 
-    def rolling_for(self, name: str) -> tuple[float, float]:
-        """The rolling compliance (x, y, mm/N) for object ``name`` (its override where set)."""
-        override = self.per_object.get(name)
-        if override is not None and override.rolling_compliance_mm_per_n is not None:
-            return override.rolling_compliance_mm_per_n
-        return self.rolling_compliance_mm_per_n
-
-    def centre_ranges_mm(self, name: str) -> tuple[Range, Range]:
-        """(x, y) ranges of the contact centre for object ``name`` (its override where set)."""
-        override = self.per_object.get(name, RigOverride())
-        x = (
-            override.contact_centre_x_mm
-            if override.contact_centre_x_mm is not None
-            else self.contact_centre_x_mm
-        )
-        y = (
-            override.contact_centre_y_mm
-            if override.contact_centre_y_mm is not None
-            else self.contact_centre_y_mm
-        )
-        return x, y
+    def for_object(self, name: str) -> RigConfig:
+        """This rig with the placement of ``per_object[name]`` applied (itself if none)."""
+        return _with_override(self, self.per_object.get(name))
 
 
 @dataclass(frozen=True)

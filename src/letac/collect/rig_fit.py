@@ -95,8 +95,9 @@ def placement_update(
             (fr.imprint_travel_x_px_per_mm, fs.imprint_travel_x_px_per_mm),
             (fr.imprint_travel_y_px_per_mm, fs.imprint_travel_y_px_per_mm),
         )
-        ranges = rig.centre_ranges_mm(obj)
-        rolling = list(rig.rolling_for(obj))
+        placed = rig.for_object(obj)
+        ranges = (placed.contact_centre_x_mm, placed.contact_centre_y_mm)
+        rolling = list(placed.rolling_compliance_mm_per_n)
         centre: list[tuple[float, float]] = []
         for axis in (0, 1):
             lo, hi = ranges[axis]

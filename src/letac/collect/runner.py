@@ -293,8 +293,11 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
     else:
         base = resolve_objects(config)[spec.object_name]
         block = randomised_block(base, config, rng)
-        centre_x, centre_y = config.rig.centre_ranges_mm(spec.object_name)
-        centre = (float(rng.uniform(*centre_x)), float(rng.uniform(*centre_y)))
+        placement = config.rig.for_object(spec.object_name)
+        centre = (
+            float(rng.uniform(*placement.contact_centre_x_mm)),
+            float(rng.uniform(*placement.contact_centre_y_mm)),
+        )
         arm = FollowerArm(
             stiffness_n_per_mm=config.protocol.impedance_stiffness_n_per_mm,
             follower_mass_kg=config.rig.follower_mass_kg,
@@ -321,7 +324,7 @@ def simulate_trial(spec: TrialSpec, config: CollectionConfig) -> TrialData:
                 rng=np.random.default_rng(grip_ss),
                 with_truth=config.image_truth,
                 pad_rotation_deg=config.rig.pad_rotation_deg,
-                rolling_compliance_mm_per_n=config.rig.rolling_for(spec.object_name),
+                rolling_compliance_mm_per_n=placement.rolling_compliance_mm_per_n,
             )
         protocol = config.protocol.for_object(spec.object_name)
         if protocol.stratified:
