@@ -477,13 +477,19 @@ def _response_per_slope(profile: SensorProfile) -> NDArray[np.float64] | None:
     return np.array([r / profile.mm_per_px, r / profile.mm_per_px_y], dtype=np.float64)
 
 
-def _slopes(side: SideMeasurement) -> NDArray[np.float64] | None:
-    """(3, 2) colour slopes of :data:`RESPONSE_MATERIAL`'s imprint, DN/px; None where unmeasured."""
+def _response_figure(side: SideMeasurement, name: str, shape: tuple[int, ...]) -> NDArray[np.float64] | None:
+    """:data:`RESPONSE_MATERIAL`'s figure ``name`` of ``side`` as an array of ``shape``; None where
+    the material or a value of it is missing."""
     fig = side.materials.get(RESPONSE_MATERIAL)
     if fig is None:
         return None
-    a = np.asarray(fig.shading_dn_per_px, dtype=np.float64).reshape(3, 2)
+    a = np.asarray(getattr(fig, name), dtype=np.float64).reshape(shape)
     return a if np.all(np.isfinite(a)) else None
+
+
+def _slopes(side: SideMeasurement) -> NDArray[np.float64] | None:
+    """(3, 2) colour slopes of :data:`RESPONSE_MATERIAL`'s imprint, DN/px; None where unmeasured."""
+    return _response_figure(side, "shading_dn_per_px", (3, 2))
 
 
 def initial_colour_response(profile: SensorProfile, real: SideMeasurement) -> NDArray[np.float64] | None:
@@ -519,11 +525,7 @@ PRESS_SENSITIVITY_MM = 0.25
 
 def _contrast(side: SideMeasurement) -> NDArray[np.float64] | None:
     """(3,) imprint contrast of :data:`RESPONSE_MATERIAL`, DN; None where unmeasured."""
-    fig = side.materials.get(RESPONSE_MATERIAL)
-    if fig is None:
-        return None
-    c = np.asarray(fig.imprint_contrast_dn, dtype=np.float64)
-    return c if np.all(np.isfinite(c)) else None
+    return _response_figure(side, "imprint_contrast_dn", (3,))
 
 
 def _press_update(

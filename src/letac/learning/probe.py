@@ -252,7 +252,7 @@ def cue_probe(
     rows_by_trial: dict[str, list[int]] = {}
     for i in sorted(range(len(records)), key=lambda i: (records[i].trial_id, records[i].frame_index)):
         rows_by_trial.setdefault(records[i].trial_id, []).append(i)
-    reference_u8 = np.clip(np.rint(reference), 0, 255).astype(np.uint8)
+    reference_u8 = _as_u8(reference)
     pre = model.config.preprocess
     first_rows = first_frame_rows(records) if pre.reference == "first_frame" else None
     rng = np.random.default_rng(opts.seed)
