@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "ContactCompliance",
     "ContactPatch",
     "GripperState",
     "Observation",
@@ -92,6 +93,37 @@ class SurfaceSpec:
 
 
 @dataclass(frozen=True, slots=True)
+class ContactCompliance:
+    """The elastic constants by which the gel and the object share a contact's overlap,
+    wavelength by wavelength (``letac.physics.gel_compliance``).
+
+    ``gel_modulus_mpa`` is the gel's Young's modulus E_g (MPa), ``gel_poisson_ratio`` its nu_g,
+    ``gel_thickness_mm`` the thickness h of the layer bonded to the sensor's rigid backing;
+    ``object_modulus_mpa`` is the object's plane-strain modulus E'_o = E_o / (1 - nu_o^2) (MPa;
+    inf: rigid).
+    """
+
+    gel_modulus_mpa: float
+    gel_poisson_ratio: float
+    gel_thickness_mm: float
+    object_modulus_mpa: float
+
+    def __post_init__(self) -> None:
+        if not (
+            self.gel_modulus_mpa > 0.0 and self.gel_thickness_mm > 0.0 and 0.0 <= self.gel_poisson_ratio < 0.5
+        ):
+            raise ValueError(
+                "ContactCompliance needs gel_modulus_mpa > 0, gel_thickness_mm > 0 and gel_poisson_ratio "
+                f"in [0, 0.5), got {self.gel_modulus_mpa}, {self.gel_thickness_mm}, {self.gel_poisson_ratio}"
+            )
+        if not self.object_modulus_mpa > 0.0:
+            raise ValueError(
+                "ContactCompliance.object_modulus_mpa must be > 0 (inf: rigid), "
+                f"got {self.object_modulus_mpa}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
 class ContactPatch:
     """Everything the optics (renderer) need from the mechanics (physics) for one frame.
 
@@ -110,6 +142,10 @@ class ContactPatch:
     between pad and object is the object's height plus the dome's sag about the contact point.
     ``twist_rad`` is the turn of the gel surface's stuck region about the contact centre under
     the torque the object puts on the pad (positive from pad x towards pad y, as the image's).
+    ``compliance`` (None: the default) makes the renderer divide the overlap between the gel
+    and the object by wavelength with these constants (``letac.physics.gel_compliance``)
+    instead of by the one share ``gel_depth_mm / squeeze_mm``; the contact law gives it for a
+    pad that bears load as an incompressible layer.
     """
 
     surface: SurfaceSpec
@@ -124,6 +160,7 @@ class ContactPatch:
     shear_force_n: tuple[float, float] = (0.0, 0.0)
     gel_dome_radius_mm: float = math.inf
     twist_rad: float = 0.0
+    compliance: ContactCompliance | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)

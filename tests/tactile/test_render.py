@@ -13,7 +13,7 @@ from letac.bench.render import benchmark_patches, benchmark_render_fps
 from letac.config import from_mapping
 from letac.errors import ConfigError
 from letac.tactile.render import GelSightRenderer, RenderConfig
-from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
+from letac.types import ContactCompliance, ContactPatch, SurfaceKind, SurfaceSpec
 
 
 @pytest.fixture(scope="module")
@@ -351,6 +351,75 @@ def test_a_flat_face_on_a_domed_pad_prints_the_domes_cap(renderer: GelSightRende
     edge = renderer.render(small, seq=2).truth
     assert edge is not None
     assert edge.contact_mask.sum() * renderer.config.mm_per_px**2 < 4.0 * 4.0 * 1.05
+
+
+def _layer(object_modulus_mpa: float) -> ContactCompliance:
+    """The shipped profile's pad (XP-565, 2.5 mm, bonded) under an object of that modulus."""
+    return ContactCompliance(
+        gel_modulus_mpa=0.9942,
+        gel_poisson_ratio=0.49,
+        gel_thickness_mm=2.5,
+        object_modulus_mpa=object_modulus_mpa,
+    )
+
+
+def test_a_rigid_object_on_a_layer_dents_the_gel_as_its_share_does(renderer: GelSightRenderer) -> None:
+    """Divided by wavelength, a rigid object's overlap is the gel's at every wavelength: the
+    same dent, contact and image as the one-share path at a share of 1, also where the contact
+    leaves the view (the division is made over the whole footprint)."""
+    face = SurfaceSpec(kind=SurfaceKind.FLAT, size_mm=(16.0, 16.0), fillet_mm=4.0)
+    for centre in ((0.0, 0.0), (6.5, -2.0)):
+        plain = ContactPatch(
+            surface=face,
+            gel_depth_mm=0.3,
+            squeeze_mm=0.3,
+            conformity=0.0,
+            gel_dome_radius_mm=45.0,
+            center_mm=centre,
+        )
+        split = dataclasses.replace(plain, compliance=_layer(float("inf")), normal_force_n=3.0)
+        a, b = renderer.render(plain, seq=1), renderer.render(split, seq=1)
+        assert a.truth is not None and b.truth is not None
+        # (away from the view's edge: the one-share skirt's and ridge's blurs meet its clipped box)
+        inner = (slice(32, -32), slice(32, -32))
+        assert np.abs(a.truth.depth_mm[inner] - b.truth.depth_mm[inner]).max() < 1e-3
+        assert np.array_equal(a.truth.contact_mask, b.truth.contact_mask)
+        if centre == (0.0, 0.0):  # (off the view, a marker's 1/8 px phase may flip at the edge)
+            assert np.abs(a.image.astype(int) - b.image.astype(int)).max() <= 1
+
+
+def test_a_soft_block_on_a_layer_leaves_its_rim_and_lifts_the_gel_round_it(
+    renderer: GelSightRenderer,
+) -> None:
+    """Under a block as soft as the gel the layer takes a fraction of the overlap (none of its
+    uniform part) and rises round the face by the volume it displaces: the dent's integral over
+    the view nearly vanishes (what is left lies beyond the layer's thickness round the face),
+    where the one-share dent only presses in; the interior is flatter than the rigid dome's cap."""
+    face = SurfaceSpec(kind=SurfaceKind.FLAT, size_mm=(10.0, 10.0), fillet_mm=2.0)
+    plain = ContactPatch(
+        surface=face, gel_depth_mm=0.35, squeeze_mm=0.35, conformity=0.0, gel_dome_radius_mm=45.0
+    )
+    e_o = 0.9942 / (1.0 - 0.49**2)
+    soft = dataclasses.replace(plain, compliance=_layer(e_o), normal_force_n=3.0)
+    rigid_dent = renderer.dent_map_mm(plain)
+    truth = renderer.render(soft).truth
+    assert truth is not None
+    dent = truth.depth_mm
+    inside = truth.contact_mask
+    assert 0.05 * rigid_dent.max() < dent.max() < 0.5 * rigid_dent.max()
+    one_share = renderer.render(plain).truth
+    assert one_share is not None
+    assert abs(dent.sum()) < 0.15 * np.abs(dent).sum()
+    assert one_share.depth_mm.sum() > 0.8 * np.abs(one_share.depth_mm).sum()
+    assert dent[~inside].min() < one_share.depth_mm.min() < 0.0
+    # across the face's flat part (6 mm) the dent falls less, for its depth, than the dome's cap
+    h, w = dent.shape
+    x_flat = round(3.0 / renderer.config.mm_per_px)
+
+    def fall(d: np.ndarray) -> float:
+        return float((d[h // 2, w // 2] - d[h // 2, w // 2 + x_flat]) / d[h // 2, w // 2])
+
+    assert fall(dent) < 0.7 * fall(rigid_dent)
 
 
 def test_the_lights_first_order_response_is_the_tables_slope() -> None:

@@ -362,4 +362,5 @@ class DualArmSimRig:
             normal_force_n=force,
             shear_force_n=(gel_load * ux, gel_load * uy),
             gel_dome_radius_mm=self.law.gel.dome_radius_mm,
+            compliance=self.law.compliance,
         )

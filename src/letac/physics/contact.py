@@ -33,7 +33,9 @@ wins, and the footprint the renderer draws, the geometric overlap at the sensor'
 delta_s, counts the gel's indentation doubled in proportion to how much the incompressible layer
 decides it; so does the relief the optics see (``ContactPoint.gel_relief_mm``: the contact's
 rim is lifted by the bulge as far as its centre is pressed in). Flat faces on a flat pad keep
-the Winkler bed (an estimate).
+the Winkler bed (an estimate). How the incompressible layer and a compliant object divide the
+overlap across the contact, wavelength by wavelength, is ``letac.physics.gel_compliance``'s:
+the law hands the renderer the constants for it (``ContactLaw.compliance``).
 The object's total compression saturates at ``compressible_fraction``
 of its width (densification: delta_eff = d_max (1 - exp(-delta / d_max))), or follows a measured
 force-deformation curve. All laws are evaluated once, on a force grid, into a table of squeeze
@@ -87,7 +89,7 @@ from numpy.typing import NDArray
 
 from letac.config import require
 from letac.physics.objects import ObjectSpec
-from letac.types import SurfaceKind
+from letac.types import ContactCompliance, SurfaceKind
 
 FloatArray = NDArray[np.float64]
 
@@ -288,6 +290,20 @@ class ContactLaw:
         #: Mechanics, 1985, ch. 7), so a block as soft as the gel carries half of it.
         self.gel_shear_share = (2.0 - g.poisson_ratio) / g_g * self.shear_modulus_mpa
         self.reduced_modulus_mpa = e_star
+        #: How the renderer divides the overlap between gel and object by wavelength
+        #: (``ContactPatch.compliance``, ``letac.physics.gel_compliance``): on a pad that bears
+        #: load as an incompressible layer, the gel's and the object's elastic constants; None on
+        #: a Winkler pad (the renderer dents the gel by the one share d_g / delta_s).
+        self.compliance: ContactCompliance | None = (
+            ContactCompliance(
+                gel_modulus_mpa=g.modulus_mpa,
+                gel_poisson_ratio=g.poisson_ratio,
+                gel_thickness_mm=g.thickness_mm,
+                object_modulus_mpa=e_o,
+            )
+            if g.incompressible
+            else None
+        )
         force = np.concatenate([[0.0], np.geomspace(self._F_MIN_N, self._F_MAX_N, self._N_GRID)])
         gel_depth, footprint, obj_side, local_dent, contact = self._gel_and_object_laws(
             force, e_o, e_star, center_mm

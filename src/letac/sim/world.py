@@ -766,6 +766,7 @@ class GraspWorld:
             shear_force_n=(tx, -tz),
             gel_dome_radius_mm=self.gel.dome_radius_mm,
             twist_rad=twist,
+            compliance=self.law.compliance,
         )
 
     def mechanical_energy_j(self) -> float:

@@ -9,7 +9,11 @@ the mechanics of the gel surface for one :class:`~letac.types.ContactPatch`:
    d = (d_g / delta) max(delta - h, 0), and the skirt the continuum drapes around it
    (d_f = max(d, G_sigma * d), softened by the conformity, plus the pile-up ridge). Everything
    scales with the share, so it is made at unit share (phi) and cached per pose, box and approach
-   resolved to 0.5 % (``_APPROACH_STEP``): d_f = share * phi;
+   resolved to 0.5 % (``_APPROACH_STEP``): d_f = share * phi. A patch with a ``compliance`` (a
+   pad that bears load as a thin incompressible layer) divides the draped overlap between gel
+   and object by wavelength instead, d_f = F^-1[s(k) F[d_o]] with the gel's share s(k) of
+   ``letac.physics.gel_compliance`` (no conformity blend: the division is what softens a soft
+   object's dent), over the whole footprint and the layer's thickness round it;
 2. the marker field (:meth:`GelField.marker_displacement_px`): the stick zone's shear with the
    Cattaneo-Mindlin slip annulus (decaying outside the contact over ``shear_decay_mm``) and the
    bulge of the squeezed, incompressible gel (u_b = -beta grad(G * d_f)), evaluated at the marker
@@ -34,6 +38,8 @@ beta               ``bulge_gain_mm``            mm
 sigma_b            ``bulge_sigma_mm``           mm
 d_g / delta        ``share``                    -, the gel's share of the approach
 phi                ``GelGeometry.phi``          mm, gel surface depth at unit share
+d_o                (the draped overlap)         mm, approach less the gap, draped
+s(k)               ``gel_share_spectrum``       -, the gel's share of wavenumber k
 =================  ===========================  ==========================================
 """
 
@@ -45,11 +51,13 @@ from typing import Any
 
 import cv2
 import numpy as np
+import scipy.fft
 from numpy.typing import NDArray
 
+from letac.physics.gel_compliance import gel_share_spectrum
 from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.shapes import footprint_half_extent_mm, surface_height_mm, texture_patch_mm
-from letac.types import ContactPatch, SurfaceKind
+from letac.types import ContactCompliance, ContactPatch, SurfaceKind
 
 __all__ = ["GelContact", "GelField", "GelGeometry", "OpticsGrid"]
 
@@ -165,6 +173,8 @@ class GelField:
         self._height_cache: dict[tuple[Any, ...], NDArray[np.float32]] = {}
         self._height_box: dict[tuple[Any, ...], _Box] = {}  # untextured pose -> box seen first
         self._geometry_cache: dict[tuple[Any, ...], GelGeometry] = {}
+        #: (padded grid, compliance) -> the gel's share of each wavelength of the overlap.
+        self._share_spectra: dict[tuple[Any, ...], NDArray[np.float64]] = {}
 
     # ------------------------------------------------------------------ marker sampling
     def _init_marker_sampling(self) -> None:
@@ -212,15 +222,18 @@ class GelField:
         self._bulge_scale = np.float32(-self.config.bulge_gain_mm / (2.0 * self._field_pitch_mm))
 
     # ------------------------------------------------------------------ contact geometry
-    def _contact_box(self, patch: ContactPatch, approach_mm: float, sigma_mm: float) -> _Box | None:
-        """Optics-grid box covering the contact and its skirt, clipped to the image; None if outside."""
+    def _contact_box(
+        self, patch: ContactPatch, approach_mm: float, reach_mm: float, *, clip: bool = True
+    ) -> _Box | None:
+        """Optics-grid box covering the contact and ``reach_mm`` round it (its skirt), clipped to
+        the image (unless ``clip`` is False: then it may reach beyond it); None if outside."""
         ext_x, ext_y = footprint_half_extent_mm(patch.surface, approach_mm)
         if math.isfinite(patch.gel_dome_radius_mm):
             # the dome's sag alone closes the gap beyond sqrt(2 R_d approach) (texture peaks aside)
             depth = approach_mm + 3.0 * patch.surface.texture_amplitude_mm
             reach = math.sqrt(2.0 * patch.gel_dome_radius_mm * depth)
             ext_x, ext_y = min(ext_x, reach), min(ext_y, reach)
-        margin = 3.0 * sigma_mm + 2.0 * self._work_pitch_mm
+        margin = reach_mm + 2.0 * self._work_pitch_mm
         cx, cy = patch.center_mm
         wp = self._work_pitch_mm
         x_first = float(self._work_x_mm[0])
@@ -229,6 +242,8 @@ class GelField:
         x1 = math.ceil((cx + ext_x + margin - x_first) / wp) + 1
         y0 = math.floor((cy - ext_y - margin - y_first) / wp)
         y1 = math.ceil((cy + ext_y + margin - y_first) / wp) + 1
+        if not clip:
+            return _Box(x0, x1, y0, y1)
         x0, x1 = max(x0, 0), min(x1, self._work_w)
         y0, y1 = max(y0, 0), min(y1, self._work_h)
         if x1 - x0 < 2 or y1 - y0 < 2:
@@ -333,27 +348,38 @@ class GelField:
         truth's contact mask uses the exact approach.
         """
         cfg = self.config
+        compliance = patch.compliance
         approach = max(patch.squeeze_mm, patch.gel_depth_mm)
         level = round(math.log(approach) / _APPROACH_STEP)
-        kappa_level = round(min(max(patch.conformity, 0.0), 1.0) / _CONFORMITY_STEP)
+        approach_resolved = math.exp(level * _APPROACH_STEP)
+        if compliance is None:
+            kappa_level = round(min(max(patch.conformity, 0.0), 1.0) / _CONFORMITY_STEP)
+            reach_mm = 0.0
+        else:  # the split by wavelength replaces the conformity's blend
+            kappa_level = 0
+            reach_mm = compliance.gel_thickness_mm
         kappa = kappa_level * _CONFORMITY_STEP
         sigma_mm = cfg.skirt_sigma_mm * (1.0 + cfg.skirt_conformity_gain * kappa)
-        box = self._contact_box(patch, math.exp(level * _APPROACH_STEP), sigma_mm)
+        reach_mm = max(reach_mm, 3.0 * sigma_mm)
+        box = self._contact_box(patch, approach_resolved, reach_mm)
         if box is None:
             return None
         surface = patch.surface
         cx, cy = patch.center_mm
         slip = patch.slip_mm if surface.texture_amplitude_mm > 0.0 else None
-        key = (surface, cx, cy, patch.gel_dome_radius_mm, slip, box, level, kappa_level)
+        key = (surface, cx, cy, patch.gel_dome_radius_mm, slip, box, level, kappa_level, compliance)
         geometry = self._geometry_cache.get(key)
         if geometry is None:
-            geometry = self._geometry(patch, box, math.exp(level * _APPROACH_STEP), sigma_mm, kappa)
+            if compliance is None:
+                geometry = self._geometry(patch, box, approach_resolved, sigma_mm, kappa)
+            else:
+                geometry = self._split_geometry(patch, box, approach_resolved, sigma_mm, reach_mm, compliance)
             if len(self._geometry_cache) >= 8:
                 self._geometry_cache.clear()
             self._geometry_cache[key] = geometry
-        return GelContact(
-            geometry=geometry, approach_mm=approach, share=patch.gel_depth_mm / geometry.approach_mm
-        )
+        # the split gives the gel's dent itself; otherwise phi is at unit share
+        depth = approach if compliance is not None else patch.gel_depth_mm
+        return GelContact(geometry=geometry, approach_mm=approach, share=depth / geometry.approach_mm)
 
     def _geometry(
         self, patch: ContactPatch, box: _Box, approach_mm: float, sigma_mm: float, kappa: float
@@ -363,6 +389,14 @@ class GelField:
         dent = np.maximum(np.float32(approach_mm) - height, np.float32(0.0))
         phi = self._drape(dent, sigma_mm / self._work_pitch_mm, kappa)
         phi.setflags(write=False)
+        return self._make_geometry(box, approach_mm, phi, height)
+
+    def _make_geometry(
+        self, box: _Box, approach_mm: float, phi: NDArray[np.float32], height: NDArray[np.float32]
+    ) -> GelGeometry:
+        """The geometry of a dent ``phi`` (mm) on ``box`` over the surface ``height`` (mm): its
+        marker bulge and its contact cells on the marker-field grid (where the surface lies
+        below ``approach_mm``)."""
         st = self._field_stride
         ex0, ey0 = -(-box.x0 // st) * st, -(-box.y0 // st) * st
         cells = (slice(ey0 - box.y0, None, st), slice(ex0 - box.x0, None, st))
@@ -377,6 +411,57 @@ class GelField:
             inside_cells=height[cells] < np.float32(approach_mm),
             shear_origin=origin,
         )
+
+    def _split_geometry(
+        self,
+        patch: ContactPatch,
+        box: _Box,
+        approach_mm: float,
+        sigma_mm: float,
+        reach_mm: float,
+        compliance: ContactCompliance,
+    ) -> GelGeometry:
+        """The gel's dent for a pose, box and (resolved) approach where the gel and the object
+        divide the overlap by wavelength (:func:`letac.physics.gel_compliance.gel_share_spectrum`):
+        the draped overlap (no conformity blend) filtered by the gel's share, computed over the
+        whole footprint and ``reach_mm`` round it, also where that leaves the view, then cropped
+        to ``box``."""
+        whole = self._contact_box(patch, approach_mm, reach_mm, clip=False)
+        assert whole is not None  # an unclipped box always exists
+        height_whole = self._height_over(patch, whole)
+        overlap = np.maximum(np.float32(approach_mm) - height_whole, np.float32(0.0))
+        draped = self._drape(overlap, sigma_mm / self._work_pitch_mm, 0.0).astype(np.float64)
+        rows, cols = draped.shape
+        padded = (scipy.fft.next_fast_len(2 * rows, real=True), scipy.fft.next_fast_len(2 * cols, real=True))
+        spectrum_key = (padded, compliance)
+        share = self._share_spectra.get(spectrum_key)
+        if share is None:
+            share = gel_share_spectrum(compliance, padded, self._work_pitch_mm)
+            if len(self._share_spectra) >= 8:
+                self._share_spectra.clear()
+            self._share_spectra[spectrum_key] = share
+        dent = scipy.fft.irfft2(scipy.fft.rfft2(draped, s=padded) * share, s=padded)[:rows, :cols]
+        crop = (slice(box.y0 - whole.y0, box.y1 - whole.y0), slice(box.x0 - whole.x0, box.x1 - whole.x0))
+        phi = np.ascontiguousarray(dent[crop], dtype=np.float32)
+        phi.setflags(write=False)
+        height = np.ascontiguousarray(height_whole[crop], dtype=np.float32)
+        height.setflags(write=False)
+        return self._make_geometry(box, approach_mm, phi, height)
+
+    def _height_over(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
+        """The surface height (mm, texture included) over an optics-grid box that may reach
+        beyond the view (its cell centres continue the grid's)."""
+        wp = self._work_pitch_mm
+        x_first, y_first = float(self._work_x_mm[0]), float(self._work_y_mm[0])
+        xs = (x_first + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(np.float32)
+        ys = (y_first + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(np.float32)
+        height = self._smooth_height(patch, xs, ys)
+        surface = patch.surface
+        if surface.texture_amplitude_mm > 0.0:
+            sx, sy = patch.slip_mm
+            origin = (float(xs[0]) - sx, float(ys[0]) - sy)
+            height = height + texture_patch_mm(surface, wp, origin, (ys.size, xs.size))
+        return np.asarray(height, dtype=np.float32)
 
     def shear_data(self, geometry: GelGeometry) -> _ShearData | None:
         """The geometry's shear-field contact data (:meth:`_mask_distances`), computed once."""
