@@ -28,9 +28,11 @@ with the normal surface compliances (mm/MPa):
 
       K(t) = (2 kappa sinh 2t - 4t) / (2 kappa cosh 2t + 4 t^2 + 1 + kappa^2),
 
-  the classical layer solution (tested: K -> 1, the half-space, for kh >> 1; for kh << 1 the
-  uniaxial-strain bed h (1 + nu)(1 - 2 nu) / (E (1 - nu)) of a compressible layer and the
-  squeeze-film limit h^3 k^2 / (3 G) of an incompressible one).
+  the plane-strain Navier equations' solution for a layer with a bonded base and a normally
+  loaded, frictionless surface (tested against them integrated numerically, and against its
+  limits: K -> 1, the half-space, for kh >> 1; for kh << 1 the uniaxial-strain bed
+  h (1 + nu)(1 - 2 nu) / (E (1 - nu)) of a compressible layer and the squeeze-film limit
+  h^3 k^2 / (3 G) of an incompressible one).
 
 The renderer (``letac.tactile.render.gel_field``) filters the geometric overlap at the law's
 approach by s(k) (zero-padded FFT): a linearisation that takes the overlap as the contact, as

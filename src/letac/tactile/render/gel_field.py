@@ -342,9 +342,10 @@ class GelField:
         """The patch's contact on the gel this frame, None when it misses the view.
 
         The gel geometry (draped depth shape phi, the contact mask and distances of the shear
-        field, the marker bulge) is cached per pose, optics box and approach resolved to
-        ``_APPROACH_STEP`` (relative) and conformity to ``_CONFORMITY_STEP``, so a held grasp
-        reuses it frame after frame; the depth is share x phi with the exact gel depth, and the
+        field, the marker bulge) is cached per pose, optics box, approach resolved to
+        ``_APPROACH_STEP`` (relative), conformity to ``_CONFORMITY_STEP`` and compliance, so a
+        held grasp reuses it frame after frame; the depth is share x phi with the exact gel depth
+        (with a compliance: phi divided by wavelength, scaled to the exact approach), and the
         truth's contact mask uses the exact approach.
         """
         cfg = self.config
