@@ -293,15 +293,31 @@ class GelField:
         """The surface height (mm) evaluated on an optics-grid box (read-only array)."""
         xs = self._work_x_mm[box.x0 : box.x1] - np.float32(patch.center_mm[0])
         ys = self._work_y_mm[box.y0 : box.y1] - np.float32(patch.center_mm[1])
+        height = self._height_at(patch, xs, ys)
+        height.setflags(write=False)
+        return height
+
+    def _height_over(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
+        """The surface height (mm, texture included) over an optics-grid box that may reach
+        beyond the view (its cell centres continue the grid's)."""
+        wp = self._work_pitch_mm
+        x_first, y_first = float(self._work_x_mm[0]), float(self._work_y_mm[0])
+        xs = (x_first + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(np.float32)
+        ys = (y_first + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(np.float32)
+        return self._height_at(patch, xs, ys)
+
+    def _height_at(
+        self, patch: ContactPatch, xs: NDArray[np.float32], ys: NDArray[np.float32]
+    ) -> NDArray[np.float32]:
+        """The surface height (mm, texture included, moved by the slip) over the grid of pad
+        coordinates ``xs`` (W,) by ``ys`` (H,) relative to the contact centre."""
         height = self._smooth_height(patch, xs, ys)
         surface = patch.surface
         if surface.texture_amplitude_mm > 0.0:
             sx, sy = patch.slip_mm
             origin = (float(xs[0]) - sx, float(ys[0]) - sy)
             height = height + texture_patch_mm(surface, self._work_pitch_mm, origin, (ys.size, xs.size))
-        height = np.ascontiguousarray(height, dtype=np.float32)
-        height.setflags(write=False)
-        return height
+        return np.ascontiguousarray(height, dtype=np.float32)
 
     @staticmethod
     def _smooth_height(
@@ -448,21 +464,6 @@ class GelField:
         height = np.ascontiguousarray(height_whole[crop], dtype=np.float32)
         height.setflags(write=False)
         return self._make_geometry(box, approach_mm, phi, height)
-
-    def _height_over(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
-        """The surface height (mm, texture included) over an optics-grid box that may reach
-        beyond the view (its cell centres continue the grid's)."""
-        wp = self._work_pitch_mm
-        x_first, y_first = float(self._work_x_mm[0]), float(self._work_y_mm[0])
-        xs = (x_first + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(np.float32)
-        ys = (y_first + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(np.float32)
-        height = self._smooth_height(patch, xs, ys)
-        surface = patch.surface
-        if surface.texture_amplitude_mm > 0.0:
-            sx, sy = patch.slip_mm
-            origin = (float(xs[0]) - sx, float(ys[0]) - sy)
-            height = height + texture_patch_mm(surface, wp, origin, (ys.size, xs.size))
-        return np.asarray(height, dtype=np.float32)
 
     def shear_data(self, geometry: GelGeometry) -> _ShearData | None:
         """The geometry's shear-field contact data (:meth:`_mask_distances`), computed once."""
