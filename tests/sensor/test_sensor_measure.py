@@ -232,11 +232,11 @@ def test_mean_frame_refuses_mixed_sizes() -> None:
         mean_frame([])
 
 
-def test_shading_response_recovers_a_linear_colour_ramp() -> None:
+def test_the_imprint_disc_recovers_a_linear_colour_ramp() -> None:
     """An imprint whose colour changes linearly across it (a flattened dome seen through a linear
     shading response) gives back the ramp's slopes per channel, whatever its offset, also with a
     bright rim round the disc (the bulge's ridge: strong, but eroded away before the fit)."""
-    from letac.sensor.measure import contact_appearance, imprint_disc, shading_response
+    from letac.sensor.measure import contact_appearance, imprint_disc
 
     h, w = 120, 160
     reference = np.full((h, w, 3), 120.0, dtype=np.float32)
@@ -252,17 +252,15 @@ def test_shading_response_recovers_a_linear_colour_ramp() -> None:
     image = np.clip(frame + 0.5, 0, 255).astype(np.uint8)
     look = contact_appearance(image, reference, threshold_dn=2.0)
     # the imprint is where the grey change exceeds the threshold: the disc (offset 9 DN plus ramps)
-    found = shading_response(image, reference, look)
-    assert found is not None
-    np.testing.assert_allclose(found, slopes, atol=0.02)
-    # the same disc's place (unweighted, from the frame centre) and its contrast with the view
-    # beyond it: the ramps average out about the disc's centre, the -9 DN offset stays
     disc = imprint_disc(image, reference, look)
     assert disc is not None
+    np.testing.assert_allclose(disc.slopes_dn_per_px, slopes, atol=0.02)
+    # the same disc's place (unweighted, from the frame centre) and its contrast with the view
+    # beyond it: the ramps average out about the disc's centre, the -9 DN offset stays
     assert (disc.centroid_dx_px, disc.centroid_dy_px) == pytest.approx((90.0 - 79.5, 50.0 - 59.5), abs=0.3)
     np.testing.assert_allclose(disc.contrast_dn, -9.0, atol=0.3)
     assert (
-        shading_response(
+        imprint_disc(
             reference.astype(np.uint8), reference, contact_appearance(reference.astype(np.uint8), reference)
         )
         is None

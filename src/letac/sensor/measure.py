@@ -20,11 +20,11 @@ The figures (one function each):
 * :func:`brightness_change_dn` - per-channel mean change against the reference, markers masked.
   (:func:`contact_appearance` gives these three in one pass.)
 * :func:`imprint_shape` - centroid offset of the imprint from the pad centre and its elongation.
-* :func:`shading_response` - how each channel of the imprint changes across it: the 3 x 2 slope
-  (DN per px along x and y) of the frame's difference from the reference over the inside of the
-  imprint's disc. A domed pad flattened by a block shows its own slopes, which grow linearly
-  from the disc's centre, so this is the sensor's colour response to surface slope up to the
-  dome's curvature.
+* :func:`imprint_disc` - the imprint's disc: where it lies, its contrast with the view beyond
+  it, and how each channel changes across it, the 3 x 2 slope (DN per px along x and y) of the
+  frame's difference from the reference over the inside of the disc. A domed pad flattened by a
+  block shows its own slopes, which grow linearly from the disc's centre, so this is the
+  sensor's colour response to surface slope up to the dome's curvature.
 * :func:`squeeze_window` - a trial's start margin before slip (mm), frame count, still frames.
 """
 
@@ -71,7 +71,6 @@ __all__ = [
     "marker_shift_px",
     "mean_frame",
     "reference_tracker",
-    "shading_response",
     "squeeze_window",
     "temporal_noise",
     "track_markers",
@@ -516,19 +515,6 @@ def imprint_disc(
         slopes_dn_per_px=np.ascontiguousarray(coef[1:].T),
         contrast_dn=diff.mean(axis=0) - around.mean(axis=0),
     )
-
-
-def shading_response(
-    frame: NDArray[np.uint8],
-    reference: NDArray[np.floating] | NDArray[np.uint8],
-    appearance: ContactAppearance,
-    masked: NDArray[np.bool_] | None = None,
-    min_px: int = 500,
-) -> NDArray[np.float64] | None:
-    """(3, 2) colour slopes, DN per px, inside the imprint's disc
-    (:attr:`ImprintDisc.slopes_dn_per_px` of :func:`imprint_disc`); None where it has none."""
-    disc = imprint_disc(frame, reference, appearance, masked, min_px)
-    return None if disc is None else disc.slopes_dn_per_px
 
 
 def imprint_map(
