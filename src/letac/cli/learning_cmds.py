@@ -206,8 +206,6 @@ def eval_probe_cmd(
         ("frame", "original"),
         ("smooth", "low_only"),
         ("fine", "high_only"),
-    )
-    parts += (
         ("markers", "markers_only"),
         ("shading", "shading_only"),
         ("grey", "grey"),

@@ -32,6 +32,7 @@ __all__ = [
     "AUTHORS_PROTOCOL",
     "AUTHORS_RIG",
     "DEFAULT_TRAINING_BLOCKS",
+    "MAX_ROLLING_MM_PER_N",
     "BlockRandomisation",
     "CollectionConfig",
     "ProtocolConfig",
@@ -239,6 +240,11 @@ class BlockRandomisation:
         _check_range("mass_scale", self.mass_scale, 0.0)
 
 
+#: Largest rolling compliance of the rig, mm/N (``RigConfig`` and ``RigOverride``; the rig fit
+#: clamps its rounds to it).
+MAX_ROLLING_MM_PER_N = 20.0
+
+
 def _check_placement_fields(fields: RigOverride | RigConfig) -> None:
     """The bounds of the placement a block may override (its contact centre range and rolling
     compliance), for the rig and its per-object overrides alike (None: not set there)."""
@@ -249,8 +255,9 @@ def _check_placement_fields(fields: RigOverride | RigConfig) -> None:
     rolling = fields.rolling_compliance_mm_per_n
     if rolling is not None:
         require(
-            len(rolling) == 2 and all(math.isfinite(c) and 0.0 <= c <= 20.0 for c in rolling),
-            f"rolling_compliance_mm_per_n must be two values in [0, 20] mm/N, got {rolling}",
+            len(rolling) == 2 and all(math.isfinite(c) and 0.0 <= c <= MAX_ROLLING_MM_PER_N for c in rolling),
+            f"rolling_compliance_mm_per_n must be two values in [0, {MAX_ROLLING_MM_PER_N:g}] mm/N, "
+            f"got {rolling}",
         )
 
 

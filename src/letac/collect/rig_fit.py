@@ -44,7 +44,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from letac.collect.config import CollectionConfig, RigOverride
+from letac.collect.config import MAX_ROLLING_MM_PER_N, CollectionConfig, RigOverride
 from letac.collect.runner import collect_dataset
 from letac.collect.sim_rig import PadTurn
 from letac.config import require
@@ -53,11 +53,9 @@ from letac.sensor.compare import CompareOptions, SideMeasurement, canonical_mate
 from letac.sensor.recording import open_recording
 from letac.tactile.render.profile import shared_profile
 
-__all__ = ["MAX_ROLLING_MM_PER_N", "fit_rig", "placement_update"]
+__all__ = ["fit_rig", "placement_update"]
 
 Say = Callable[[str], None]
-#: Largest rolling compliance a round may set, mm/N (RigOverride's bound).
-MAX_ROLLING_MM_PER_N = 20.0
 #: Below this |R_aa| an axis's travel says little about its own compliance (the turn maps the
 #: offset mostly onto the other axis); the compliance is kept.
 _MIN_TURN_COSINE = 0.2
