@@ -1,4 +1,5 @@
-"""What --force may replace: only an output folder letac made (letac.outputs.claim_output_dir)."""
+"""What --force may replace: only an output folder letac made (letac.outputs.claim_output_dir), and
+an existing output file only with --force, never a folder in its place (claim_output_files)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from letac.errors import DataError
-from letac.outputs import claim_output_dir
+from letac.outputs import claim_output_dir, claim_output_files
 
 
 def marked(path: Path) -> bool:
@@ -88,3 +89,25 @@ def test_cli_force_refuses_a_users_folder(tmp_path: Path, args: tuple[str, ...])
     assert len(lines) == 1 and "is not a letac run folder" in lines[0], out.stderr
     assert (mine / "notes.txt").read_text() == "my notes"
     assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def test_an_output_file_is_written_over_only_with_force(tmp_path: Path) -> None:
+    new, old = tmp_path / "new.png", tmp_path / "old.png"
+    old.write_bytes(b"the user's picture")
+    claim_output_files(new, force=False)  # absent: fine
+    with pytest.raises(DataError) as info:
+        claim_output_files(new, old, force=False, flag="--plot")
+    message = str(info.value)
+    assert "\n" not in message and str(old) in message and "--force" in message and "--plot" in message
+    claim_output_files(new, old, force=True)
+    assert old.read_bytes() == b"the user's picture"  # the check never touches a file
+
+
+def test_a_folder_is_never_taken_for_an_output_file(tmp_path: Path) -> None:
+    folder = tmp_path / "plot.png"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("mine")
+    for force in (False, True):
+        with pytest.raises(DataError, match="is a folder, not a file; choose another --out"):
+            claim_output_files(folder, force=force)
+    assert (folder / "notes.txt").read_text() == "mine"

@@ -21,6 +21,7 @@ from letac.cli.options import (
     in_flag_words,
     split_names,
 )
+from letac.outputs import claim_output_files
 
 __all__ = ["register"]
 
@@ -88,10 +89,8 @@ def register(groups: CliGroups) -> None:
         """p_slip against external load per material (the paper's Fig. 6) and sample frames."""
         from letac.datasets import open_dataset
         from letac.datasets.plotting import plot_dataset
-        from letac.errors import DataError
 
-        if out.exists() and not force:
-            raise DataError(f"{out}: exists; pass --force to overwrite it")
+        claim_output_files(out, force=force)
         written = plot_dataset(open_dataset(path, seed=seed), out, title=title)
         print(f"wrote {written}")
 

@@ -18,6 +18,7 @@ import typer
 from letac.cli.main import CliGroups
 from letac.cli.options import in_flag_words
 from letac.errors import InputError
+from letac.outputs import claim_output_files
 
 __all__ = ["register"]
 
@@ -260,10 +261,10 @@ def export_cmd(
     force: Annotated[bool, typer.Option("--force", help="Overwrite --out if it exists.")] = False,
 ) -> None:
     """Export the runtime encoder (TorchScript), a slim checkpoint, or a shipped checkpoint + manifest."""
+    from letac.learning.checkpoint import manifest_path
     from letac.learning.export import export_runtime, export_slim_checkpoint, ship_checkpoint
 
-    if out.exists() and not force:
-        raise InputError(f"{out} exists; pass --force to overwrite it")
+    claim_output_files(out, *([manifest_path(out)] if kind == "shipped" else []), force=force)
     if kind == "torchscript":
         export_runtime(checkpoint, out)
     elif kind == "slim":

@@ -10,7 +10,8 @@ import typer
 
 from letac.cli.main import CliGroups
 from letac.cli.options import ObjectsFileOption, split_names
-from letac.errors import DataError, InputError
+from letac.errors import InputError
+from letac.outputs import claim_output_files
 
 if TYPE_CHECKING:
     from letac.learning.response import ResponseTable
@@ -119,8 +120,7 @@ def eval_response_cmd(
     if out is not None:
         if out.suffix.lower() != ".png":
             raise InputError(f"--out must name a .png file, got {out}")
-        if out.exists() and not force:
-            raise DataError(f"{out} exists; pass --force to overwrite it or choose another --out")
+        claim_output_files(out, force=force)
     chosen = select_objects(objects, objects_file)
     model_path = checkpoint if checkpoint is not None else shipped_checkpoint("letac-sim-blocks")
     table = model_response(model_path, chosen, force_list, speed_mm_s=speed_mm_s, load_n=load_n, seed=seed)

@@ -14,6 +14,7 @@ import typer
 from letac.cli.main import CliGroups
 from letac.cli.options import ObjectsFileOption, in_flag_words
 from letac.cli.view_cmds import RERUN_HELP
+from letac.outputs import claim_output_files
 
 __all__ = ["register"]
 
@@ -42,12 +43,8 @@ def _letac_model(checkpoint: str | None, controller: str) -> Any:
 
 
 def _prepare_out(out: Path, force: bool) -> None:
-    from letac.errors import DataError
-
     names = ("ticks.jsonl", "episode.json", "plot.png", "tactile.mp4")
-    existing = [out / n for n in names if (out / n).exists()]
-    if existing and not force:
-        raise DataError(f"{existing[0]} exists; pass --force to overwrite or choose another --out")
+    claim_output_files(*(out / n for n in names), force=force)
     out.mkdir(parents=True, exist_ok=True)
 
 

@@ -17,6 +17,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.outputs import claim_output_files
 
 __all__ = ["FIDELITY_JSON", "MONTAGE_PNG", "register"]
 
@@ -81,7 +82,7 @@ def _compare(
 ) -> None:
     """Real vs simulated sensor: lattice, noise, marker shift, imprint, brightness, squeeze window."""
     from letac.config import atomic_write_text
-    from letac.errors import DataError, InputError
+    from letac.errors import InputError
     from letac.sensor.compare import CompareOptions, compare_sides, fidelity_montage, measure_recording
     from letac.sensor.recording import open_recording
     from letac.tactile.inspect import write_png
@@ -92,9 +93,7 @@ def _compare(
     json_path = png_path = None
     if out is not None:
         json_path, png_path = out / FIDELITY_JSON, out / MONTAGE_PNG
-        for p in (json_path, png_path):
-            if p.exists() and not force:
-                raise DataError(f"{p} exists; pass --force to overwrite it")
+        claim_output_files(json_path, png_path, force=force)
 
     def say(side: str) -> Any:
         return lambda msg: print(f"{side}: {msg}", file=sys.stderr)
@@ -202,9 +201,7 @@ def _calibrate(
 
     if out.suffix != ".toml":
         raise ConfigError(f"--out {out} must name a .toml file (the bank is written beside it)")
-    for p in (out, bank_path(out)):
-        if p.exists() and not force:
-            raise ConfigError(f"{p} exists; pass --force to overwrite it")
+    claim_output_files(out, bank_path(out), force=force)
     options = CalibrationOptions(
         recordings=recordings,
         marker_pitch_mm=marker_pitch_mm,
@@ -280,8 +277,7 @@ def _fit_rig(
 
     if out.suffix != ".toml":
         raise ConfigError(f"--out {out} must name a .toml file")
-    if out.exists() and not force:
-        raise ConfigError(f"{out} exists; pass --force to overwrite it")
+    claim_output_files(out, force=force)
     given = load_collection_config(config)
     fitted, history = fit_rig(
         data,

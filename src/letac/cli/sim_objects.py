@@ -13,6 +13,7 @@ from typing import Annotated
 import typer
 
 from letac.cli.main import CliGroups
+from letac.outputs import claim_output_files
 
 __all__ = ["register"]
 
@@ -44,8 +45,7 @@ def _objects(
         return
     if out is None:
         raise InputError("letac sim objects needs --out FILE.toml (or --list)")
-    if out.exists() and not force:
-        raise InputError(f"{out} exists; pass --force to overwrite it")
+    claim_output_files(out, force=force)
     objects = procedural_objects(procedural, seed=seed, prefix=prefix)
     atomic_write_text(out, tomli_w.dumps(objects_to_mapping(objects)))
     kinds: dict[str, int] = {}

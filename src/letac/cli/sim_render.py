@@ -16,6 +16,7 @@ import typer
 
 from letac.cli.main import CliGroups
 from letac.cli.options import ObjectsFileOption, SensorProfileOption
+from letac.outputs import claim_output_files
 
 __all__ = ["register"]
 
@@ -54,7 +55,7 @@ def _render(
 ) -> None:
     """Render one GelSight frame of an object gripped at a width (and its ground truth)."""
     from letac.config import from_mapping, load_toml
-    from letac.errors import DataError, InputError
+    from letac.errors import InputError
     from letac.physics.objects import load_catalogue, load_objects_toml
     from letac.tactile.render import GelSightRenderer, RenderConfig
     from letac.tactile.render.scene import patch_at_width
@@ -71,9 +72,7 @@ def _render(
     truth_png = out.with_name(out.stem + "_truth.png")
     truth_npz = out.with_name(out.stem + "_truth.npz")
     targets = [out, truth_png, truth_npz] if truth else [out]
-    for path in targets:
-        if path.exists() and not force:
-            raise DataError(f"{path}: exists; pass --force to overwrite")
+    claim_output_files(*targets, force=force)
     if sensor_profile is not None and (render_config is not None or size_224):
         raise InputError(
             "--sensor-profile sets the frame (size, background, markers) itself; drop --render-config "

@@ -19,6 +19,7 @@ from typing import Annotated
 import typer
 
 from letac.cli.main import CliGroups
+from letac.outputs import claim_output_files
 
 __all__ = ["register"]
 
@@ -66,10 +67,7 @@ def _inspect(
     if out.exists() and not out.is_dir():
         raise DataError(f"{out} exists and is not a folder")
     targets = [out / f"{i:04d}_{p.stem}.png" for i, p in enumerate(paths)]
-    if not force:
-        for t in targets:
-            if t.exists():
-                raise DataError(f"{t} exists; pass --force to overwrite")
+    claim_output_files(*targets, force=force)
     feature_config = (
         from_mapping(FeatureConfig, load_toml(config), str(config)) if config is not None else None
     )
@@ -103,12 +101,11 @@ def _calibrate(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Fit the colour -> gradient map from ball presses and save it (for depth and --calibration)."""
-    from letac.errors import DataError, InputError
+    from letac.errors import InputError
     from letac.tactile.depth import calibrate_from_ball_presses, locate_ball_press
     from letac.tactile.inspect import read_rgb
 
-    if out.exists() and not force:
-        raise DataError(f"{out} exists; pass --force to overwrite it")
+    claim_output_files(out, force=force)
     if sim:
         from letac.tactile.depth import simulated_calibration
         from letac.tactile.render import GelSightRenderer
@@ -173,8 +170,8 @@ def _view(
         raise ConfigError(f"--seconds must be > 0, got {seconds:g}")
     if out is not None and out.suffix.lower() not in (".png", ".mp4"):
         raise ConfigError(f"--out must name a .png or .mp4 file, got {out}")
-    if out is not None and out.exists() and not force:
-        raise DataError(f"{out} exists; pass --force to overwrite it or choose another --out")
+    if out is not None:
+        claim_output_files(out, force=force)
     import cv2
 
     kept: list[TactileFrame] = []

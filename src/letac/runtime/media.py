@@ -17,16 +17,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.config import atomic_write_bytes
-from letac.errors import DataError, InputError
+from letac.errors import InputError
+from letac.outputs import claim_output_files
 from letac.runtime.loop import EpisodeRecord
 from letac.types import TactileFrame
 
 __all__ = ["plot_episode", "write_frames_video"]
-
-
-def _refuse(path: Path, force: bool) -> None:
-    if path.exists() and not force:
-        raise DataError(f"{path} exists; pass --force to overwrite or choose another --out")
 
 
 def plot_episode(episode: EpisodeRecord, path: str | Path, *, force: bool = False, title: str = "") -> Path:
@@ -38,7 +34,7 @@ def plot_episode(episode: EpisodeRecord, path: str | Path, *, force: bool = Fals
     import matplotlib.pyplot as plt
 
     out = Path(path)
-    _refuse(out, force)
+    claim_output_files(out, force=force)
     if not episode.ticks:
         raise InputError("episode has no ticks to plot")
     t = episode.column("time_s")
@@ -132,7 +128,7 @@ def write_images_video(
     import imageio.v2 as imageio
 
     out = Path(path)
-    _refuse(out, force)
+    claim_output_files(out, force=force)
     if not images:
         raise InputError(f"no images to write to {out}")
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,7 @@ import numpy as np
 
 from letac.config import atomic_write_text
 from letac.errors import DataError
+from letac.outputs import claim_output_files
 from letac.runtime.incidents import Incident
 from letac.runtime.loop import EpisodeRecord, TickRecord
 from letac.types import PlannedTrajectory
@@ -54,9 +55,7 @@ def json_ready(value: Any) -> Any:
 def save_episode(episode: EpisodeRecord, out_dir: str | Path, *, force: bool = False) -> list[Path]:
     """Write ``ticks.jsonl`` and ``episode.json`` into ``out_dir``; returns the paths."""
     out = Path(out_dir)
-    existing = [out / name for name in EPISODE_FILES if (out / name).exists()]
-    if existing and not force:
-        raise DataError(f"{existing[0]} exists; pass --force to overwrite or choose another --out")
+    claim_output_files(*(out / name for name in EPISODE_FILES), force=force)
     lines = [
         json.dumps(json_ready(dataclasses.asdict(t)), allow_nan=False, separators=(",", ":"))
         for t in episode.ticks

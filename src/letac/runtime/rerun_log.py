@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from letac.errors import DataError, InputError
+from letac.outputs import claim_output_files
 from letac.runtime.loop import EpisodeRecord, TickRecord
 from letac.types import TactileFrame
 
@@ -118,8 +119,7 @@ class RrdTarget:
     """An .rrd file written to a temporary name (``tmp``) and renamed to ``path`` on close."""
 
     def __init__(self, path: Path, force: bool) -> None:
-        if path.exists() and not force:
-            raise DataError(f"{path} exists; pass --force to overwrite it or choose another file")
+        claim_output_files(path, force=force, flag="file")
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         self.tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from letac.config import atomic_write_bytes
 from letac.errors import DataError, InputError
+from letac.outputs import claim_output_files
 from letac.tactile.contact import (
     ContactConfig,
     apply_morphology,
@@ -131,8 +132,7 @@ class DepthCalibration:
     def save(self, path: str | os.PathLike[str], *, force: bool = False) -> None:
         """Write the calibration to an ``.npz`` file atomically; refuse to overwrite without ``force``."""
         p = Path(path)
-        if p.exists() and not force:
-            raise DataError(f"{p} exists; pass force=True (--force) to overwrite it")
+        claim_output_files(p, force=force)
         meta = {
             "version": CALIBRATION_VERSION,
             "kind": "letac-depth-calibration",

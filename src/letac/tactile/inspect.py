@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from letac.config import atomic_write_bytes
 from letac.errors import DataError, InputError
+from letac.outputs import claim_output_files
 from letac.tactile.depth import DepthCalibration, DepthReconstructor
 from letac.tactile.features import FeatureConfig, TactileFeatureStream
 from letac.tactile.markers import MarkerTracking, as_u8, check_image
@@ -54,8 +55,7 @@ def read_rgb(path: str | os.PathLike[str]) -> NDArray[np.uint8]:
 def write_png(path: str | os.PathLike[str], rgb: NDArray[np.uint8], *, force: bool = False) -> None:
     """Write an RGB image as PNG atomically; refuse to overwrite without ``force``."""
     p = Path(path)
-    if p.exists() and not force:
-        raise DataError(f"{p} exists; pass --force to overwrite it")
+    claim_output_files(p, force=force)
     ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     if not ok:
         raise DataError(f"{p}: PNG encoding failed")

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from letac.config import atomic_write_bytes
 from letac.errors import DataError
+from letac.outputs import claim_output_files
 from letac.physics.objects import ObjectSpec, load_catalogue
 from letac.tactile.render.config import RenderConfig
 from letac.tactile.render.renderer import GelSightRenderer
@@ -117,8 +118,7 @@ def real_vs_sim_picture(
     out = Path(out_path)
     if not real.is_dir():
         raise DataError(f"{real}: no such folder; point it at the authors' data (letac-real-dev)")
-    if out.exists() and not force:
-        raise DataError(f"{out}: exists; pass force=True (--force) to overwrite")
+    claim_output_files(out, force=force)
     cfg = config if config is not None else RenderConfig.letac_dataset_224()
     renderer = GelSightRenderer(cfg)
     empty_paths = _frames(real, "empty", 25)
