@@ -32,7 +32,8 @@ def _placed(rest: tuple[float, float], travel: tuple[float, float]) -> MaterialF
 def test_a_round_moves_the_centre_and_the_rolling_by_the_closed_forms() -> None:
     """c moves by (rest_real - rest_sim) p; k by (travel_real - travel_sim) p / (K cos theta),
     per block and axis (a half turn: cos = -1); a compliance the step would make negative stops
-    at 0; a block only one side measured keeps its values."""
+    at 0; a block only one side measured keeps its values; with pixels that are not square
+    each axis uses its own pitch."""
     config = CollectionConfig(
         objects=("rigid_block", "gel_block"),
         protocol=dataclasses.replace(AUTHORS_PROTOCOL, impedance_stiffness_n_per_mm=0.5, per_object={}),
@@ -46,7 +47,7 @@ def test_a_round_moves_the_centre_and_the_rolling_by_the_closed_forms() -> None:
     real = _side({"rigid": _placed((-20.0, -10.0), (-4.0, -3.0)), "gel": _placed((-5.0, 0.0), (0.0, 0.0))})
     sim = _side({"rigid": _placed((-10.0, -12.0), (-1.0, -1.0))})
     pitch = 0.0667
-    fitted, record = placement_update(config, real, sim, pitch)
+    fitted, record = placement_update(config, real, sim, (pitch, pitch))
     rigid = fitted.rig.per_object["rigid_block"]
     assert rigid.contact_centre_x_mm == pytest.approx((-1.0 - 10.0 * pitch, 1.0 - 10.0 * pitch))
     assert rigid.contact_centre_y_mm == pytest.approx((-1.5 + 2.0 * pitch, 1.5 + 2.0 * pitch))
@@ -56,8 +57,18 @@ def test_a_round_moves_the_centre_and_the_rolling_by_the_closed_forms() -> None:
     assert "gel_block" not in fitted.rig.per_object and set(record) == {"rigid_block"}
     # a real travel smaller than the simulated one lowers the compliance, not below 0
     fast = _side({"rigid": _placed((-10.0, -12.0), (-30.0, -1.0))})
-    slowed, _ = placement_update(config, _side({"rigid": _placed((-10.0, -12.0), (0.0, -1.0))}), fast, pitch)
+    slowed, _ = placement_update(
+        config, _side({"rigid": _placed((-10.0, -12.0), (0.0, -1.0))}), fast, (pitch, pitch)
+    )
     assert slowed.rig.per_object["rigid_block"].rolling_compliance_mm_per_n == (0.0, 0.1)
+    # pixels that are not square: each axis moves by its own pitch
+    tall, _ = placement_update(config, real, sim, (pitch, 2.0 * pitch))
+    tall_rigid = tall.rig.per_object["rigid_block"]
+    assert tall_rigid.contact_centre_x_mm == pytest.approx(rigid.contact_centre_x_mm)
+    assert tall_rigid.contact_centre_y_mm == pytest.approx((-1.5 + 4.0 * pitch, 1.5 + 4.0 * pitch))
+    assert tall_rigid.rolling_compliance_mm_per_n == pytest.approx(
+        (rigid.rolling_compliance_mm_per_n[0], 0.1 + (-2.0) * 2.0 * pitch / (0.5 * -1.0))
+    )
 
 
 def test_the_fit_recovers_a_simulated_rigs_placement(tmp_path: Path) -> None:

@@ -13,7 +13,7 @@ the blocks with the rig so far, measures both sides alike and moves, per block a
 
     c <- c + (rest_real - rest_sim) p,      k <- k + (travel_real - travel_sim) p / (K R_aa),
 
-p the pixel pitch (mm/px), K the impedance stiffness (N/mm: under the still frames' full load
+p the pixel pitch along that axis (mm/px), K the impedance stiffness (N/mm: under the still frames' full load
 T = K |d|, the offset d moves the contact point by k K R d), R_aa the diagonal entry of the
 pad's turn from the offsets' axes to the image's for that axis (an axis the turn swaps with the
 other, |R_aa| < 0.2, keeps its compliance). Both are linear in what they move, so the rounds
@@ -29,7 +29,7 @@ c              ``contact_centre_{x,y}_mm``      mm, the block's contact centre (
 k              ``rolling_compliance_mm_per_n``  mm/N, per pad axis
 rest           ``imprint_rest_{x,y}_px``        px from the frame centre, without a load
 travel         ``imprint_travel_{x,y}_px_per_mm``  px per mm of leader offset
-p              ``pitch_mm``                     mm/px
+p              ``pitch_mm``                     mm/px, per image axis (x, y)
 K              ``impedance_stiffness_n_per_mm`` N/mm
 R              (``PadTurn`` of ``pad_rotation_deg``)  -, offsets' axes to the image's
 =============  ===============================  ==========================================
@@ -71,13 +71,16 @@ def placement_update(
     config: CollectionConfig,
     real: SideMeasurement,
     sim: SideMeasurement,
-    pitch_mm: float,
+    pitch_mm: tuple[float, float],
 ) -> tuple[CollectionConfig, dict[str, Any]]:
     """One round of the fit (module docstring): ``config`` with each collected block's contact
     centre and rolling compliance moved by the real minus the simulated placement figures, and
     the round's record (per block: the figures of both sides and the values set). A block
-    either side lacks keeps its values."""
-    require(pitch_mm > 0.0, f"pitch_mm must be > 0, got {pitch_mm}")
+    either side lacks keeps its values. ``pitch_mm`` is the image's pixel pitch (x, y), mm/px."""
+    require(
+        len(pitch_mm) == 2 and all(p > 0.0 for p in pitch_mm),
+        f"pitch_mm must be two pitches (x, y) > 0, got {pitch_mm}",
+    )
     rig = config.rig
     stiffness = config.protocol.impedance_stiffness_n_per_mm
     turn = _turn_diagonal(rig.pad_rotation_deg)
@@ -100,7 +103,7 @@ def placement_update(
         for axis in (0, 1):
             lo, hi = ranges[axis]
             a, b = rests[axis]
-            shift = (a - b) * pitch_mm if math.isfinite(a) and math.isfinite(b) else 0.0
+            shift = (a - b) * pitch_mm[axis] if math.isfinite(a) and math.isfinite(b) else 0.0
             centre.append((lo + shift, hi + shift))
             t_real, t_sim = travels[axis]
             if (
@@ -109,7 +112,7 @@ def placement_update(
                 and abs(turn[axis]) >= _MIN_TURN_COSINE
                 and stiffness > 0
             ):
-                moved = rolling[axis] + (t_real - t_sim) * pitch_mm / (stiffness * turn[axis])
+                moved = rolling[axis] + (t_real - t_sim) * pitch_mm[axis] / (stiffness * turn[axis])
                 rolling[axis] = min(max(moved, 0.0), MAX_ROLLING_MM_PER_N)
         per_object[obj] = RigOverride(
             contact_centre_x_mm=centre[0],
@@ -155,7 +158,7 @@ def fit_rig(
     if not any(canonical_material(o) in real.materials for o in config.objects):
         raise DataError(f"{data_dir} holds none of the collected blocks ({', '.join(config.objects)})")
     profile, _ = shared_profile(config.sensor_profile)
-    pitch = profile.mm_per_px
+    pitch = (profile.mm_per_px, profile.mm_per_px_y)
     history: list[dict[str, Any]] = []
     current = config
     with tempfile.TemporaryDirectory(prefix="letac-fit-rig-") as tmp:
