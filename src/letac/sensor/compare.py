@@ -424,8 +424,12 @@ def measure_recording(
         contrasts: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         where: list[tuple[float, str, int]] = []
         kept: list[float] = []
-        placed: list[tuple[float, float, float, float]] = []
-        for t in sample_by_load(trials, n_max):
+        placed: list[tuple[int, tuple[float, float, float, float]]] = []  # (trial's position, row)
+        # the shading slopes and contrast come from the unloaded trials where there are any: they
+        # go first, and a loaded trial then only fits its first disc (for the placement)
+        in_order = sample_by_load(trials, n_max)
+        position = {t.trial_id: i for i, t in enumerate(in_order)}
+        for t in sorted(in_order, key=lambda t: t.loaded is not False):
             reference = references.get(t.sensor_key)
             lat = lattices.get(t.sensor_key)
             tracker = trackers.get(t.sensor_key)
@@ -454,7 +458,9 @@ def measure_recording(
                 bright.append(look.brightness_change_dn)
                 grey_change[k] = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
                 shape = imprint_shape(look.excess_dn)
-                disc = imprint_disc(frames[k], reference, look, mask)
+                fitted_unloaded = bool(slopes[True]) and bool(contrasts[True])
+                wanted = first_centroid is None or t.loaded is False or not fitted_unloaded
+                disc = imprint_disc(frames[k], reference, look, mask) if wanted else None
                 if disc is not None:
                     slopes[t.loaded is False].append(disc.slopes_dn_per_px)
                     contrasts[t.loaded is False].append(disc.contrast_dn)
@@ -465,7 +471,7 @@ def measure_recording(
                 where.append((look.area_fraction, t.trial_id, k))
                 fig.frames_measured += 1
             if first_centroid is not None:
-                placed.append((*t.offset_mm, *first_centroid))
+                placed.append((position[t.trial_id], (*t.offset_mm, *first_centroid)))
             kept_here = _kept_at_slip(grey_change, t)
             if kept_here is not None:
                 kept.append(kept_here)
@@ -483,7 +489,7 @@ def measure_recording(
             fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
         fig.centroid_offset_px = _nanmedian(offsets)
         fig.elongation = _nanmedian(elong)
-        along_x, along_y = _placement(placed)
+        along_x, along_y = _placement([row for _, row in sorted(placed)])  # in recording order
         fig.imprint_rest_x_px, fig.imprint_travel_x_px_per_mm = along_x
         fig.imprint_rest_y_px, fig.imprint_travel_y_px_per_mm = along_y
         # the flattened dome is cleanest without a load; all frames where no trial says so
