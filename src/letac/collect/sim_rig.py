@@ -325,13 +325,17 @@ class DualArmSimRig:
     def contact_centre_now_mm(self) -> tuple[float, float]:
         """Where the block's face touches the pad now (sensor frame, mm): the placed centre
         rolled along the load, by the rolling compliance times the external load per axis."""
-        cx, cy = self.contact_centre_mm
         kx, ky = self.rolling_compliance_mm_per_n
         if kx == 0.0 and ky == 0.0:
-            return cx, cy
-        ux, uy = self._load_direction()
-        load = self.tangential_load_n
-        return cx + kx * load * ux, cy + ky * load * uy
+            return self.contact_centre_mm
+        return self._rolled_centre(self._load_direction(), self.tangential_load_n)
+
+    def _rolled_centre(self, direction: tuple[float, float], load_n: float) -> tuple[float, float]:
+        """The placed centre rolled by the rolling compliance times ``load_n`` (N) along the
+        load's unit ``direction`` in the pad image (mm)."""
+        cx, cy = self.contact_centre_mm
+        kx, ky = self.rolling_compliance_mm_per_n
+        return cx + kx * load_n * direction[0], cy + ky * load_n * direction[1]
 
     def contact_patch(self) -> ContactPatch | None:
         """What the gel feels now (None when the follower no longer touches the block)."""
@@ -355,7 +359,7 @@ class DualArmSimRig:
             gel_depth_mm=cp.gel_relief_mm,
             squeeze_mm=cp.sensor_squeeze_mm,
             conformity=cp.conformity,
-            center_mm=self.contact_centre_now_mm(),
+            center_mm=self._rolled_centre((ux, uy), load),
             shear_mm=(shear * ux, shear * uy),
             stick_ratio=stick,
             slip_mm=(-self.slide_mm * ux, -self.slide_mm * uy),
