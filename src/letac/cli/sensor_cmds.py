@@ -17,6 +17,7 @@ from typing import Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
+from letac.cli.options import WorkersOption
 from letac.outputs import claim_output_files
 
 __all__ = ["FIDELITY_JSON", "MONTAGE_PNG", "register"]
@@ -142,9 +143,7 @@ def _calibrate(
             help="Trials per material measured on each side (more: a steadier choice of pad).",
         ),
     ] = 12,
-    workers: Annotated[
-        int, typer.Option("--workers", help="Processes for the simulated rounds (0: one per CPU).")
-    ] = 0,
+    workers: WorkersOption = 0,
     dome_mm: Annotated[
         list[float] | None,
         typer.Option(
@@ -264,9 +263,7 @@ def _fit_rig(
     measure_trials: Annotated[
         int, typer.Option("--measure-trials", help="Trials per material measured on each side.")
     ] = 24,
-    workers: Annotated[
-        int, typer.Option("--workers", help="Processes for the simulated rounds (0: one per CPU).")
-    ] = 0,
+    workers: WorkersOption = 0,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing config.")] = False,
 ) -> None:
     """Fit where the rig places each block on the pad and how it rolls under the load to real frames."""
