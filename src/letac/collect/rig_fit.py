@@ -13,12 +13,12 @@ the blocks with the rig so far, measures both sides alike and moves, per block a
 
     c <- c + (rest_real - rest_sim) p,      k <- k + (travel_real - travel_sim) p / (K R_aa),
 
-p the pixel pitch along that axis (mm/px), K the impedance stiffness (N/mm: under the still frames' full load
-T = K |d|, the offset d moves the contact point by k K R d), R_aa the diagonal entry of the
-pad's turn from the offsets' axes to the image's for that axis (an axis the turn swaps with the
-other, |R_aa| < 0.2, keeps its compliance). Both are linear in what they move, so the rounds
-converge in two or three. Only real frames are fitted: the blocks, the sensor profile and the
-protocol stay as given.
+p the pixel pitch along that axis (mm/px), K the impedance stiffness (N/mm: under the still
+frames' full load T = K |d|, the offset d moves the contact point by k K R d), R_aa the diagonal
+entry of the pad's turn from the offsets' axes to the image's for that axis (an axis the turn
+swaps with the other, |R_aa| < 0.2, keeps its compliance). Both are linear in what they move, so
+the rounds converge in two or three. Only real frames are fitted: the blocks, the sensor profile
+and the protocol stay as given.
 
 Symbol table (symbol -> code name -> unit):
 

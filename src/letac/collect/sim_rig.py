@@ -325,9 +325,6 @@ class DualArmSimRig:
     def contact_centre_now_mm(self) -> tuple[float, float]:
         """Where the block's face touches the pad now (sensor frame, mm): the placed centre
         rolled along the load, by the rolling compliance times the external load per axis."""
-        kx, ky = self.rolling_compliance_mm_per_n
-        if kx == 0.0 and ky == 0.0:
-            return self.contact_centre_mm
         return self._rolled_centre(self._load_direction(), self.tangential_load_n)
 
     def _rolled_centre(self, direction: tuple[float, float], load_n: float) -> tuple[float, float]:
