@@ -160,6 +160,63 @@ def test_start_margin_and_still_frames_follow_the_protocol(name: str, renderer: 
     assert margin == pytest.approx(0.8, abs=2 * FRAME_STEP_MM + 0.05)
 
 
+@pytest.mark.parametrize("backend", ["rig", "world"])
+def test_a_start_width_starts_every_trial_there_whatever_the_load(
+    backend: str, renderer: GelSightRenderer
+) -> None:
+    """With ``start_width_mm`` every trial starts at that width (the gripper at rest after the
+    grasp), whatever its load; the slip still comes where friction equals the load, so the
+    margin before slip follows the load (independent reference: the contact law and the finger
+    compliance, as in test_labels_follow_coulomb); it takes precedence over a start margin."""
+    from letac.collect.world_rig import WorldCollectionRig
+
+    obj = load_catalogue()["rigid_block"]
+
+    def make(seed: int) -> DualArmSimRig | WorldCollectionRig:
+        if backend == "rig":
+            return DualArmSimRig(obj, renderer, rng=np.random.default_rng(seed), with_truth=False)
+        return WorldCollectionRig(obj, renderer, seed=seed)
+
+    def total_squeeze(rig: DualArmSimRig | WorldCollectionRig, force_n: float) -> float:
+        if isinstance(rig, DualArmSimRig):
+            return rig.law.squeeze_at(force_n) + rig.arm.finger_compliance_mm_per_n * force_n
+        return rig._follower_law().squeeze_at(force_n)
+
+    start = obj.width_mm - total_squeeze(make(0), 8.0)  # the width an 8 N grip stands at
+    protocol = ProtocolConfig(
+        start_width_mm=start,
+        start_margin_mm=(0.3, 0.3),
+        still_frames=6,
+        max_offset_x_mm=3.2,
+        max_offset_y_mm=11.0,
+        impedance_stiffness_n_per_mm=0.44,
+    )
+    loads: list[float] = []
+    for seed in range(4):
+        rig = make(seed)
+        assert rig.grasp_force_for_width(start) == pytest.approx(8.0, rel=1e-3)
+        rec = run_release_trial(rig, protocol, np.random.default_rng(seed))
+        widths = np.asarray(rec.width_mm)
+        assert widths[0] == pytest.approx(start, abs=0.02)
+        assert np.ptp(widths[:6]) < 1e-3  # the still frames at the start width
+        assert rec.slipped, rec.end_reason
+        # the margin is where friction equals the load, less the fixed start (the slip is
+        # detected up to three frames after its onset at the opening speed)
+        f_slip = rec.load_n[0] / (obj.mu_gel + obj.mu_dummy)
+        expected = obj.width_mm - total_squeeze(rig, f_slip) - start
+        assert rec.p_slip_mm - widths[0] == pytest.approx(expected, abs=3 * FRAME_STEP_MM + 0.02)
+        loads.append(rec.load_n[0])
+    assert np.ptp(loads) > 0.5  # trials of different loads, all from the one width
+    assert rig.grasp_force_for_width(obj.width_mm + 0.5) == 0.0
+
+
+def test_a_start_width_outside_the_stroke_is_refused() -> None:
+    with pytest.raises(ConfigError, match="start_width_mm"):
+        ProtocolConfig(start_width_mm=0.0)
+    with pytest.raises(ConfigError, match="start_width_mm"):
+        ProtocolOverride(start_width_mm=float("nan"))
+
+
 @pytest.mark.parametrize("margin_mm", [0.2, 1.6])
 def test_recorded_frames_keep_the_first_frames_and_the_true_slip_label(
     margin_mm: float, renderer: GelSightRenderer

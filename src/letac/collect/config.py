@@ -83,6 +83,11 @@ def _check_per_object_fields(fields: ProtocolOverride | ProtocolConfig) -> None:
         require(value is None or value >= 0.0, f"{name} must be >= 0 mm")
     if fields.start_margin_mm is not None:
         _check_range("start_margin_mm", fields.start_margin_mm, 0.0, 20.0)
+    if fields.start_width_mm is not None:
+        require(
+            math.isfinite(fields.start_width_mm) and 0.0 < fields.start_width_mm <= 110.0,
+            f"start_width_mm must be in (0, 110] mm (the gripper's stroke), got {fields.start_width_mm}",
+        )
     if fields.still_frames is not None:
         require(0 <= fields.still_frames <= 600, "still_frames must be in [0, 600]")
     if fields.recorded_frames is not None:
@@ -100,6 +105,7 @@ class ProtocolOverride:
     """
 
     start_margin_mm: Range | None = None
+    start_width_mm: float | None = None
     still_frames: int | None = None
     recorded_frames: int | None = None
     max_offset_x_mm: float | None = None
@@ -126,6 +132,14 @@ class ProtocolConfig:
     authors' recordings start 0.3-1.35 mm before slip (10th-90th percentile over the four blocks
     of ``letac-real-dev``, median 0.82) with 5-8 still frames (median 6), which
     ``(0.3, 1.35)`` and 6 reproduce (``letac sensor compare`` measures both).
+    ``start_width_mm`` (None: off; takes precedence over ``start_margin_mm``) starts every
+    trial at that gripper width instead, whatever its load, as the authors' rig does: every
+    trial of a block in ``letac-real-dev`` starts at one width (3D print 17.70 mm, hard rubber
+    7.60, gel 8.70, soft rubber 16.40 loaded and 16.70 in its unloaded session), so how far
+    before slip it starts follows the load (a heavier load slips at a narrower width, closer to
+    the start). A margin drawn independently of the load spreads a collection's start widths by
+    0.8-1.5 mm (10th-90th percentile) and ties them to the load (correlation -0.76 to -0.89), a
+    cue the real recordings do not hold. The follower's force there is the rig's (``CollectionRig.grasp_force_for_width``).
     ``recorded_frames`` (None: every frame to the end of the post-slip window) keeps only the
     first that many frames of a trial, as the authors' recordings do (20 frames, 30 for the 3D
     print, whether or not the block has slipped by then); the trial still runs until slip, so
@@ -167,6 +181,7 @@ class ProtocolConfig:
     empty_trial_fraction: float = 0.2
     empty_frames: int = 10
     start_margin_mm: Range | None = None
+    start_width_mm: float | None = None
     still_frames: int = 0
     recorded_frames: int | None = None
     no_load_fraction: float = 0.0

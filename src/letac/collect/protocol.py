@@ -48,7 +48,9 @@ class CollectionRig(Protocol):
     source. ``grasp`` closes both grippers on the block at the given follower force and waits
     until still; ``grasp_force_for_margin`` is the follower force at which the gripper stands
     ``margin_mm`` narrower than the width where its grip would just carry ``load_n`` (the
-    protocol's start margin before slip); ``load_block`` moves the leader by the offsets and
+    protocol's start margin before slip); ``grasp_force_for_width`` the follower force at which
+    it stands at ``width_mm`` on the block (the protocol's start width; 0 where the block is
+    narrower); ``load_block`` moves the leader by the offsets and
     waits ``settle_s``;
     ``follower_speed_mm_s`` is the follower end-effector speed; ``external_load_n`` the measured
     horizontal load; ``in_contact`` whether the follower still touches the block;
@@ -67,6 +69,8 @@ class CollectionRig(Protocol):
     def grasp(self, force_n: float) -> None: ...
 
     def grasp_force_for_margin(self, margin_mm: float, load_n: float) -> float: ...
+
+    def grasp_force_for_width(self, width_mm: float) -> float: ...
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None: ...
 
@@ -182,7 +186,10 @@ def run_release_trial(
     ``offsets_mm`` and ``no_load`` (None: drawn) take those two from a collection that spreads
     them over its trials itself (``ProtocolConfig.stratified``)."""
     dx, dy = draw_leader_offsets_mm(protocol, rng) if offsets_mm is None else offsets_mm
-    if protocol.start_margin_mm is not None:
+    if protocol.start_width_mm is not None:
+        # every trial of the block starts at one width, whatever its load (the authors' rig)
+        grasp_force = rig.grasp_force_for_width(protocol.start_width_mm)
+    elif protocol.start_margin_mm is not None:
         # the initial grasp a given width before slip (the margin the real recordings show)
         margin = float(rng.uniform(*protocol.start_margin_mm))
         load = protocol.impedance_stiffness_n_per_mm * math.hypot(dx, dy)

@@ -128,6 +128,12 @@ class WorldCollectionRig:
         law = self._follower_law()
         return force_before_slip(law.squeeze_at, self.obj.mu_gel + self.obj.mu_dummy, margin_mm, load_n)
 
+    def grasp_force_for_width(self, width_mm: float) -> float:
+        """Follower force (N) at which the gripper stands at ``width_mm`` on the block (the
+        world's own law with the finger compliance, as in :meth:`grasp`); 0 where the block is
+        not wider."""
+        return self._follower_law().force_at(self.obj.width_mm - width_mm)
+
     def _follower_law(self) -> ContactLaw:
         """The world's own contact law of the follower (same object with the follower's mass,
         gel, contact centre and finger compliance): the width :meth:`grasp` starts at and the
