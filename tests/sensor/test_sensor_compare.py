@@ -296,6 +296,15 @@ def test_real_dev_folder_figures(real_dev_dir: Path) -> None:
         assert fig.frames_measured > 0 and fig.frames_lost == 0
         assert 5 <= fig.still_frames <= 7 and fig.n_frames in (20, 30)
         assert 0.0 < fig.margin_mm < 2.0
+    # the authors' rig starts every trial of a block at one width (soft rubber: two sessions)
+    starts = {name: (fig.start_width_mm, fig.start_width_spread_mm) for name, fig in side.materials.items()}
+    assert starts["rigid"] == pytest.approx((17.70, 0.0), abs=0.01)
+    assert starts["hard_rubber"] == pytest.approx((7.60, 0.0), abs=0.01)
+    assert starts["gel"] == pytest.approx((8.70, 0.0), abs=0.01)
+    assert starts["soft_rubber"] == pytest.approx((16.40, 0.30), abs=0.01)
+    # at that one width the still frames follow the load, above their chance level
+    for name, fig in side.materials.items():
+        assert fig.load_response_dn_per_mm > 0.03, name
 
 
 def test_the_protocols_load_figures(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
@@ -323,6 +332,37 @@ def test_the_protocols_load_figures(tmp_path: Path, base_trials: list[SynthTrial
         assert not row["in_worst_ratio"] and row["reason"]
         assert row["sim"] is None  # the store without offsets
         assert f"rigid.{name}" not in out["figures_in_worst_ratio"]
+
+
+def test_the_imprint_area_split_by_load(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    """``imprint_area_no_load`` / ``_loaded``: the median imprint area over the frames of the
+    trials without / with a load. A no-load trial that shows nothing (no-contact frames, though
+    recorded as in contact) reads 0, the loaded ones the rendered block's own area; reported
+    beside the table, not in the worst ratio."""
+    rigid = [t for t in base_trials if t.block and t.block[2] == "rigid_block"]
+    empty = [t for t in base_trials if t.block is None]
+    blank = dataclasses.replace(
+        rigid[0], number=7, frames=np.repeat(empty[0].frames[:1], len(rigid[0].widths), axis=0)
+    )
+    trials = [blank, *rigid, *empty]
+    offsets = {blank.number: 0.0, rigid[0].number: 3.0, rigid[1].number: 5.0}
+    write_store(tmp_path / "split", trials, load_r_mm={**offsets, **{t.number: 0.0 for t in empty}})
+    side = measure_recording(open_recording(tmp_path / "split"))
+    fig = side.materials["rigid"]
+    assert fig.imprint_area_no_load == pytest.approx(0.0, abs=1e-3)
+    loaded_alone = measure_recording(open_recording(_store(tmp_path / "alone", [*rigid, *empty])))
+    assert fig.imprint_area_loaded == pytest.approx(loaded_alone.materials["rigid"].imprint_area_fraction)
+    assert fig.imprint_area_loaded > 0.02
+    rows = {(f["material"], f["name"]): f for f in compare_sides(side, side).to_json()["figures"]}
+    names = ("imprint_area_no_load", "imprint_area_loaded", "load_response_dn_per_mm", "start_width_mm")
+    for name in (*names, "start_width_spread_mm"):
+        assert not rows[("rigid", name)]["in_worst_ratio"] and rows[("rigid", name)]["reason"]
+    assert fig.start_width_mm == pytest.approx(10.0) and fig.start_width_spread_mm == pytest.approx(0.0)
+
+
+def _store(root: Path, trials: list[SynthTrial]) -> Path:
+    write_store(root, trials)
+    return root
 
 
 def test_a_capped_sample_keeps_the_share_of_trials_without_a_load() -> None:

@@ -16,12 +16,14 @@ from letac.sensor.measure import (
     frame_size,
     imprint_area_fraction,
     imprint_shape,
+    load_response_dn_per_mm,
     marker_lattice,
     marker_mask,
     marker_shift_px,
     mean_frame,
     reference_tracker,
     squeeze_window,
+    still_difference,
     temporal_noise,
     track_markers,
 )
@@ -265,3 +267,31 @@ def test_the_imprint_disc_recovers_a_linear_colour_ramp() -> None:
         )
         is None
     )
+
+
+def test_still_difference_closes_the_dots() -> None:
+    """A view whose only change is its dots moving by 3 px reads ~0 (the dots are closed), and a
+    2 DN tint over the whole view reads 2 DN everywhere."""
+    ref, _, _ = drawn_lattice((120, 160), (16.0, 14.0), 0.0, 2)
+    moved = _shifted(ref, 3.0, 0.0)
+    assert np.abs(still_difference(moved[None], ref, 5)).max() < 0.5
+    tinted = np.clip(ref.astype(np.int16) + 2, 0, 255).astype(np.uint8)
+    assert still_difference(tinted[None], ref, 5) == pytest.approx(2.0, abs=0.05)
+
+
+def test_load_response_reads_a_pattern_that_follows_the_load(rng: np.random.Generator) -> None:
+    """Views D_i = s_i + r_i P (s_i a scatter that ignores the load): the response is the mean
+    |P| up to the chance level it takes off (the shuffled loads' mean |corr| with the true ones,
+    about 0.13 for 40 trials), and 0 for P = 0 however large the scatter."""
+    n = 40
+    loads = rng.uniform(0.0, 12.0, n)
+    pattern = rng.normal(0.0, 1.0, (8, 8, 3)).astype(np.float32)
+    scatter = rng.normal(0.0, 2.0, (n, 8, 8, 3)).astype(np.float32)
+    following = [scatter[i] * 0.05 + loads[i] * pattern for i in range(n)]
+    response = load_response_dn_per_mm(following, loads)
+    assert 0.75 * np.abs(pattern).mean() < response <= np.abs(pattern).mean()
+    assert load_response_dn_per_mm(list(scatter), loads) == pytest.approx(0.0, abs=0.05)
+    assert math.isnan(load_response_dn_per_mm(following[:2], loads[:2]))
+    assert math.isnan(load_response_dn_per_mm(following, np.full(n, 3.0)))
+    with pytest.raises(InputError, match="one load per"):
+        load_response_dn_per_mm(following, loads[:-1])

@@ -33,7 +33,18 @@ The protocol's load, per material (reported beside the squeeze window, not in th
 norm (how fast the grip needed falls with the load: the rig's stiffness over the block's
 friction and compliance); and the marker shift split by load, ``marker_shift_no_load_px`` and
 ``marker_shift_loaded_px`` (the squeeze's own marker field and the one under a load, which
-``letac sensor calibrate`` fits apart).
+``letac sensor calibrate`` fits apart), and the imprint area split the same way,
+``imprint_area_no_load`` and ``imprint_area_loaded`` (medians over the frames of each: in the
+authors' recordings a soft block's imprint without a load is a tenth of the one under a load);
+and ``load_response_dn_per_mm`` (:func:`letac.sensor.measure.load_response_dn_per_mm`), how
+strongly the loaded trials' still frames, markers closed, change with their load offset: at
+the authors' one start width per block their still frames differ by the load and the
+placement's scatter, and the slope is taken less its chance level (loads shuffled).
+
+Where the trials start (reported, not in the worst ratio: an absolute width): ``start_width_mm``,
+the median gripper width at a trial's first frame, and ``start_width_spread_mm``, its 90th minus
+10th percentile over the material's trials (0 in the authors' recordings: their rig starts every
+trial of a block at one width, so the margin before slip follows the load).
 
 Where the block sits on the pad, per material (reported, not in the worst ratio: the rig's
 placement, not the sensor's appearance): the centroid of the imprint's disc
@@ -72,15 +83,18 @@ from letac.sensor.measure import (
     LUMA_WEIGHTS,
     STILL_TOLERANCE_MM,
     MarkerLattice,
+    SqueezeWindow,
     TemporalNoise,
     contact_appearance,
     imprint_disc,
     imprint_shape,
+    load_response_dn_per_mm,
     marker_lattice,
     marker_mask,
     mean_frame,
     reference_tracker,
     squeeze_window,
+    still_difference,
     temporal_noise,
     track_markers,
 )
@@ -175,7 +189,10 @@ class MaterialFigures:
     module docstring
     (``no_load_fraction``, ``offset_r_median_mm``, ``slip_width_slope_mm_per_mm``, and the marker
     shift split by load: ``marker_shift_no_load_px`` over the frames of trials without a load,
-    the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others), and
+    the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others; the imprint
+    area the same way, ``imprint_area_no_load`` and ``imprint_area_loaded``, and the still
+    frames' ``load_response_dn_per_mm`` over up to ``LOAD_RESPONSE_TRIALS`` loaded trials), the trials' start
+    width and its spread (``start_width_mm``, ``start_width_spread_mm``), and
     ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip), and the
     placement figures ``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm`` (module
     docstring; over the measured trials with known offsets and an imprint's disc). Counts:
@@ -197,6 +214,11 @@ class MaterialFigures:
     no_load_fraction: float = math.nan
     marker_shift_no_load_px: float = math.nan
     marker_shift_loaded_px: float = math.nan
+    imprint_area_no_load: float = math.nan
+    imprint_area_loaded: float = math.nan
+    load_response_dn_per_mm: float = math.nan
+    start_width_mm: float = math.nan
+    start_width_spread_mm: float = math.nan
     offset_r_median_mm: float = math.nan
     slip_width_slope_mm_per_mm: float = math.nan
     darkening_kept_at_slip: float = math.nan
@@ -413,10 +435,12 @@ def measure_recording(
         fig.trials_with_slip = sum(1 for w in windows if math.isfinite(w.margin_mm))
         fig.n_frames = _nanmedian([w.n_frames for w in windows])
         fig.still_frames = _nanmedian([w.still_frames for w in windows])
+        fig.start_width_mm, fig.start_width_spread_mm = _start_widths(trials)
         fig.no_load_fraction, fig.offset_r_median_mm, fig.slip_width_slope_mm_per_mm = _load_figures(trials)
         shifts: list[float] = []
         by_load: dict[bool, list[float]] = {False: [], True: []}
         areas: list[float] = []
+        areas_by_load: dict[bool, list[float]] = {False: [], True: []}
         bright: list[tuple[float, float, float]] = []
         offsets: list[float] = []
         elong: list[float] = []
@@ -455,6 +479,8 @@ def measure_recording(
                 mask = marker_mask(recording.image_shape, [ref_px, pos[k]], radius)
                 look = contact_appearance(frames[k], reference, mask, opts.imprint_threshold_dn)
                 areas.append(look.area_fraction)
+                if t.loaded is not None:
+                    areas_by_load[t.loaded].append(look.area_fraction)
                 bright.append(look.brightness_change_dn)
                 grey_change[k] = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
                 shape = imprint_shape(look.excess_dn)
@@ -484,6 +510,9 @@ def measure_recording(
         fig.marker_shift_loaded_px = _trimmed_mean(by_load[True])
         fig.darkening_kept_at_slip = _nanmedian(kept)
         fig.imprint_area_fraction = _nanmedian(areas)
+        fig.load_response_dn_per_mm = _load_response(recording, trials, windows, references, lattices)
+        fig.imprint_area_no_load = _nanmedian(areas_by_load[False])
+        fig.imprint_area_loaded = _nanmedian(areas_by_load[True])
         if bright:
             b = np.median(np.array(bright), axis=0)
             fig.brightness_change_dn = (float(b[0]), float(b[1]), float(b[2]))
@@ -711,20 +740,69 @@ def _material_value(fig: MaterialFigures, name: str) -> float:
 
 _LOAD_REASON = "the protocol's load, reported beside the squeeze window"
 _PLACEMENT_REASON = "where the rig places the block (a signed position or travel), reported"
+_START_REASON = "the gripper width the trials start at (an absolute width), reported"
 #: Material figures reported beside the table, not in the worst ratio (module docstring): name,
 #: unit, floor, why (the protocol's load, and how the contact fades towards the slip).
 _REPORTED_FIGURES = (
     ("no_load_fraction", "-", 0.02, _LOAD_REASON),
     ("marker_shift_no_load_px", "px", 0.05, _LOAD_REASON),
     ("marker_shift_loaded_px", "px", 0.05, _LOAD_REASON),
+    ("imprint_area_no_load", "fraction", 0.001, _LOAD_REASON),
+    ("imprint_area_loaded", "fraction", 0.001, _LOAD_REASON),
+    ("load_response_dn_per_mm", "DN/mm", 0.01, _LOAD_REASON),
     ("offset_r_median_mm", "mm", 0.1, _LOAD_REASON),
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005, _LOAD_REASON),
     ("darkening_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
+    ("start_width_mm", "mm", 0.05, _START_REASON),
+    ("start_width_spread_mm", "mm", 0.05, _START_REASON),
     ("imprint_rest_x_px", "px", 2.0, _PLACEMENT_REASON),
     ("imprint_rest_y_px", "px", 2.0, _PLACEMENT_REASON),
     ("imprint_travel_x_px_per_mm", "px/mm", 0.5, _PLACEMENT_REASON),
     ("imprint_travel_y_px_per_mm", "px/mm", 0.5, _PLACEMENT_REASON),
 )
+
+
+#: At most this many loaded trials per material enter the load response (evenly sampled).
+LOAD_RESPONSE_TRIALS = 60
+
+
+def _load_response(
+    recording: SensorRecording,
+    trials: Sequence[RecordedTrial],
+    windows: Sequence[SqueezeWindow],
+    references: dict[str, NDArray[np.float32]],
+    lattices: dict[str, MarkerLattice],
+) -> float:
+    """``load_response_dn_per_mm`` of one material (module docstring) over up to
+    ``LOAD_RESPONSE_TRIALS`` of its loaded trials with a known offset and a reference, each
+    against its own sensor's reference."""
+    still = {t.trial_id: w.still_frames for t, w in zip(trials, windows, strict=True)}
+    usable = [
+        t
+        for t in trials
+        if t.loaded and math.isfinite(t.load_r_mm) and t.sensor_key in references and t.sensor_key in lattices
+    ]
+    views: list[NDArray[np.float32]] = []
+    loads: list[float] = []
+    for t in sample_evenly(usable, LOAD_RESPONSE_TRIALS):
+        lattice = lattices[t.sensor_key]
+        dot_px = math.ceil(max(lattice.dot_w_px, lattice.dot_h_px))
+        frames = recording.frames(t.trial_id)[: max(still[t.trial_id], 1)]
+        views.append(still_difference(frames, references[t.sensor_key], dot_px))
+        loads.append(t.load_r_mm)
+    return load_response_dn_per_mm(views, loads)
+
+
+def _start_widths(trials: Sequence[RecordedTrial]) -> tuple[float, float]:
+    """The median gripper width (mm) at the first frame of ``trials`` and its spread, the 90th
+    minus the 10th percentile (mm): the authors' rig starts every trial of a block at one width
+    (spread 0), a rig that starts a drawn margin before slip at widths that follow the load."""
+    first = np.array([float(t.width_mm[0]) for t in trials if t.width_mm.size], dtype=np.float64)
+    first = first[np.isfinite(first)]
+    if first.size == 0:
+        return math.nan, math.nan
+    p10, p50, p90 = np.percentile(first, [10.0, 50.0, 90.0])
+    return float(p50), float(p90 - p10)
 
 
 def _undefined_reason(real: float, sim: float) -> str:

@@ -26,6 +26,9 @@ The figures (one function each):
   block shows its own slopes, which grow linearly from the disc's centre, so this is the
   sensor's colour response to surface slope up to the dome's curvature.
 * :func:`squeeze_window` - a trial's start margin before slip (mm), frame count, still frames.
+* :func:`load_response_dn_per_mm` - how strongly the still frames' appearance (markers closed,
+  :func:`dots_closed`; :func:`still_difference`) follows the trials' load: the mean |per-pixel
+  slope| on the offset, less its chance level.
 """
 
 from __future__ import annotations
@@ -61,17 +64,20 @@ __all__ = [
     "TemporalNoise",
     "brightness_change_dn",
     "contact_appearance",
+    "dots_closed",
     "frame_size",
     "imprint_area_fraction",
     "imprint_disc",
     "imprint_map",
     "imprint_shape",
+    "load_response_dn_per_mm",
     "marker_lattice",
     "marker_mask",
     "marker_shift_px",
     "mean_frame",
     "reference_tracker",
     "squeeze_window",
+    "still_difference",
     "temporal_noise",
     "track_markers",
 ]
@@ -626,3 +632,73 @@ def squeeze_window(
     still = int(moving[0]) if moving.size else int(widths.size)
     margin = float(p_slip_mm) - float(widths[0]) if math.isfinite(float(p_slip_mm)) else float("nan")
     return SqueezeWindow(margin, int(widths.size), still)
+
+
+#: The load response's grid: the smoothed difference images are reduced to this size (px) before
+#: the per-pixel fit (the response is a rim or band a few mm wide; a coarse grid keeps the noise
+#: of the fit low and the figure independent of the frame size).
+LOAD_RESPONSE_GRID_PX = 56
+#: Gaussian blur (px, at the frame's size) of the difference images before the reduction.
+LOAD_RESPONSE_BLUR_PX = 2.0
+
+
+def dots_closed(image: NDArray[np.floating] | NDArray[np.uint8], dot_px: int) -> NDArray[np.float32]:
+    """``image`` (H, W, 3) with its dark marker dots filled in by a grey closing (dilation then
+    erosion per channel) with a disc of diameter ``dot_px`` + 4 px: what the sensor shows of the
+    contact without the markers' own motion (float32, DN)."""
+    size = max(int(dot_px), 1) + 4
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    return np.asarray(cv2.morphologyEx(np.asarray(image, dtype=np.float32), cv2.MORPH_CLOSE, kernel))
+
+
+def still_difference(
+    still_frames: NDArray[np.uint8] | NDArray[np.floating],
+    reference: NDArray[np.floating] | NDArray[np.uint8],
+    dot_px: int,
+) -> NDArray[np.float32]:
+    """A trial's still view against the reference, for :func:`load_response_dn_per_mm`: the mean
+    of ``still_frames`` ((T, H, W, 3), the gripper at its start width) minus ``reference``, both
+    with their dots closed (:func:`dots_closed`), blurred by ``LOAD_RESPONSE_BLUR_PX`` and
+    reduced to ``LOAD_RESPONSE_GRID_PX`` squared (float32, DN)."""
+    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(reference)))
+    diff = dots_closed(frames.mean(axis=0), dot_px) - dots_closed(reference, dot_px)
+    blurred = cv2.GaussianBlur(diff, (0, 0), LOAD_RESPONSE_BLUR_PX)
+    g = LOAD_RESPONSE_GRID_PX
+    return np.asarray(cv2.resize(blurred, (g, g), interpolation=cv2.INTER_AREA), dtype=np.float32)
+
+
+#: Load permutations whose mean is the chance level :func:`load_response_dn_per_mm` takes off.
+LOAD_RESPONSE_PERMUTATIONS = 8
+
+
+def load_response_dn_per_mm(
+    differences: Sequence[NDArray[np.floating]], loads_mm: Sequence[float], seed: int = 0
+) -> float:
+    """How strongly the contact's appearance follows the load, DN per mm of load offset: the mean
+    over pixels and channels of the least-squares slope |d D / d r| of the trials' still views D
+    (:func:`still_difference`, one per trial) on their loads r (leader offset norm, mm), less
+    the same for the loads shuffled among the trials (the mean over
+    ``LOAD_RESPONSE_PERMUTATIONS`` seeded shuffles: what the views' own trial-to-trial scatter
+    reads as a slope), floored at 0. NaN with fewer than 3 trials or without a spread of loads.
+
+    At one start width (the authors' protocol) a trial's still frames differ from another's by
+    the load and by the scatter of the block's placement; a view that does not change with the
+    load reads 0, however much it scatters.
+    """
+    r = np.asarray(loads_mm, dtype=np.float64).reshape(-1)
+    if len(differences) != r.size:
+        raise InputError("load_response_dn_per_mm needs one load per still view")
+    ok = np.isfinite(r)
+    if ok.sum() < 3 or float(np.ptp(r[ok])) <= 0.0:
+        return math.nan
+    kept = [d for d, k in zip(differences, ok, strict=True) if k]
+    x = np.stack([np.asarray(d, dtype=np.float64).reshape(-1) for d in kept])
+    x -= x.mean(axis=0)
+    rc = r[ok] - r[ok].mean()
+
+    def mean_abs_slope(loads: NDArray[np.float64]) -> float:
+        return float(np.abs(loads @ x / float(loads @ loads)).mean())
+
+    rng = np.random.default_rng(seed)
+    chance = float(np.mean([mean_abs_slope(rng.permutation(rc)) for _ in range(LOAD_RESPONSE_PERMUTATIONS)]))
+    return max(mean_abs_slope(rc) - chance, 0.0)
