@@ -35,7 +35,8 @@ friction and compliance); and the marker shift split by load, ``marker_shift_no_
 ``marker_shift_loaded_px`` (the squeeze's own marker field and the one under a load, which
 ``letac sensor calibrate`` fits apart), and the imprint area split the same way,
 ``imprint_area_no_load`` and ``imprint_area_loaded`` (medians over the frames of each: in the
-authors' recordings a soft block's imprint without a load is a tenth of the one under a load);
+authors' recordings a soft block's imprint without a load is a fifth to a tenth of the one
+under a load);
 and ``load_response_dn_per_mm`` (:func:`letac.sensor.measure.load_response_dn_per_mm`), how
 strongly the loaded trials' still frames, markers closed, change with their load offset: at
 the authors' one start width per block their still frames differ by the load and the
