@@ -139,7 +139,8 @@ class ProtocolConfig:
     before slip it starts follows the load (a heavier load slips at a narrower width, closer to
     the start). A margin drawn independently of the load spreads a collection's start widths by
     0.8-1.5 mm (10th-90th percentile) and ties them to the load (correlation -0.76 to -0.89), a
-    cue the real recordings do not hold. The follower's force there is the rig's (``CollectionRig.grasp_force_for_width``).
+    cue the real recordings do not hold. The follower's force there is the rig's
+    (``CollectionRig.grasp_force_for_width``).
     ``recorded_frames`` (None: every frame to the end of the post-slip window) keeps only the
     first that many frames of a trial, as the authors' recordings do (20 frames, 30 for the 3D
     print, whether or not the block has slipped by then); the trial still runs until slip, so
