@@ -230,11 +230,8 @@ class DualArmSimRig:
     def grasp_force_for_width(self, width_mm: float) -> float:
         """Follower force (N) at which the gripper stands at ``width_mm`` on the block: the force
         whose total squeeze (contact law and finger compliance) is the block's width less
-        ``width_mm``; 0 where the block is not wider."""
-        squeeze = self.obj.width_mm - width_mm
-        if squeeze <= 0.0:
-            return 0.0
-        return float(np.interp(squeeze, self._table_squeeze, self._table_force))
+        ``width_mm``; 0 where the block is not wider (the gripper's own reaction at that width)."""
+        return self._reaction(width_mm)
 
     def load_block(self, offset_x_mm: float, offset_y_mm: float, settle_s: float) -> None:
         """Move the leader by the offsets (the follower is dragged along) and wait ``settle_s``."""
