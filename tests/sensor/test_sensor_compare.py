@@ -173,6 +173,12 @@ def test_same_frames_in_both_formats_agree(tmp_path: Path, base_trials: list[Syn
     assert "lattice_cols" in entering and "rigid.marker_shift_px" in entering
     assert "lattice_orientation_deg" not in entering and "noise_frame_std_r_dn" not in entering
     assert all(f["reason"] for f in out["figures"] if not f["in_worst_ratio"])
+    # the first frames of a trial alone, in either format, are those of the whole trial
+    for rec in (real, sim):
+        trial = next(t for t in rec.trials if not t.no_contact)
+        whole = rec.frames(trial.trial_id)
+        assert np.array_equal(rec.frames(trial.trial_id, count=STILL), whole[:STILL])
+        assert np.array_equal(rec.frames(trial.trial_id, count=len(whole) + 5), whole)
 
 
 def test_a_noise_mismatch_is_the_worst_figure(tmp_path: Path, base_trials: list[SynthTrial]) -> None:

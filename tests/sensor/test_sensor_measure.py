@@ -13,6 +13,7 @@ from letac.errors import InputError
 from letac.sensor.measure import (
     brightness_change_dn,
     contact_appearance,
+    dots_closed,
     frame_size,
     imprint_area_fraction,
     imprint_shape,
@@ -273,10 +274,11 @@ def test_still_difference_closes_the_dots() -> None:
     """A view whose only change is its dots moving by 3 px reads ~0 (the dots are closed), and a
     2 DN tint over the whole view reads 2 DN everywhere."""
     ref, _, _ = drawn_lattice((120, 160), (16.0, 14.0), 0.0, 2)
+    closed_ref = dots_closed(ref, 5)
     moved = _shifted(ref, 3.0, 0.0)
-    assert np.abs(still_difference(moved[None], ref, 5)).max() < 0.5
+    assert np.abs(still_difference(moved[None], closed_ref, 5)).max() < 0.5
     tinted = np.clip(ref.astype(np.int16) + 2, 0, 255).astype(np.uint8)
-    assert still_difference(tinted[None], ref, 5) == pytest.approx(2.0, abs=0.05)
+    assert still_difference(tinted[None], closed_ref, 5) == pytest.approx(2.0, abs=0.05)
 
 
 def test_load_response_reads_a_pattern_that_follows_the_load(rng: np.random.Generator) -> None:

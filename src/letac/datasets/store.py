@@ -403,7 +403,8 @@ def _read_table(array_dir: Path) -> NDArray[np.float64]:
 
 
 class _ShardFrames:
-    """Random access to the frames of one trial stored as letac writes them (one zstd shard).
+    """Random access to the frames of one trial stored as letac writes them (one zstd shard):
+    a frame by its index, a run of frames by a slice, all by ``...``.
 
     Reads the shard index once (checking its crc32c) and then each frame's compressed bytes
     alone: ~10x faster than zarr's generic path for single frames.
@@ -437,8 +438,13 @@ class _ShardFrames:
             raw = Zstd().decode(blob)
             return np.frombuffer(raw, dtype=np.uint8).reshape(self.shape[1:])
         if k is Ellipsis:
-            return np.stack([self[i] for i in range(self.shape[0])])
-        raise TypeError(f"frames index must be an int or ..., got {k!r}")
+            k = slice(None)
+        if isinstance(k, slice):
+            picked = range(*k.indices(self.shape[0]))
+            if not picked:
+                return np.empty((0, *self.shape[1:]), dtype=np.uint8)
+            return np.stack([self[i] for i in picked])
+        raise TypeError(f"frames index must be an int, a slice or ..., got {k!r}")
 
 
 def _open_frames(array_dir: Path) -> Any:
@@ -713,11 +719,13 @@ class ZarrGraspDataset:
         out: NDArray[np.uint8] = np.asarray(self._frames_array(ti)[k])
         return out
 
-    def trial_frames(self, trial_id: str) -> NDArray[np.uint8]:
-        """All frames (T, H, W, 3) of one trial, in recording order."""
+    def trial_frames(self, trial_id: str, count: int | None = None) -> NDArray[np.uint8]:
+        """The frames (T, H, W, 3) of one trial, in recording order: all, or the first ``count``
+        (only those are read)."""
         for ti, t in enumerate(self._index):
             if t.trial_id == trial_id:
-                out: NDArray[np.uint8] = np.asarray(self._frames_array(ti)[...])
+                frames = self._frames_array(ti)
+                out: NDArray[np.uint8] = np.asarray(frames[...] if count is None else frames[:count])
                 return out
         raise InputError(f"no trial {trial_id!r} in {self.root}; list them with `letac dataset info`")
 

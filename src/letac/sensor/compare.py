@@ -87,6 +87,7 @@ from letac.sensor.measure import (
     SqueezeWindow,
     TemporalNoise,
     contact_appearance,
+    dots_closed,
     imprint_disc,
     imprint_shape,
     load_response_dn_per_mm,
@@ -783,13 +784,16 @@ def _load_response(
         for t in trials
         if t.loaded and math.isfinite(t.load_r_mm) and t.sensor_key in references and t.sensor_key in lattices
     ]
+    dot_px = {key: math.ceil(2.0 * lattice.dot_radius_px) for key, lattice in lattices.items()}
+    closed: dict[str, NDArray[np.float32]] = {}  # each sensor's reference, dots closed once
     views: list[NDArray[np.float32]] = []
     loads: list[float] = []
     for t in sample_evenly(usable, LOAD_RESPONSE_TRIALS):
-        lattice = lattices[t.sensor_key]
-        dot_px = math.ceil(max(lattice.dot_w_px, lattice.dot_h_px))
-        frames = recording.frames(t.trial_id)[: max(still[t.trial_id], 1)]
-        views.append(still_difference(frames, references[t.sensor_key], dot_px))
+        key = t.sensor_key
+        if key not in closed:
+            closed[key] = dots_closed(references[key], dot_px[key])
+        frames = recording.frames(t.trial_id, count=max(still[t.trial_id], 1))
+        views.append(still_difference(frames, closed[key], dot_px[key]))
         loads.append(t.load_r_mm)
     return load_response_dn_per_mm(views, loads)
 

@@ -653,15 +653,16 @@ def dots_closed(image: NDArray[np.floating] | NDArray[np.uint8], dot_px: int) ->
 
 def still_difference(
     still_frames: NDArray[np.uint8] | NDArray[np.floating],
-    reference: NDArray[np.floating] | NDArray[np.uint8],
+    closed_reference: NDArray[np.floating],
     dot_px: int,
 ) -> NDArray[np.float32]:
     """A trial's still view against the reference, for :func:`load_response_dn_per_mm`: the mean
-    of ``still_frames`` ((T, H, W, 3), the gripper at its start width) minus ``reference``, both
-    with their dots closed (:func:`dots_closed`), blurred by ``LOAD_RESPONSE_BLUR_PX`` and
-    reduced to ``LOAD_RESPONSE_GRID_PX`` squared (float32, DN)."""
-    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(reference)))
-    diff = dots_closed(frames.mean(axis=0), dot_px) - dots_closed(reference, dot_px)
+    of ``still_frames`` ((T, H, W, 3), the gripper at its start width) with its dots closed
+    (:func:`dots_closed` at ``dot_px``) minus ``closed_reference`` (the reference closed the same
+    way, once per sensor), blurred by ``LOAD_RESPONSE_BLUR_PX`` and reduced to
+    ``LOAD_RESPONSE_GRID_PX`` squared (float32, DN)."""
+    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(closed_reference)))
+    diff = dots_closed(frames.mean(axis=0), dot_px) - np.asarray(closed_reference, dtype=np.float32)
     blurred = cv2.GaussianBlur(diff, (0, 0), LOAD_RESPONSE_BLUR_PX)
     g = LOAD_RESPONSE_GRID_PX
     return np.asarray(cv2.resize(blurred, (g, g), interpolation=cv2.INTER_AREA), dtype=np.float32)

@@ -144,15 +144,16 @@ class SensorRecording:
             return f"variant {int(extra['sensor_variant'])}"
         return DEFAULT_SENSOR_KEY
 
-    def frames(self, trial_id: str) -> NDArray[np.uint8]:
-        """All frames (T, H, W, 3) uint8 RGB of one trial, in recording order."""
+    def frames(self, trial_id: str, count: int | None = None) -> NDArray[np.uint8]:
+        """The frames (T, H, W, 3) uint8 RGB of one trial, in recording order: all, or only the
+        first ``count`` (only those are read and decoded)."""
         ds = self._dataset
         if isinstance(ds, ZarrGraspDataset):
-            return ds.trial_frames(trial_id)
+            return ds.trial_frames(trial_id, count)
         rows = self._rows.get(trial_id)
         if rows is None:
             raise InputError(f"no trial {trial_id!r} in {self.path}; list them with `letac dataset info`")
-        return np.stack([ds.image(i) for i in rows])
+        return np.stack([ds.image(i) for i in (rows if count is None else rows[:count])])
 
     def materials(self) -> list[str]:
         """Materials of the contact trials, sorted."""
