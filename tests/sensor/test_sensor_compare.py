@@ -356,7 +356,8 @@ def test_the_imprint_area_split_by_load(tmp_path: Path, base_trials: list[SynthT
     side = measure_recording(open_recording(tmp_path / "split"))
     fig = side.materials["rigid"]
     assert fig.imprint_area_no_load == pytest.approx(0.0, abs=1e-3)
-    loaded_alone = measure_recording(open_recording(_store(tmp_path / "alone", [*rigid, *empty])))
+    write_store(tmp_path / "alone", [*rigid, *empty])
+    loaded_alone = measure_recording(open_recording(tmp_path / "alone"))
     assert fig.imprint_area_loaded == pytest.approx(loaded_alone.materials["rigid"].imprint_area_fraction)
     assert fig.imprint_area_loaded > 0.02
     rows = {(f["material"], f["name"]): f for f in compare_sides(side, side).to_json()["figures"]}
@@ -364,11 +365,6 @@ def test_the_imprint_area_split_by_load(tmp_path: Path, base_trials: list[SynthT
     for name in (*names, "start_width_spread_mm"):
         assert not rows[("rigid", name)]["in_worst_ratio"] and rows[("rigid", name)]["reason"]
     assert fig.start_width_mm == pytest.approx(10.0) and fig.start_width_spread_mm == pytest.approx(0.0)
-
-
-def _store(root: Path, trials: list[SynthTrial]) -> Path:
-    write_store(root, trials)
-    return root
 
 
 def test_a_capped_sample_keeps_the_share_of_trials_without_a_load() -> None:
