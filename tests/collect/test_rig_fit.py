@@ -8,18 +8,28 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from letac.collect.config import AUTHORS_PROTOCOL, CollectionConfig, RigConfig, RigOverride
 from letac.collect.rig_fit import fit_rig, placement_update
 from letac.sensor.compare import MaterialFigures, SideMeasurement
 
 
-def _side(figures: dict[str, MaterialFigures]) -> SideMeasurement:
+def _side(
+    figures: dict[str, MaterialFigures], footprints: dict[str, NDArray[np.float32]] | None = None
+) -> SideMeasurement:
     return SideMeasurement(
         path="x", format="letac", image_shape=(224, 224), lattice=None, noise=None,
-        materials=figures, examples={}, sensors=1,
+        materials=figures, examples={}, sensors=1, footprints=footprints or {},
     )  # fmt: skip
+
+
+def _footprint(x_px: float, y_px: float) -> NDArray[np.float32]:
+    """A footprint (the 224 px frame's grid halved) of a round contact centred at (x, y) px."""
+    ys, xs = np.mgrid[0:112, 0:112].astype(np.float32) * 2.0
+    return (1.0 / (1.0 + np.exp((np.hypot(xs - x_px, ys - y_px) - 40.0) / 4.0))).astype(np.float32)
 
 
 def _placed(rest: tuple[float, float], travel: tuple[float, float]) -> MaterialFigures:
@@ -69,6 +79,37 @@ def test_a_round_moves_the_centre_and_the_rolling_by_the_closed_forms() -> None:
     assert tall_rigid.rolling_compliance_mm_per_n == pytest.approx(
         (rigid.rolling_compliance_mm_per_n[0], 0.1 + (-2.0) * 2.0 * pitch / (0.5 * -1.0))
     )
+
+
+def test_a_round_places_the_block_by_its_footprint() -> None:
+    """Where both sides have a footprint, the centre moves by the shift that lays the simulated
+    one on the real one (here 12 px right and 6 px up) times the pitch, whatever the imprint
+    centroids' rests say; a block without footprints still moves by its rests."""
+    config = CollectionConfig(
+        objects=("rigid_block", "gel_block"),
+        protocol=dataclasses.replace(AUTHORS_PROTOCOL, per_object={}),
+        rig=RigConfig(
+            contact_centre_x_mm=(-1.0, 1.0), contact_centre_y_mm=(-1.5, 1.5), pad_rotation_deg=180.0
+        ),
+    )
+    still = ((0.0, 0.0), (0.0, 0.0))
+    real = _side(
+        {"gel": _placed((-30.0, 20.0), still[0]), "rigid": _placed((-20.0, -10.0), still[0])},
+        {"gel": _footprint(124.0, 106.0)},
+    )
+    sim = _side(
+        {"gel": _placed((0.0, 0.0), still[0]), "rigid": _placed((-10.0, -12.0), still[0])},
+        {"gel": _footprint(112.0, 112.0)},
+    )
+    pitch = 0.0667
+    fitted, record = placement_update(config, real, sim, (pitch, pitch))
+    gel = fitted.rig.per_object["gel_block"]
+    dx, dy = record["gel_block"]["footprint_shift_px"]
+    assert (dx, dy) == (pytest.approx(12.0, abs=0.5), pytest.approx(-6.0, abs=0.5))
+    assert gel.contact_centre_x_mm == pytest.approx((-1.0 + 12.0 * pitch, 1.0 + 12.0 * pitch), abs=0.04)
+    assert gel.contact_centre_y_mm == pytest.approx((-1.5 - 6.0 * pitch, 1.5 - 6.0 * pitch), abs=0.04)
+    rigid = fitted.rig.per_object["rigid_block"]
+    assert rigid.contact_centre_x_mm == pytest.approx((-1.0 - 10.0 * pitch, 1.0 - 10.0 * pitch))
 
 
 def test_the_fit_recovers_a_simulated_rigs_placement(tmp_path: Path) -> None:

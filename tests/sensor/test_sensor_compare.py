@@ -237,7 +237,7 @@ def test_cli_json_montage_and_overwrite(
     montage = cv2.imread(str(out / "montage.png"))
     assert montage is not None
     # columns: no contact, rigid, gel; rows: real, sim, two difference images (18 px captions)
-    assert montage.shape == (4 * (224 + 18), 3 * 224 + 2 * 4, 3)
+    assert montage.shape == (6 * (224 + 18), 3 * 224 + 2 * 4, 3)
     assert run_cli([*args, "--out", str(out)]) == 2
     assert "pass --force" in capsys.readouterr().err
     assert run_cli([*args, "--out", str(out), "--force", "--max-trials-per-material", "1"]) == 0
@@ -278,7 +278,7 @@ def test_montage_keeps_native_sizes(tmp_path: Path, base_trials: list[SynthTrial
         measure_recording(open_recording(tmp_path / "sim"), CompareOptions(max_trials_per_material=1)),
     )
     image = fidelity_montage(report)
-    assert image.shape == (4 * (224 + 18), 3 * 224 + 2 * 4, 3)
+    assert image.shape == (6 * (224 + 18), 3 * 224 + 2 * 4, 3)
     rows = {f.name: f for f in report.rows if f.material is None}
     assert (rows["frame_height_px"].real, rows["frame_height_px"].sim) == (224, 200)
     assert rows["frame_width_px"].deviation == pytest.approx(224 / 180)
@@ -422,16 +422,19 @@ def test_the_darkening_kept_at_the_slip(tmp_path: Path, base_trials: list[SynthT
     assert not row["in_worst_ratio"] and row["reason"]
 
 
-def test_the_placement_figures_follow_the_contact_point(tmp_path: Path) -> None:
-    """``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm``: trials whose contact
-    point lies at c0 + (a dx, b dy) mm for leader offsets (dx, dy) give back c0 and (a, b) in
-    pixels (the disc's centroid, closed forms through the pixel pitch per axis); the offsets are
-    read from the store's trial records; reported, not in the worst ratio."""
-    config = dataclasses.replace(RenderConfig.letac_dataset_224(), noise_std=1.0)
+def _write_placed(
+    path: Path,
+    config: RenderConfig,
+    c0: tuple[float, float],
+    travel: tuple[float, float],
+    offsets: tuple[tuple[float, float], ...],
+) -> None:
+    """A store of rendered sphere contacts (3 frames each) whose contact point lies at
+    c0 + (a dx, b dy) mm for leader offsets (dx, dy), ``travel`` = (a, b), and two no-contact
+    trials."""
     renderer = GelSightRenderer(config)
-    c0, a, b = (0.4, -0.3), 0.25, -0.15
-    offsets = ((-2.0, -4.0), (0.0, 0.0), (2.0, 4.0), (-1.0, 3.0), (1.0, -3.0), (2.0, -2.0))
-    writer = DatasetWriter(tmp_path / "placed", {"config": {"test": True}, "code_version": "test"})
+    a, b = travel
+    writer = DatasetWriter(path, {"config": {"test": True}, "code_version": "test"})
     seq = 0
     for i, (dx, dy) in enumerate(offsets):
         patch = ContactPatch(
@@ -466,6 +469,17 @@ def test_the_placement_figures_follow_the_contact_point(tmp_path: Path) -> None:
             )
         )  # fmt: skip
     writer.finish()
+
+
+def test_the_placement_figures_follow_the_contact_point(tmp_path: Path) -> None:
+    """``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm``: trials whose contact
+    point lies at c0 + (a dx, b dy) mm for leader offsets (dx, dy) give back c0 and (a, b) in
+    pixels (the disc's centroid, closed forms through the pixel pitch per axis); the offsets are
+    read from the store's trial records; reported, not in the worst ratio."""
+    config = dataclasses.replace(RenderConfig.letac_dataset_224(), noise_std=1.0)
+    c0, a, b = (0.4, -0.3), 0.25, -0.15
+    offsets = ((-2.0, -4.0), (0.0, 0.0), (2.0, 4.0), (-1.0, 3.0), (1.0, -3.0), (2.0, -2.0))
+    _write_placed(tmp_path / "placed", config, c0, (a, b), offsets)
     recording = open_recording(tmp_path / "placed")
     assert [t.offset_mm for t in recording.trials if not t.no_contact] == list(offsets)
     fig = measure_recording(recording).materials["rigid"]
@@ -480,3 +494,24 @@ def test_the_placement_figures_follow_the_contact_point(tmp_path: Path) -> None:
     rows = {(f["material"], f["name"]): f for f in compare_sides(side, side).to_json()["figures"]}
     row = rows[("rigid", "imprint_travel_x_px_per_mm")]
     assert not row["in_worst_ratio"] and row["reason"]
+
+
+def test_the_footprint_offset_is_how_far_the_contact_moved(tmp_path: Path) -> None:
+    """The same contacts rendered 0.6 mm right and 0.4 mm up of each other: the second side's
+    footprint lies (0.6 / p_x, -0.4 / p_y) px from the first's, to within 1.5 px, with a match
+    near 1; a side against itself reads no offset. Reported, not in the worst ratio."""
+    config = dataclasses.replace(RenderConfig.letac_dataset_224(), noise_std=1.0)
+    offsets = ((-2.0, -4.0), (0.0, 0.0), (2.0, 4.0), (1.0, -3.0))
+    _write_placed(tmp_path / "here", config, (0.0, 0.0), (0.2, 0.1), offsets)
+    _write_placed(tmp_path / "moved", config, (0.6, -0.4), (0.2, 0.1), offsets)
+    here = measure_recording(open_recording(tmp_path / "here"))
+    moved = measure_recording(open_recording(tmp_path / "moved"))
+    rows = {(f["material"], f["name"]): f for f in compare_sides(here, moved).to_json()["figures"]}
+    assert rows[("rigid", "footprint_offset_x_px")]["sim"] == pytest.approx(0.6 / config.mm_per_px, abs=1.5)
+    assert rows[("rigid", "footprint_offset_y_px")]["sim"] == pytest.approx(-0.4 / config.pitch_y_mm, abs=1.5)
+    assert rows[("rigid", "footprint_match")]["sim"] > 0.9
+    match = rows[("rigid", "footprint_match")]
+    assert not match["in_worst_ratio"] and match["reason"]
+    itself = {(f["material"], f["name"]): f for f in compare_sides(here, here).to_json()["figures"]}
+    assert itself[("rigid", "footprint_offset_x_px")]["sim"] == pytest.approx(0.0, abs=0.2)
+    assert itself[("rigid", "footprint_match")]["sim"] == pytest.approx(1.0)

@@ -14,6 +14,7 @@ from letac.sensor.measure import (
     brightness_change_dn,
     contact_appearance,
     dots_closed,
+    footprint_shift_px,
     frame_size,
     imprint_area_fraction,
     imprint_shape,
@@ -25,6 +26,7 @@ from letac.sensor.measure import (
     reference_tracker,
     squeeze_window,
     still_difference,
+    still_footprint,
     temporal_noise,
     track_markers,
 )
@@ -297,3 +299,53 @@ def test_load_response_reads_a_pattern_that_follows_the_load(rng: np.random.Gene
     assert math.isnan(load_response_dn_per_mm(following, np.full(n, 3.0)))
     with pytest.raises(InputError, match="one load per"):
         load_response_dn_per_mm(following, loads[:-1])
+
+
+def _blob_view(ref: np.ndarray, centre: tuple[float, float], tint: tuple[float, float, float]) -> np.ndarray:
+    """``ref`` with a smooth round tint (DN per channel, either sign) of 18 px radius about
+    ``centre`` (x, y px, fractional), plus a 4 DN darkening of the whole view."""
+    h, w = ref.shape[:2]
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
+    r = np.hypot(xs - centre[0], ys - centre[1])
+    weight = 1.0 / (1.0 + np.exp((r - 18.0) / 2.0))
+    view = ref.astype(np.float32) - 4.0 + weight[..., None] * np.asarray(tint, dtype=np.float32)
+    return np.clip(np.rint(view), 0, 255).astype(np.uint8)
+
+
+def test_the_footprint_is_where_the_contact_shows_whatever_its_colour() -> None:
+    """A tint of opposite signs per channel at one place gives the same footprint as its negative,
+    peaked there; the whole view's darkening and the dots read ~0 beside it."""
+    ref, _, _ = drawn_lattice((160, 200), (16.0, 14.0), 0.0, 2)
+    closed_ref = dots_closed(ref, 5)
+    plus = still_footprint(_blob_view(ref, (120.0, 60.0), (12.0, -8.0, 6.0))[None], closed_ref, 5)
+    minus = still_footprint(_blob_view(ref, (120.0, 60.0), (-12.0, 8.0, -6.0))[None], closed_ref, 5)
+    assert plus.shape == (80, 100)
+    np.testing.assert_allclose(plus, minus, atol=1.5)
+    iy, ix = np.unravel_index(int(np.argmax(plus)), plus.shape)
+    assert (ix, iy) == (pytest.approx(60, abs=2), pytest.approx(30, abs=2))
+    assert plus[iy, ix] > 20.0 and np.median(plus) < 1.0
+
+
+def test_footprint_shift_recovers_a_known_shift_whatever_the_strength() -> None:
+    """Footprints of blobs 7.3 px right and 4.6 px up of each other: the shift that lays the
+    moved one on the target is (+7.3, -4.6) px to within 1 px, whatever the moved one's colour
+    and strength (match ~1); its negative the other way; no shift against itself; a flat map,
+    or a shift beyond the search, gives NaN; maps of two sizes are refused."""
+    ref, _, _ = drawn_lattice((160, 200), (16.0, 14.0), 0.0, 2)
+    closed_ref = dots_closed(ref, 5)
+    target = still_footprint(_blob_view(ref, (107.3, 75.4), (10.0, -6.0, 4.0))[None], closed_ref, 5)
+    moved = still_footprint(_blob_view(ref, (100.0, 80.0), (-3.0, 2.0, -1.5))[None], closed_ref, 5)
+    shift = footprint_shift_px(target, moved, 30.0)
+    assert (shift.dx_px, shift.dy_px) == (pytest.approx(7.3, abs=1.0), pytest.approx(-4.6, abs=1.0))
+    assert shift.match > 0.95
+    back = footprint_shift_px(moved, target, 30.0)
+    assert (back.dx_px, back.dy_px) == (pytest.approx(-7.3, abs=1.0), pytest.approx(4.6, abs=1.0))
+    same = footprint_shift_px(target, target, 30.0)
+    assert (same.dx_px, same.dy_px) == (pytest.approx(0.0, abs=0.2), pytest.approx(0.0, abs=0.2))
+    assert same.match == pytest.approx(1.0)
+    assert math.isnan(footprint_shift_px(target, np.zeros_like(target), 30.0).dx_px)
+    # farther than the search reaches along x: the best lies at its end, so x is not pinned down
+    far = footprint_shift_px(target, moved, 4.0)
+    assert math.isnan(far.dx_px) and math.isnan(far.dy_px)
+    with pytest.raises(InputError, match="one shape"):
+        footprint_shift_px(target, target[:-2], 30.0)

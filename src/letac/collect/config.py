@@ -442,38 +442,41 @@ AUTHORS_PROTOCOL = ProtocolConfig(
 )
 #: Where the block's face lands on the pad in the authors' recordings, and how it rolls under
 #: the load: fitted by ``letac sensor fit-rig`` (:mod:`letac.collect.rig_fit`) on
-#: ``letac-real-dev`` with the shipped sensor profile (docs/sensor.md). Without a load the
-#: imprints' discs sit 1-1.5 mm off the pad centre, at a place of each block's own (the 3D
-#: print's disc 19 px left and 16 px up), spread by about 0.6 x 0.8 mm from trial to trial
-#: (the +-1.0 x +-1.4 mm boxes); under the load the discs travel 3-5 px per mm of the
-#: leader's offset along x and 1-3 along y, which a rolling compliance of 0.4-0.8 mm/N along x
-#: and 0.15-0.4 along y gives. Their markers move against the leader's offsets (over 160
-#: trials of letac-real-dev, the image displacement's correlation with the offset is -0.90
-#: along x and -0.92 along y): a half turn.
+#: ``letac-real-dev`` with the shipped sensor profile (docs/sensor.md), 3 rounds of 60 trials
+#: per block measured against 60 real ones. Each block's contact centre is where its simulated
+#: footprint (the still views' mean contact signal, whatever its colour) lies on the authors'
+#: to within about 1 px; the imprints' disc centroids used before followed one bright edge of
+#: the faint soft-block imprints, and placed by them the gel block sat 1.1 mm too far right and
+#: 1.1 mm too low, the soft rubber 1.2 mm too far right. The spread from trial to trial is
+#: about 0.6 x 0.8 mm (the +-1.0 x +-1.4 mm boxes); under the load the discs travel 3-6 px per
+#: mm of the leader's offset along x and 1-3 along y, which a rolling compliance of 0.45-0.6
+#: mm/N along x and up to 0.4 along y gives. Their markers move against the leader's offsets
+#: (over 160 trials of letac-real-dev, the image displacement's correlation with the offset is
+#: -0.90 along x and -0.92 along y): a half turn.
 AUTHORS_RIG = RigConfig(
     contact_centre_x_mm=(-1.0, 1.0),
     contact_centre_y_mm=(-1.4, 1.4),
     pad_rotation_deg=180.0,
     per_object={
         "rigid_block": RigOverride(
-            contact_centre_x_mm=(-1.70, 0.30),
-            contact_centre_y_mm=(-1.75, 1.05),
-            rolling_compliance_mm_per_n=(0.41, 0.39),
+            contact_centre_x_mm=(-2.01, -0.01),
+            contact_centre_y_mm=(-2.04, 0.76),
+            rolling_compliance_mm_per_n=(0.54, 0.38),
         ),
         "hard_rubber": RigOverride(
-            contact_centre_x_mm=(-0.54, 1.46),
-            contact_centre_y_mm=(-2.31, 0.49),
-            rolling_compliance_mm_per_n=(0.70, 0.21),
+            contact_centre_x_mm=(-1.41, 0.59),
+            contact_centre_y_mm=(-2.10, 0.70),
+            rolling_compliance_mm_per_n=(0.46, 0.22),
         ),
         "soft_rubber": RigOverride(
-            contact_centre_x_mm=(-0.38, 1.62),
-            contact_centre_y_mm=(-1.65, 1.15),
-            rolling_compliance_mm_per_n=(0.45, 0.20),
+            contact_centre_x_mm=(-1.62, 0.38),
+            contact_centre_y_mm=(-2.03, 0.77),
+            rolling_compliance_mm_per_n=(0.48, 0.40),
         ),
         "gel_block": RigOverride(
-            contact_centre_x_mm=(-0.08, 1.92),
-            contact_centre_y_mm=(-1.42, 1.38),
-            rolling_compliance_mm_per_n=(0.85, 0.14),
+            contact_centre_x_mm=(-0.65, 1.35),
+            contact_centre_y_mm=(-3.11, -0.31),
+            rolling_compliance_mm_per_n=(0.61, 0.02),
         ),
     },
 )

@@ -1,24 +1,28 @@
 """Fit where the simulated rig places each block on the pad, and how it rolls under the load,
 to a real rig's recordings (``letac sensor fit-rig``).
 
-The authors' imprints sit at a fixed place per block when there is no load, and travel with
-the leader's offset (``letac sensor compare``'s placement figures: the first contact frame's
-imprint centroid against the offsets, a line per image axis, ``imprint_rest_{x,y}_px`` and
-``imprint_travel_{x,y}_px_per_mm``). Two rig parameters set them in the simulation
-(:class:`letac.collect.config.RigConfig`): each block's contact centre
+The authors' imprints sit at a fixed place per block, and travel with the leader's offset
+(``letac sensor compare``'s placement figures: the footprint, the trials' mean contact signal
+whatever its colour, and the first contact frame's imprint centroid against the offsets, a line
+per image axis, ``imprint_travel_{x,y}_px_per_mm``). Two rig parameters set them in the
+simulation (:class:`letac.collect.config.RigConfig`): each block's contact centre
 (``per_object[...].contact_centre_{x,y}_mm``, a range around the place) and the rolling
 compliance per block (``per_object[...].rolling_compliance_mm_per_n``: the contact point moves
 by it times the external load along the load's direction in the pad image). Each round collects
 the blocks with the rig so far, measures both sides alike and moves, per block and axis,
 
-    c <- c + (rest_real - rest_sim) p,      k <- k + (travel_real - travel_sim) p / (K R_aa),
+    c <- c + s p,      k <- k + (travel_real - travel_sim) p / (K R_aa),
 
-p the pixel pitch along that axis (mm/px), K the impedance stiffness (N/mm: under the still
-frames' full load T = K |d|, the offset d moves the contact point by k K R d), R_aa the diagonal
-entry of the pad's turn from the offsets' axes to the image's for that axis (an axis the turn
-swaps with the other, |R_aa| < 0.2, keeps its compliance). Both are linear in what they move, so
-the rounds converge in two or three. Only real frames are fitted: the blocks, the sensor profile
-and the protocol stay as given.
+s the shift (px) that lays the simulated footprint on the real one
+(:func:`letac.sensor.compare.footprint_shift`; where the footprints do not pin an axis down,
+rest_real - rest_sim, the imprint centroids' lines at no load: under a soft block that centroid
+follows one bright edge of a faint imprint, and placed by it the simulated gel block sat 1-2 mm
+from the authors'), p the pixel pitch along that axis (mm/px), K the impedance stiffness (N/mm:
+under the still frames' full load T = K |d|, the offset d moves the contact point by k K R d),
+R_aa the diagonal entry of the pad's turn from the offsets' axes to the image's for that axis
+(an axis the turn swaps with the other, |R_aa| < 0.2, keeps its compliance). Both are linear in
+what they move, so the rounds converge in two or three. Only real frames are fitted: the
+blocks, the sensor profile and the protocol stay as given.
 
 Symbol table (symbol -> code name -> unit):
 
@@ -26,6 +30,7 @@ Symbol table (symbol -> code name -> unit):
 symbol         code name                        unit
 =============  ===============================  ==========================================
 c              ``contact_centre_{x,y}_mm``      mm, the block's contact centre (range mid)
+s              ``FootprintShift.d{x,y}_px``     px, the simulated footprint onto the real one
 k              ``rolling_compliance_mm_per_n``  mm/N, per pad axis
 rest           ``imprint_rest_{x,y}_px``        px from the frame centre, without a load
 travel         ``imprint_travel_{x,y}_px_per_mm``  px per mm of leader offset
@@ -49,7 +54,13 @@ from letac.collect.runner import collect_dataset
 from letac.collect.sim_rig import PadTurn
 from letac.config import require
 from letac.errors import DataError
-from letac.sensor.compare import CompareOptions, SideMeasurement, canonical_material, measure_recording
+from letac.sensor.compare import (
+    CompareOptions,
+    SideMeasurement,
+    canonical_material,
+    footprint_shift,
+    measure_recording,
+)
 from letac.sensor.recording import open_recording
 from letac.tactile.render.profile import shared_profile
 
@@ -76,7 +87,9 @@ def placement_update(
     """One round of the fit (module docstring): ``config`` with each collected block's contact
     centre and rolling compliance moved by the real minus the simulated placement figures, and
     the round's record (per block: the figures of both sides and the values set). A block
-    either side lacks keeps its values. ``pitch_mm`` is the image's pixel pitch (x, y), mm/px."""
+    either side lacks keeps its values. ``pitch_mm`` is the image's pixel pitch (x, y), mm/px.
+    The contact centre moves by the footprints' shift along an axis where they give one, else by
+    the imprint centroids' rest difference."""
     require(
         len(pitch_mm) == 2 and all(p > 0.0 for p in pitch_mm),
         f"pitch_mm must be two pitches (x, y) > 0, got {pitch_mm}",
@@ -96,6 +109,7 @@ def placement_update(
             (fr.imprint_travel_x_px_per_mm, fs.imprint_travel_x_px_per_mm),
             (fr.imprint_travel_y_px_per_mm, fs.imprint_travel_y_px_per_mm),
         )
+        matched = footprint_shift(real, sim, material)
         placed = rig.for_object(obj)
         ranges = (placed.contact_centre_x_mm, placed.contact_centre_y_mm)
         rolling = list(placed.rolling_compliance_mm_per_n)
@@ -103,7 +117,13 @@ def placement_update(
         for axis in (0, 1):
             lo, hi = ranges[axis]
             a, b = rests[axis]
-            shift = (a - b) * pitch_mm[axis] if math.isfinite(a) and math.isfinite(b) else 0.0
+            along = (matched.dx_px, matched.dy_px)[axis]
+            if math.isfinite(along):
+                shift = along * pitch_mm[axis]
+            elif math.isfinite(a) and math.isfinite(b):
+                shift = (a - b) * pitch_mm[axis]
+            else:
+                shift = 0.0
             centre.append((lo + shift, hi + shift))
             t_real, t_sim = travels[axis]
             if (
@@ -122,6 +142,8 @@ def placement_update(
         record[obj] = {
             "real_rest_px": [rests[0][0], rests[1][0]],
             "sim_rest_px": [rests[0][1], rests[1][1]],
+            "footprint_shift_px": [matched.dx_px, matched.dy_px],
+            "footprint_match": matched.match,
             "real_travel_px_per_mm": [travels[0][0], travels[1][0]],
             "sim_travel_px_per_mm": [travels[0][1], travels[1][1]],
             "contact_centre_mm": [list(centre[0]), list(centre[1])],
@@ -173,8 +195,10 @@ def fit_rig(
             for obj, r in record.items():
                 rest_r, rest_s = r["real_rest_px"], r["sim_rest_px"]
                 travel_r, travel_s = r["real_travel_px_per_mm"], r["sim_travel_px_per_mm"]
+                moved = r["footprint_shift_px"]
                 say(
-                    f"round {k + 1}: {obj} rest real {rest_r[0]:+.1f}, {rest_r[1]:+.1f} px / sim "
+                    f"round {k + 1}: {obj} footprint shift {moved[0]:+.1f}, {moved[1]:+.1f} px (match "
+                    f"{r['footprint_match']:.2f}); rest real {rest_r[0]:+.1f}, {rest_r[1]:+.1f} px / sim "
                     f"{rest_s[0]:+.1f}, {rest_s[1]:+.1f}; travel real {travel_r[0]:+.1f}, {travel_r[1]:+.1f} "
                     f"px/mm / sim {travel_s[0]:+.1f}, {travel_s[1]:+.1f}"
                 )

@@ -58,6 +58,17 @@ axis). The authors' 3D-print disc travels about -3.2 px/mm along x and -2.9 alon
 trials (its contrast-weighted centroid -9.8 and -7.4: the load redistributes the contrast inside
 the disc more than it moves it).
 
+Where the contact shows, per material (reported, not in the worst ratio): the *footprint*, the
+mean over the measured trials of their still views' contact signal whatever its colour
+(:func:`letac.sensor.measure.still_footprint`: markers closed, |R| + |G| + |B| of the change),
+and the shift that lays the simulated footprint best on the real one
+(:func:`letac.sensor.measure.footprint_shift_px`): ``footprint_offset_{x,y}_px``, where the
+simulated footprint lies from the real one (the real side reads 0), and ``footprint_match``, the
+normalised correlation of the two there (the real side reads 1). The disc's centroid above
+follows the strongest part of an imprint, and under a soft block that is one bright edge (the
+authors' gel and soft-rubber imprints cover 1-3 % of the view beyond the threshold); the
+footprint reads the whole faint contact, so ``letac sensor fit-rig`` places the blocks by it.
+
 How the contact fades towards the slip, per material (reported, not in the worst ratio):
 ``darkening_kept_at_slip``, the median over the measured trials with a slip of the view's mean
 grey-level change (markers masked) at the frame nearest the slip width over the same at the
@@ -83,11 +94,13 @@ from letac.sensor.measure import (
     IMPRINT_THRESHOLD_DN,
     LUMA_WEIGHTS,
     STILL_TOLERANCE_MM,
+    FootprintShift,
     MarkerLattice,
     SqueezeWindow,
     TemporalNoise,
     contact_appearance,
     dots_closed,
+    footprint_shift_px,
     imprint_disc,
     imprint_shape,
     load_response_dn_per_mm,
@@ -97,6 +110,7 @@ from letac.sensor.measure import (
     reference_tracker,
     squeeze_window,
     still_difference,
+    still_footprint,
     temporal_noise,
     track_markers,
 )
@@ -115,6 +129,7 @@ __all__ = [
     "compare_sides",
     "deviation",
     "fidelity_montage",
+    "footprint_shift",
     "measure_recording",
     "sample_by_load",
 ]
@@ -244,7 +259,9 @@ class SideMeasurement:
     ``lattice_per_sensor`` the lattice of each sensor's reference (the reported one is the
     median per figure); ``materials`` by comparison name; ``examples`` per material (and
     ``no_contact``) one frame and its reference for the montage: the frame whose imprint area is
-    the median of the material's measured frames.
+    the median of the material's measured frames; ``footprints`` per material the mean
+    footprint of its measured trials (:func:`letac.sensor.measure.still_footprint`, DN, on the
+    frame's grid reduced by :data:`letac.sensor.measure.FOOTPRINT_REDUCTION`).
     """
 
     path: str
@@ -256,6 +273,7 @@ class SideMeasurement:
     examples: dict[str, tuple[NDArray[np.uint8], NDArray[np.float32]]]
     sensors: int
     notes: list[str] = field(default_factory=list)
+    footprints: dict[str, NDArray[np.float32]] = field(default_factory=dict)
 
 
 def _nanmedian(values: Sequence[float]) -> float:
@@ -422,6 +440,8 @@ def measure_recording(
     # --- contact figures per material
     materials: dict[str, MaterialFigures] = {}
     examples: dict[str, tuple[NDArray[np.uint8], NDArray[np.float32]]] = {}
+    footprints: dict[str, NDArray[np.float32]] = {}
+    closed: dict[str, NDArray[np.float32]] = {}  # each sensor's reference, dots closed once
     if example_empty is not None:
         examples[NO_CONTACT] = example_empty
     by_material: dict[str, list[RecordedTrial]] = {}
@@ -451,6 +471,8 @@ def measure_recording(
         where: list[tuple[float, str, int]] = []
         kept: list[float] = []
         placed: list[tuple[int, tuple[float, float, float, float]]] = []  # (trial's position, row)
+        views: list[NDArray[np.float32]] = []
+        still = {t.trial_id: w.still_frames for t, w in zip(trials, windows, strict=True)}
         # the shading slopes and contrast come from the unloaded trials where there are any: they
         # go first, and a loaded trial then only fits its first disc (for the placement)
         in_order = sample_by_load(trials, n_max)
@@ -466,6 +488,10 @@ def measure_recording(
             ref_px, pos, valid, ok = track_markers(tracker, frames)
             fig.trials_measured += 1
             radius = lat.dot_radius_px + opts.marker_mask_margin_px
+            dot_px = math.ceil(2.0 * lat.dot_radius_px)
+            if t.sensor_key not in closed:
+                closed[t.sensor_key] = dots_closed(reference, dot_px)
+            views.append(still_footprint(frames[: max(still[t.trial_id], 1)], closed[t.sensor_key], dot_px))
             grey_change: dict[int, float] = {}
             first_centroid: tuple[float, float] | None = None
             for k in range(frames.shape[0]):
@@ -532,6 +558,8 @@ def measure_recording(
             c = np.median(np.stack(pressed), axis=0)
             fig.imprint_contrast_dn = (float(c[0]), float(c[1]), float(c[2]))
         materials[name] = fig
+        if views:
+            footprints[name] = np.mean(np.stack(views), axis=0).astype(np.float32)
         if where:
             where.sort()
             _, trial_id, k = where[len(where) // 2]
@@ -547,6 +575,7 @@ def measure_recording(
         examples=examples,
         sensors=len(references),
         notes=notes,
+        footprints=footprints,
     )
 
 
@@ -815,6 +844,22 @@ def _undefined_reason(real: float, sim: float) -> str:
     return f"not measurable on the {' and '.join(sides)} side" if sides else ""
 
 
+#: The largest shift (px) :func:`footprint_shift` searches: the blocks' contact centres range over
+#: about 2 mm (30 px) in the authors' recordings.
+FOOTPRINT_MAX_SHIFT_PX = 40.0
+_FOOTPRINT_REASON = "where the contact shows, the simulated footprint against the real one, reported"
+
+
+def footprint_shift(real: SideMeasurement, sim: SideMeasurement, material: str) -> FootprintShift:
+    """How far (px) ``sim``'s footprint of ``material`` must move to lie on ``real``'s
+    (:func:`letac.sensor.measure.footprint_shift_px`, up to ``FOOTPRINT_MAX_SHIFT_PX``); NaN
+    where a side has none or the two frame sizes differ."""
+    a, b = real.footprints.get(material), sim.footprints.get(material)
+    if a is None or b is None or a.shape != b.shape:
+        return FootprintShift(math.nan, math.nan, math.nan)
+    return footprint_shift_px(a, b, FOOTPRINT_MAX_SHIFT_PX)
+
+
 def compare_sides(
     real: SideMeasurement, sim: SideMeasurement, table: Sequence[MaterialPair] = MATERIAL_TABLE
 ) -> FidelityReport:
@@ -863,6 +908,10 @@ def compare_sides(
             a = float(getattr(fa, name)) if fa else math.nan
             b = float(getattr(fb, name)) if fb else math.nan
             add(name, mat, unit, a, b, floor, False, why or reason)
+        shift = footprint_shift(real, sim, mat)
+        add("footprint_offset_x_px", mat, "px", 0.0, -shift.dx_px, 2.0, False, why or _FOOTPRINT_REASON)
+        add("footprint_offset_y_px", mat, "px", 0.0, -shift.dy_px, 2.0, False, why or _FOOTPRINT_REASON)
+        add("footprint_match", mat, "-", 1.0, shift.match, 0.05, False, why or _FOOTPRINT_REASON)
         for i, key in enumerate(_SHADING_FIGURES):
             a = fa.shading_dn_per_px[i] if fa else math.nan
             b = fb.shading_dn_per_px[i] if fb else math.nan
@@ -909,10 +958,24 @@ def _tile(image: NDArray[np.uint8] | None, size: tuple[int, int], text: str) -> 
     return tile
 
 
+def _footprint_image(
+    footprint: NDArray[np.float32] | None, scale: float, size: tuple[int, int]
+) -> NDArray[np.uint8] | None:
+    """A footprint (:func:`letac.sensor.measure.still_footprint`) drawn grey at the frame's
+    ``size`` (height, width), ``scale`` DN white: both sides of a material share one scale."""
+    if footprint is None or not scale > 0.0:
+        return None
+    grey = np.clip(footprint * (255.0 / scale), 0, 255).astype(np.uint8)
+    grey = cv2.resize(grey, (size[1], size[0]), interpolation=cv2.INTER_LINEAR)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
 def fidelity_montage(report: FidelityReport) -> NDArray[np.uint8]:
     """Side-by-side picture (uint8 RGB): one column per material (no contact first), rows real
-    frame, simulated frame, and each one's difference from its no-contact reference (x4). Tiles
-    keep each side's native size (padded), so a frame-size mismatch shows."""
+    frame, simulated frame, each one's difference from its no-contact reference (x4), and each
+    side's footprint (grey, one scale per material: the 99th percentile of the real one), with
+    the shift that lays the simulated one on the real one. Tiles keep each side's native size
+    (padded), so a frame-size mismatch shows."""
     columns = [NO_CONTACT] + [p.name for p in report.materials if p.name != NO_CONTACT]
     h = max(report.real.image_shape[0], report.sim.image_shape[0])
     w = max(report.real.image_shape[1], report.sim.image_shape[1])
@@ -926,6 +989,14 @@ def fidelity_montage(report: FidelityReport) -> NDArray[np.uint8]:
             ex = side.examples.get(name)
             diff = _difference_image(ex[0], ex[1]) if ex else None
             cells.append(_tile(diff, (h, w), f"{label} |diff| x4"))
+        ref_print = report.real.footprints.get(name)
+        scale = float(np.percentile(ref_print, 99)) if ref_print is not None else 0.0
+        shift = footprint_shift(report.real, report.sim, name)
+        for side, label in ((report.real, "real footprint"), (report.sim, "sim footprint")):
+            image = _footprint_image(side.footprints.get(name), scale, side.image_shape)
+            if side is report.sim and math.isfinite(shift.match):
+                label = f"sim footprint, off {-shift.dx_px:+.0f}, {-shift.dy_px:+.0f} px"
+            cells.append(_tile(image, (h, w), label))
         grid.append(np.vstack(cells))
     gap = np.full((grid[0].shape[0], 4, 3), 0, dtype=np.uint8)
     parts: list[NDArray[np.uint8]] = []

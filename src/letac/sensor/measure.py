@@ -29,6 +29,10 @@ The figures (one function each):
 * :func:`load_response_dn_per_mm` - how strongly the still frames' appearance (markers closed,
   :func:`dots_closed`; :func:`still_difference`) follows the trials' load: the mean |per-pixel
   slope| on the offset, less its chance level.
+* :func:`still_footprint` / :func:`footprint_shift_px` - where a contact shows whatever its
+  colour (the still view's |change| per pixel, markers closed), and the shift that lays one
+  recording's mean footprint on another's (how far a simulated rig places a block from where a
+  real one does).
 """
 
 from __future__ import annotations
@@ -57,6 +61,7 @@ __all__ = [
     "IMPRINT_THRESHOLD_DN",
     "LUMA_WEIGHTS",
     "ContactAppearance",
+    "FootprintShift",
     "ImprintDisc",
     "ImprintShape",
     "MarkerLattice",
@@ -65,6 +70,7 @@ __all__ = [
     "brightness_change_dn",
     "contact_appearance",
     "dots_closed",
+    "footprint_shift_px",
     "frame_size",
     "imprint_area_fraction",
     "imprint_disc",
@@ -78,6 +84,7 @@ __all__ = [
     "reference_tracker",
     "squeeze_window",
     "still_difference",
+    "still_footprint",
     "temporal_noise",
     "track_markers",
 ]
@@ -703,3 +710,94 @@ def load_response_dn_per_mm(
     rng = np.random.default_rng(seed)
     chance = float(np.mean([mean_abs_slope(rng.permutation(rc)) for _ in range(LOAD_RESPONSE_PERMUTATIONS)]))
     return max(mean_abs_slope(rc) - chance, 0.0)
+
+
+#: The footprint's grid: a contact's mean signal is kept at the frame's size over this factor
+#: (a shift of the simulated block is resolved to a fraction of it by the peak's parabola).
+FOOTPRINT_REDUCTION = 2
+#: Gaussian blur (px, at the frame's size) of each still view before its footprint is taken.
+FOOTPRINT_BLUR_PX = 2.0
+#: The band at the edges of the view (a fraction of its size) that the footprints' match leaves
+#: out of the target: a real pad's lighting changes most there.
+FOOTPRINT_EDGE_FRACTION = 0.07
+
+
+def still_footprint(
+    still_frames: NDArray[np.uint8] | NDArray[np.floating],
+    closed_reference: NDArray[np.floating],
+    dot_px: int,
+) -> NDArray[np.float32]:
+    """Where a trial's contact shows, whatever its colour: the mean of ``still_frames`` ((T, H, W,
+    3)) with its dots closed (:func:`dots_closed`) minus ``closed_reference``, blurred by
+    ``FOOTPRINT_BLUR_PX``, each channel less its median over the view (the whole view's
+    darkening under the block is not where the block is), then |R| + |G| + |B| (DN), reduced by
+    ``FOOTPRINT_REDUCTION``. The mean of these over a material's trials is its footprint
+    (:func:`footprint_shift_px`)."""
+    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(closed_reference)))
+    diff = dots_closed(frames.mean(axis=0), dot_px) - np.asarray(closed_reference, dtype=np.float32)
+    blurred = cv2.GaussianBlur(diff, (0, 0), FOOTPRINT_BLUR_PX)
+    blurred -= np.median(blurred.reshape(-1, 3), axis=0).astype(np.float32)
+    magnitude = np.abs(blurred).sum(axis=2)
+    h, w = magnitude.shape
+    size = (max(w // FOOTPRINT_REDUCTION, 1), max(h // FOOTPRINT_REDUCTION, 1))
+    return np.asarray(cv2.resize(magnitude, size, interpolation=cv2.INTER_AREA), dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class FootprintShift:
+    """How far (px at the frame's size, x right, y down) one footprint must move to lie on
+    another (:func:`footprint_shift_px`), and the normalised correlation ``match`` (-1..1) of
+    the two there: 1 for the same pattern, whatever its strength."""
+
+    dx_px: float
+    dy_px: float
+    match: float
+
+
+def _parabola_peak(left: float, centre: float, right: float) -> float:
+    """Offset (-0.5..0.5) of the vertex of the parabola through three equally spaced samples."""
+    curvature = left - 2.0 * centre + right
+    if curvature >= 0.0:
+        return 0.0
+    return float(np.clip(0.5 * (left - right) / curvature, -0.5, 0.5))
+
+
+def footprint_shift_px(
+    target: NDArray[np.floating], moved: NDArray[np.floating], max_shift_px: float
+) -> FootprintShift:
+    """The shift of footprint ``moved`` (:func:`still_footprint`, averaged over trials) that lays
+    it best on ``target`` (same grid): the peak of their normalised correlation
+    (``cv2.TM_CCORR_NORMED``) of ``target`` less a band of ``FOOTPRINT_EDGE_FRACTION`` of its
+    size at the edges (where a real pad's lighting changes most) over ``moved`` padded with
+    zeros, searched up to ``max_shift_px`` along each axis and refined to a fraction of a cell
+    by a parabola per axis. A real and a simulated recording's footprints give how far the
+    simulated rig places the block from where the real one does (:mod:`letac.collect.rig_fit`);
+    it reads the contact's whole signal, not its strongest part, so faint and strongly coloured
+    imprints place alike. NaN shifts where either map is flat or the best match lies at the end
+    of the search along an axis (the footprints do not pin that axis down there)."""
+    a = np.asarray(target, dtype=np.float32)
+    b = np.asarray(moved, dtype=np.float32)
+    if a.ndim != 2 or a.shape != b.shape:
+        raise InputError(f"footprints must be two maps of one shape, got {a.shape} and {b.shape}")
+    reach = math.ceil(max_shift_px / FOOTPRINT_REDUCTION)
+    edge = round(FOOTPRINT_EDGE_FRACTION * min(a.shape))
+    if reach < 1 or 2 * edge >= min(a.shape) - 2:
+        raise InputError(f"max_shift_px {max_shift_px} does not fit footprints of {a.shape} cells")
+    template = a[edge : a.shape[0] - edge, edge : a.shape[1] - edge]
+    if float(template.std()) <= 0.0 or float(b.std()) <= 0.0:
+        return FootprintShift(math.nan, math.nan, math.nan)
+    pad = max(reach - edge, 0)
+    image = cv2.copyMakeBorder(b, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0.0)
+    score = cv2.matchTemplate(image, template, cv2.TM_CCORR_NORMED)
+    lo = pad + edge - reach  # the score cells within the reach
+    score = score[lo : lo + 2 * reach + 1, lo : lo + 2 * reach + 1]
+    iy, ix = np.unravel_index(int(np.argmax(score)), score.shape)
+    last = 2 * reach
+    fx = _parabola_peak(score[iy, ix - 1], score[iy, ix], score[iy, ix + 1]) if 0 < ix < last else math.nan
+    fy = _parabola_peak(score[iy - 1, ix], score[iy, ix], score[iy + 1, ix]) if 0 < iy < last else math.nan
+    # moved[y - s] lies on target[y] at score cell i = reach - s (both axes)
+    return FootprintShift(
+        dx_px=float((reach - ix - fx) * FOOTPRINT_REDUCTION),
+        dy_px=float((reach - iy - fy) * FOOTPRINT_REDUCTION),
+        match=float(score[iy, ix]),
+    )
