@@ -13,7 +13,10 @@ the mechanics of the gel surface for one :class:`~letac.types.ContactPatch`:
    pad that bears load as a thin incompressible layer) divides the draped overlap between gel
    and object by wavelength instead, d_f = F^-1[s(k) F[d_o]] with the gel's share s(k) of
    ``letac.physics.gel_compliance`` (no conformity blend: the division is what softens a soft
-   object's dent), over the whole footprint and the layer's thickness round it;
+   object's dent), over the whole footprint and the layer's thickness round it. A textured
+   surface lies behind its highest asperity; with a ``compliance`` the contact moves in front of
+   the peaks by the texture the gel fills at the contact's mean pressure
+   (:meth:`GelField.texture_fill_mm`, ``letac.physics.rough_contact``);
 2. the marker field (:meth:`GelField.marker_displacement_px`): the stick zone's shear with the
    Cattaneo-Mindlin slip annulus (decaying outside the contact over ``shear_decay_mm``) and the
    bulge of the squeezed, incompressible gel (u_b = -beta grad(G * d_f)), evaluated at the marker
@@ -55,8 +58,14 @@ import scipy.fft
 from numpy.typing import NDArray
 
 from letac.physics.gel_compliance import gel_share_spectrum
+from letac.physics.rough_contact import full_contact_pressure, texture_contact_fraction
 from letac.tactile.render.config import RenderConfig
-from letac.tactile.render.shapes import footprint_half_extent_mm, surface_height_mm, texture_patch_mm
+from letac.tactile.render.shapes import (
+    footprint_half_extent_mm,
+    surface_height_mm,
+    texture_fill_mm,
+    texture_patch_mm,
+)
 from letac.types import ContactCompliance, ContactPatch, SurfaceKind
 
 __all__ = ["GelContact", "GelField", "GelGeometry", "OpticsGrid"]
@@ -354,6 +363,39 @@ class GelField:
         approach = max(patch.squeeze_mm, patch.gel_depth_mm)
         return float(np.count_nonzero(height < np.float32(approach + gap_mm))) / height.size
 
+    def texture_fill_mm(self, patch: ContactPatch) -> float:
+        """How far in front of a textured surface's peaks the gel's contact lies (mm,
+        :func:`letac.tactile.render.shapes.texture_fill_mm`): the depth of texture the gel fills
+        when it touches the share of it the contact's mean pressure gives
+        (:func:`letac.physics.rough_contact.texture_contact_fraction`), the pressure being the
+        normal force over the smooth surface's contact area (the dome's and the face's,
+        unclipped by the view). Only where the patch brings the moduli (a ``compliance``: the
+        profiled, incompressible pad); 0 otherwise, and for a smooth surface, so that there the
+        peaks' plane sits at the approach."""
+        surface = patch.surface
+        compliance = patch.compliance
+        if compliance is None or surface.texture_amplitude_mm <= 0.0 or patch.normal_force_n <= 0.0:
+            return 0.0
+        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
+        box = self._contact_box(patch, approach, 0.0, clip=False)
+        assert box is not None  # an unclipped box always exists
+        wp = self._work_pitch_mm
+        xs = (float(self._work_x_mm[0]) + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(
+            np.float32
+        )
+        ys = (float(self._work_y_mm[0]) + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(
+            np.float32
+        )
+        area_mm2 = (
+            float(np.count_nonzero(self._smooth_height(patch, xs, ys) < np.float32(approach))) * wp * wp
+        )
+        if area_mm2 <= 0.0:
+            return 0.0
+        gel_reduced = compliance.gel_modulus_mpa / (1.0 - compliance.gel_poisson_ratio**2)
+        combined = 1.0 / (1.0 / gel_reduced + 1.0 / compliance.object_modulus_mpa)
+        full = full_contact_pressure(surface.texture_amplitude_mm, surface.texture_wavelength_mm, combined)
+        return texture_fill_mm(surface, wp, texture_contact_fraction(patch.normal_force_n / area_mm2, full))
+
     def contact(self, patch: ContactPatch) -> GelContact | None:
         """The patch's contact on the gel this frame, None when it misses the view.
 
@@ -366,7 +408,7 @@ class GelField:
         """
         cfg = self.config
         compliance = patch.compliance
-        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
+        approach = max(patch.squeeze_mm, patch.gel_depth_mm) + self.texture_fill_mm(patch)
         level = round(math.log(approach) / _APPROACH_STEP)
         approach_resolved = math.exp(level * _APPROACH_STEP)
         if compliance is None:

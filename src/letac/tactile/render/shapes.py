@@ -35,6 +35,7 @@ from letac.types import SurfaceKind, SurfaceSpec
 __all__ = [
     "footprint_half_extent_mm",
     "surface_height_mm",
+    "texture_fill_mm",
     "texture_patch_mm",
 ]
 
@@ -162,6 +163,20 @@ def _texture_plane(seed: int, wavelength_mm: float, pitch_mm: float, min_size_px
         _PLANE_CACHE.clear()
     _PLANE_CACHE[key] = plane
     return plane
+
+
+def texture_fill_mm(spec: SurfaceSpec, pitch_mm: float, contact_fraction: float) -> float:
+    """How far (mm) in front of the plane of its peaks a textured surface meets the gel when the
+    gel touches ``contact_fraction`` of it (``letac.physics.rough_contact``): the depth behind the
+    peaks that so much of the texture lies within (its quantile on the grid of ``pitch_mm``),
+    at most the texture's mean depth (about 4 RMS heights), where its mean plane comes to lie
+    at the contact's approach: a gel that follows the whole texture."""
+    if spec.texture_amplitude_mm <= 0.0 or contact_fraction <= 0.0:
+        return 0.0
+    period = _plane_period_px(spec.texture_wavelength_mm, pitch_mm)
+    plane = _texture_plane(spec.texture_seed, spec.texture_wavelength_mm, pitch_mm, 1)[:period, :period]
+    depth = min(float(np.quantile(plane, min(contact_fraction, 1.0))), float(plane.mean()))
+    return depth * spec.texture_amplitude_mm
 
 
 def texture_patch_mm(
