@@ -221,3 +221,29 @@ def test_cli_errors_are_one_line(tiny_checkpoint: Path, capsys: pytest.CaptureFi
         assert run_cli([*base, *extra]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("letac: error:") and "\n" not in err
+
+
+def test_on_a_profiled_sensor_the_frames_and_the_pad_are_the_sensors(objects: dict[str, ObjectSpec]) -> None:
+    """With ``sensor`` the table is the direct solve of the frame that sensor renders in a world
+    built on it (its frame size, background and gel pad), as a closed loop on that profile sees
+    it; a sensor and a renderer config together are refused."""
+    from letac.tactile.render import RenderConfig, SimulatedGelSight
+    from letac.tactile.render.profile import shared_profile
+
+    sensor = SimulatedGelSight(profile=shared_profile("default"))
+    model = standin_model(sensor.reference_frame().image)
+    block = {"rigid_block": objects["rigid_block"]}
+    profiled = model_response(model, block, (4.0,), sensor=sensor)
+    world = GraspWorld(
+        objects["rigid_block"], None, renderer=sensor, setup=TrialSetup(), hand_over=False,
+        gravity_m_s2=0.0, initial_width_mm=float(profiled.width_mm[0, 0]),
+    )  # fmt: skip
+    world.advance(LOAD_SETTLE_S)
+    frame = sensor.render(world.contact_patch(), seq=0, with_truth=False).image
+    assert frame.shape == (224, 224, 3)
+    f = model.encoder.encode(frame)
+    widths = solve_layer(model.layer_config, model.a_f, model.l_f, f, profiled.width_mm[0, 0], 0.0)
+    assert profiled.travel_mm[0, 0] == pytest.approx(widths[-1] - profiled.width_mm[0, 0], abs=1e-9)
+    assert profiled.grip_force_n[0, 0] == pytest.approx(4.0, rel=0.05)
+    with pytest.raises(InputError, match="not both"):
+        model_response(model, block, (4.0,), sensor=sensor, renderer_config=RenderConfig())

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from letac.cli.main import CliGroups
-from letac.cli.options import ObjectsFileOption, split_names
+from letac.cli.options import ObjectsFileOption, SensorProfileOption, split_names
 from letac.errors import InputError
 from letac.outputs import claim_output_files
 
@@ -98,6 +98,7 @@ def eval_response_cmd(
         typer.Option("--objects", help="Comma-separated object names (default: blocks, daily, screwdriver)."),
     ] = None,
     objects_file: ObjectsFileOption = None,
+    sensor_profile: SensorProfileOption = None,
     forces: Annotated[
         str, typer.Option("--forces", help="Comma-separated grip forces, N.")
     ] = "0.5,1,2,4,8,15",
@@ -112,7 +113,9 @@ def eval_response_cmd(
 ) -> None:
     """Predicted terminal travel of a model vs grip force per object, at rest in the simulator.
 
-    With --objects-file and no --objects, the objects of the file are used."""
+    With --objects-file and no --objects, the objects of the file are used. With
+    --sensor-profile the frames are that sensor's (and the contact mechanics its gel pad's), as
+    in `letac evaluate --sensor-profile`."""
     from letac.learning.response import model_response, plot_response
     from letac.learning.runtime import shipped_checkpoint
 
@@ -123,7 +126,15 @@ def eval_response_cmd(
         claim_output_files(out, force=force)
     chosen = select_objects(objects, objects_file)
     model_path = checkpoint if checkpoint is not None else shipped_checkpoint("letac-sim-blocks")
-    table = model_response(model_path, chosen, force_list, speed_mm_s=speed_mm_s, load_n=load_n, seed=seed)
+    sensor = None
+    if sensor_profile is not None:
+        from letac.tactile.render import SimulatedGelSight
+        from letac.tactile.render.profile import shared_profile
+
+        sensor = SimulatedGelSight(profile=shared_profile(sensor_profile))
+    table = model_response(
+        model_path, chosen, force_list, speed_mm_s=speed_mm_s, load_n=load_n, seed=seed, sensor=sensor
+    )
     if out is not None:
         plot_response(table, out)
     if as_json:

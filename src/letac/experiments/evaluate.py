@@ -162,7 +162,7 @@ def evaluate(
         "objects": sorted(suite_objects),
         "notes_md": "\n\n".join(p for p in (NOTES_MD, checkpoint_note(ckpt)) if p),
         "n_trials": len(results),
-        "response": _letac_response(ckpt, suite, known) if ckpt is not None else None,
+        "response": _letac_response(ckpt, suite, known, config.sensor_profile) if ckpt is not None else None,
     }
     summary = write_report(
         out_dir,
@@ -174,12 +174,16 @@ def evaluate(
     return EvaluationResult(summary, out_dir, wall, len(results))
 
 
-def _letac_response(ckpt: Path, suite: Any, known: dict[str, Any]) -> dict[str, Any] | None:
+def _letac_response(
+    ckpt: Path, suite: Any, known: dict[str, Any], sensor_profile: str | None
+) -> dict[str, Any] | None:
     """The LeTac-MPC model's response (``letac.learning.response.model_response`` at its default
-    forces, nominal objects) on the objects of the suite's force-table experiments: the evidence
-    the report's differences section quotes. None when the suite has no such experiment."""
+    forces, nominal objects) on the objects of the suite's force-table experiments, on the
+    suite's sensor (``sensor_profile``, None: the synthetic one): the evidence the report's
+    differences section quotes. None when the suite has no such experiment."""
     from letac.experiments.report import is_success_experiment
     from letac.learning.response import DEFAULT_FORCES_N, model_response
+    from letac.runtime.sim_run import profiled_sensor
 
     names: dict[str, None] = {}
     for exp in suite.experiments:
@@ -187,5 +191,6 @@ def _letac_response(ckpt: Path, suite: Any, known: dict[str, Any]) -> dict[str, 
             names.update(dict.fromkeys(exp.objects))
     if not names:
         return None
-    table = model_response(ckpt, {name: known[name] for name in names}, DEFAULT_FORCES_N)
+    sensor = profiled_sensor(sensor_profile, 0) if sensor_profile is not None else None
+    table = model_response(ckpt, {name: known[name] for name in names}, DEFAULT_FORCES_N, sensor=sensor)
     return table.to_json_dict()

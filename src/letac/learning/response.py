@@ -45,7 +45,7 @@ from letac.sim.world import GraspWorld, TrialSetup
 from letac.tactile.contact import VISIBLE_CONTACT_DN, VISIBLE_CONTACT_FRACTION, contact_visible_fraction
 
 if TYPE_CHECKING:
-    from letac.tactile.render import GelSightRenderer, RenderConfig
+    from letac.tactile.render import GelSightRenderer, RenderConfig, SimulatedGelSight
 
 __all__ = [
     "DEFAULT_FORCES_N",
@@ -176,6 +176,7 @@ def model_response(
     load_n: float = 0.0,
     seed: int = 0,
     renderer_config: RenderConfig | None = None,
+    sensor: SimulatedGelSight | None = None,
 ) -> ResponseTable:
     """Predicted terminal travel of a model on every object at every grip force (see the module).
 
@@ -189,13 +190,20 @@ def model_response(
     the world is stepped :data:`LOAD_SETTLE_S` at rest before every frame, with or without a load,
     so that results with and without a load differ by the load only. ``speed_mm_s`` is v_n of the
     layer problem (the frame itself is static). ``seed`` seeds the world and picks the renderer's
-    noise frame (bank index ``seed``). Same inputs, same table, bit for bit.
+    noise frame (bank index ``seed``). ``sensor``: render on this simulated sensor (e.g. one on
+    a real sensor's profile, whose gel pad the world's contact mechanics then use: what a
+    closed loop on that profile shows the model) instead of the synthetic renderer of
+    ``renderer_config``. Same inputs, same table, bit for bit.
     """
     from letac.tactile.render import GelSightRenderer
 
     forces = _check_inputs(objects, forces_n, speed_mm_s, load_n)
     model, source = _as_model(checkpoint_or_runtime_model)
-    renderer: GelSightRenderer = GelSightRenderer(renderer_config)
+    if sensor is not None and renderer_config is not None:
+        raise InputError("model_response takes a sensor or a renderer_config, not both")
+    renderer: SimulatedGelSight | GelSightRenderer = (
+        sensor.with_recording(seed) if sensor is not None else GelSightRenderer(renderer_config)
+    )
     reference = renderer.reference_frame().image
     take_reference = getattr(model.encoder, "set_reference", None)
     if callable(take_reference):  # a difference-input model subtracts the sensor's no-contact frame
@@ -210,7 +218,9 @@ def model_response(
     embeddings: list[NDArray[np.float64]] = []
     for i, name in enumerate(names):
         obj = objects[name]
-        law = GraspWorld(obj, None, setup=setup, hand_over=False, gravity_m_s2=0.0, seed=seed).law
+        law = GraspWorld(
+            obj, None, renderer=renderer, setup=setup, hand_over=False, gravity_m_s2=0.0, seed=seed
+        ).law  # the sensor's pad: the width that gives the force on it
         for j, force_n in enumerate(forces):
             width = obj.width_mm - law.squeeze_at(float(force_n))
             world = GraspWorld(
