@@ -145,7 +145,11 @@ class ContactPatch:
     ``compliance`` (None: the default) makes the renderer divide the overlap between the gel
     and the object by wavelength with these constants (``letac.physics.gel_compliance``)
     instead of by the one share ``gel_depth_mm / squeeze_mm``; the contact law gives it for a
-    pad that bears load as an incompressible layer.
+    pad that bears load as an incompressible layer. ``contact_modulus_mpa`` is E*, the gel's and
+    the object's plane-strain moduli in series (the contact law's ``reduced_modulus_mpa``): with
+    the normal force it sets how much of a surface texture the gel fills
+    (``letac.physics.rough_contact``); 0 (unknown) lets the texture's highest asperities alone
+    touch.
     """
 
     surface: SurfaceSpec
@@ -161,6 +165,7 @@ class ContactPatch:
     gel_dome_radius_mm: float = math.inf
     twist_rad: float = 0.0
     compliance: ContactCompliance | None = None
+    contact_modulus_mpa: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -487,34 +487,41 @@ def test_a_colour_response_sets_the_rendered_shading() -> None:
 
 
 def test_the_gel_fills_a_texture_as_the_mean_pressure_grows(renderer: GelSightRenderer) -> None:
-    """On the layered pad a textured face at one approach touches more of its texture the harder
-    it is pressed (the contact's mean pressure, Westergaard's phi): a light press its highest
-    asperities only, a press beyond the full-contact pressure p* nearly the whole smooth
-    footprint; the smooth face's print is the same whatever the force."""
+    """A textured face at one approach touches more of its texture the harder it is pressed (the
+    contact's mean pressure, Westergaard's phi), on the layered pad and on the Winkler bed alike:
+    a light press its highest asperities only, a press beyond the full-contact pressure p* nearly
+    the whole smooth footprint; without E* the peaks alone touch; the smooth face's print is the
+    same whatever the force."""
     textured = SurfaceSpec(
         SurfaceKind.FLAT, size_mm=(30.0, 30.0), fillet_mm=1.0,
         texture_amplitude_mm=0.05, texture_wavelength_mm=2.0, texture_seed=5,
     )  # fmt: skip
     layer = _layer(50.0)
+    e_star = 1.0 / ((1.0 - 0.49**2) / 0.9942 + 1.0 / 50.0)
     footprint_mm2 = np.pi * 2.0 * 45.0 * 0.05  # the dome's cap at the approach (1 RMS height)
-    areas = []
-    for force_n in (0.005, 0.3, 7.0):  # mean pressure 0.0004, 0.02 and 0.5 MPa; p* ~ 0.14 MPa
-        patch = ContactPatch(
-            surface=textured, gel_depth_mm=0.05, squeeze_mm=0.05, conformity=0.0,
-            gel_dome_radius_mm=45.0, normal_force_n=force_n, compliance=layer,
-        )  # fmt: skip
-        truth = renderer.render(patch, seq=0).truth
-        assert truth is not None
-        areas.append(float(truth.contact_mask.sum()) * renderer.config.mm_per_px**2)
-    assert areas[0] < 0.15 * footprint_mm2
-    assert areas[0] < areas[1] < areas[2]
-    assert areas[2] > 0.9 * footprint_mm2
+    for pad in (layer, None):
+        areas = []
+        for force_n in (0.005, 0.3, 7.0):  # mean pressure 0.0004, 0.02 and 0.5 MPa; p* ~ 0.14 MPa
+            patch = ContactPatch(
+                surface=textured, gel_depth_mm=0.05, squeeze_mm=0.05, conformity=0.0,
+                gel_dome_radius_mm=45.0, normal_force_n=force_n, compliance=pad, contact_modulus_mpa=e_star,
+            )  # fmt: skip
+            truth = renderer.render(patch, seq=0).truth
+            assert truth is not None
+            areas.append(float(truth.contact_mask.sum()) * renderer.config.mm_per_px**2)
+        assert areas[0] < 0.15 * footprint_mm2
+        assert areas[0] < areas[1] < areas[2]
+        assert areas[2] > 0.9 * footprint_mm2
+        unknown = dataclasses.replace(patch, contact_modulus_mpa=0.0)
+        peaks = renderer.render(unknown, seq=0).truth
+        assert peaks is not None
+        assert float(peaks.contact_mask.sum()) * renderer.config.mm_per_px**2 < 0.15 * footprint_mm2
     smooth = dataclasses.replace(textured, texture_amplitude_mm=0.0)
 
     def smooth_print(force_n: float) -> NDArray[np.bool_]:
         patch = ContactPatch(
             surface=smooth, gel_depth_mm=0.05, squeeze_mm=0.05, conformity=0.0,
-            gel_dome_radius_mm=45.0, normal_force_n=force_n, compliance=layer,
+            gel_dome_radius_mm=45.0, normal_force_n=force_n, compliance=layer, contact_modulus_mpa=e_star,
         )  # fmt: skip
         truth = renderer.render(patch, seq=0).truth
         assert truth is not None

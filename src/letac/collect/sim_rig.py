@@ -370,4 +370,5 @@ class DualArmSimRig:
             shear_force_n=(gel_load * ux, gel_load * uy),
             gel_dome_radius_mm=self.law.gel.dome_radius_mm,
             compliance=self.law.compliance,
+            contact_modulus_mpa=self.law.reduced_modulus_mpa,
         )

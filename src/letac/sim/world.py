@@ -767,6 +767,7 @@ class GraspWorld:
             gel_dome_radius_mm=self.gel.dome_radius_mm,
             twist_rad=twist,
             compliance=self.law.compliance,
+            contact_modulus_mpa=self.law.reduced_modulus_mpa,
         )
 
     def mechanical_energy_j(self) -> float:

@@ -14,8 +14,8 @@ the mechanics of the gel surface for one :class:`~letac.types.ContactPatch`:
    and object by wavelength instead, d_f = F^-1[s(k) F[d_o]] with the gel's share s(k) of
    ``letac.physics.gel_compliance`` (no conformity blend: the division is what softens a soft
    object's dent), over the whole footprint and the layer's thickness round it. A textured
-   surface lies behind its highest asperity; with a ``compliance`` the contact moves in front of
-   the peaks by the texture the gel fills at the contact's mean pressure
+   surface lies behind its highest asperity; the contact moves in front of the peaks by the
+   texture the gel fills at the contact's mean pressure
    (:meth:`GelField.texture_fill_mm`, ``letac.physics.rough_contact``);
 2. the marker field (:meth:`GelField.marker_displacement_px`): the stick zone's shear with the
    Cattaneo-Mindlin slip annulus (decaying outside the contact over ``shear_decay_mm``) and the
@@ -369,12 +369,12 @@ class GelField:
         when it touches the share of it the contact's mean pressure gives
         (:func:`letac.physics.rough_contact.texture_contact_fraction`), the pressure being the
         normal force over the smooth surface's contact area (the dome's and the face's,
-        unclipped by the view). Only where the patch brings the moduli (a ``compliance``: the
-        profiled, incompressible pad); 0 otherwise, and for a smooth surface, so that there the
-        peaks' plane sits at the approach."""
+        unclipped by the view), E* the patch's ``contact_modulus_mpa``. 0 for a smooth surface,
+        without a force or without E* (a patch that does not say it): the peaks' plane then sits
+        at the approach."""
         surface = patch.surface
-        compliance = patch.compliance
-        if compliance is None or surface.texture_amplitude_mm <= 0.0 or patch.normal_force_n <= 0.0:
+        combined = patch.contact_modulus_mpa
+        if surface.texture_amplitude_mm <= 0.0 or patch.normal_force_n <= 0.0 or not combined > 0.0:
             return 0.0
         approach = max(patch.squeeze_mm, patch.gel_depth_mm)
         box = self._contact_box(patch, approach, 0.0, clip=False)
@@ -391,8 +391,6 @@ class GelField:
         )
         if area_mm2 <= 0.0:
             return 0.0
-        gel_reduced = compliance.gel_modulus_mpa / (1.0 - compliance.gel_poisson_ratio**2)
-        combined = 1.0 / (1.0 / gel_reduced + 1.0 / compliance.object_modulus_mpa)
         full = full_contact_pressure(surface.texture_amplitude_mm, surface.texture_wavelength_mm, combined)
         return texture_fill_mm(surface, wp, texture_contact_fraction(patch.normal_force_n / area_mm2, full))
 

@@ -75,6 +75,7 @@ def _shear_patch(
         shear_force_n=(gel_load * ux, gel_load * uy),
         gel_dome_radius_mm=law.gel.dome_radius_mm,
         compliance=law.compliance,
+        contact_modulus_mpa=law.reduced_modulus_mpa,
     )
     return StaticGrasp(patch=patch, normal_force_n=force_n, gel_load_n=gel_load, gross_slip=gross)
 
