@@ -499,33 +499,27 @@ def test_the_gel_fills_a_texture_as_the_mean_pressure_grows(renderer: GelSightRe
     layer = _layer(50.0)
     e_star = 1.0 / ((1.0 - 0.49**2) / 0.9942 + 1.0 / 50.0)
     footprint_mm2 = np.pi * 2.0 * 45.0 * 0.05  # the dome's cap at the approach (1 RMS height)
-    for pad in (layer, None):
-        areas = []
-        for force_n in (0.005, 0.3, 7.0):  # mean pressure 0.0004, 0.02 and 0.5 MPa; p* ~ 0.14 MPa
-            patch = ContactPatch(
-                surface=textured, gel_depth_mm=0.05, squeeze_mm=0.05, conformity=0.0,
-                gel_dome_radius_mm=45.0, normal_force_n=force_n, compliance=pad, contact_modulus_mpa=e_star,
-            )  # fmt: skip
-            truth = renderer.render(patch, seq=0).truth
-            assert truth is not None
-            areas.append(float(truth.contact_mask.sum()) * renderer.config.mm_per_px**2)
-        assert areas[0] < 0.15 * footprint_mm2
-        assert areas[0] < areas[1] < areas[2]
-        assert areas[2] > 0.9 * footprint_mm2
-        unknown = dataclasses.replace(patch, contact_modulus_mpa=0.0)
-        peaks = renderer.render(unknown, seq=0).truth
-        assert peaks is not None
-        assert float(peaks.contact_mask.sum()) * renderer.config.mm_per_px**2 < 0.15 * footprint_mm2
-    smooth = dataclasses.replace(textured, texture_amplitude_mm=0.0)
 
-    def smooth_print(force_n: float) -> NDArray[np.bool_]:
+    def contact_mask(
+        surface: SurfaceSpec, force_n: float, pad: ContactCompliance | None, modulus: float
+    ) -> NDArray[np.bool_]:
         patch = ContactPatch(
-            surface=smooth, gel_depth_mm=0.05, squeeze_mm=0.05, conformity=0.0,
-            gel_dome_radius_mm=45.0, normal_force_n=force_n, compliance=layer, contact_modulus_mpa=e_star,
+            surface=surface, gel_depth_mm=0.05, squeeze_mm=0.05, conformity=0.0, gel_dome_radius_mm=45.0,
+            normal_force_n=force_n, compliance=pad, contact_modulus_mpa=modulus,
         )  # fmt: skip
         truth = renderer.render(patch, seq=0).truth
         assert truth is not None
         return truth.contact_mask
 
-    prints = [smooth_print(f) for f in (0.005, 7.0)]
-    assert np.array_equal(prints[0], prints[1])
+    px2 = renderer.config.mm_per_px**2
+    for pad in (layer, None):
+        # mean pressure 0.0004, 0.02 and 0.5 MPa; p* ~ 0.14 MPa
+        areas = [float(contact_mask(textured, f, pad, e_star).sum()) * px2 for f in (0.005, 0.3, 7.0)]
+        assert areas[0] < 0.15 * footprint_mm2
+        assert areas[0] < areas[1] < areas[2]
+        assert areas[2] > 0.9 * footprint_mm2
+        assert float(contact_mask(textured, 7.0, pad, 0.0).sum()) * px2 < 0.15 * footprint_mm2
+    smooth = dataclasses.replace(textured, texture_amplitude_mm=0.0)
+    assert np.array_equal(
+        contact_mask(smooth, 0.005, layer, e_star), contact_mask(smooth, 7.0, layer, e_star)
+    )
