@@ -48,6 +48,7 @@ s(k)               ``gel_share_spectrum``       -, the gel's share of wavenumber
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -184,6 +185,7 @@ class GelField:
         self._geometry_cache: dict[tuple[Any, ...], GelGeometry] = {}
         #: (padded grid, compliance) -> the gel's share of each wavelength of the overlap.
         self._share_spectra: dict[tuple[Any, ...], NDArray[np.float64]] = {}
+        self._smooth_areas: dict[tuple[Any, ...], float] = {}  # pose, resolved approach -> mm^2
 
     # ------------------------------------------------------------------ marker sampling
     def _init_marker_sampling(self) -> None:
@@ -376,23 +378,39 @@ class GelField:
         combined = patch.contact_modulus_mpa
         if surface.texture_amplitude_mm <= 0.0 or patch.normal_force_n <= 0.0 or not combined > 0.0:
             return 0.0
-        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
-        box = self._contact_box(patch, approach, 0.0, clip=False)
-        assert box is not None  # an unclipped box always exists
-        wp = self._work_pitch_mm
-        xs = (float(self._work_x_mm[0]) + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(
-            np.float32
-        )
-        ys = (float(self._work_y_mm[0]) + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(
-            np.float32
-        )
-        area_mm2 = (
-            float(np.count_nonzero(self._smooth_height(patch, xs, ys) < np.float32(approach))) * wp * wp
-        )
+        area_mm2 = self._smooth_contact_area_mm2(patch)
         if area_mm2 <= 0.0:
             return 0.0
         full = full_contact_pressure(surface.texture_amplitude_mm, surface.texture_wavelength_mm, combined)
-        return texture_fill_mm(surface, wp, texture_contact_fraction(patch.normal_force_n / area_mm2, full))
+        fraction = texture_contact_fraction(patch.normal_force_n / area_mm2, full)
+        return texture_fill_mm(surface, self._work_pitch_mm, fraction)
+
+    def _smooth_contact_area_mm2(self, patch: ContactPatch) -> float:
+        """The smooth surface's contact area (mm^2) at the patch's approach, resolved to
+        ``_APPROACH_STEP``: where its untextured height, with the dome's sag, lies within the
+        approach, over the unclipped box of the footprint (cached per pose and approach)."""
+        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
+        level = round(math.log(approach) / _APPROACH_STEP)
+        smooth = dataclasses.replace(patch.surface, texture_amplitude_mm=0.0)
+        key = (smooth, patch.center_mm, patch.gel_dome_radius_mm, level)
+        area = self._smooth_areas.get(key)
+        if area is None:
+            resolved = math.exp(level * _APPROACH_STEP)
+            box = self._contact_box(patch, resolved, 0.0, clip=False)
+            assert box is not None  # an unclipped box always exists
+            wp = self._work_pitch_mm
+            xs = (float(self._work_x_mm[0]) + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(
+                np.float32
+            )
+            ys = (float(self._work_y_mm[0]) + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(
+                np.float32
+            )
+            inside = np.count_nonzero(self._smooth_height(patch, xs, ys) < np.float32(resolved))
+            area = float(inside) * wp * wp
+            if len(self._smooth_areas) >= 64:
+                self._smooth_areas.clear()
+            self._smooth_areas[key] = area
+        return area
 
     def contact(self, patch: ContactPatch) -> GelContact | None:
         """The patch's contact on the gel this frame, None when it misses the view.

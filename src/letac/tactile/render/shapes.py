@@ -165,6 +165,25 @@ def _texture_plane(seed: int, wavelength_mm: float, pitch_mm: float, min_size_px
     return plane
 
 
+_DEPTHS_CACHE: dict[tuple[int, float, float], tuple[NDArray[np.float32], float]] = {}
+
+
+def _sorted_depths(seed: int, wavelength_mm: float, pitch_mm: float) -> tuple[NDArray[np.float32], float]:
+    """One period of a texture plane (unit RMS, behind its peaks) sorted, and its mean; cached
+    per (seed, wavelength, pitch), so that a held grasp's fill costs a lookup."""
+    key = (seed, round(wavelength_mm, 9), round(pitch_mm, 9))
+    cached = _DEPTHS_CACHE.get(key)
+    if cached is None:
+        period = _plane_period_px(wavelength_mm, pitch_mm)
+        plane = _texture_plane(seed, wavelength_mm, pitch_mm, 1)[:period, :period]
+        depths = np.sort(plane, axis=None)
+        depths.setflags(write=False)
+        if len(_DEPTHS_CACHE) > 64:
+            _DEPTHS_CACHE.clear()
+        cached = _DEPTHS_CACHE[key] = (depths, float(plane.mean()))
+    return cached
+
+
 def texture_fill_mm(spec: SurfaceSpec, pitch_mm: float, contact_fraction: float) -> float:
     """How far (mm) in front of the plane of its peaks a textured surface meets the gel when the
     gel touches ``contact_fraction`` of it (``letac.physics.rough_contact``): the depth behind the
@@ -173,10 +192,12 @@ def texture_fill_mm(spec: SurfaceSpec, pitch_mm: float, contact_fraction: float)
     at the contact's approach: a gel that follows the whole texture."""
     if spec.texture_amplitude_mm <= 0.0 or contact_fraction <= 0.0:
         return 0.0
-    period = _plane_period_px(spec.texture_wavelength_mm, pitch_mm)
-    plane = _texture_plane(spec.texture_seed, spec.texture_wavelength_mm, pitch_mm, 1)[:period, :period]
-    depth = min(float(np.quantile(plane, min(contact_fraction, 1.0))), float(plane.mean()))
-    return depth * spec.texture_amplitude_mm
+    depths, mean = _sorted_depths(spec.texture_seed, spec.texture_wavelength_mm, pitch_mm)
+    position = min(contact_fraction, 1.0) * (depths.size - 1)
+    low = int(position)
+    high = min(low + 1, depths.size - 1)
+    quantile = float(depths[low]) + (position - low) * float(depths[high] - depths[low])
+    return min(quantile, mean) * spec.texture_amplitude_mm
 
 
 def texture_patch_mm(
