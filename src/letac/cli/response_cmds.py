@@ -128,10 +128,9 @@ def eval_response_cmd(
     model_path = checkpoint if checkpoint is not None else shipped_checkpoint("letac-sim-blocks")
     sensor = None
     if sensor_profile is not None:
-        from letac.tactile.render import SimulatedGelSight
-        from letac.tactile.render.profile import shared_profile
+        from letac.runtime.sim_run import profiled_sensor
 
-        sensor = SimulatedGelSight(profile=shared_profile(sensor_profile))
+        sensor = profiled_sensor(sensor_profile, seed)
     table = model_response(
         model_path, chosen, force_list, speed_mm_s=speed_mm_s, load_n=load_n, seed=seed, sensor=sensor
     )

@@ -96,7 +96,6 @@ from letac.sensor.measure import (
     STILL_TOLERANCE_MM,
     FootprintShift,
     MarkerLattice,
-    SqueezeWindow,
     TemporalNoise,
     contact_appearance,
     dots_closed,
@@ -441,7 +440,10 @@ def measure_recording(
     materials: dict[str, MaterialFigures] = {}
     examples: dict[str, tuple[NDArray[np.uint8], NDArray[np.float32]]] = {}
     footprints: dict[str, NDArray[np.float32]] = {}
-    closed: dict[str, NDArray[np.float32]] = {}  # each sensor's reference, dots closed once
+    # each sensor's dot size and its reference with the dots closed, once (the footprints and
+    # the load response's still views are taken against it)
+    dot_px = {key: math.ceil(2.0 * lattice.dot_radius_px) for key, lattice in lattices.items()}
+    closed = {key: dots_closed(references[key], dot_px[key]) for key in lattices}
     if example_empty is not None:
         examples[NO_CONTACT] = example_empty
     by_material: dict[str, list[RecordedTrial]] = {}
@@ -488,10 +490,8 @@ def measure_recording(
             ref_px, pos, valid, ok = track_markers(tracker, frames)
             fig.trials_measured += 1
             radius = lat.dot_radius_px + opts.marker_mask_margin_px
-            dot_px = math.ceil(2.0 * lat.dot_radius_px)
-            if t.sensor_key not in closed:
-                closed[t.sensor_key] = dots_closed(reference, dot_px)
-            views.append(still_footprint(frames[: max(still[t.trial_id], 1)], closed[t.sensor_key], dot_px))
+            key = t.sensor_key
+            views.append(still_footprint(frames[: max(still[t.trial_id], 1)], closed[key], dot_px[key]))
             grey_change: dict[int, float] = {}
             first_centroid: tuple[float, float] | None = None
             for k in range(frames.shape[0]):
@@ -538,7 +538,7 @@ def measure_recording(
         fig.marker_shift_loaded_px = _trimmed_mean(by_load[True])
         fig.darkening_kept_at_slip = _nanmedian(kept)
         fig.imprint_area_fraction = _nanmedian(areas)
-        fig.load_response_dn_per_mm = _load_response(recording, trials, windows, references, lattices)
+        fig.load_response_dn_per_mm = _load_response(recording, trials, still, closed, dot_px)
         fig.imprint_area_no_load = _nanmedian(areas_by_load[False])
         fig.imprint_area_loaded = _nanmedian(areas_by_load[True])
         if bright:
@@ -800,27 +800,19 @@ LOAD_RESPONSE_TRIALS = 60
 def _load_response(
     recording: SensorRecording,
     trials: Sequence[RecordedTrial],
-    windows: Sequence[SqueezeWindow],
-    references: dict[str, NDArray[np.float32]],
-    lattices: dict[str, MarkerLattice],
+    still: dict[str, int],
+    closed: dict[str, NDArray[np.float32]],
+    dot_px: dict[str, int],
 ) -> float:
     """``load_response_dn_per_mm`` of one material (module docstring) over up to
-    ``LOAD_RESPONSE_TRIALS`` of its loaded trials with a known offset and a reference, each
-    against its own sensor's reference."""
-    still = {t.trial_id: w.still_frames for t, w in zip(trials, windows, strict=True)}
-    usable = [
-        t
-        for t in trials
-        if t.loaded and math.isfinite(t.load_r_mm) and t.sensor_key in references and t.sensor_key in lattices
-    ]
-    dot_px = {key: math.ceil(2.0 * lattice.dot_radius_px) for key, lattice in lattices.items()}
-    closed: dict[str, NDArray[np.float32]] = {}  # each sensor's reference, dots closed once
+    ``LOAD_RESPONSE_TRIALS`` of its loaded trials with a known offset and a reference with a
+    lattice, each against its own sensor's reference with the dots closed (``closed``, the dot
+    size ``dot_px``, per sensor), from its first ``still`` frames (per trial id)."""
+    usable = [t for t in trials if t.loaded and math.isfinite(t.load_r_mm) and t.sensor_key in closed]
     views: list[NDArray[np.float32]] = []
     loads: list[float] = []
     for t in sample_evenly(usable, LOAD_RESPONSE_TRIALS):
         key = t.sensor_key
-        if key not in closed:
-            closed[key] = dots_closed(references[key], dot_px[key])
         frames = recording.frames(t.trial_id, count=max(still[t.trial_id], 1))
         views.append(still_difference(frames, closed[key], dot_px[key]))
         loads.append(t.load_r_mm)

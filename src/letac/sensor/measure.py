@@ -658,6 +658,21 @@ def dots_closed(image: NDArray[np.floating] | NDArray[np.uint8], dot_px: int) ->
     return np.asarray(cv2.morphologyEx(np.asarray(image, dtype=np.float32), cv2.MORPH_CLOSE, kernel))
 
 
+def _closed_still_change(
+    still_frames: NDArray[np.uint8] | NDArray[np.floating],
+    closed_reference: NDArray[np.floating],
+    dot_px: int,
+    blur_px: float,
+) -> NDArray[np.float32]:
+    """The mean of ``still_frames`` ((T, H, W, 3)) with its dots closed (:func:`dots_closed` at
+    ``dot_px``) minus ``closed_reference`` (the reference closed the same way), blurred by a
+    Gaussian of ``blur_px`` (float32, DN): what :func:`still_difference` and
+    :func:`still_footprint` start from."""
+    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(closed_reference)))
+    diff = dots_closed(frames.mean(axis=0), dot_px) - np.asarray(closed_reference, dtype=np.float32)
+    return np.asarray(cv2.GaussianBlur(diff, (0, 0), blur_px), dtype=np.float32)
+
+
 def still_difference(
     still_frames: NDArray[np.uint8] | NDArray[np.floating],
     closed_reference: NDArray[np.floating],
@@ -668,9 +683,7 @@ def still_difference(
     (:func:`dots_closed` at ``dot_px``) minus ``closed_reference`` (the reference closed the same
     way, once per sensor), blurred by ``LOAD_RESPONSE_BLUR_PX`` and reduced to
     ``LOAD_RESPONSE_GRID_PX`` squared (float32, DN)."""
-    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(closed_reference)))
-    diff = dots_closed(frames.mean(axis=0), dot_px) - np.asarray(closed_reference, dtype=np.float32)
-    blurred = cv2.GaussianBlur(diff, (0, 0), LOAD_RESPONSE_BLUR_PX)
+    blurred = _closed_still_change(still_frames, closed_reference, dot_px, LOAD_RESPONSE_BLUR_PX)
     g = LOAD_RESPONSE_GRID_PX
     return np.asarray(cv2.resize(blurred, (g, g), interpolation=cv2.INTER_AREA), dtype=np.float32)
 
@@ -733,9 +746,7 @@ def still_footprint(
     darkening under the block is not where the block is), then |R| + |G| + |B| (DN), reduced by
     ``FOOTPRINT_REDUCTION``. The mean of these over a material's trials is its footprint
     (:func:`footprint_shift_px`)."""
-    frames = np.asarray(still_frames, dtype=np.float32).reshape((-1, *np.shape(closed_reference)))
-    diff = dots_closed(frames.mean(axis=0), dot_px) - np.asarray(closed_reference, dtype=np.float32)
-    blurred = cv2.GaussianBlur(diff, (0, 0), FOOTPRINT_BLUR_PX)
+    blurred = _closed_still_change(still_frames, closed_reference, dot_px, FOOTPRINT_BLUR_PX)
     blurred -= np.median(blurred.reshape(-1, 3), axis=0).astype(np.float32)
     magnitude = np.abs(blurred).sum(axis=2)
     h, w = magnitude.shape

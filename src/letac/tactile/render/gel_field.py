@@ -308,14 +308,21 @@ class GelField:
         height.setflags(write=False)
         return height
 
-    def _height_over(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
-        """The surface height (mm, texture included) over an optics-grid box that may reach
-        beyond the view (its cell centres continue the grid's)."""
+    def _pad_coords_over(
+        self, patch: ContactPatch, box: _Box
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Pad coordinates (mm from the contact centre) of the cell centres of an optics-grid box
+        that may reach beyond the view (they continue the grid's): (xs (W,), ys (H,))."""
         wp = self._work_pitch_mm
         x_first, y_first = float(self._work_x_mm[0]), float(self._work_y_mm[0])
         xs = (x_first + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(np.float32)
         ys = (y_first + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(np.float32)
-        return self._height_at(patch, xs, ys)
+        return xs, ys
+
+    def _height_over(self, patch: ContactPatch, box: _Box) -> NDArray[np.float32]:
+        """The surface height (mm, texture included) over an optics-grid box that may reach
+        beyond the view (its cell centres continue the grid's)."""
+        return self._height_at(patch, *self._pad_coords_over(patch, box))
 
     def _height_at(
         self, patch: ContactPatch, xs: NDArray[np.float32], ys: NDArray[np.float32]
@@ -398,15 +405,9 @@ class GelField:
             resolved = math.exp(level * _APPROACH_STEP)
             box = self._contact_box(patch, resolved, 0.0, clip=False)
             assert box is not None  # an unclipped box always exists
+            height = self._smooth_height(patch, *self._pad_coords_over(patch, box))
             wp = self._work_pitch_mm
-            xs = (float(self._work_x_mm[0]) + wp * np.arange(box.x0, box.x1) - patch.center_mm[0]).astype(
-                np.float32
-            )
-            ys = (float(self._work_y_mm[0]) + wp * np.arange(box.y0, box.y1) - patch.center_mm[1]).astype(
-                np.float32
-            )
-            inside = np.count_nonzero(self._smooth_height(patch, xs, ys) < np.float32(resolved))
-            area = float(inside) * wp * wp
+            area = float(np.count_nonzero(height < np.float32(resolved))) * wp * wp
             if len(self._smooth_areas) >= 64:
                 self._smooth_areas.clear()
             self._smooth_areas[key] = area
