@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "NEAR_GAP_MAX_MM",
     "ContactCompliance",
     "ContactPatch",
     "GripperState",
@@ -28,6 +29,11 @@ __all__ = [
     "TactileTruth",
     "WidthCommand",
 ]
+
+#: The widest gap (mm) between an object and the gel at which a :class:`ContactPatch` still
+#: describes the object (a *near* patch: it touches nothing, but a sensor profile darkens the
+#: view where the object lies within its ``darkening_gap_mm``, at most this, of the gel).
+NEAR_GAP_MAX_MM = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,6 +156,13 @@ class ContactPatch:
     the normal force it sets how much of a surface texture the gel fills
     (``letac.physics.rough_contact``); 0 (unknown) lets the texture's highest asperities alone
     touch.
+
+    A *near* patch (``gel_depth_mm`` 0, ``squeeze_mm`` <= 0) is an object that does not touch
+    the gel but lies ``-squeeze_mm`` mm from it (at most :data:`NEAR_GAP_MAX_MM`): it dents
+    nothing and moves no marker; a sensor profile darkens the view by the object's cover
+    (``letac.tactile.render.sensor``), as a real sensor's view darkens under an object just off
+    its gel (the authors' 3D-print trials keep 0.9 of their view's change to the last frame,
+    0.9-1.6 mm of opening past the slip, with the imprint itself gone).
     """
 
     surface: SurfaceSpec

@@ -420,3 +420,28 @@ def test_the_rigs_per_block_placement_and_its_bounds() -> None:
         )
     with pytest.raises(ConfigError, match=r"rig\.per_object names gel_blok"):
         CollectionConfig(rig=RigConfig(per_object={"gel_blok": RigOverride()}))
+
+
+def test_opened_past_the_block_the_rig_gives_a_near_patch(renderer: GelSightRenderer) -> None:
+    """Once the follower opens past the block it no longer touches it (no force, not in contact)
+    but the block stays between the fingers, half the opening past its width from the gel: a
+    near patch (no dent, approach minus that gap) until the gap exceeds NEAR_GAP_MAX_MM."""
+    from letac.types import NEAR_GAP_MAX_MM, WidthCommand
+
+    obj = load_catalogue()["rigid_block"]
+    rig = DualArmSimRig(obj, renderer, rng=np.random.default_rng(3), with_truth=False)
+    rig.grasp(2.0)
+    touching = rig.contact_patch()
+    assert touching is not None and touching.gel_depth_mm > 0.0 and touching.squeeze_mm > 0.0
+    for target in (obj.width_mm + 0.6, obj.width_mm + 2.0 * NEAR_GAP_MAX_MM + 1.0):
+        rig.gripper.command(WidthCommand(target, 40.0))
+        rig.advance_to(rig.time_s + 1.0)
+        width = rig.gripper.read_state().width_mm
+        assert width > obj.width_mm and not rig.in_contact() and rig.grip_force_n == 0.0
+        patch = rig.contact_patch()
+        if target < obj.width_mm + 2.0 * NEAR_GAP_MAX_MM:
+            assert patch is not None and patch.gel_depth_mm == 0.0 and patch.normal_force_n == 0.0
+            assert patch.squeeze_mm == pytest.approx(-0.5 * (width - obj.width_mm), abs=1e-9)
+            assert renderer.near(patch) and not renderer.dents(patch)
+        else:
+            assert patch is None

@@ -111,11 +111,16 @@ def write_authors_folder(root: Path, trials: list[SynthTrial]) -> list[SynthTria
 
 
 def write_store(
-    root: Path, trials: list[SynthTrial], skip: str = "", load_r_mm: dict[int, float] | None = None
+    root: Path,
+    trials: list[SynthTrial],
+    skip: str = "",
+    load_r_mm: dict[int, float] | None = None,
+    out_of_contact_last: int = 0,
 ) -> None:
     """The trials as a letac store (sensor variant 0 in each trial's metadata), without ``skip``;
     ``load_r_mm`` (trial number -> offset norm, mm; no-contact trials 0) records the trials'
-    offsets (None: none recorded), a contact trial without a slip width is "no_slip"."""
+    offsets (None: none recorded), a contact trial without a slip width is "no_slip"; the last
+    ``out_of_contact_last`` frames of each contact trial are recorded out of contact."""
     writer = DatasetWriter(root, {"config": {"test": True}, "code_version": "test"})
     for t in trials:
         obj = t.block[2] if t.block else "empty"
@@ -135,7 +140,7 @@ def write_store(
                 velocity_mm_s=np.zeros(n),
                 label_mm=np.full(n, t.p_slip_mm if t.block else 28.5),
                 load_n=np.full(n, 3.0 if t.block else 0.0),
-                in_contact=np.full(n, t.block is not None),
+                in_contact=(np.arange(n) < n - out_of_contact_last) & (t.block is not None),
                 time_s=np.arange(n) / 60.0,
                 load_r_mm=offset,
                 p_slip_mm=t.p_slip_mm,
@@ -399,16 +404,12 @@ def test_the_darkening_kept_at_the_slip(tmp_path: Path, base_trials: list[SynthT
     fades from 8 to 4 DN over the trial keeps about half; reported, not in the worst ratio."""
 
     def darkened(fade: bool) -> list[SynthTrial]:
-        out = []
-        for t in base_trials:
-            if t.block is None:
-                out.append(t)
-                continue
-            n = len(t.frames)
-            dark = np.linspace(8.0, 4.0 if fade else 8.0, n)[:, None, None, None]
+        def change(t: SynthTrial) -> SynthTrial:
+            dark = np.linspace(8.0, 4.0 if fade else 8.0, len(t.frames))[:, None, None, None]
             frames = np.clip(t.frames.astype(np.float64) - dark, 0, 255).astype(np.uint8)
-            out.append(dataclasses.replace(t, frames=frames, p_slip_mm=float(t.widths[-1])))
-        return out
+            return dataclasses.replace(t, frames=frames, p_slip_mm=float(t.widths[-1]))
+
+        return [t if t.block is None else change(t) for t in base_trials]
 
     write_store(tmp_path / "kept", darkened(False))
     write_store(tmp_path / "faded", darkened(True))
@@ -417,9 +418,38 @@ def test_the_darkening_kept_at_the_slip(tmp_path: Path, base_trials: list[SynthT
     for name in ("rigid", "gel"):
         assert kept.materials[name].darkening_kept_at_slip == pytest.approx(1.0, abs=0.12)
         assert faded.materials[name].darkening_kept_at_slip == pytest.approx(0.5, abs=0.12)
+        assert kept.materials[name].darkening_kept_at_end == pytest.approx(1.0, abs=0.12)
+        assert faded.materials[name].darkening_kept_at_end == pytest.approx(0.5, abs=0.12)
     rows = {(f["material"], f["name"]): f for f in compare_sides(kept, faded).to_json()["figures"]}
-    row = rows[("rigid", "darkening_kept_at_slip")]
-    assert not row["in_worst_ratio"] and row["reason"]
+    for figure in ("darkening_kept_at_slip", "darkening_kept_at_end"):
+        row = rows[("rigid", figure)]
+        assert not row["in_worst_ratio"] and row["reason"]
+
+
+def test_the_darkening_kept_at_the_end_counts_frames_out_of_contact(
+    tmp_path: Path, base_trials: list[SynthTrial]
+) -> None:
+    """``darkening_kept_at_end`` reads the last frame whether or not it is in contact: a view
+    darkened by 8 DN to the end keeps all of it with its last two frames out of contact; one
+    whose last two frames are the bare no-contact view (the block gone) keeps none of it."""
+    bare = next(t for t in base_trials if t.block is None).frames[0]
+
+    def ended(vanish: bool) -> list[SynthTrial]:
+        def change(t: SynthTrial) -> SynthTrial:
+            frames = np.clip(t.frames.astype(np.float64) - 8.0, 0, 255).astype(np.uint8)
+            if vanish:
+                frames[-2:] = bare
+            return dataclasses.replace(t, frames=frames)
+
+        return [t if t.block is None else change(t) for t in base_trials]
+
+    write_store(tmp_path / "kept", ended(False), out_of_contact_last=2)
+    write_store(tmp_path / "gone", ended(True), out_of_contact_last=2)
+    kept = measure_recording(open_recording(tmp_path / "kept"))
+    gone = measure_recording(open_recording(tmp_path / "gone"))
+    for name in ("rigid", "gel"):
+        assert kept.materials[name].darkening_kept_at_end == pytest.approx(1.0, abs=0.12)
+        assert abs(gone.materials[name].darkening_kept_at_end) < 0.12
 
 
 def _write_placed(

@@ -391,3 +391,23 @@ def test_rendered_truth_soft_wide_shallow_rigid_sharp_deep(force_n: float) -> No
     egg, tomato = truths["egg"], truths["tomato"]
     assert float(tomato.depth_mm.max()) < 0.5 * float(egg.depth_mm.max())
     assert int(tomato.contact_mask.sum()) > int(egg.contact_mask.sum())
+
+
+def test_an_open_hand_shows_the_object_as_a_near_patch() -> None:
+    """Held by the hand between open fingers, the object touches nothing and lies half the
+    opening past its width from the gel: a near patch (no dent, no force, approach minus that
+    gap) within NEAR_GAP_MAX_MM, None beyond it."""
+    from letac.types import NEAR_GAP_MAX_MM
+
+    obj = CAT["rigid_block"]
+    for extra_mm in (1.0, 2.0 * NEAR_GAP_MAX_MM + 2.0):
+        w = GraspWorld(obj, None, initial_width_mm=obj.width_mm + extra_mm, setup=TrialSetup())
+        w.advance(0.02)
+        assert w.status.normal_force_n == 0.0 and not w.status.in_contact and not w.dropped
+        patch = w.contact_patch()
+        if extra_mm < 2.0 * NEAR_GAP_MAX_MM:
+            assert patch is not None and patch.gel_depth_mm == 0.0 and patch.normal_force_n == 0.0
+            gap = 0.5 * (w.gripper.read_state().width_mm - obj.width_mm)
+            assert patch.squeeze_mm == pytest.approx(-gap, abs=2e-3)
+        else:
+            assert patch is None

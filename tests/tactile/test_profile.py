@@ -270,3 +270,42 @@ def test_the_pressed_coating_darkens_by_the_dent() -> None:
     assert not sensor.renderer.dent_map_mm(None).any()
     with pytest.raises(ConfigError, match="press_darkening_dn_per_mm"):
         _profile(press_darkening_dn_per_mm=(0.0, float("nan"), 0.0))
+
+
+def test_a_near_object_darkens_the_view_by_its_cover_and_moves_nothing() -> None:
+    """A near patch (off the gel by g = -squeeze_mm, no dent) covers what lies within the
+    profile's gap g_d less g: a face wider than the view on a dome of radius R_d covers the disc
+    r^2 = 2 R_d (g_d - g), the same disc as a touching face at the approach 0 with the gap g_d - g
+    (continuity at the touch); the view darkens by that cover and nothing else (no marker moves:
+    with the darkening off the frame is the bank frame exactly); past the gap nothing changes."""
+    bank = _bank(recordings=1, frames=1)
+    profile = _profile(
+        shading_gain=(0.0, 0.0, 0.0), darkening_dn=(10.0, 10.0, 0.0), darkening_gap_mm=0.2, jpeg_quality=0
+    )
+    sensor = SimulatedGelSight(profile=(profile, bank))
+    view_mm2 = (_H * 0.063) * (_W * 0.063)
+    face = SurfaceSpec(SurfaceKind.FLAT, size_mm=(40.0, 40.0))
+
+    def near(gap_mm: float) -> ContactPatch:
+        return ContactPatch(
+            surface=face, gel_depth_mm=0.0, squeeze_mm=-gap_mm, conformity=0.0, gel_dome_radius_mm=20.0
+        )
+
+    for gap in (0.0, 0.05, 0.1):
+        expected = math.pi * 2.0 * 20.0 * (0.2 - gap) / view_mm2
+        assert sensor.renderer.covered_fraction(near(gap), 0.2) == pytest.approx(expected, rel=0.06)
+        assert sensor.renderer.covered_fraction(near(gap), 0.2) == pytest.approx(
+            sensor.renderer.covered_fraction(dataclasses.replace(near(0.0), squeeze_mm=0.0), 0.2 - gap),
+            rel=1e-6,
+        )
+        assert sensor.renderer.near(near(gap)) and not sensor.renderer.dents(near(gap))
+    cover = sensor.cover(near(0.05))
+    assert 0.05 < cover < 1.0
+    change = sensor.render(near(0.05)).image.astype(np.float32) - bank.frames[0].astype(np.float32)
+    for channel, dn in enumerate((10.0, 10.0, 0.0)):
+        assert float(change[..., channel].mean()) == pytest.approx(-dn * cover, abs=0.6)
+    assert float(np.ptp(change[..., 0])) <= 1.0  # a uniform darkening: no dot moved, no shading
+    np.testing.assert_array_equal(sensor.render(near(0.3)).image, bank.frames[0])  # beyond the gap
+    plain = SimulatedGelSight(profile=(dataclasses.replace(profile, darkening_dn=(0.0, 0.0, 0.0)), bank))
+    np.testing.assert_array_equal(plain.render(near(0.05)).image, bank.frames[0])
+    assert not sensor.renderer.near(dataclasses.replace(near(0.0), squeeze_mm=-5.5))  # too far to be near

@@ -56,7 +56,7 @@ def physics_patches(
             )
             world.advance(0.002)
             patch = world.contact_patch()
-            if patch is not None:
+            if patch is not None and patch.squeeze_mm > 0.0:  # touching, not a near patch
                 patches.append(patch)
     return patches
 

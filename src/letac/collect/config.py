@@ -130,8 +130,11 @@ class ProtocolConfig:
     the follower that many mm (drawn uniformly) before the width where its grip would just carry
     the load, and ``still_frames`` frames are recorded before the gripper starts to open: the
     authors' recordings start 0.3-1.35 mm before slip (10th-90th percentile over the four blocks
-    of ``letac-real-dev``, median 0.82) with 5-8 still frames (median 6), which
-    ``(0.3, 1.35)`` and 6 reproduce (``letac sensor compare`` measures both).
+    of ``letac-real-dev``, median 0.82) with 5-8 still frames (median 6); the recorded slip
+    comes a little past the width the margin is drawn from (the slip is seen by the follower's
+    speed) and the gripper moves a frame after its command, so ``AUTHORS_PROTOCOL`` draws
+    margins less that overshoot and commands one still frame fewer (``letac sensor compare``
+    measures both as recorded).
     ``start_width_mm`` (None: off; takes precedence over ``start_margin_mm``) starts every
     trial at that gripper width instead, whatever its load, as the authors' rig does: every
     trial of a block in ``letac-real-dev`` starts at one width (3D print 17.70 mm, hard rubber
@@ -405,9 +408,15 @@ class CollectionConfig:
 #: (labelled trials; docs/sensor.md). Their rig starts each block at one width, so the margin
 #: before slip follows the block's spread of slip widths: we draw it uniformly between the real
 #: 10th percentile and the value that keeps the real median (p10, 2 p50 - p10), per block
-#: (3D print 0.37 / 0.83, hard rubber 0.53 / 0.83, soft rubber 0.22 / 0.49, gel 0.60 / 1.28 mm).
-#: 6 still frames (5-8), then 20 recorded frames (30 for the 3D print) whether or not the block
-#: has slipped by then.
+#: (3D print 0.37 / 0.83, hard rubber 0.53 / 0.83, soft rubber 0.22 / 0.49, gel 0.60 / 1.28 mm),
+#: less the simulated slip's overshoot: the slip width a simulated trial records (the follower's
+#: speed past ``slip_speed_mm_s``) lies beyond the width where the grip just carries the load by
+#: 0.26 mm on the print, 0.11 on either rubber and 0.15 on the gel (``letac sensor compare``'s
+#: ``squeeze_margin_mm`` on collections drawn at the real ranges, seed 0: 0.30 / 0.22, 0.15 /
+#: 0.07, 0.11 / 0.11 and 0.15 / 0.15 mm, nominal / training collection), so the recorded
+#: margins have the real medians. 5 still frames commanded (6 for the gel): the gripper moves a
+#: frame after its command, so the recordings show 6 (the gel 7), the real medians (range 5-8);
+#: then 20 recorded frames (30 for the 3D print) whether or not the block has slipped by then.
 #: The leader offsets of the recordings (their folder names) are not the paper's |dx| < 35,
 #: |dy| < 21 mm box: they fill |dx| < 3.2 mm (soft rubber 5.1, gel 3.6) and |dy| < 11 mm (the
 #: box of a uniform draw of their standard deviation, sqrt(3) sd), and 28 / 16 / 29 / 37 % of
@@ -421,7 +430,7 @@ class CollectionConfig:
 #: (docs/sensor.md).
 AUTHORS_PROTOCOL = ProtocolConfig(
     start_margin_mm=(0.3, 1.35),
-    still_frames=6,
+    still_frames=5,
     recorded_frames=20,
     max_offset_x_mm=3.2,
     max_offset_y_mm=11.0,
@@ -429,14 +438,17 @@ AUTHORS_PROTOCOL = ProtocolConfig(
     stratified=True,
     per_object={
         "rigid_block": ProtocolOverride(
-            start_margin_mm=(0.37, 1.29), recorded_frames=30, no_load_fraction=0.28
+            start_margin_mm=(0.11, 1.03), recorded_frames=30, no_load_fraction=0.28
         ),
-        "hard_rubber": ProtocolOverride(start_margin_mm=(0.53, 1.13), no_load_fraction=0.16),
+        "hard_rubber": ProtocolOverride(start_margin_mm=(0.42, 1.02), no_load_fraction=0.16),
         "soft_rubber": ProtocolOverride(
-            start_margin_mm=(0.22, 0.76), max_offset_x_mm=5.1, no_load_fraction=0.29
+            start_margin_mm=(0.11, 0.65), max_offset_x_mm=5.1, no_load_fraction=0.29
         ),
         "gel_block": ProtocolOverride(
-            start_margin_mm=(0.60, 1.96), max_offset_x_mm=3.6, no_load_fraction=0.37
+            start_margin_mm=(0.45, 1.81),
+            still_frames=6,
+            max_offset_x_mm=3.6,
+            no_load_fraction=0.37,
         ),
     },
 )

@@ -40,7 +40,7 @@ from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.tactile.render import SimulatedGelSight
 from letac.tactile.render.sensor import pad_gel
-from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand
+from letac.types import NEAR_GAP_MAX_MM, ContactPatch, GripperState, TactileFrame, WidthCommand
 
 __all__ = ["DualArmSimRig", "FollowerArm", "PadTurn", "SimRigClock"]
 
@@ -341,13 +341,27 @@ class DualArmSimRig:
         return cx + kx * load_n * direction[0], cy + ky * load_n * direction[1]
 
     def contact_patch(self) -> ContactPatch | None:
-        """What the gel feels now (None when the follower no longer touches the block)."""
+        """What the gel feels now: the contact, or once the follower has opened past the block
+        a near patch (:class:`letac.types.ContactPatch`) while the block lies within
+        :data:`letac.types.NEAR_GAP_MAX_MM` of the gel (the block centred between the fingers,
+        so half the opening past its width), else None."""
         force = self.grip_force_n
-        if force <= 0.0:
-            return None
-        cp = self.law.point_at_force(force)
         ux, uy = self._load_direction()
         load = self.tangential_load_n
+        if force <= 0.0:
+            gap = 0.5 * (self.dynamics.width_mm - self.obj.width_mm)
+            if gap > NEAR_GAP_MAX_MM:
+                return None
+            return ContactPatch(
+                surface=self.obj.surface,
+                gel_depth_mm=0.0,
+                squeeze_mm=-max(gap, 0.0),
+                conformity=0.0,
+                center_mm=self._rolled_centre((ux, uy), load),
+                slip_mm=(-self.slide_mm * ux, -self.slide_mm * uy),
+                gel_dome_radius_mm=self.law.gel.dome_radius_mm,
+            )
+        cp = self.law.point_at_force(force)
         mu_g = self.obj.mu_gel
         gel_load = load * mu_g / self._mu_total if self._mu_total > 0 else 0.0
         if self.stuck:

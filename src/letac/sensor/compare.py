@@ -74,7 +74,12 @@ How the contact fades towards the slip, per material (reported, not in the worst
 grey-level change (markers masked) at the frame nearest the slip width over the same at the
 trial's first contact frame. The authors' views keep their darkening to the slip and beyond
 (the object's face still covers the gel), so it is near 1 there; a simulated sensor whose
-darkening followed the pressed area gave about 0.6-0.9.
+darkening followed the pressed area gave about 0.6-0.9. ``darkening_kept_at_end``, the same
+share at the trial's last recorded frame, in contact or not: the authors' blocks keep 0.96-1.03
+of it (median per block) 0.2-0.9 mm of opening past the slip, their imprint itself mostly gone,
+as an object just off the gel still darkens the view (``letac.types.ContactPatch``'s near
+patch); a simulated block that vanishes from the view when the gripper opens past it keeps
+about none of it.
 """
 
 from __future__ import annotations
@@ -209,7 +214,8 @@ class MaterialFigures:
     area the same way, ``imprint_area_no_load`` and ``imprint_area_loaded``, and the still
     frames' ``load_response_dn_per_mm`` over up to ``LOAD_RESPONSE_TRIALS`` loaded trials), the trials' start
     width and its spread (``start_width_mm``, ``start_width_spread_mm``), and
-    ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip), and the
+    ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip),
+    ``darkening_kept_at_end`` (module docstring; over the measured trials), and the
     placement figures ``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm`` (module
     docstring; over the measured trials with known offsets and an imprint's disc). Counts:
     ``trials``, ``trials_measured``, ``frames_measured``, ``frames_lost`` (tracking lost),
@@ -238,6 +244,7 @@ class MaterialFigures:
     offset_r_median_mm: float = math.nan
     slip_width_slope_mm_per_mm: float = math.nan
     darkening_kept_at_slip: float = math.nan
+    darkening_kept_at_end: float = math.nan
     imprint_rest_x_px: float = math.nan
     imprint_rest_y_px: float = math.nan
     imprint_travel_x_px_per_mm: float = math.nan
@@ -300,6 +307,18 @@ def _kept_at_slip(grey_change: dict[int, float], trial: RecordedTrial) -> float 
         return None
     at_slip = min(grey_change, key=lambda k: abs(float(trial.width_mm[k]) - trial.p_slip_mm))
     return grey_change[at_slip] / grey_change[first]
+
+
+def _kept_at_end(grey_change: dict[int, float], last_change: float) -> float | None:
+    """The view's grey-level change at the trial's last frame (``last_change``, in contact or
+    not) over the change at its first measured contact frame (``darkening_kept_at_end``); None
+    without frames or a darkening of at least :data:`_MIN_DARKENING_DN` at the start."""
+    if not grey_change:
+        return None
+    first = grey_change[min(grey_change)]
+    if first > -_MIN_DARKENING_DN or not math.isfinite(last_change):
+        return None
+    return last_change / first
 
 
 def _trimmed_mean(values: Sequence[float], trim: float = SHIFT_TRIM) -> float:
@@ -472,6 +491,7 @@ def measure_recording(
         contrasts: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         where: list[tuple[float, str, int]] = []
         kept: list[float] = []
+        kept_end: list[float] = []
         placed: list[tuple[int, tuple[float, float, float, float]]] = []  # (trial's position, row)
         views: list[NDArray[np.float32]] = []
         still = {t.trial_id: w.still_frames for t, w in zip(trials, windows, strict=True)}
@@ -529,6 +549,17 @@ def measure_recording(
             kept_here = _kept_at_slip(grey_change, t)
             if kept_here is not None:
                 kept.append(kept_here)
+            last = frames.shape[0] - 1
+            if last in grey_change:
+                last_change = grey_change[last]
+            else:  # out of contact (or lost): masked at the markers' rest and, if tracked, last place
+                at = [ref_px, pos[last]] if ok[last] else [ref_px]
+                mask = marker_mask(recording.image_shape, at, radius)
+                look = contact_appearance(frames[last], reference, mask, opts.imprint_threshold_dn)
+                last_change = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
+            kept_end_here = _kept_at_end(grey_change, last_change)
+            if kept_end_here is not None:
+                kept_end.append(kept_end_here)
         if fig.skipped_no_reference:
             notes.append(
                 f"{name}: {fig.skipped_no_reference} trials skipped, their sensor has no no-contact recording"
@@ -537,6 +568,7 @@ def measure_recording(
         fig.marker_shift_no_load_px = _trimmed_mean(by_load[False])
         fig.marker_shift_loaded_px = _trimmed_mean(by_load[True])
         fig.darkening_kept_at_slip = _nanmedian(kept)
+        fig.darkening_kept_at_end = _nanmedian(kept_end)
         fig.imprint_area_fraction = _nanmedian(areas)
         fig.load_response_dn_per_mm = _load_response(recording, trials, still, closed, dot_px)
         fig.imprint_area_no_load = _nanmedian(areas_by_load[False])
@@ -784,6 +816,7 @@ _REPORTED_FIGURES = (
     ("offset_r_median_mm", "mm", 0.1, _LOAD_REASON),
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005, _LOAD_REASON),
     ("darkening_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
+    ("darkening_kept_at_end", "-", 0.05, "how the contact fades past the slip, reported"),
     ("start_width_mm", "mm", 0.05, _START_REASON),
     ("start_width_spread_mm", "mm", 0.05, _START_REASON),
     ("imprint_rest_x_px", "px", 2.0, _PLACEMENT_REASON),

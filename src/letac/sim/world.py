@@ -66,7 +66,7 @@ from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.physics.trajectories import ArmTrajectory
 from letac.sim.scene import FINGER_PAD_HALF_MM, Scene, build_scene
-from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand
+from letac.types import NEAR_GAP_MAX_MM, ContactPatch, GripperState, TactileFrame, WidthCommand
 
 if TYPE_CHECKING:
     from letac.tactile.render import GelSightRenderer, SimulatedGelSight
@@ -731,13 +731,14 @@ class GraspWorld:
         return stick, 0.0, 0.0, tx, tz
 
     def contact_patch(self) -> ContactPatch | None:
-        """What the renderer needs for the current contact (None when not touching): the object's
-        surface turned by its pose in the pad frame, placed where it now touches."""
-        force = self._force_n
-        if force <= 0.0 or self.dropped:
+        """What the renderer needs for the current contact: the object's surface turned by its
+        pose in the pad frame, placed where it now touches; when the fingers do not touch it, a
+        near patch (:class:`letac.types.ContactPatch`) while it lies within
+        :data:`letac.types.NEAR_GAP_MAX_MM` of the gel (centred between the fingers, so half the
+        opening past its width), else None (and None once dropped)."""
+        if self.dropped:
             return None
-        point = self.law.point_at_force(force)
-        stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm)
+        force = self._force_n
         s = self.obj.surface
         # the pose to the renderer's resolution (0.01 deg, 1 um; a pixel is 63 um): the stuck
         # grasp's micro-motion in MuJoCo's locks then leaves the patch, and the renderer's
@@ -745,13 +746,28 @@ class GraspWorld:
         turn = round(self.setup.axis_deg + self.rotation_deg, POSE_DECIMALS_DEG)
         surface = replace(s, axis_deg=s.axis_deg + turn)
         ux, uz = round(self._u_x, POSE_DECIMALS_MM), round(self._u_z, POSE_DECIMALS_MM)
+        cx, cy = self.setup.contact_center_mm
+        if force <= 0.0:
+            gap = round(0.5 * (self.gripper_dynamics.width_mm - self._object_width_mm()), POSE_DECIMALS_MM)
+            if gap > NEAR_GAP_MAX_MM:
+                return None
+            return ContactPatch(
+                surface=surface,
+                gel_depth_mm=0.0,
+                squeeze_mm=-max(gap, 0.0),
+                conformity=0.0,
+                center_mm=(cx + ux, cy - uz),
+                slip_mm=(ux, -uz),
+                gel_dome_radius_mm=self.gel.dome_radius_mm,
+            )
+        point = self.law.point_at_force(force)
+        stick, sx, sz, tx, tz = self._stick_and_shear(point.contact_radius_mm)
         # the gel's turn under the torque it carries (it carries at most the limit surface's):
         # a disc of radius a bonded to an elastic half-space of shear modulus G turns by
         # theta = 3 M / (16 G a^3) (Lubkin 1951; Johnson, Contact Mechanics, 1985, sec. 7.2)
         a = point.contact_radius_mm
         torque_n_mm = self._gel_load()[2] * 1e3  # the object's torque on the gel
         twist = 3.0 * torque_n_mm / (16.0 * self.gel.shear_modulus_mpa * a**3) if a > 0.0 else 0.0
-        cx, cy = self.setup.contact_center_mm
         # pad frame: x right (= world x), y down (= -z); the contact moves with the object
         return ContactPatch(
             surface=surface,

@@ -365,11 +365,13 @@ class GelField:
         """Fraction (0..1) of the view over which the object lies within ``gap_mm`` of the gel:
         where its untextured surface, pressed the patch's approach in, is closer to the
         undeformed (domed) gel than ``gap_mm`` (0: the footprint itself), on every ``stride``-th
-        optics-grid node (texture, at most a few hundredths of a mm, left out)."""
+        optics-grid node (texture, at most a few hundredths of a mm, left out). A near patch
+        (``squeeze_mm`` <= 0, :class:`letac.types.ContactPatch`) lies ``-squeeze_mm`` off the gel,
+        so it covers what lies within ``gap_mm + squeeze_mm``."""
         xs = self._work_x_mm[::stride] - np.float32(patch.center_mm[0])
         ys = self._work_y_mm[::stride] - np.float32(patch.center_mm[1])
         height = self._smooth_height(patch, xs, ys)
-        approach = max(patch.squeeze_mm, patch.gel_depth_mm)
+        approach = patch.squeeze_mm if patch.squeeze_mm <= 0.0 else max(patch.squeeze_mm, patch.gel_depth_mm)
         return float(np.count_nonzero(height < np.float32(approach + gap_mm))) / height.size
 
     def texture_fill_mm(self, patch: ContactPatch) -> float:

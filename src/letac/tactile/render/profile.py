@@ -63,6 +63,7 @@ from letac.config import (
 )
 from letac.errors import ConfigError, DataError
 from letac.physics.contact import GEL_LAYERS, GelSpec
+from letac.types import NEAR_GAP_MAX_MM
 
 __all__ = [
     "MAX_PRESS_DARKENING_DN_PER_MM",
@@ -156,8 +157,9 @@ class SensorProfile:
             f"+-{MAX_PRESS_DARKENING_DN_PER_MM:g} DN/mm, got {self.press_darkening_dn_per_mm}",
         )
         require(
-            0.0 <= self.darkening_gap_mm <= 5.0,
-            f"SensorProfile.darkening_gap_mm must be in [0, 5] mm, got {self.darkening_gap_mm}",
+            0.0 <= self.darkening_gap_mm <= NEAR_GAP_MAX_MM,
+            f"SensorProfile.darkening_gap_mm must be in [0, {NEAR_GAP_MAX_MM:g}] mm, "
+            f"got {self.darkening_gap_mm}",
         )
         require(
             0.01 <= self.darkening_cover_fraction <= 1.0,

@@ -63,7 +63,7 @@ from letac.tactile.render.optics import (
     marker_stamp_table,
     shading_lut,
 )
-from letac.types import ContactPatch, TactileFrame, TactileTruth
+from letac.types import NEAR_GAP_MAX_MM, ContactPatch, TactileFrame, TactileTruth
 
 __all__ = ["GelSightRenderer"]
 
@@ -356,10 +356,11 @@ class GelSightRenderer:
 
     def covered_fraction(self, patch: ContactPatch | None, gap_mm: float) -> float:
         """Fraction (0..1) of the view over which the object of ``patch`` lies within ``gap_mm``
-        of the gel (:meth:`letac.tactile.render.gel_field.GelField.covered_fraction`); 0 without
-        a contact that dents the gel. Cheap (a coarse grid, no shading): the sensor profile
-        darkens the view by it."""
-        if patch is None or not self.dents(patch):
+        of the gel (:meth:`letac.tactile.render.gel_field.GelField.covered_fraction`): of a patch
+        that dents the gel or of a near one (off the gel by ``-squeeze_mm``, at most
+        :data:`letac.types.NEAR_GAP_MAX_MM`); 0 without a patch. Cheap (a coarse grid, no
+        shading): the sensor profile darkens the view by it."""
+        if patch is None or not (self.dents(patch) or self.near(patch)):
             return 0.0
         return self._gel.covered_fraction(patch, gap_mm)
 
@@ -396,6 +397,12 @@ class GelSightRenderer:
     def dents(patch: ContactPatch | None) -> bool:
         """Whether ``patch`` presses the gel at all (a positive gel depth and approach)."""
         return patch is not None and patch.gel_depth_mm > 0.0 and patch.squeeze_mm > 0.0
+
+    @staticmethod
+    def near(patch: ContactPatch | None) -> bool:
+        """Whether ``patch`` is a near one: an object off the gel by ``-squeeze_mm`` (0 to
+        :data:`letac.types.NEAR_GAP_MAX_MM`), touching nothing (:class:`letac.types.ContactPatch`)."""
+        return patch is not None and patch.gel_depth_mm <= 0.0 and -NEAR_GAP_MAX_MM <= patch.squeeze_mm <= 0.0
 
     def _touching_contact(self, patch: ContactPatch | None) -> GelContact | None:
         """The contact of a patch that dents the gel inside the view, else None."""

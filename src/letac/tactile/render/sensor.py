@@ -194,26 +194,33 @@ class SimulatedGelSight:
     def _compose(self, synthetic: TactileFrame, patch: ContactPatch | None, seq: int) -> TactileFrame:
         assert self.profile is not None
         background = self._background(seq)
-        if patch is None or not self._renderer.dents(patch):
-            return dataclasses.replace(synthetic, image=background.copy())
         profile = self.profile
-        field = self._renderer.marker_field_px(patch) * np.float32(profile.marker_gain)
-        dense = cv2.remap(
-            field, self._grid_map_x, self._grid_map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-        )
-        warped = cv2.remap(
-            background,
-            self._xs - dense[..., 0],
-            self._ys - dense[..., 1],
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REFLECT101,
-        ).astype(np.float32)
-        shading = synthetic.image.astype(np.float32) - self._clean
-        warped += shading * self._gain
-        if np.any(self._dark != 0.0):
+        touching = patch is not None and self._renderer.dents(patch)
+        darkens = bool(np.any(self._dark != 0.0))
+        cover = self.cover(patch) if darkens and (touching or self._renderer.near(patch)) else 0.0
+        if patch is None or not (touching or cover > 0.0):
+            return dataclasses.replace(synthetic, image=background.copy())
+        if touching:
+            field = self._renderer.marker_field_px(patch) * np.float32(profile.marker_gain)
+            dense = cv2.remap(
+                field, self._grid_map_x, self._grid_map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+            )
+            warped = cv2.remap(
+                background,
+                self._xs - dense[..., 0],
+                self._ys - dense[..., 1],
+                cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_REFLECT101,
+            ).astype(np.float32)
+            shading = synthetic.image.astype(np.float32) - self._clean
+            warped += shading * self._gain
+        else:
+            # an object just off the gel (a near patch): no dent, no marker motion, only its cover
+            warped = background.astype(np.float32)
+        if cover > 0.0:
             seen = np.float32(1.0) - np.asarray(patch.surface.reflectance_rgb, dtype=np.float32)
-            warped -= self._dark * seen * np.float32(self.cover(patch))
-        if np.any(self._press != 0.0):
+            warped -= self._dark * seen * np.float32(cover)
+        if touching and np.any(self._press != 0.0):
             warped += self._renderer.dent_map_mm(patch)[..., None] * self._press
         image = np.clip(warped + np.float32(0.5), 0.0, 255.0).astype(np.uint8)
         if profile.jpeg_quality > 0:
