@@ -28,6 +28,7 @@ __all__ = [
     "TactileFrame",
     "TactileTruth",
     "WidthCommand",
+    "near_patch",
 ]
 
 #: The widest gap (mm) between an object and the gel at which a :class:`ContactPatch` still
@@ -273,3 +274,26 @@ class PlannedTrajectory:
     accels_mm_s2: tuple[float, ...]
     status: str = "optimal"
     active_bounds: tuple[str, ...] = ()
+
+
+def near_patch(
+    surface: SurfaceSpec,
+    gap_mm: float,
+    *,
+    center_mm: tuple[float, float],
+    slip_mm: tuple[float, float],
+    gel_dome_radius_mm: float,
+) -> ContactPatch | None:
+    """The near :class:`ContactPatch` of an object ``gap_mm`` off the gel (<= 0: just touching,
+    taken as 0): no dent, no force, ``squeeze_mm`` = -gap; None beyond :data:`NEAR_GAP_MAX_MM`."""
+    if gap_mm > NEAR_GAP_MAX_MM:
+        return None
+    return ContactPatch(
+        surface=surface,
+        gel_depth_mm=0.0,
+        squeeze_mm=-max(gap_mm, 0.0),
+        conformity=0.0,
+        center_mm=center_mm,
+        slip_mm=slip_mm,
+        gel_dome_radius_mm=gel_dome_radius_mm,
+    )

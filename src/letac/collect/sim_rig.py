@@ -40,7 +40,7 @@ from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.tactile.render import SimulatedGelSight
 from letac.tactile.render.sensor import pad_gel
-from letac.types import NEAR_GAP_MAX_MM, ContactPatch, GripperState, TactileFrame, WidthCommand
+from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand, near_patch
 
 __all__ = ["DualArmSimRig", "FollowerArm", "PadTurn", "SimRigClock"]
 
@@ -349,14 +349,9 @@ class DualArmSimRig:
         ux, uy = self._load_direction()
         load = self.tangential_load_n
         if force <= 0.0:
-            gap = 0.5 * (self.dynamics.width_mm - self.obj.width_mm)
-            if gap > NEAR_GAP_MAX_MM:
-                return None
-            return ContactPatch(
-                surface=self.obj.surface,
-                gel_depth_mm=0.0,
-                squeeze_mm=-max(gap, 0.0),
-                conformity=0.0,
+            return near_patch(
+                self.obj.surface,
+                0.5 * (self.dynamics.width_mm - self.obj.width_mm),
                 center_mm=self._rolled_centre((ux, uy), load),
                 slip_mm=(-self.slide_mm * ux, -self.slide_mm * uy),
                 gel_dome_radius_mm=self.law.gel.dome_radius_mm,

@@ -296,29 +296,23 @@ SHIFT_TRIM = 0.1
 _MIN_DARKENING_DN = 1.0
 
 
-def _kept_at_slip(grey_change: dict[int, float], trial: RecordedTrial) -> float | None:
-    """The view's grey-level change at the measured frame nearest the trial's slip width over the
-    change at its first measured contact frame (``darkening_kept_at_slip``); None without a
-    measured slip, frames, or a darkening of at least :data:`_MIN_DARKENING_DN` at the start."""
-    if not grey_change or not math.isfinite(trial.p_slip_mm):
-        return None
-    first = min(grey_change)
-    if grey_change[first] > -_MIN_DARKENING_DN:
-        return None
-    at_slip = min(grey_change, key=lambda k: abs(float(trial.width_mm[k]) - trial.p_slip_mm))
-    return grey_change[at_slip] / grey_change[first]
-
-
-def _kept_at_end(grey_change: dict[int, float], last_change: float) -> float | None:
-    """The view's grey-level change at the trial's last frame (``last_change``, in contact or
-    not) over the change at its first measured contact frame (``darkening_kept_at_end``); None
-    without frames or a darkening of at least :data:`_MIN_DARKENING_DN` at the start."""
-    if not grey_change:
+def _share_kept(grey_change: dict[int, float], change: float) -> float | None:
+    """``change`` (the view's grey-level change at some frame) over the change at the trial's
+    first measured contact frame (``grey_change``: frame index -> change); None without frames,
+    a finite ``change``, or a darkening of at least :data:`_MIN_DARKENING_DN` at the start."""
+    if not grey_change or not math.isfinite(change):
         return None
     first = grey_change[min(grey_change)]
-    if first > -_MIN_DARKENING_DN or not math.isfinite(last_change):
+    return change / first if first <= -_MIN_DARKENING_DN else None
+
+
+def _kept_at_slip(grey_change: dict[int, float], trial: RecordedTrial) -> float | None:
+    """:func:`_share_kept` at the measured frame nearest the trial's slip width
+    (``darkening_kept_at_slip``); None also without a measured slip."""
+    if not grey_change or not math.isfinite(trial.p_slip_mm):
         return None
-    return last_change / first
+    at_slip = min(grey_change, key=lambda k: abs(float(trial.width_mm[k]) - trial.p_slip_mm))
+    return _share_kept(grey_change, grey_change[at_slip])
 
 
 def _trimmed_mean(values: Sequence[float], trim: float = SHIFT_TRIM) -> float:
@@ -557,7 +551,7 @@ def measure_recording(
                 mask = marker_mask(recording.image_shape, at, radius)
                 look = contact_appearance(frames[last], reference, mask, opts.imprint_threshold_dn)
                 last_change = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
-            kept_end_here = _kept_at_end(grey_change, last_change)
+            kept_end_here = _share_kept(grey_change, last_change)
             if kept_end_here is not None:
                 kept_end.append(kept_end_here)
         if fig.skipped_no_reference:

@@ -66,7 +66,7 @@ from letac.physics.gripper import GripperDynamics, GripperLimits
 from letac.physics.objects import ObjectSpec
 from letac.physics.trajectories import ArmTrajectory
 from letac.sim.scene import FINGER_PAD_HALF_MM, Scene, build_scene
-from letac.types import NEAR_GAP_MAX_MM, ContactPatch, GripperState, TactileFrame, WidthCommand
+from letac.types import ContactPatch, GripperState, TactileFrame, WidthCommand, near_patch
 
 if TYPE_CHECKING:
     from letac.tactile.render import GelSightRenderer, SimulatedGelSight
@@ -748,14 +748,9 @@ class GraspWorld:
         ux, uz = round(self._u_x, POSE_DECIMALS_MM), round(self._u_z, POSE_DECIMALS_MM)
         cx, cy = self.setup.contact_center_mm
         if force <= 0.0:
-            gap = round(0.5 * (self.gripper_dynamics.width_mm - self._object_width_mm()), POSE_DECIMALS_MM)
-            if gap > NEAR_GAP_MAX_MM:
-                return None
-            return ContactPatch(
-                surface=surface,
-                gel_depth_mm=0.0,
-                squeeze_mm=-max(gap, 0.0),
-                conformity=0.0,
+            return near_patch(
+                surface,
+                round(0.5 * (self.gripper_dynamics.width_mm - self._object_width_mm()), POSE_DECIMALS_MM),
                 center_mm=(cx + ux, cy - uz),
                 slip_mm=(ux, -uz),
                 gel_dome_radius_mm=self.gel.dome_radius_mm,

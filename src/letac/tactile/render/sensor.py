@@ -197,7 +197,7 @@ class SimulatedGelSight:
         profile = self.profile
         touching = patch is not None and self._renderer.dents(patch)
         darkens = bool(np.any(self._dark != 0.0))
-        cover = self.cover(patch) if darkens and (touching or self._renderer.near(patch)) else 0.0
+        cover = self.cover(patch) if darkens else 0.0  # 0 unless the patch dents or is near
         if patch is None or not (touching or cover > 0.0):
             return dataclasses.replace(synthetic, image=background.copy())
         if touching:
