@@ -647,9 +647,11 @@ class WSG50:
         stream = self._stream
         if stream is None:
             raise WSG50Error("no position stream runs; call start_position_stream() first")
-        if not stream.alive:
+        # the reader marks the link lost a tick before the stream thread ends: refuse on either
+        if not stream.alive or not self.connected:
             raise WSG50ConnectionError(
-                f"the position stream to {self.host}:{self.port} stopped ({stream.stats().last_error}); "
+                f"the position stream to {self.host}:{self.port} stopped "
+                f"({stream.stats().last_error or self._lost}); "
                 "call reconnect() and start_position_stream() again"
             )
         stream.set_goal(width_mm, speed_mm_s)
