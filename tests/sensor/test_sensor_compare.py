@@ -313,9 +313,16 @@ def test_real_dev_folder_figures(real_dev_dir: Path) -> None:
     assert starts["hard_rubber"] == pytest.approx((7.60, 0.0), abs=0.01)
     assert starts["gel"] == pytest.approx((8.70, 0.0), abs=0.01)
     assert starts["soft_rubber"] == pytest.approx((16.40, 0.30), abs=0.01)
-    # at that one width the still frames follow the load, above their chance level
-    for name, fig in side.materials.items():
-        assert fig.load_response_dn_per_mm > 0.03, name
+    # at that one width the still frames follow the load, above their chance level, within each
+    # block; the soft rubber's two blocks (start widths 0.3 mm apart) pooled read 0.063 DN/mm,
+    # within them 0.01
+    response = {name: fig.load_response_dn_per_mm for name, fig in side.materials.items()}
+    assert min(response["rigid"], response["hard_rubber"], response["gel"]) > 0.03
+    assert response["soft_rubber"] < 0.02
+    # what a block prints at its start grows with its load for the soft blocks, not the print
+    area_load = {name: fig.imprint_area_load_correlation for name, fig in side.materials.items()}
+    assert abs(area_load["rigid"]) < 0.2
+    assert min(area_load["hard_rubber"], area_load["soft_rubber"], area_load["gel"]) > 0.3
 
 
 def test_the_protocols_load_figures(tmp_path: Path, base_trials: list[SynthTrial]) -> None:

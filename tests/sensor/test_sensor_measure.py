@@ -27,8 +27,10 @@ from letac.sensor.measure import (
     squeeze_window,
     still_difference,
     still_footprint,
+    still_imprint_area,
     temporal_noise,
     track_markers,
+    within_group_correlation,
 )
 from letac.tactile.render import GelSightRenderer, RenderConfig
 from letac.types import ContactPatch, SurfaceKind, SurfaceSpec
@@ -299,6 +301,51 @@ def test_load_response_reads_a_pattern_that_follows_the_load(rng: np.random.Gene
     assert math.isnan(load_response_dn_per_mm(following, np.full(n, 3.0)))
     with pytest.raises(InputError, match="one load per"):
         load_response_dn_per_mm(following, loads[:-1])
+
+
+def test_load_figures_are_taken_within_each_block(rng: np.random.Generator) -> None:
+    """Two blocks of one material recorded apart: block B at larger loads and with a stronger
+    view (another start width) than block A, neither view following the load within its
+    block. Pooled, the load response and the area's correlation read the blocks' difference as a
+    load's; within the blocks (``groups``) they read none, and a pattern that does follow the load
+    in each block is still found (the response within the blocks is its mean |P|)."""
+    n = 30
+    loads = np.concatenate([rng.uniform(2.0, 6.0, n), rng.uniform(6.0, 11.0, n)])
+    blocks = ["A"] * n + ["B"] * n
+    pattern = rng.normal(0.0, 1.0, (8, 8, 3)).astype(np.float32)
+    offset = np.where(np.asarray(blocks) == "B", 1.0, 0.0)
+    scatter = rng.normal(0.0, 0.2, (2 * n, 8, 8, 3)).astype(np.float32)
+    apart = [scatter[i] + 5.0 * offset[i] * pattern for i in range(2 * n)]
+    assert load_response_dn_per_mm(apart, loads) > 0.5 * np.abs(pattern).mean()
+    assert load_response_dn_per_mm(apart, loads, groups=blocks) == pytest.approx(0.0, abs=0.05)
+    following = [apart[i] + loads[i] * pattern for i in range(2 * n)]
+    within = load_response_dn_per_mm(following, loads, groups=blocks)
+    assert 0.75 * np.abs(pattern).mean() < within <= 1.05 * np.abs(pattern).mean()
+    areas = 0.01 + 0.03 * offset + rng.normal(0.0, 0.002, 2 * n)
+    assert within_group_correlation(areas, loads) > 0.7
+    assert abs(within_group_correlation(areas, loads, blocks)) < 0.3
+    # the correlation within the groups is Pearson's of the group-centred values
+    growing = areas + 0.004 * loads
+    va = growing - np.where(offset > 0, growing[n:].mean(), growing[:n].mean())
+    ra = loads - np.where(offset > 0, loads[n:].mean(), loads[:n].mean())
+    assert within_group_correlation(growing, loads, blocks) == pytest.approx(np.corrcoef(va, ra)[0, 1])
+    assert math.isnan(within_group_correlation(areas[:3], loads[:3]))
+    with pytest.raises(InputError, match="one group per trial"):
+        load_response_dn_per_mm(apart, loads, groups=blocks[:-1])
+
+
+def test_the_still_imprint_area_counts_the_imprint_not_the_whole_views_tint() -> None:
+    """``still_imprint_area``: a uniform tint of the whole view is no imprint; a disc 12 DN
+    brighter over 10 % of the view covers about 10 % of it, with the dots closed."""
+    ref = np.full((64, 64, 3), 100, np.uint8)
+    closed = dots_closed(ref.astype(np.float32), 5)
+    tinted = np.full((1, 64, 64, 3), 110, np.uint8)
+    assert still_imprint_area(tinted, closed, 5) == 0.0
+    yy, xx = np.mgrid[:64, :64]
+    disc = (yy - 32) ** 2 + (xx - 32) ** 2 <= (0.10 * 64 * 64 / math.pi)
+    frame = ref.copy()
+    frame[disc] += 12
+    assert still_imprint_area(frame[None], closed, 5) == pytest.approx(disc.mean(), abs=0.015)
 
 
 def _blob_view(ref: np.ndarray, centre: tuple[float, float], tint: tuple[float, float, float]) -> np.ndarray:

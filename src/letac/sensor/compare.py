@@ -40,7 +40,16 @@ under a load);
 and ``load_response_dn_per_mm`` (:func:`letac.sensor.measure.load_response_dn_per_mm`), how
 strongly the loaded trials' still frames, markers closed, change with their load offset: at
 the authors' one start width per block their still frames differ by the load and the
-placement's scatter, and the slope is taken less its chance level (loads shuffled).
+placement's scatter, and the slope is taken less its chance level (loads shuffled);
+and ``imprint_area_load_correlation``, the correlation of the same trials' still imprint area
+(:func:`letac.sensor.measure.still_imprint_area`) with their load offset: whether what a block
+prints at its start grows with the load it carries. Both are taken within each block
+(:attr:`letac.sensor.recording.RecordedTrial.object_name`): the authors' soft rubber is two
+blocks recorded at start widths 0.3 mm apart and their 3D print three, so a material's trials
+pooled would read the blocks' differences as a load's. In the authors' recordings the print's
+imprint does not follow the load (-0.06), the rubbers' and the gel's do (0.42-0.71); in a
+collection whose start width follows the load (margins drawn) every block's does (0.74-0.85),
+through the grip force.
 
 Where the trials start (reported, not in the worst ratio: an absolute width): ``start_width_mm``,
 the median gripper width at a trial's first frame, and ``start_width_spread_mm``, its 90th minus
@@ -115,8 +124,10 @@ from letac.sensor.measure import (
     squeeze_window,
     still_difference,
     still_footprint,
+    still_imprint_area,
     temporal_noise,
     track_markers,
+    within_group_correlation,
 )
 from letac.sensor.recording import RecordedTrial, SensorRecording, sample_evenly
 from letac.tactile.markers import MarkerConfig, MarkerTracker
@@ -212,7 +223,8 @@ class MaterialFigures:
     shift split by load: ``marker_shift_no_load_px`` over the frames of trials without a load,
     the squeeze's own marker field, and ``marker_shift_loaded_px`` over the others; the imprint
     area the same way, ``imprint_area_no_load`` and ``imprint_area_loaded``, and the still
-    frames' ``load_response_dn_per_mm`` over up to ``LOAD_RESPONSE_TRIALS`` loaded trials), the trials' start
+    frames' ``load_response_dn_per_mm`` and ``imprint_area_load_correlation`` over up to
+    ``LOAD_RESPONSE_TRIALS`` loaded trials, within each block), the trials' start
     width and its spread (``start_width_mm``, ``start_width_spread_mm``), and
     ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip),
     ``darkening_kept_at_end`` (module docstring; over the measured trials), and the
@@ -239,6 +251,7 @@ class MaterialFigures:
     imprint_area_no_load: float = math.nan
     imprint_area_loaded: float = math.nan
     load_response_dn_per_mm: float = math.nan
+    imprint_area_load_correlation: float = math.nan
     start_width_mm: float = math.nan
     start_width_spread_mm: float = math.nan
     offset_r_median_mm: float = math.nan
@@ -564,7 +577,9 @@ def measure_recording(
         fig.darkening_kept_at_slip = _nanmedian(kept)
         fig.darkening_kept_at_end = _nanmedian(kept_end)
         fig.imprint_area_fraction = _nanmedian(areas)
-        fig.load_response_dn_per_mm = _load_response(recording, trials, still, closed, dot_px)
+        fig.load_response_dn_per_mm, fig.imprint_area_load_correlation = _load_response(
+            recording, trials, still, closed, dot_px
+        )
         fig.imprint_area_no_load = _nanmedian(areas_by_load[False])
         fig.imprint_area_loaded = _nanmedian(areas_by_load[True])
         if bright:
@@ -807,6 +822,7 @@ _REPORTED_FIGURES = (
     ("imprint_area_no_load", "fraction", 0.001, _LOAD_REASON),
     ("imprint_area_loaded", "fraction", 0.001, _LOAD_REASON),
     ("load_response_dn_per_mm", "DN/mm", 0.01, _LOAD_REASON),
+    ("imprint_area_load_correlation", "-", 0.05, _LOAD_REASON),
     ("offset_r_median_mm", "mm", 0.1, _LOAD_REASON),
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005, _LOAD_REASON),
     ("darkening_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
@@ -830,20 +846,28 @@ def _load_response(
     still: dict[str, int],
     closed: dict[str, NDArray[np.float32]],
     dot_px: dict[str, int],
-) -> float:
-    """``load_response_dn_per_mm`` of one material (module docstring) over up to
-    ``LOAD_RESPONSE_TRIALS`` of its loaded trials with a known offset and a reference with a
-    lattice, each against its own sensor's reference with the dots closed (``closed``, the dot
-    size ``dot_px``, per sensor), from its first ``still`` frames (per trial id)."""
+) -> tuple[float, float]:
+    """``load_response_dn_per_mm`` and ``imprint_area_load_correlation`` of one material (module
+    docstring) over up to ``LOAD_RESPONSE_TRIALS`` of its loaded trials with a known offset and a
+    reference with a lattice, each against its own sensor's reference with the dots closed
+    (``closed``, the dot size ``dot_px``, per sensor), from its first ``still`` frames (per trial
+    id), within each block (the trials' object names)."""
     usable = [t for t in trials if t.loaded and math.isfinite(t.load_r_mm) and t.sensor_key in closed]
     views: list[NDArray[np.float32]] = []
+    areas: list[float] = []
     loads: list[float] = []
+    blocks: list[str] = []
     for t in sample_evenly(usable, LOAD_RESPONSE_TRIALS):
         key = t.sensor_key
         frames = recording.frames(t.trial_id, count=max(still[t.trial_id], 1))
         views.append(still_difference(frames, closed[key], dot_px[key]))
+        areas.append(still_imprint_area(frames, closed[key], dot_px[key]))
         loads.append(t.load_r_mm)
-    return load_response_dn_per_mm(views, loads)
+        blocks.append(t.object_name)
+    return (
+        load_response_dn_per_mm(views, loads, groups=blocks),
+        within_group_correlation(areas, loads, blocks),
+    )
 
 
 def _start_widths(trials: Sequence[RecordedTrial]) -> tuple[float, float]:

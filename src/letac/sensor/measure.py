@@ -28,7 +28,10 @@ The figures (one function each):
 * :func:`squeeze_window` - a trial's start margin before slip (mm), frame count, still frames.
 * :func:`load_response_dn_per_mm` - how strongly the still frames' appearance (markers closed,
   :func:`dots_closed`; :func:`still_difference`) follows the trials' load: the mean |per-pixel
-  slope| on the offset, less its chance level.
+  slope| on the offset, less its chance level, within each block where a material has several.
+* :func:`still_imprint_area` / :func:`within_group_correlation` - the still view's imprint area
+  (markers closed) and how it goes with the load within each block: whether what a block
+  prints at its start width grows with the load it carries.
 * :func:`still_footprint` / :func:`footprint_shift_px` - where a contact shows whatever its
   colour (the still view's |change| per pixel, markers closed), and the shift that lays one
   recording's mean footprint on another's (how far a simulated rig places a block from where a
@@ -85,8 +88,10 @@ __all__ = [
     "squeeze_window",
     "still_difference",
     "still_footprint",
+    "still_imprint_area",
     "temporal_noise",
     "track_markers",
+    "within_group_correlation",
 ]
 
 #: Default imprint threshold (DN): a pixel is part of the imprint when one of its channels differs
@@ -692,8 +697,30 @@ def still_difference(
 LOAD_RESPONSE_PERMUTATIONS = 8
 
 
+def _centred_within(values: NDArray[np.float64], groups: NDArray[np.int64]) -> NDArray[np.float64]:
+    """``values`` (N, ...) less the mean of their group (``groups`` (N,) labels) along axis 0."""
+    out = np.array(values, dtype=np.float64, copy=True)
+    for g in np.unique(groups):
+        rows = groups == g
+        out[rows] -= out[rows].mean(axis=0)
+    return out
+
+
+def _group_labels(groups: Sequence[object] | None, n: int) -> NDArray[np.int64]:
+    """Integer labels of ``groups`` (None: one group of ``n``); InputError on a length mismatch."""
+    if groups is None:
+        return np.zeros(n, dtype=np.int64)
+    if len(groups) != n:
+        raise InputError(f"one group per trial is needed, got {len(groups)} for {n} trials")
+    _, labels = np.unique(np.asarray([str(g) for g in groups]), return_inverse=True)
+    return labels.astype(np.int64).reshape(-1)
+
+
 def load_response_dn_per_mm(
-    differences: Sequence[NDArray[np.floating]], loads_mm: Sequence[float], seed: int = 0
+    differences: Sequence[NDArray[np.floating]],
+    loads_mm: Sequence[float],
+    seed: int = 0,
+    groups: Sequence[object] | None = None,
 ) -> float:
     """How strongly the contact's appearance follows the load, DN per mm of load offset: the mean
     over pixels and channels of the least-squares slope |d D / d r| of the trials' still views D
@@ -701,6 +728,9 @@ def load_response_dn_per_mm(
     the same for the loads shuffled among the trials (the mean over
     ``LOAD_RESPONSE_PERMUTATIONS`` seeded shuffles: what the views' own trial-to-trial scatter
     reads as a slope), floored at 0. NaN with fewer than 3 trials or without a spread of loads.
+    ``groups`` (one label per trial, e.g. the block's object name; None: one group): views and
+    loads are taken less their group's mean and shuffled within groups, so two blocks of one
+    material recorded at different start widths do not pass for a load response.
 
     At one start width (the authors' protocol) a trial's still frames differ from another's by
     the load and by the scatter of the block's placement; a view that does not change with the
@@ -709,20 +739,75 @@ def load_response_dn_per_mm(
     r = np.asarray(loads_mm, dtype=np.float64).reshape(-1)
     if len(differences) != r.size:
         raise InputError("load_response_dn_per_mm needs one load per still view")
+    labels = _group_labels(groups, r.size)
     ok = np.isfinite(r)
     if ok.sum() < 3 or float(np.ptp(r[ok])) <= 0.0:
         return math.nan
     kept = [d for d, k in zip(differences, ok, strict=True) if k]
-    x = np.stack([np.asarray(d, dtype=np.float64).reshape(-1) for d in kept])
-    x -= x.mean(axis=0)
-    rc = r[ok] - r[ok].mean()
+    labels = labels[ok]
+    x = _centred_within(np.stack([np.asarray(d, dtype=np.float64).reshape(-1) for d in kept]), labels)
+    rc = _centred_within(r[ok], labels)
+    if float(rc @ rc) <= 0.0:
+        return math.nan
 
     def mean_abs_slope(loads: NDArray[np.float64]) -> float:
         return float(np.abs(loads @ x / float(loads @ loads)).mean())
 
     rng = np.random.default_rng(seed)
-    chance = float(np.mean([mean_abs_slope(rng.permutation(rc)) for _ in range(LOAD_RESPONSE_PERMUTATIONS)]))
+
+    def shuffled() -> NDArray[np.float64]:
+        out = rc.copy()
+        for g in np.unique(labels):
+            rows = np.flatnonzero(labels == g)
+            out[rows] = rc[rng.permutation(rows)]
+        return out
+
+    chance = float(np.mean([mean_abs_slope(shuffled()) for _ in range(LOAD_RESPONSE_PERMUTATIONS)]))
     return max(mean_abs_slope(rc) - chance, 0.0)
+
+
+#: Gaussian blur (px) of a still view before its imprint area is taken (:func:`still_imprint_area`).
+STILL_AREA_BLUR_PX = 1.0
+
+
+def still_imprint_area(
+    still_frames: NDArray[np.uint8] | NDArray[np.floating],
+    closed_reference: NDArray[np.floating],
+    dot_px: int,
+    threshold_dn: float = IMPRINT_THRESHOLD_DN,
+) -> float:
+    """The fraction of a trial's still view that its imprint covers, without marker tracking:
+    the mean of ``still_frames`` ((T, H, W, 3)) with its dots closed against ``closed_reference``
+    (:func:`_closed_still_change`, blurred by ``STILL_AREA_BLUR_PX``), in luma
+    (:data:`LUMA_WEIGHTS`) less its median over the view (the whole view's darkening under a
+    block is not its imprint), counted where it exceeds ``threshold_dn`` either way."""
+    change = _closed_still_change(still_frames, closed_reference, dot_px, STILL_AREA_BLUR_PX)
+    luma = change @ _LUMA
+    luma -= np.float32(np.median(luma))
+    return float(np.mean(np.abs(luma) > threshold_dn))
+
+
+def within_group_correlation(
+    values: Sequence[float], loads_mm: Sequence[float], groups: Sequence[object] | None = None
+) -> float:
+    """Pearson's correlation of ``values`` with ``loads_mm`` (one per trial), both taken less
+    their group's mean (``groups``: one label per trial, e.g. the object name; None: one group),
+    so that blocks recorded apart (another start width, another load range) do not make one up.
+    NaN with fewer than 4 finite pairs or without a spread left within the groups."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    r = np.asarray(loads_mm, dtype=np.float64).reshape(-1)
+    if v.size != r.size:
+        raise InputError(f"one load per value is needed, got {r.size} for {v.size}")
+    labels = _group_labels(groups, v.size)
+    ok = np.isfinite(v) & np.isfinite(r)
+    if ok.sum() < 4:
+        return math.nan
+    vc = _centred_within(v[ok], labels[ok])
+    rc = _centred_within(r[ok], labels[ok])
+    denominator = math.sqrt(float(vc @ vc) * float(rc @ rc))
+    if denominator <= 0.0:
+        return math.nan
+    return float(vc @ rc) / denominator
 
 
 #: The footprint's grid: a contact's mean signal is kept at the frame's size over this factor

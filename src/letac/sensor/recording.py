@@ -50,7 +50,9 @@ class RecordedTrial:
     ``p_slip_mm`` the slip width where it was measured (NaN for pseudo-labelled and no-contact
     trials); ``load_r_mm`` the norm of the trial's leader offsets (mm; 0 for a trial without an
     external load, NaN where the store does not say); ``offset_mm`` the leader's offsets (x, y),
-    mm (NaN where the store does not say); ``sensor_key`` see the module docstring.
+    mm (NaN where the store does not say); ``sensor_key`` see the module docstring;
+    ``object_name`` the block (the authors' folder, e.g. ``soft_rubber_2``; a letac store's
+    object), which tells apart blocks of one material recorded at their own start widths.
     """
 
     trial_id: str
@@ -62,6 +64,7 @@ class RecordedTrial:
     p_slip_mm: float
     load_r_mm: float = math.nan
     offset_mm: tuple[float, float] = (math.nan, math.nan)
+    object_name: str = ""
 
     @property
     def loaded(self) -> bool | None:
@@ -114,6 +117,7 @@ class SensorRecording:
                     p_slip_mm=float(first.p_slip_mm) if measured else float("nan"),
                     load_r_mm=float(first.load_r_mm),
                     offset_mm=self._offsets(trial_id, extra),
+                    object_name=first.object_name,
                 )
             )
         self.trials: list[RecordedTrial] = trials
