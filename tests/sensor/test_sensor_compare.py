@@ -459,6 +459,44 @@ def test_the_darkening_kept_at_the_end_counts_frames_out_of_contact(
         assert abs(gone.materials[name].darkening_kept_at_end) < 0.12
 
 
+def test_the_imprint_kept_at_and_past_the_slip(tmp_path: Path, base_trials: list[SynthTrial]) -> None:
+    """``imprint_kept_at_slip`` / ``_past_slip``: the imprint area at the frame nearest the slip
+    width (10.4 mm) and 0.3 mm past it (the last frame, 10.7 mm) over the first frame's. Every
+    frame the first one: both keep all of it; the last frame the bare no-contact view, recorded
+    out of contact (the block gone): nothing is kept past the slip, where it is still read; a slip
+    the trial does not come within 0.1 mm of (11.5 mm): no figure. Reported, not in the worst
+    ratio."""
+    bare = next(t for t in base_trials if t.block is None).frames[0]
+
+    def trials(kind: str) -> list[SynthTrial]:
+        def change(t: SynthTrial) -> SynthTrial:
+            frames = t.frames.copy()
+            if kind == "kept":
+                frames[:] = t.frames[0]
+            if kind == "gone":
+                frames[-1] = bare
+            return dataclasses.replace(t, frames=frames, p_slip_mm=11.5 if kind == "far" else 10.4)
+
+        return [t if t.block is None else change(t) for t in base_trials]
+
+    sides = {}
+    for kind in ("kept", "gone", "far"):
+        write_store(tmp_path / kind, trials(kind), out_of_contact_last=1 if kind == "gone" else 0)
+        sides[kind] = measure_recording(open_recording(tmp_path / kind))
+    for name in ("rigid", "gel"):
+        kept, gone, far = (sides[k].materials[name] for k in ("kept", "gone", "far"))
+        assert kept.imprint_kept_at_slip == pytest.approx(1.0, abs=0.05)
+        assert kept.imprint_kept_past_slip == pytest.approx(1.0, abs=0.05)
+        assert gone.imprint_kept_past_slip < 0.05 < 0.3 < gone.imprint_kept_at_slip
+        assert math.isnan(far.imprint_kept_at_slip) and math.isnan(far.imprint_kept_past_slip)
+    rows = {
+        (f["material"], f["name"]): f
+        for f in compare_sides(sides["kept"], sides["gone"]).to_json()["figures"]
+    }
+    for figure in ("imprint_kept_at_slip", "imprint_kept_past_slip"):
+        assert not rows[("rigid", figure)]["in_worst_ratio"] and rows[("rigid", figure)]["reason"]
+
+
 def _write_placed(
     path: Path,
     config: RenderConfig,

@@ -88,7 +88,12 @@ share at the trial's last recorded frame, in contact or not: the authors' blocks
 of it (median per block) 0.2-0.9 mm of opening past the slip, their imprint itself mostly gone,
 as an object just off the gel still darkens the view (``letac.types.ContactPatch``'s near
 patch); a simulated block that vanishes from the view when the gripper opens past it keeps
-about none of it.
+about none of it. ``imprint_kept_at_slip`` and ``imprint_kept_past_slip``, the same share of
+the imprint's area (trials whose first contact frame prints at least 0.5 % of the view) at the
+frame nearest the slip width and nearest :data:`IMPRINT_PAST_SLIP_MM` of opening past it, in
+contact or not (within 0.1 mm of that width, else the trial is left out): the authors' rubbers
+keep about half their imprint 0.3 mm past the slip, where a contact that ends at the slip keeps
+none.
 """
 
 from __future__ import annotations
@@ -108,6 +113,7 @@ from letac.sensor.measure import (
     IMPRINT_THRESHOLD_DN,
     LUMA_WEIGHTS,
     STILL_TOLERANCE_MM,
+    ContactAppearance,
     FootprintShift,
     MarkerLattice,
     TemporalNoise,
@@ -227,7 +233,9 @@ class MaterialFigures:
     ``LOAD_RESPONSE_TRIALS`` loaded trials, within each block), the trials' start
     width and its spread (``start_width_mm``, ``start_width_spread_mm``), and
     ``darkening_kept_at_slip`` (module docstring; over the measured trials with a slip),
-    ``darkening_kept_at_end`` (module docstring; over the measured trials), and the
+    ``darkening_kept_at_end`` (module docstring; over the measured trials),
+    ``imprint_kept_at_slip`` and ``imprint_kept_past_slip`` (module docstring; over the measured
+    trials with a slip), and the
     placement figures ``imprint_rest_{x,y}_px`` and ``imprint_travel_{x,y}_px_per_mm`` (module
     docstring; over the measured trials with known offsets and an imprint's disc). Counts:
     ``trials``, ``trials_measured``, ``frames_measured``, ``frames_lost`` (tracking lost),
@@ -258,6 +266,8 @@ class MaterialFigures:
     slip_width_slope_mm_per_mm: float = math.nan
     darkening_kept_at_slip: float = math.nan
     darkening_kept_at_end: float = math.nan
+    imprint_kept_at_slip: float = math.nan
+    imprint_kept_past_slip: float = math.nan
     imprint_rest_x_px: float = math.nan
     imprint_rest_y_px: float = math.nan
     imprint_travel_x_px_per_mm: float = math.nan
@@ -307,25 +317,78 @@ SHIFT_TRIM = 0.1
 
 #: Smallest darkening (DN, grey) at the first frame for which the share kept at the slip is taken.
 _MIN_DARKENING_DN = 1.0
+#: Smallest imprint area (fraction of the view) at the first frame for which the share of it kept
+#: at and past the slip is taken.
+_MIN_IMPRINT_AREA = 0.005
+#: How far past the slip (mm of opening) ``imprint_kept_past_slip`` reads the imprint, and how far
+#: from that width a trial's nearest frame may lie for it to count.
+IMPRINT_PAST_SLIP_MM = 0.3
+_PAST_SLIP_TOLERANCE_MM = 0.1
+
+
+def _share_of_first(
+    by_frame: dict[int, float], value: float, first_ok: Callable[[float], bool]
+) -> float | None:
+    """``value`` over ``by_frame``'s value at the trial's first measured contact frame (frame
+    index -> value); None without frames, a finite ``value``, or a first value ``first_ok``
+    accepts."""
+    if not by_frame or not math.isfinite(value):
+        return None
+    first = by_frame[min(by_frame)]
+    return value / first if first_ok(first) else None
 
 
 def _share_kept(grey_change: dict[int, float], change: float) -> float | None:
     """``change`` (the view's grey-level change at some frame) over the change at the trial's
     first measured contact frame (``grey_change``: frame index -> change); None without frames,
     a finite ``change``, or a darkening of at least :data:`_MIN_DARKENING_DN` at the start."""
-    if not grey_change or not math.isfinite(change):
+    return _share_of_first(grey_change, change, lambda first: first <= -_MIN_DARKENING_DN)
+
+
+def _frame_near_width(trial: RecordedTrial, width_mm: float, frames: Sequence[int]) -> int | None:
+    """The one of ``frames`` whose gripper width is nearest ``width_mm`` (None if none)."""
+    if not frames or not math.isfinite(width_mm):
         return None
-    first = grey_change[min(grey_change)]
-    return change / first if first <= -_MIN_DARKENING_DN else None
+    return min(frames, key=lambda k: abs(float(trial.width_mm[k]) - width_mm))
 
 
 def _kept_at_slip(grey_change: dict[int, float], trial: RecordedTrial) -> float | None:
     """:func:`_share_kept` at the measured frame nearest the trial's slip width
     (``darkening_kept_at_slip``); None also without a measured slip."""
-    if not grey_change or not math.isfinite(trial.p_slip_mm):
+    at_slip = _frame_near_width(trial, trial.p_slip_mm, list(grey_change))
+    return None if at_slip is None else _share_kept(grey_change, grey_change[at_slip])
+
+
+def _enough_imprint(first_area: float) -> bool:
+    """Whether a trial's first contact frame prints enough (:data:`_MIN_IMPRINT_AREA`) for the
+    share of it kept later to be taken."""
+    return first_area >= _MIN_IMPRINT_AREA
+
+
+def _frame_past_slip(trial: RecordedTrial, past_mm: float) -> int | None:
+    """The trial's frame nearest ``past_mm`` of opening past its slip width, in contact or not;
+    None without a measured slip or a frame within :data:`_PAST_SLIP_TOLERANCE_MM` of it."""
+    target = trial.p_slip_mm + past_mm
+    k = _frame_near_width(trial, target, list(range(trial.n_frames)))
+    if k is None or abs(float(trial.width_mm[k]) - target) > _PAST_SLIP_TOLERANCE_MM:
         return None
-    at_slip = min(grey_change, key=lambda k: abs(float(trial.width_mm[k]) - trial.p_slip_mm))
-    return _share_kept(grey_change, grey_change[at_slip])
+    return k
+
+
+def _appearance_anywhere(
+    frame: NDArray[np.uint8],
+    reference: NDArray[np.float32],
+    rest_px: NDArray[np.float64],
+    tracked_px: NDArray[np.float64] | None,
+    radius: float,
+    opts: CompareOptions,
+) -> ContactAppearance:
+    """A frame's :func:`~letac.sensor.measure.contact_appearance` whether it is in contact or
+    not: the markers masked at their rest (``rest_px``) and, where they were tracked in it, at
+    their place there (``tracked_px``)."""
+    at = [rest_px] if tracked_px is None else [rest_px, tracked_px]
+    mask = marker_mask(frame.shape[:2], at, radius)
+    return contact_appearance(frame, reference, mask, opts.imprint_threshold_dn)
 
 
 def _trimmed_mean(values: Sequence[float], trim: float = SHIFT_TRIM) -> float:
@@ -499,6 +562,8 @@ def measure_recording(
         where: list[tuple[float, str, int]] = []
         kept: list[float] = []
         kept_end: list[float] = []
+        imprint_kept: list[float] = []
+        imprint_kept_past: list[float] = []
         placed: list[tuple[int, tuple[float, float, float, float]]] = []  # (trial's position, row)
         views: list[NDArray[np.float32]] = []
         still = {t.trial_id: w.still_frames for t, w in zip(trials, windows, strict=True)}
@@ -520,6 +585,7 @@ def measure_recording(
             key = t.sensor_key
             views.append(still_footprint(frames[: max(still[t.trial_id], 1)], closed[key], dot_px[key]))
             grey_change: dict[int, float] = {}
+            area_by_frame: dict[int, float] = {}
             first_centroid: tuple[float, float] | None = None
             for k in range(frames.shape[0]):
                 if not t.in_contact[k]:
@@ -538,6 +604,7 @@ def measure_recording(
                     areas_by_load[t.loaded].append(look.area_fraction)
                 bright.append(look.brightness_change_dn)
                 grey_change[k] = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
+                area_by_frame[k] = look.area_fraction
                 shape = imprint_shape(look.excess_dn)
                 fitted_unloaded = bool(slopes[True]) and bool(contrasts[True])
                 wanted = first_centroid is None or t.loaded is False or not fitted_unloaded
@@ -556,13 +623,25 @@ def measure_recording(
             kept_here = _kept_at_slip(grey_change, t)
             if kept_here is not None:
                 kept.append(kept_here)
+            for past_mm, into in ((0.0, imprint_kept), (IMPRINT_PAST_SLIP_MM, imprint_kept_past)):
+                k_past = _frame_past_slip(t, past_mm)
+                if k_past is None:
+                    continue
+                area = area_by_frame.get(k_past)
+                if area is None:  # out of contact or lost: read it all the same
+                    area = _appearance_anywhere(
+                        frames[k_past], reference, ref_px, pos[k_past] if ok[k_past] else None, radius, opts
+                    ).area_fraction
+                share = _share_of_first(area_by_frame, area, _enough_imprint)
+                if share is not None:
+                    into.append(share)
             last = frames.shape[0] - 1
             if last in grey_change:
                 last_change = grey_change[last]
-            else:  # out of contact (or lost): masked at the markers' rest and, if tracked, last place
-                at = [ref_px, pos[last]] if ok[last] else [ref_px]
-                mask = marker_mask(recording.image_shape, at, radius)
-                look = contact_appearance(frames[last], reference, mask, opts.imprint_threshold_dn)
+            else:
+                look = _appearance_anywhere(
+                    frames[last], reference, ref_px, pos[last] if ok[last] else None, radius, opts
+                )
                 last_change = float(np.dot(LUMA_WEIGHTS, look.brightness_change_dn))
             kept_end_here = _share_kept(grey_change, last_change)
             if kept_end_here is not None:
@@ -576,6 +655,8 @@ def measure_recording(
         fig.marker_shift_loaded_px = _trimmed_mean(by_load[True])
         fig.darkening_kept_at_slip = _nanmedian(kept)
         fig.darkening_kept_at_end = _nanmedian(kept_end)
+        fig.imprint_kept_at_slip = _nanmedian(imprint_kept)
+        fig.imprint_kept_past_slip = _nanmedian(imprint_kept_past)
         fig.imprint_area_fraction = _nanmedian(areas)
         fig.load_response_dn_per_mm, fig.imprint_area_load_correlation = _load_response(
             recording, trials, still, closed, dot_px
@@ -827,6 +908,8 @@ _REPORTED_FIGURES = (
     ("slip_width_slope_mm_per_mm", "mm/mm", 0.005, _LOAD_REASON),
     ("darkening_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
     ("darkening_kept_at_end", "-", 0.05, "how the contact fades past the slip, reported"),
+    ("imprint_kept_at_slip", "-", 0.05, "how the contact fades towards the slip, reported"),
+    ("imprint_kept_past_slip", "-", 0.05, "how the contact fades past the slip, reported"),
     ("start_width_mm", "mm", 0.05, _START_REASON),
     ("start_width_spread_mm", "mm", 0.05, _START_REASON),
     ("imprint_rest_x_px", "px", 2.0, _PLACEMENT_REASON),
