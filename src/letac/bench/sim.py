@@ -40,6 +40,8 @@ def physics_patches(
 ) -> list[ContactPatch]:
     """Contact patches the physics produces for each object at each grip force (seeded hand-over
     poses, gravity loading the contact) - realistic input for renderer benchmarks."""
+    from letac.tactile.render import GelSightRenderer
+
     patches: list[ContactPatch] = []
     for i, (_name, obj) in enumerate(sorted(objects.items())):
         for j, force in enumerate(forces_n):
@@ -56,7 +58,7 @@ def physics_patches(
             )
             world.advance(0.002)
             patch = world.contact_patch()
-            if patch is not None and patch.squeeze_mm > 0.0:  # touching, not a near patch
+            if patch is not None and GelSightRenderer.dents(patch):  # touching, not a near patch
                 patches.append(patch)
     return patches
 

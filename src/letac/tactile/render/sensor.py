@@ -195,7 +195,7 @@ class SimulatedGelSight:
         assert self.profile is not None
         background = self._background(seq)
         profile = self.profile
-        touching = patch is not None and self._renderer.dents(patch)
+        touching = self._renderer.dents(patch)
         darkens = bool(np.any(self._dark != 0.0))
         cover = self.cover(patch) if darkens else 0.0  # 0 unless the patch dents or is near
         if patch is None or not (touching or cover > 0.0):
